@@ -1,0 +1,39 @@
+"""The `gcs` command: run the station, reproduce the paper, benchmark."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="gcs", description="Ground-control station for small ROVs/AUVs")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("reproduce", help="re-run the paper's experiments in simulation")
+    r.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    r.add_argument("--plots", metavar="DIR", help="write PNG figures in the manner of Figs 5, 10-13")
+    r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
+
+    b = sub.add_parser("bench", help="print speed figures")
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop"],
+                   help="sim: simulator and reproduction; loop: station loop jitter and latency")
+    b.add_argument("--quick", action="store_true", help="shorter runs")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _build_parser().parse_args(argv)
+    if args.command == "reproduce":
+        from gcs.reproduce import main as reproduce_main
+
+        return reproduce_main(args)
+    if args.command == "bench":
+        from gcs import bench
+
+        return bench.main(args)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""Thruster allocation (PAPER.md item 9): tau -> six thruster forces -> normalised commands.
+
+The configuration matrix T (tau = T f) is built from each thruster's position and direction
+(``Vehicle.thruster_matrix``). Its inverse (the pseudo-inverse where a vehicle cannot actuate
+every axis) gives the forces; each is then clipped to its thruster's limits, and the wrench
+actually applied, T f_sat, is reported, so the telemetry never claims more than the thrusters
+could give.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.vehicle import Vehicle
+
+
+@dataclass(frozen=True, slots=True)
+class Allocation:
+    forces: np.ndarray  # N, after saturation
+    commands: np.ndarray  # normalised, in [-1, 1]
+    tau_applied: np.ndarray  # T forces
+    saturated: np.ndarray  # per thruster
+
+
+class Allocator:
+    def __init__(self, vehicle: Vehicle):
+        self.vehicle = vehicle
+        self.T = vehicle.thruster_matrix()
+        self.T_inv = np.linalg.pinv(self.T)
+        self.lo, self.hi = vehicle.thruster_limits()
+        # The largest wrench each axis can have on its own, for scaling pilot input.
+        with np.errstate(divide="ignore"):
+            col = np.abs(self.T_inv)
+            lim = np.minimum(-self.lo, self.hi)[:, None]
+            self.axis_max = np.min(np.where(col > 1e-12, lim / col, np.inf), axis=0)
+        self.axis_max[~np.isfinite(self.axis_max)] = 0.0
+
+    def allocate(self, tau) -> Allocation:
+        f = self.T_inv @ np.asarray(tau, dtype=float)
+        sat = (f < self.lo) | (f > self.hi)
+        f = np.clip(f, self.lo, self.hi)
+        cmd = np.where(f >= 0.0, f / self.hi, f / -self.lo)
+        return Allocation(forces=f, commands=cmd, tau_applied=self.T @ f, saturated=sat)
+
+    def forces_from_commands(self, commands) -> np.ndarray:
+        c = np.clip(np.asarray(commands, dtype=float), -1.0, 1.0)
+        return np.where(c >= 0.0, c * self.hi, -c * self.lo)

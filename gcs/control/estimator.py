@@ -1,0 +1,56 @@
+"""State estimation for the closed-loop axes (PAPER.md item 8), the same for sim and hardware.
+
+L2ROV measures no vertical velocity, so the depth rate comes from the pressure depth through an
+alpha-beta filter (the steady-state Kalman filter of a constant-velocity model): it predicts
+with the last rate, corrects by a fixed fraction of the innovation, and so differentiates
+without the noise gain of a raw finite difference (at 20 Hz and 2 mm of noise a raw difference
+has about 6 cm/s of noise). Benedict-Bordner's beta = alpha^2 / (2 - alpha) gives the least
+lag for its noise. The heading rate needs no filter: psi' is the gyro's body rates mapped by
+J(eta), exact up to gyro noise.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class DepthRateFilter:
+    def __init__(self, alpha: float = 0.5):
+        if not 0.0 < alpha <= 1.0:
+            raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
+        self.alpha = alpha
+        self.beta = alpha * alpha / (2.0 - alpha)
+        self.z: float | None = None
+        self.w = 0.0
+        self.t = 0.0
+
+    def reset(self) -> None:
+        self.z = None
+        self.w = 0.0
+
+    def update(self, t: float, z_meas: float) -> tuple[float, float]:
+        """Feed one depth reading at time t; return the filtered (depth, depth rate)."""
+        if self.z is None:
+            self.z, self.w, self.t = z_meas, 0.0, t
+            return self.z, self.w
+        dt = t - self.t
+        if dt <= 0.0:
+            return self.z, self.w
+        self.t = t
+        zp = self.z + self.w * dt
+        r = z_meas - zp
+        self.z = zp + self.alpha * r
+        self.w = self.w + self.beta / dt * r
+        return self.z, self.w
+
+
+def yaw_rate(roll: float, pitch: float, q: float, r: float) -> float:
+    """psi' = (sin(phi) q + cos(phi) r) / cos(theta), the last row of J(eta) nu."""
+    return (math.sin(roll) * q + math.cos(roll) * r) / math.cos(pitch)
+
+
+def euler_rates(roll: float, pitch: float, p: float, q: float, r: float):
+    """(phi', theta', psi') from body rates through T(phi, theta)."""
+    sf, cf = math.sin(roll), math.cos(roll)
+    ct, tt = math.cos(pitch), math.tan(pitch)
+    return (p + (sf * q + cf * r) * tt, cf * q - sf * r, (sf * q + cf * r) / ct)

@@ -1,0 +1,62 @@
+"""The paper's control laws in their 6-DOF matrix form.
+
+NLPD with gravity/buoyancy compensation (eq 40), set-point regulation:
+
+    tau = g(eta) - J^T(eta) [K_p(.) e + K_d(.) e']
+
+NLPD+ (eq 58 with the sign of PAPER.md item 2, the law for which the closed loop (61) holds):
+
+    tau = J^T(eta) [M_eta eta_d'' + C_eta eta_d' + D_eta eta_d' + g_eta - K_p(.) e - K_d(.) e']
+
+with e = eta - eta_d. K_p(.) e is computed as the vector of saturation terms u(e_j) (eq 37),
+never as a gain times an error, so no division by a vanishing error happens. Axes without gains
+(``None``) have no feedback and no reference (their e and eta_d' are zero).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gcs.control.gains import AxisGains
+from gcs.control.saturation import nl_term
+from sim.model import VehicleModel, jacobian
+from sim.sensors import wrap_pi
+
+YAW = 5
+
+
+def tracking_error(eta, eta_d) -> np.ndarray:
+    """e = eta - eta_d with the angle errors wrapped to (-pi, pi] (the short way round)."""
+    e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
+    for j in (3, 4, 5):
+        e[j] = wrap_pi(e[j])
+    return e
+
+
+def feedback(e, e_dot, gains: list[AxisGains | None]) -> np.ndarray:
+    """K_p(.) e + K_d(.) e' as the sum of saturation terms, per DOF (zero where no gains)."""
+    out = np.zeros(6)
+    for j, g in enumerate(gains):
+        if g is not None:
+            out[j] = nl_term(e[j], g.b_p, g.d_p, g.mu_p) + nl_term(e_dot[j], g.b_d, g.d_d, g.mu_d)
+    return out
+
+
+def nlpd(model: VehicleModel, eta, e, e_dot, gains) -> np.ndarray:
+    """Eq 40: set-point regulation with gravity and buoyancy compensation."""
+    return model.restoring(eta) - jacobian(eta).T @ feedback(e, e_dot, gains)
+
+
+def nlpd_plus(
+    model: VehicleModel, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains, extra=None
+) -> np.ndarray:
+    """Eq 58 as corrected: tracking with model feed-forward. ``extra`` is an earth-frame term
+    subtracted with the feedback (the integral action). Returns the body wrench tau."""
+    M_eta, C_eta, D_eta, g_eta, J = model.earth_frame(eta, nu)
+    e = tracking_error(eta, eta_d)
+    fb = feedback(e, e_dot, gains)
+    if extra is not None:
+        fb = fb + extra
+    eta_d_dot = np.asarray(eta_d_dot, dtype=float)
+    tau_eta = M_eta @ np.asarray(eta_d_ddot, dtype=float) + (C_eta + D_eta) @ eta_d_dot + g_eta - fb
+    return J.T @ tau_eta

@@ -1,0 +1,93 @@
+"""References for the closed-loop axes: set-points and minimum-jerk trajectories.
+
+A reference supplies position, velocity and acceleration, because NLPD+ feeds the latter two
+forward (eq 58). A trajectory passes through timed waypoints; each segment is the quintic
+minimum-jerk move s(x) = 10x^3 - 15x^4 + 6x^5, which starts and ends at rest with zero
+acceleration, so chaining segments gives a reference that is smooth up to acceleration. Before
+its first waypoint and after its last, a trajectory holds the end value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class RefSample:
+    pos: float
+    vel: float
+    acc: float
+
+
+class Setpoint:
+    def __init__(self, value: float):
+        self.value = float(value)
+
+    def sample(self, t: float) -> RefSample:
+        return RefSample(self.value, 0.0, 0.0)
+
+    def done(self, t: float) -> bool:
+        return True
+
+    @property
+    def duration(self) -> float:
+        return 0.0
+
+
+class MinJerkTrajectory:
+    """Waypoints ``[(t, value), ...]`` with strictly increasing t, in the caller's time base."""
+
+    def __init__(self, waypoints, t0: float = 0.0, field: str = "waypoints"):
+        pts = [(float(t), float(v)) for t, v in waypoints]
+        if len(pts) < 1:
+            raise ValueError(f"{field} = [] needs at least one [t, value] pair")
+        for i, (t, v) in enumerate(pts):
+            if not (math.isfinite(t) and math.isfinite(v)):
+                raise ValueError(f"{field}[{i}] = [{t}, {v}] must be finite numbers")
+            if i and t <= pts[i - 1][0]:
+                raise ValueError(
+                    f"{field}[{i}].t = {t} must be greater than the previous time {pts[i - 1][0]}"
+                )
+        self.points = pts
+        self.t0 = float(t0)
+
+    @property
+    def duration(self) -> float:
+        return self.points[-1][0]
+
+    def done(self, t: float) -> bool:
+        return t - self.t0 >= self.points[-1][0]
+
+    def sample(self, t: float) -> RefSample:
+        tau = t - self.t0
+        pts = self.points
+        if tau <= pts[0][0]:
+            return RefSample(pts[0][1], 0.0, 0.0)
+        if tau >= pts[-1][0]:
+            return RefSample(pts[-1][1], 0.0, 0.0)
+        # segments are few (a handful of waypoints): a linear scan is cheapest
+        for i in range(1, len(pts)):
+            if tau <= pts[i][0]:
+                ta, va = pts[i - 1]
+                tb, vb = pts[i]
+                T = tb - ta
+                x = (tau - ta) / T
+                dv = vb - va
+                s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+                ds = 30.0 * x * x * (1.0 - x) * (1.0 - x)
+                dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+                return RefSample(va + dv * s, dv * ds / T, dv * dds / (T * T))
+        raise AssertionError("unreachable")
+
+
+def moves(segments, hold_until: float | None = None):
+    """Waypoints from minimum-jerk moves ``[(t_start, t_end, v_from, v_to), ...]``."""
+    pts: list[tuple[float, float]] = []
+    for ts, te, va, vb in segments:
+        if not pts or pts[-1][0] < ts:
+            pts.append((ts, va))
+        pts.append((te, vb))
+    if hold_until is not None and hold_until > pts[-1][0]:
+        pts.append((hold_until, pts[-1][1]))
+    return pts

@@ -1,0 +1,71 @@
+"""The variable-parameter saturation term of eq 36 and the equivalent gains of eq 38-39.
+
+    u(h; b, d, mu) = b |h|^mu sign(h)        if |h| > d
+                   = b d^(mu - 1) h          if |h| <= d
+
+The two branches meet at |h| = d (both give b d^mu sign(h)), u is odd, mu = 1 gives the linear
+law b h whatever d is, and mu = 0 a hard saturation at b. ``d = inf`` is the paper's notation for
+the linear case: the whole line is the linear region, and the slope b d^(mu - 1) is read as b
+(Tables 3's gains with mu = 1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _linear_slope(b, d, mu):
+    """b d^(mu-1): the slope inside the linear region; b when d is infinite (the linear law)."""
+    d = np.asarray(d, dtype=float)
+    finite = np.isfinite(d)
+    safe_d = np.where(finite, d, 1.0)
+    return np.where(finite, b * np.power(safe_d, np.asarray(mu, dtype=float) - 1.0), b)
+
+
+def nl_term(h, b, d, mu):
+    """u(h; b, d, mu) of eq 36, elementwise over numpy arrays (scalars give a float)."""
+    h = np.asarray(h, dtype=float)
+    outside = np.abs(h) > d
+    abs_h = np.where(outside, np.abs(h), 1.0)
+    out = np.where(
+        outside,
+        b * np.power(abs_h, mu) * np.sign(h),
+        _linear_slope(b, d, mu) * h,
+    )
+    return float(out) if out.ndim == 0 else out
+
+
+def nl_gain(h, b, d, mu):
+    """The equivalent gain k(h) = u(h)/h of eq 38-39 (k_p with the error, k_d with its rate)."""
+    h = np.asarray(h, dtype=float)
+    outside = np.abs(h) > d
+    abs_h = np.where(outside, np.abs(h), 1.0)
+    out = np.where(outside, b * np.power(abs_h, np.asarray(mu) - 1.0), _linear_slope(b, d, mu))
+    return float(out) if out.ndim == 0 else out
+
+
+kp_gain = nl_gain
+kd_gain = nl_gain
+
+
+def nl_potential(e, b, d, mu):
+    """P(e) = integral_0^e u(xi) d xi: the potential-energy term of the Lyapunov function (48)."""
+    e = np.asarray(e, dtype=float)
+    a = np.abs(e)
+    k = _linear_slope(b, d, mu)
+    inside = 0.5 * k * a * a
+    if np.all(np.isinf(d)):
+        out = inside
+    else:
+        dd = np.where(np.isfinite(d), d, 0.0)
+        outside = 0.5 * k * dd * dd + b * (np.power(a, mu + 1.0) - np.power(dd, mu + 1.0)) / (
+            mu + 1.0
+        )
+        out = np.where(a > d, outside, inside)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def is_linear(d: float, mu: float) -> bool:
+    return math.isinf(d) or mu == 1.0

@@ -1,0 +1,276 @@
+"""The control tick: sensor sample in, thruster commands and one telemetry sample out.
+
+This is the station's decision-making in one place, free of I/O and of clocks, so that the live
+loop (:mod:`gcs.loop`), the offline reproduction of the paper (:mod:`gcs.reproduce`) and the
+tests run exactly the same code. A tick: estimate (depth rate filter, heading rate from the
+gyro), sample the references, run NLPD+ on the axes whose auto mode is on and take the pilot's
+input on the others, allocate to the thrusters, publish.
+
+Commands arriving from the API (modes, gains, set-points, trajectories, pilot input) are
+validated by the methods below before they change anything, and take effect on the next tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gcs.control.allocation import Allocator
+from gcs.control.estimator import DepthRateFilter, yaw_rate
+from gcs.control.gains import PAPER_CASE2, GainSet
+from gcs.control.laws import nlpd_plus
+from gcs.control.reference import MinJerkTrajectory, Setpoint
+from gcs.telemetry import TelemetrySample
+from gcs.units import deg, to_deg
+from sim.model import VehicleModel
+from sim.sensors import SensorSample, wrap_pi
+from sim.vehicle import Vehicle
+
+Z, YAW = 2, 5
+PILOT_TIMEOUT_S = 0.5
+
+
+class CommandError(ValueError):
+    """A command refused before it changed anything; names the field, value and range."""
+
+    def __init__(self, field: str, value, allowed: str, msg: str | None = None):
+        self.field, self.value, self.allowed = field, value, allowed
+        super().__init__(msg or f"{field} = {value} is outside the allowed range {allowed}")
+
+
+@dataclass
+class PilotInput:
+    surge: float = 0.0
+    sway: float = 0.0
+    heave: float = 0.0
+    yaw: float = 0.0
+    received: float = -math.inf  # station clock, s
+
+    def fresh(self, now: float) -> bool:
+        return now - self.received <= PILOT_TIMEOUT_S
+
+
+def _finite(field: str, v, lo: float, hi: float, unit: str = "") -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise CommandError(field, v, f"[{lo}, {hi}]{unit}", f"{field} = {v} is not a finite number")
+    if not lo <= v <= hi:
+        raise CommandError(field, v, f"[{lo}, {hi}]{unit}")
+    return float(v)
+
+
+class StationCore:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        gains: GainSet = PAPER_CASE2,
+        *,
+        coriolis: bool = True,
+        max_depth_m: float | None = None,
+        depth_filter_alpha: float = 0.5,
+    ):
+        self.vehicle = vehicle
+        self.model = VehicleModel(vehicle, coriolis=coriolis)
+        self.allocator = Allocator(vehicle)
+        self.depth_filter = DepthRateFilter(depth_filter_alpha)
+        self.gains = gains
+        self.max_depth_m = vehicle.max_depth_m if max_depth_m is None else max_depth_m
+        self.armed = False
+        self.auto_depth = False
+        self.auto_heading = False
+        self.depth_ref: Setpoint | MinJerkTrajectory = Setpoint(0.0)
+        self.yaw_ref: Setpoint | MinJerkTrajectory = Setpoint(0.0)
+        self.pilot = PilotInput()
+        self.integral = np.zeros(6)
+        self.t = 0.0
+        self.seq = 0
+        self._z = 0.0
+        self._yaw = 0.0
+        self._t_int: float | None = None
+        self.last: TelemetrySample | None = None
+
+    # --- commands ------------------------------------------------------------------------
+    def arm(self) -> None:
+        self.armed = True
+        self.integral[:] = 0.0
+
+    def disarm(self) -> None:
+        self.armed = False
+
+    def set_modes(self, auto_depth: bool | None = None, auto_heading: bool | None = None) -> None:
+        """Engaging an auto mode holds the present depth or heading (bumpless transfer)."""
+        if auto_depth is not None and auto_depth != self.auto_depth:
+            self.auto_depth = bool(auto_depth)
+            if self.auto_depth:
+                self.depth_ref = Setpoint(min(max(self._z, 0.0), self.max_depth_m))
+                self.integral[Z] = 0.0
+        if auto_heading is not None and auto_heading != self.auto_heading:
+            self.auto_heading = bool(auto_heading)
+            if self.auto_heading:
+                self.yaw_ref = Setpoint(self._yaw)
+                self.integral[YAW] = 0.0
+
+    def set_gains(self, gains: GainSet) -> None:
+        """New gains apply from the next tick. The integral term is kept as a force, so a
+        change of k_i does not make it jump."""
+        self.gains = gains
+
+    def check_depth(self, field: str, v) -> float:
+        return _finite(field, v, 0.0, self.max_depth_m, " m")
+
+    def set_setpoint(self, depth_m: float | None = None, yaw_deg: float | None = None) -> None:
+        d = None if depth_m is None else self.check_depth("depth_m", depth_m)
+        y = None if yaw_deg is None else _finite("yaw_deg", yaw_deg, -360.0, 360.0, " deg")
+        if d is not None:
+            self.depth_ref = Setpoint(d)
+        if y is not None:
+            self.yaw_ref = Setpoint(wrap_pi(deg(y)))
+
+    def set_trajectory(self, depth_m=None, yaw_deg=None) -> None:
+        """Waypoints ``[[t, value], ...]`` with t relative to now. If the first waypoint is
+        later than now, the move starts from the present reference."""
+        new = {}
+        for name, pts, conv in (("depth_m", depth_m, float), ("yaw_deg", yaw_deg, deg)):
+            if pts is None:
+                continue
+            if not isinstance(pts, (list, tuple)) or not pts:
+                raise CommandError(name, pts, "a non-empty list of [t, value]", None)
+            rows = []
+            for i, row in enumerate(pts):
+                if not isinstance(row, (list, tuple)) or len(row) != 2:
+                    raise CommandError(f"{name}[{i}]", row, "[t, value]",
+                                       f"{name}[{i}] = {row!r} must be a pair [t, value]")
+                t = _finite(f"{name}[{i}][0]", row[0], 0.0, 86_400.0, " s")
+                if name == "depth_m":
+                    v = self.check_depth(f"{name}[{i}][1]", row[1])
+                else:
+                    v = _finite(f"{name}[{i}][1]", row[1], -3600.0, 3600.0, " deg")
+                rows.append((t, conv(v)))
+            current = (self.depth_ref if name == "depth_m" else self.yaw_ref).sample(self.t).pos
+            if rows[0][0] > 0.0:
+                rows.insert(0, (0.0, current))
+            try:
+                new[name] = MinJerkTrajectory(rows, t0=self.t, field=name)
+            except ValueError as exc:
+                raise CommandError(name, pts, "strictly increasing times", str(exc)) from None
+        if "depth_m" in new:
+            self.depth_ref = new["depth_m"]
+        if "yaw_deg" in new:
+            self.yaw_ref = new["yaw_deg"]
+
+    def cancel_trajectory(self) -> None:
+        """Hold the reference where it is now."""
+        self.depth_ref = Setpoint(self.depth_ref.sample(self.t).pos)
+        self.yaw_ref = Setpoint(self.yaw_ref.sample(self.t).pos)
+
+    def trajectory_active(self) -> bool:
+        return any(
+            isinstance(r, MinJerkTrajectory) and not r.done(self.t)
+            for r in (self.depth_ref, self.yaw_ref)
+        )
+
+    def set_pilot_input(self, now: float, surge=0.0, sway=0.0, heave=0.0, yaw=0.0) -> None:
+        vals = {}
+        for name, v in (("surge", surge), ("sway", sway), ("heave", heave), ("yaw", yaw)):
+            vals[name] = _finite(name, v, -1.0, 1.0)
+        self.pilot = PilotInput(**vals, received=now)
+
+    # --- the tick ------------------------------------------------------------------------
+    def tick(self, s: SensorSample, now: float, wall_time: float = 0.0):
+        """One control period. Returns (normalised thruster commands, TelemetrySample)."""
+        self.t = s.t
+        z, w_z = self.depth_filter.update(s.t, s.depth_m)
+        psi_dot = yaw_rate(s.roll, s.pitch, s.q, s.r)
+        self._z, self._yaw = z, s.yaw
+        zr = self.depth_ref.sample(s.t)
+        yr = self.yaw_ref.sample(s.t)
+
+        eta = np.array([0.0, 0.0, z, s.roll, s.pitch, s.yaw])
+        cc = math.cos(s.pitch) * math.cos(s.roll)
+        nu = np.array([0.0, 0.0, w_z / cc, s.p, s.q, s.r])
+        pilot = self.pilot if self.pilot.fresh(now) else PilotInput()
+        amax = self.allocator.axis_max
+        tau = np.array(
+            [pilot.surge * amax[0], pilot.sway * amax[1], pilot.heave * amax[2],
+             0.0, 0.0, pilot.yaw * amax[5]]
+        )
+        e_z = z - zr.pos
+        e_yaw = wrap_pi(s.yaw - yr.pos)
+        auto = (self.auto_depth, self.auto_heading)
+        if self.armed and any(auto):
+            gains = [None] * 6
+            eta_d = eta.copy()
+            eta_d_dot = np.zeros(6)
+            eta_d_ddot = np.zeros(6)
+            e_dot = np.zeros(6)
+            if self.auto_depth:
+                gains[Z] = self.gains.depth
+                eta_d[Z], eta_d_dot[Z], eta_d_ddot[Z] = zr.pos, zr.vel, zr.acc
+                e_dot[Z] = w_z - zr.vel
+            if self.auto_heading:
+                gains[YAW] = self.gains.yaw
+                eta_d[YAW], eta_d_dot[YAW], eta_d_ddot[YAW] = yr.pos, yr.vel, yr.acc
+                e_dot[YAW] = psi_dot - yr.vel
+            law = nlpd_plus(self.model, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains,
+                            extra=self.integral)
+            if self.auto_depth:
+                tau[Z] = law[Z]
+            if self.auto_heading:
+                tau[YAW] = law[YAW]
+        if not self.armed:
+            tau[:] = 0.0
+        alloc = self.allocator.allocate(tau)
+        if self.armed:
+            self._integrate(s.t, e_z, e_yaw, tau, alloc.tau_applied)
+        self.seq += 1
+        ta = alloc.tau_applied
+        sample = TelemetrySample(
+            t=s.t,
+            wall_time=wall_time,
+            seq=self.seq,
+            depth_m=z,
+            depth_ref_m=zr.pos,
+            depth_err_m=e_z,
+            depth_rate_mps=w_z,
+            depth_rate_ref_mps=zr.vel,
+            yaw_deg=to_deg(s.yaw),
+            yaw_ref_deg=to_deg(wrap_pi(yr.pos)),
+            yaw_err_deg=to_deg(e_yaw),
+            yaw_rate_dps=to_deg(psi_dot),
+            yaw_rate_ref_dps=to_deg(yr.vel),
+            roll_deg=to_deg(s.roll),
+            pitch_deg=to_deg(s.pitch),
+            tau_surge_n=float(ta[0]),
+            tau_sway_n=float(ta[1]),
+            tau_heave_n=float(ta[2]),
+            tau_roll_nm=float(ta[3]),
+            tau_pitch_nm=float(ta[4]),
+            tau_yaw_nm=float(ta[5]),
+            thrust_n=tuple(float(f) for f in alloc.forces),
+            saturated=bool(alloc.saturated.any()),
+            armed=self.armed,
+            auto_depth=self.auto_depth,
+            auto_heading=self.auto_heading,
+        )
+        self.last = sample
+        return alloc.commands, sample
+
+    def _integrate(self, t: float, e_z: float, e_yaw: float, tau_wanted, tau_applied) -> None:
+        """Integral action with anti-windup: clamp to i_limit, and stop integrating along an
+        axis whose wrench the thrusters could not deliver (conditional integration)."""
+        dt = 0.0 if self._t_int is None else t - self._t_int
+        self._t_int = t
+        if dt <= 0.0:
+            return
+        for j, on, g, e in ((Z, self.auto_depth, self.gains.depth, e_z),
+                            (YAW, self.auto_heading, self.gains.yaw, e_yaw)):
+            if not on or g.k_i <= 0.0:
+                self.integral[j] = 0.0
+                continue
+            short = abs(tau_wanted[j] - tau_applied[j]) > 1e-9
+            step = g.k_i * e * dt
+            # when saturated, only let the integral unwind (toward less effort)
+            if short and step * self.integral[j] > 0.0:
+                continue
+            self.integral[j] = min(g.i_limit, max(-g.i_limit, self.integral[j] + step))

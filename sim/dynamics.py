@@ -1,0 +1,267 @@
+"""The plant's fast path: eq 1-2 in vector form, integrated by fixed-step RK4, compiled by numba.
+
+The state of one vehicle is ``x = (eta[6], nu[6], f[6])``: NED position and ZYX Euler angles,
+body velocities, and the six thrusters' actual forces (a first-order lag behind their
+commands). The model is the one of :mod:`sim.model` written out component by component, so
+that a step costs no allocation; ``tests/test_dynamics.py`` checks the two agree.
+
+One kernel, :func:`rk4_steps`, integrates one vehicle. The batch path (:func:`rk4_steps_batch`)
+calls the same kernel for each of N vehicles in a parallel loop, so the single and batch paths
+are numerically identical by construction. Compilation is cached on disk (``cache=True``).
+
+Parameters and environment are packed into flat float64 arrays (layouts below) so the kernel
+can be shared by one vehicle and by a batch with a different vehicle in each row.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from sim.vehicle import Vehicle
+
+NX = 18  # state size
+
+# Layout of the parameter vector P.
+P_MINV = 0  # 36: inverse of M = M_RB + M_A, row-major
+P_MASS = 36
+P_INERTIA = 37  # 9: rigid-body inertia tensor, row-major
+P_ADDED = 46  # 6: positive added mass (diag of M_A)
+P_DL = 52  # 6: linear damping
+P_DQ = 58  # 6: quadratic damping
+P_W = 64
+P_B = 65
+P_RB = 66  # 3: centre of buoyancy (the centre of gravity is the origin)
+P_TMAT = 69  # 36: thruster configuration matrix, row-major (tau = T f)
+P_TINV = 105  # 6: 1 / thruster time constant
+P_BAND = 111  # waterline band, m
+P_FLOOR = 112  # floor depth, m (inf: none)
+P_FLOOR_K = 113
+P_FLOOR_C = 114
+P_CORIOLIS = 115  # 1.0 on, 0.0 off
+P_DIRECT = 116  # 1.0: input u is the body wrench tau itself (ideal actuators)
+NP = 117
+
+# Layout of the environment vector E (run-time perturbations).
+E_EXTRA_B = 0  # extra buoyancy, N (the paper's floats), acting at the centre of buoyancy
+E_DSCALE = 1  # 6: damping scale per axis (the paper's plastic sheet scales N_r)
+E_CURRENT = 7  # 3: water current in NED, m/s
+E_EXT = 10  # 6: external body wrench (w_e of eq 1), N and N m
+NE = 16
+
+
+def pack_params(
+    vehicle: Vehicle,
+    *,
+    coriolis: bool = True,
+    floor_depth_m: float = math.inf,
+    direct_wrench: bool = False,
+    floor_stiffness: float = 8000.0,
+    floor_damping: float = 400.0,
+) -> np.ndarray:
+    """Flatten a vehicle into the kernel's parameter vector."""
+    if any(c != 0.0 for c in vehicle.cg_m):
+        raise ValueError(f"cg_m = {vehicle.cg_m}: the body origin must be the centre of gravity")
+    P = np.zeros(NP)
+    P[P_MINV : P_MINV + 36] = np.linalg.inv(vehicle.mass_matrix()).ravel()
+    P[P_MASS] = vehicle.mass_kg
+    P[P_INERTIA : P_INERTIA + 9] = np.asarray(vehicle.inertia_kgm2).ravel()
+    P[P_ADDED : P_ADDED + 6] = -np.asarray(vehicle.added_mass)
+    P[P_DL : P_DL + 6] = vehicle.linear_damping
+    P[P_DQ : P_DQ + 6] = vehicle.quadratic_damping
+    P[P_W] = vehicle.weight_n
+    P[P_B] = vehicle.buoyancy_n
+    P[P_RB : P_RB + 3] = vehicle.cb_m
+    P[P_TMAT : P_TMAT + 36] = vehicle.thruster_matrix().ravel()
+    P[P_TINV : P_TINV + 6] = [1.0 / t.time_constant_s for t in vehicle.thrusters]
+    P[P_BAND] = vehicle.waterline_band_m
+    P[P_FLOOR] = floor_depth_m
+    P[P_FLOOR_K] = floor_stiffness
+    P[P_FLOOR_C] = floor_damping
+    P[P_CORIOLIS] = 1.0 if coriolis else 0.0
+    P[P_DIRECT] = 1.0 if direct_wrench else 0.0
+    return P
+
+
+def default_environment() -> np.ndarray:
+    E = np.zeros(NE)
+    E[E_DSCALE : E_DSCALE + 6] = 1.0
+    return E
+
+
+@njit(cache=True, fastmath=False)
+def derivative(x, u, P, E, dx):
+    """dx/dt for one vehicle; u is the thrusters' commanded forces (or tau if P_DIRECT)."""
+    phi = x[3]
+    th = x[4]
+    psi = x[5]
+    cf = math.cos(phi)
+    sf = math.sin(phi)
+    ct = math.cos(th)
+    st = math.sin(th)
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    # R (body -> NED)
+    r00 = cp * ct
+    r01 = -sp * cf + cp * st * sf
+    r02 = sp * sf + cp * cf * st
+    r10 = sp * ct
+    r11 = cp * cf + sf * st * sp
+    r12 = -cp * sf + st * sp * cf
+    r20 = -st
+    r21 = ct * sf
+    r22 = ct * cf
+    u_ = x[6]
+    v_ = x[7]
+    w_ = x[8]
+    p = x[9]
+    q = x[10]
+    r = x[11]
+    # kinematics, eq 2
+    dx[0] = r00 * u_ + r01 * v_ + r02 * w_
+    dx[1] = r10 * u_ + r11 * v_ + r12 * w_
+    dx[2] = r20 * u_ + r21 * v_ + r22 * w_
+    dx[3] = p + (sf * q + cf * r) * st / ct
+    dx[4] = cf * q - sf * r
+    dx[5] = (sf * q + cf * r) / ct
+    # velocity relative to the water (irrotational current given in NED)
+    cn = E[E_CURRENT]
+    ce = E[E_CURRENT + 1]
+    cd = E[E_CURRENT + 2]
+    ur = u_ - (r00 * cn + r10 * ce + r20 * cd)
+    vr = v_ - (r01 * cn + r11 * ce + r21 * cd)
+    wr = w_ - (r02 * cn + r12 * ce + r22 * cd)
+    # actuator wrench
+    tau = np.empty(6)
+    if P[P_DIRECT] != 0.0:
+        for i in range(6):
+            tau[i] = u[i]
+            dx[12 + i] = 0.0
+    else:
+        for i in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += P[P_TMAT + 6 * i + j] * x[12 + j]
+            tau[i] = acc
+            dx[12 + i] = (u[i] - x[12 + i]) * P[P_TINV + i]
+    # restoring, with buoyancy lost linearly across the waterline band as the hull surfaces
+    z = x[2]
+    band = P[P_BAND]
+    sub = 1.0
+    if z < 0.0:
+        sub = 1.0 + z / band
+        if sub < 0.0:
+            sub = 0.0
+    W = P[P_W]
+    B = (P[P_B] + E[E_EXTRA_B]) * sub
+    xb = P[P_RB]
+    yb = P[P_RB + 1]
+    zb = P[P_RB + 2]
+    g0 = (W - B) * st
+    g1 = -(W - B) * ct * sf
+    g2 = -(W - B) * ct * cf
+    g3 = yb * B * ct * cf - zb * B * ct * sf
+    g4 = -zb * B * st - xb * B * ct * cf
+    g5 = xb * B * ct * sf + yb * B * st
+    # the pool floor: a stiff spring-damper pushing up (NED -z) when the origin is below it
+    fz = 0.0
+    pen = z - P[P_FLOOR]
+    if pen > 0.0:
+        fz = -(P[P_FLOOR_K] * pen + P[P_FLOOR_C] * dx[2])
+        if fz > 0.0:
+            fz = 0.0
+    # damping, eq 6-7 (+ quadratic), on the velocity relative to the water
+    ds = E_DSCALE
+    d0 = E[ds] * (P[P_DL] + P[P_DQ] * abs(ur)) * ur
+    d1 = E[ds + 1] * (P[P_DL + 1] + P[P_DQ + 1] * abs(vr)) * vr
+    d2 = E[ds + 2] * (P[P_DL + 2] + P[P_DQ + 2] * abs(wr)) * wr
+    d3 = E[ds + 3] * (P[P_DL + 3] + P[P_DQ + 3] * abs(p)) * p
+    d4 = E[ds + 4] * (P[P_DL + 4] + P[P_DQ + 4] * abs(q)) * q
+    d5 = E[ds + 5] * (P[P_DL + 5] + P[P_DQ + 5] * abs(r)) * r
+    # Coriolis and centripetal: C_RB(nu) nu + C_A(nu_r) nu_r, origin at the centre of gravity
+    c0 = 0.0
+    c1 = 0.0
+    c2 = 0.0
+    c3 = 0.0
+    c4 = 0.0
+    c5 = 0.0
+    if P[P_CORIOLIS] != 0.0:
+        m = P[P_MASS]
+        I = P_INERTIA
+        h0 = P[I] * p + P[I + 1] * q + P[I + 2] * r
+        h1 = P[I + 3] * p + P[I + 4] * q + P[I + 5] * r
+        h2 = P[I + 6] * p + P[I + 7] * q + P[I + 8] * r
+        a0 = P[P_ADDED] * ur
+        a1 = P[P_ADDED + 1] * vr
+        a2 = P[P_ADDED + 2] * wr
+        b0 = P[P_ADDED + 3] * p
+        b1 = P[P_ADDED + 4] * q
+        b2 = P[P_ADDED + 5] * r
+        # m (omega x v) + omega x a
+        c0 = m * (q * w_ - r * v_) + (q * a2 - r * a1)
+        c1 = m * (r * u_ - p * w_) + (r * a0 - p * a2)
+        c2 = m * (p * v_ - q * u_) + (p * a1 - q * a0)
+        # omega x (I omega) + v_r x a + omega x b
+        c3 = (q * h2 - r * h1) + (vr * a2 - wr * a1) + (q * b2 - r * b1)
+        c4 = (r * h0 - p * h2) + (wr * a0 - ur * a2) + (r * b0 - p * b2)
+        c5 = (p * h1 - q * h0) + (ur * a1 - vr * a0) + (p * b1 - q * b0)
+    rhs0 = tau[0] + E[E_EXT] + r20 * fz - c0 - d0 - g0
+    rhs1 = tau[1] + E[E_EXT + 1] + r21 * fz - c1 - d1 - g1
+    rhs2 = tau[2] + E[E_EXT + 2] + r22 * fz - c2 - d2 - g2
+    rhs3 = tau[3] + E[E_EXT + 3] - c3 - d3 - g3
+    rhs4 = tau[4] + E[E_EXT + 4] - c4 - d4 - g4
+    rhs5 = tau[5] + E[E_EXT + 5] - c5 - d5 - g5
+    for i in range(6):
+        k = P_MINV + 6 * i
+        dx[6 + i] = (
+            P[k] * rhs0
+            + P[k + 1] * rhs1
+            + P[k + 2] * rhs2
+            + P[k + 3] * rhs3
+            + P[k + 4] * rhs4
+            + P[k + 5] * rhs5
+        )
+
+
+@njit(cache=True, fastmath=False)
+def rk4_steps(x, u, P, E, dt, n):
+    """Advance one vehicle's state in place by n RK4 steps of dt with u held (zero-order hold)."""
+    k1 = np.empty(NX)
+    k2 = np.empty(NX)
+    k3 = np.empty(NX)
+    k4 = np.empty(NX)
+    xt = np.empty(NX)
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    for _ in range(n):
+        derivative(x, u, P, E, k1)
+        for i in range(NX):
+            xt[i] = x[i] + h2 * k1[i]
+        derivative(xt, u, P, E, k2)
+        for i in range(NX):
+            xt[i] = x[i] + h2 * k2[i]
+        derivative(xt, u, P, E, k3)
+        for i in range(NX):
+            xt[i] = x[i] + dt * k3[i]
+        derivative(xt, u, P, E, k4)
+        for i in range(NX):
+            x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True, parallel=True, fastmath=False)
+def rk4_steps_batch(X, U, P, E, dt, n):
+    """The same kernel over N vehicles: X (N, 18), U (N, 6), P (N, NP), E (N, NE)."""
+    for k in prange(X.shape[0]):
+        rk4_steps(X[k], U[k], P[k], E[k], dt, n)
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the kernels so the first control tick is not slow."""
+    x = np.zeros(NX)
+    P = np.zeros(NP)
+    P[P_BAND] = 0.05
+    P[P_FLOOR] = math.inf
+    E = default_environment()
+    rk4_steps(x, np.zeros(6), P, E, 0.001, 1)

@@ -1,0 +1,103 @@
+"""The simulated vehicle: plant, thrusters, sensors and environment behind one small interface.
+
+``Simulator.step(commands, duration)`` holds six normalised thruster commands for one control
+period (zero-order hold) and integrates with RK4 steps of at most ``max_step`` seconds;
+``Simulator.sense()`` reads the sensors. This is the same exchange a vehicle board has with the
+station over the serial link: commands in, sensor samples out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim import dynamics as dyn
+from sim.environment import Environment
+from sim.sensors import SensorModel, SensorSample
+from sim.vehicle import Vehicle
+
+DEFAULT_FLOOR_M = 1.2  # the paper's pool
+
+
+class Simulator:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        *,
+        seed: int = 0,
+        noise: bool = True,
+        coriolis: bool = True,
+        floor_depth_m: float | None = DEFAULT_FLOOR_M,
+        max_step: float = 0.005,
+        initial_depth_m: float = 0.0,
+        initial_yaw: float = 0.0,
+        direct_wrench: bool = False,
+    ):
+        if not 0.0 < max_step <= 0.005:
+            raise ValueError(f"max_step = {max_step} is outside the allowed range (0, 0.005] s")
+        self.vehicle = vehicle
+        self.max_step = max_step
+        self.P = dyn.pack_params(
+            vehicle,
+            coriolis=coriolis,
+            floor_depth_m=math.inf if floor_depth_m is None else floor_depth_m,
+            direct_wrench=direct_wrench,
+        )
+        self.environment = Environment()
+        self.E = self.environment.pack()
+        self.x = np.zeros(dyn.NX)
+        self.x[2] = initial_depth_m
+        self.x[5] = initial_yaw
+        self.t = 0.0
+        self.sensors = SensorModel(
+            vehicle.sensors,
+            rho=vehicle.water_density_kgm3,
+            g=vehicle.gravity_mps2,
+            seed=seed,
+            noise=noise,
+        )
+        self._u = np.zeros(6)
+
+    # --- the link-shaped interface -------------------------------------------------------
+    def step(self, commands, duration: float) -> None:
+        """Hold normalised thruster commands (each in [-1, 1]) for ``duration`` seconds."""
+        for i, th in enumerate(self.vehicle.thrusters):
+            self._u[i] = th.force_from_command(float(commands[i]))
+        self._integrate(duration)
+
+    def step_wrench(self, tau, duration: float) -> None:
+        """Hold a body wrench directly (only with ``direct_wrench=True``: ideal actuators)."""
+        self._u[:] = tau
+        self._integrate(duration)
+
+    def sense(self) -> SensorSample:
+        return self.sensors.read(self.t, self.x)
+
+    # --- perturbations ------------------------------------------------------------------
+    def set_environment(self, env: Environment) -> None:
+        self.environment = env
+        env.pack(self.E)
+
+    def set_external_wrench(self, wrench) -> None:
+        self.E[dyn.E_EXT : dyn.E_EXT + 6] = wrench
+
+    # --- truth, for tests and the 3D view -------------------------------------------------
+    @property
+    def eta(self) -> np.ndarray:
+        return self.x[:6]
+
+    @property
+    def nu(self) -> np.ndarray:
+        return self.x[6:12]
+
+    @property
+    def thrust(self) -> np.ndarray:
+        return self.x[12:18]
+
+    def _integrate(self, duration: float) -> None:
+        if duration <= 0.0:
+            return
+        n = max(1, math.ceil(duration / self.max_step - 1e-9))
+        dyn.rk4_steps(self.x, self._u, self.P, self.E, duration / n, n)
+        self.t += duration

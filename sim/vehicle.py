@@ -1,0 +1,193 @@
+"""Vehicle parameters, loaded from one data file per vehicle.
+
+A vehicle file (``sim/vehicles/<name>.toml``) is the single source of a vehicle's parameters:
+the simulator reads it as its true plant, the station reads the same file for the nominal model
+in its feed-forward and buoyancy compensation, for thruster allocation and for the 3D view.
+Everything here is SI, with Fossen's sign conventions (added-mass derivatives negative, damping
+given as the positive diagonal of D).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+VEHICLE_DIR = Path(__file__).parent / "vehicles"
+
+
+@dataclass(frozen=True)
+class Thruster:
+    """One thruster: where it pushes, along which body axis, and how hard it can."""
+
+    name: str
+    position_m: tuple[float, float, float]
+    direction: tuple[float, float, float]
+    max_forward_n: float
+    max_reverse_n: float
+    time_constant_s: float
+
+    def force_from_command(self, command: float) -> float:
+        """Map a normalised command in [-1, 1] to the steady thrust it produces (linear map,
+        the BTD150's near-linear force/voltage curve of the paper's Figure 6)."""
+        c = min(1.0, max(-1.0, command))
+        return c * (self.max_forward_n if c >= 0.0 else self.max_reverse_n)
+
+    def command_from_force(self, force_n: float) -> float:
+        """Inverse of :meth:`force_from_command`, saturating at the thruster's limits."""
+        if force_n >= 0.0:
+            return min(1.0, force_n / self.max_forward_n)
+        return max(-1.0, force_n / self.max_reverse_n)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor rates and noise levels of the vehicle's depth and attitude sensors."""
+
+    rate_hz: float
+    depth_noise_m: float
+    pressure_resolution_pa: float
+    attitude_noise_deg: float
+    gyro_noise_dps: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """All parameters of one vehicle. Build with :func:`load_vehicle`."""
+
+    name: str
+    description: str
+    mass_kg: float
+    inertia_kgm2: tuple[tuple[float, float, float], ...]
+    added_mass: tuple[float, ...]
+    linear_damping: tuple[float, ...]
+    quadratic_damping: tuple[float, ...]
+    net_buoyancy_n: float
+    gravity_mps2: float
+    water_density_kgm3: float
+    cg_m: tuple[float, float, float]
+    cb_m: tuple[float, float, float]
+    hull_size_m: tuple[float, float, float]
+    max_depth_m: float
+    waterline_band_m: float
+    sensors: Sensors
+    thrusters: tuple[Thruster, ...]
+
+    @property
+    def weight_n(self) -> float:
+        return self.mass_kg * self.gravity_mps2
+
+    @property
+    def buoyancy_n(self) -> float:
+        return self.weight_n + self.net_buoyancy_n
+
+    def rigid_body_mass_matrix(self) -> np.ndarray:
+        """M_RB about the body origin (Fossen 2011, eq 3.44), with r_g the centre of gravity."""
+        m = self.mass_kg
+        rg = np.asarray(self.cg_m)
+        s = _skew(rg)
+        M = np.zeros((6, 6))
+        M[:3, :3] = m * np.eye(3)
+        M[:3, 3:] = -m * s
+        M[3:, :3] = m * s
+        M[3:, 3:] = np.asarray(self.inertia_kgm2) - m * s @ s
+        return M
+
+    def added_mass_matrix(self) -> np.ndarray:
+        """M_A = -diag(X_u', Y_v', Z_w', K_p', M_q', N_r'), positive definite."""
+        return -np.diag(self.added_mass)
+
+    def mass_matrix(self) -> np.ndarray:
+        """M = M_RB + M_A (eq 3); the paper's eq 4 keeps only its diagonal."""
+        return self.rigid_body_mass_matrix() + self.added_mass_matrix()
+
+    def thruster_matrix(self) -> np.ndarray:
+        """The 6 x n configuration matrix T with tau = T f: column i is (F_i, r_i x F_i)."""
+        cols = []
+        for th in self.thrusters:
+            d = np.asarray(th.direction, dtype=float)
+            d = d / np.linalg.norm(d)
+            r = np.asarray(th.position_m, dtype=float)
+            cols.append(np.concatenate([d, np.cross(r, d)]))
+        return np.array(cols).T
+
+    def thruster_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lowest, highest) force of each thruster, N."""
+        lo = np.array([-t.max_reverse_n for t in self.thrusters])
+        hi = np.array([t.max_forward_n for t in self.thrusters])
+        return lo, hi
+
+    def with_changes(self, **changes) -> Vehicle:
+        """A copy with some parameters changed (Monte-Carlo runs, perturbed plants)."""
+        return replace(self, **changes)
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def available_vehicles() -> list[str]:
+    return sorted(p.stem for p in VEHICLE_DIR.glob("*.toml"))
+
+
+def load_vehicle(name_or_path: str | Path) -> Vehicle:
+    """Load a vehicle by preset name (``l2rov``, ``bluerov2``) or from a TOML file path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = VEHICLE_DIR / f"{name_or_path}.toml"
+    if not path.exists():
+        raise ValueError(
+            f"vehicle = {str(name_or_path)!r} is not known; available: {', '.join(available_vehicles())}"
+        )
+    with path.open("rb") as f:
+        data = tomllib.load(f)
+    return _from_dict(data, str(path))
+
+
+def _vec(data: dict, key: str, n: int, where: str) -> tuple[float, ...]:
+    v = data[key]
+    if len(v) != n or not all(math.isfinite(float(x)) for x in v):
+        raise ValueError(f"{where}: {key} = {v!r} must be {n} finite numbers")
+    return tuple(float(x) for x in v)
+
+
+def _from_dict(d: dict, where: str) -> Vehicle:
+    thrusters = tuple(
+        Thruster(
+            name=t["name"],
+            position_m=_vec(t, "position_m", 3, where),
+            direction=_vec(t, "direction", 3, where),
+            max_forward_n=float(t["max_forward_n"]),
+            max_reverse_n=float(t["max_reverse_n"]),
+            time_constant_s=float(t["time_constant_s"]),
+        )
+        for t in d["thrusters"]
+    )
+    inertia = tuple(_vec({"row": row}, "row", 3, where) for row in d["inertia_kgm2"])
+    v = Vehicle(
+        name=d["name"],
+        description=d.get("description", ""),
+        mass_kg=float(d["mass_kg"]),
+        inertia_kgm2=inertia,
+        added_mass=_vec(d, "added_mass", 6, where),
+        linear_damping=_vec(d, "linear_damping", 6, where),
+        quadratic_damping=_vec(d, "quadratic_damping", 6, where),
+        net_buoyancy_n=float(d["net_buoyancy_n"]),
+        gravity_mps2=float(d["gravity_mps2"]),
+        water_density_kgm3=float(d["water_density_kgm3"]),
+        cg_m=_vec(d, "cg_m", 3, where),
+        cb_m=_vec(d, "cb_m", 3, where),
+        hull_size_m=_vec(d, "hull_size_m", 3, where),
+        max_depth_m=float(d["max_depth_m"]),
+        waterline_band_m=float(d["waterline_band_m"]),
+        sensors=Sensors(**{k: float(x) for k, x in d["sensors"].items()}),
+        thrusters=thrusters,
+    )
+    if len(thrusters) != 6:
+        raise ValueError(f"{where}: {len(thrusters)} thrusters; this station drives exactly 6")
+    if v.mass_kg <= 0 or any(a > 0 for a in v.added_mass):
+        raise ValueError(f"{where}: mass must be > 0 and added-mass derivatives <= 0")
+    return v
