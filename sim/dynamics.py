@@ -133,19 +133,30 @@ def derivative(x, u, P, E, dx):
     ur = u_ - (r00 * cn + r10 * ce + r20 * cd)
     vr = v_ - (r01 * cn + r11 * ce + r21 * cd)
     wr = w_ - (r02 * cn + r12 * ce + r22 * cd)
-    # actuator wrench
-    tau = np.empty(6)
-    if P[P_DIRECT] != 0.0:
-        for i in range(6):
-            tau[i] = u[i]
+    # actuator wrench: tau = T f (or u itself with ideal actuators)
+    direct = P[P_DIRECT] != 0.0
+    for i in range(6):
+        if direct:
             dx[12 + i] = 0.0
-    else:
-        for i in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc += P[P_TMAT + 6 * i + j] * x[12 + j]
-            tau[i] = acc
+        else:
             dx[12 + i] = (u[i] - x[12 + i]) * P[P_TINV + i]
+    src = u if direct else x[12:18]
+    t = P_TMAT
+    if direct:
+        t0, t1, t2, t3, t4, t5 = src[0], src[1], src[2], src[3], src[4], src[5]
+    else:
+        f0, f1, f2, f3, f4, f5 = src[0], src[1], src[2], src[3], src[4], src[5]
+        t0 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
+        t += 6
+        t1 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
+        t += 6
+        t2 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
+        t += 6
+        t3 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
+        t += 6
+        t4 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
+        t += 6
+        t5 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
     # restoring, with buoyancy lost linearly across the waterline band as the hull surfaces
     z = x[2]
     band = P[P_BAND]
@@ -207,12 +218,12 @@ def derivative(x, u, P, E, dx):
         c3 = (q * h2 - r * h1) + (vr * a2 - wr * a1) + (q * b2 - r * b1)
         c4 = (r * h0 - p * h2) + (wr * a0 - ur * a2) + (r * b0 - p * b2)
         c5 = (p * h1 - q * h0) + (ur * a1 - vr * a0) + (p * b1 - q * b0)
-    rhs0 = tau[0] + E[E_EXT] + r20 * fz - c0 - d0 - g0
-    rhs1 = tau[1] + E[E_EXT + 1] + r21 * fz - c1 - d1 - g1
-    rhs2 = tau[2] + E[E_EXT + 2] + r22 * fz - c2 - d2 - g2
-    rhs3 = tau[3] + E[E_EXT + 3] - c3 - d3 - g3
-    rhs4 = tau[4] + E[E_EXT + 4] - c4 - d4 - g4
-    rhs5 = tau[5] + E[E_EXT + 5] - c5 - d5 - g5
+    rhs0 = t0 + E[E_EXT] + r20 * fz - c0 - d0 - g0
+    rhs1 = t1 + E[E_EXT + 1] + r21 * fz - c1 - d1 - g1
+    rhs2 = t2 + E[E_EXT + 2] + r22 * fz - c2 - d2 - g2
+    rhs3 = t3 + E[E_EXT + 3] - c3 - d3 - g3
+    rhs4 = t4 + E[E_EXT + 4] - c4 - d4 - g4
+    rhs5 = t5 + E[E_EXT + 5] - c5 - d5 - g5
     for i in range(6):
         k = P_MINV + 6 * i
         dx[6 + i] = (

@@ -80,6 +80,7 @@ def test_potential_is_the_integral_of_u():
     assert nl_potential(0.03, b, d, mu) == pytest.approx(0.5 * 20 * 0.05**-0.9 * 0.03**2)
     # numerically integrate u from 0 to 0.3 and compare with the closed form
     x = np.linspace(0, 0.3, 300001)
-    assert nl_potential(0.3, b, d, mu) == pytest.approx(np.trapezoid(nl_term(x, b, d, mu), x), rel=1e-6)
+    numeric = np.trapezoid(nl_term(x, b, d, mu), x)
+    assert nl_potential(0.3, b, d, mu) == pytest.approx(numeric, rel=1e-6)
     assert nl_potential(-0.3, b, d, mu) == nl_potential(0.3, b, d, mu)
     assert nl_potential(0.3, 70.0, math.inf, 1.0) == pytest.approx(0.5 * 70 * 0.09)

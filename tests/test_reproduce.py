@@ -1,0 +1,58 @@
+"""`gcs reproduce` end to end: the command a user runs, its JSON, its figures."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+KEYS = {"rmse_z_m", "rmse_yaw_deg", "int_z_samples", "int_yaw_samples", "int_z_ns",
+        "int_yaw_nms", "ss_err_z_m", "ss_err_yaw_deg"}
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    plots = tmp_path_factory.mktemp("figs")
+    out = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "reproduce", "--json", "--plots", str(plots)],
+        capture_output=True, text=True, check=True, timeout=120,
+    )
+    return json.loads(out.stdout), plots
+
+
+def test_json_shape(results):
+    data, _ = results
+    assert set(data) == {"scenario1", "scenario2", "scenario2_literal"}
+    for cases in data.values():
+        assert set(cases) == {"case1", "case2"}
+        for m in cases.values():
+            assert KEYS <= set(m)
+
+
+def test_scenario1_nlpd_plus_tracks_better(results):
+    s1 = results[0]["scenario1"]
+    assert s1["case2"]["rmse_z_m"] < s1["case1"]["rmse_z_m"]
+    assert s1["case2"]["rmse_yaw_deg"] < s1["case1"]["rmse_yaw_deg"]
+    # holding +9 N for 561 samples costs about 561 * 9 = 5049 in the paper's INT units
+    assert 4500 < s1["case1"]["int_z_samples"] < 6500
+    assert s1["case1"]["int_z_ns"] == pytest.approx(s1["case1"]["int_z_samples"] * 0.05, rel=0.02)
+
+
+def test_scenario2_steady_errors_solve_up_e_equals_delta(results):
+    s2 = results[0]["scenario2"]
+    # Case 1: 7.7 N at k_p = 70 N/m is 11 cm; Case 2 holds 7.7 N in its linear region,
+    # slope 20 * 0.05^-0.9 = 296.5 N/m, so 2.6 cm.
+    assert s2["case1"]["ss_err_z_m"] == pytest.approx(0.11, abs=3e-3)
+    assert s2["case2"]["ss_err_z_m"] == pytest.approx(7.7 / 296.45, abs=3e-3)
+    lit = results[0]["scenario2_literal"]
+    assert lit["case1"]["ss_err_z_m"] == pytest.approx(29.7 / 70.0, abs=5e-3)
+    # Case 2's saturated P term cannot hold 29.7 N: the vehicle ends at the surface, 0.7 m up
+    assert lit["case2"]["ss_err_z_m"] == pytest.approx(0.7, abs=0.01)
+
+
+def test_figures_written(results):
+    _, plots = results
+    names = sorted(p.name for p in plots.iterdir())
+    assert "fig5_saturation.png" in names and "fig10_scenario1_case1.png" in names
+    for p in plots.iterdir():
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
