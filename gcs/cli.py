@@ -10,6 +10,18 @@ def _build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gcs", description="Ground-control station for small ROVs/AUVs")
     sub = p.add_subparsers(dest="command", required=True)
 
+    run = sub.add_parser("run", help="start the station (dashboard, API, 3D view, control loop)")
+    run.add_argument("--host", default="127.0.0.1")
+    run.add_argument("--port", type=int, default=8000)
+    run.add_argument("--viser-port", type=int, default=8080, help="3D view port (viser moves to the next free one)")
+    run.add_argument("--vehicle", default="l2rov", help="preset name (l2rov, bluerov2) or a vehicle file")
+    run.add_argument("--link", default="sim", help="sim (default)")
+    run.add_argument("--rate", type=float, default=20.0, help="control rate, Hz, 10-100 (default 20)")
+    run.add_argument("--time-scale", type=float, default=1.0, help="simulated world speed (simulator only)")
+    run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
+    run.add_argument("--initial-depth", type=float, default=0.0, help="simulator start depth, m")
+    run.add_argument("--no-view", action="store_true", help="do not start the 3D view")
+
     r = sub.add_parser("reproduce", help="re-run the paper's experiments in simulation")
     r.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     r.add_argument("--plots", metavar="DIR", help="write PNG figures in the manner of Figs 5, 10-13")
@@ -24,6 +36,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
+    if args.command == "run":
+        from gcs.server import run
+
+        return run(args)
     if args.command == "reproduce":
         from gcs.reproduce import main as reproduce_main
 

@@ -24,6 +24,7 @@ from gcs.control.laws import nlpd_plus
 from gcs.control.reference import MinJerkTrajectory, Setpoint
 from gcs.telemetry import TelemetrySample
 from gcs.units import deg, to_deg
+from sim.errors import RangeError
 from sim.model import VehicleModel
 from sim.sensors import SensorSample, wrap_pi
 from sim.vehicle import Vehicle
@@ -32,12 +33,8 @@ Z, YAW = 2, 5
 PILOT_TIMEOUT_S = 0.5
 
 
-class CommandError(ValueError):
+class CommandError(RangeError):
     """A command refused before it changed anything; names the field, value and range."""
-
-    def __init__(self, field: str, value, allowed: str, msg: str | None = None):
-        self.field, self.value, self.allowed = field, value, allowed
-        super().__init__(msg or f"{field} = {value} is outside the allowed range {allowed}")
 
 
 @dataclass

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim import dynamics as dyn
+from sim.errors import RangeError
 
 AXES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
@@ -26,19 +27,19 @@ class Environment:
 
     def __post_init__(self):
         if not math.isfinite(self.buoyancy_n) or abs(self.buoyancy_n) > 500.0:
-            raise ValueError(
-                f"buoyancy_n = {self.buoyancy_n} is outside the allowed range [-500, 500] N"
-            )
+            raise RangeError("buoyancy_n", self.buoyancy_n, "[-500, 500] N")
         for k, v in self.damping_scale.items():
             if k not in AXES:
-                raise ValueError(f"damping_scale.{k}: unknown axis; allowed: {', '.join(AXES)}")
+                raise RangeError(f"damping_scale.{k}", v, ", ".join(AXES),
+                                 f"damping_scale.{k}: unknown axis; allowed: {', '.join(AXES)}")
             if not math.isfinite(v) or not 0.0 < v <= 20.0:
-                raise ValueError(f"damping_scale.{k} = {v} is outside the allowed range (0, 20]")
+                raise RangeError(f"damping_scale.{k}", v, "(0, 20]")
         if len(self.current_mps) != 3:
-            raise ValueError(f"current_mps = {self.current_mps!r} must have 3 components")
+            raise RangeError("current_mps", list(self.current_mps), "3 components",
+                             f"current_mps = {list(self.current_mps)} must have 3 components")
         for i, c in enumerate(self.current_mps):
             if not math.isfinite(c) or abs(c) > 5.0:
-                raise ValueError(f"current_mps[{i}] = {c} is outside the allowed range [-5, 5] m/s")
+                raise RangeError(f"current_mps[{i}]", c, "[-5, 5] m/s")
 
     def pack(self, E: np.ndarray | None = None) -> np.ndarray:
         E = dyn.default_environment() if E is None else E

@@ -1,8 +1,6 @@
-"""Shared fixtures: vehicles, free ports."""
+"""Shared fixtures."""
 
 from __future__ import annotations
-
-import socket
 
 import pytest
 
@@ -12,9 +10,3 @@ from sim.vehicle import load_vehicle
 @pytest.fixture(scope="session")
 def l2rov():
     return load_vehicle("l2rov")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]

@@ -12,14 +12,11 @@ import math
 from dataclasses import asdict, dataclass
 
 from gcs.units import deg
+from sim.errors import RangeError
 
 
-class GainError(ValueError):
+class GainError(RangeError):
     """A gain outside its allowed range. ``field``, ``value`` and ``allowed`` name the problem."""
-
-    def __init__(self, field: str, value, allowed: str):
-        self.field, self.value, self.allowed = field, value, allowed
-        super().__init__(f"{field} = {value} is outside the allowed range {allowed}")
 
 
 @dataclass(frozen=True)
@@ -101,6 +98,5 @@ def preset(name: str) -> GainSet:
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(
-            f"name = {name!r} is not a preset; allowed: {', '.join(PRESETS)}"
-        ) from None
+        raise RangeError("name", name, ", ".join(PRESETS),
+                         f"name = {name!r} is not a preset; allowed: {', '.join(PRESETS)}") from None

@@ -1,0 +1,1 @@
+"""REST API v1 and the telemetry websocket (FastAPI)."""

@@ -1,0 +1,45 @@
+"""The simulator as a vehicle link: sensor samples out, thruster commands in.
+
+It is the same exchange as the serial link's, so the loop cannot tell them apart. The plant
+advances one control period each time a command is sent (zero-order hold), which keeps the
+simulated vehicle in lock-step with the loop whatever the time scale.
+"""
+
+from __future__ import annotations
+
+from sim.environment import Environment
+from sim.sensors import SensorSample
+from sim.simulator import Simulator
+from sim.vehicle import Vehicle
+
+
+class SimLink:
+    kind = "sim"
+    simulated = True
+
+    def __init__(self, vehicle: Vehicle, period_s: float, *, seed: int = 0, **sim_kw):
+        self.sim = Simulator(vehicle, seed=seed, **sim_kw)
+        self.period_s = period_s
+        self.ok = True
+
+    def read(self) -> SensorSample | None:
+        """The newest sensor sample (None when the link has none; never for the simulator)."""
+        return self.sim.sense()
+
+    def send(self, commands) -> None:
+        """Apply six normalised commands for one control period."""
+        self.sim.step(commands, self.period_s)
+
+    def neutral(self) -> None:
+        """Zero thrust, without advancing the world (used when stopping)."""
+        self.sim._u[:] = 0.0
+
+    def set_environment(self, env: Environment) -> None:
+        self.sim.set_environment(env)
+
+    @property
+    def environment(self) -> Environment:
+        return self.sim.environment
+
+    def close(self) -> None:
+        self.neutral()

@@ -1,0 +1,125 @@
+"""The control loop: one asyncio task, deadline-scheduled, the same for simulator and hardware.
+
+Deadlines advance by a fixed period from the start time (``next += period``), never from when
+the last tick happened to finish, so timing errors do not accumulate into drift. Each tick reads
+the newest sensor sample, runs :meth:`gcs.core.StationCore.tick`, sends the commands and hands
+the telemetry sample to the subscribers, which must not block (see :mod:`gcs.hub`).
+
+With ``time_scale`` S the loop runs S times faster than the wall clock while the vehicle's
+period stays 1/rate: the simulated world is S times faster (simulator only).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+
+from gcs.core import StationCore
+from gcs.telemetry import TelemetrySample
+
+log = logging.getLogger(__name__)
+
+RATE_RANGE_HZ = (10.0, 100.0)
+
+
+class LoopStats:
+    """Wake-up lateness (jitter) over a recent window, tick durations, overruns and misses."""
+
+    def __init__(self, window: int = 4000):
+        self.jitter_s: deque[float] = deque(maxlen=window)
+        self.tick_s: deque[float] = deque(maxlen=window)
+        self.ticks = 0
+        self.overruns = 0  # ticks that ended after the next deadline
+        self.missed = 0  # deadlines skipped entirely
+        self.last_overrun_wall = -math.inf
+
+    def summary(self) -> dict:
+        j = np.asarray(self.jitter_s) * 1e3
+        d = np.asarray(self.tick_s) * 1e3
+
+        def pct(a, q):
+            return float(np.percentile(a, q)) if a.size else 0.0
+
+        return {
+            "ticks": self.ticks,
+            "jitter_p50_ms": pct(j, 50),
+            "jitter_p99_ms": pct(j, 99),
+            "jitter_max_ms": float(j.max()) if j.size else 0.0,
+            "tick_p50_ms": pct(d, 50),
+            "tick_p99_ms": pct(d, 99),
+            "overruns": self.overruns,
+            "missed_deadlines": self.missed,
+        }
+
+
+class ControlLoop:
+    def __init__(self, core: StationCore, link, clock, *, rate_hz: float = 20.0,
+                 time_scale: float = 1.0):
+        lo, hi = RATE_RANGE_HZ
+        if not (math.isfinite(rate_hz) and lo <= rate_hz <= hi):
+            raise ValueError(f"rate = {rate_hz} is outside the allowed range [{lo:g}, {hi:g}] Hz")
+        if not (math.isfinite(time_scale) and 0.01 <= time_scale <= 1000.0):
+            raise ValueError(f"time_scale = {time_scale} is outside the allowed range [0.01, 1000]")
+        self.core = core
+        self.link = link
+        self.clock = clock
+        self.rate_hz = rate_hz
+        self.period_s = 1.0 / rate_hz
+        self.time_scale = time_scale
+        self.wall_period_s = self.period_s / time_scale
+        self.stats = LoopStats()
+        self.subscribers: list[Callable[[TelemetrySample], None]] = []
+        self._running = False
+        self.last_tick_clock = -math.inf
+
+    def subscribe(self, fn: Callable[[TelemetrySample], None]) -> None:
+        self.subscribers.append(fn)
+
+    def tick(self) -> TelemetrySample | None:
+        """One control period, synchronously."""
+        sample = self.link.read()
+        if sample is None:
+            self.link.send(np.zeros(6))
+            return None
+        commands, tel = self.core.tick(sample, now=self.clock.now(), wall_time=time.time())
+        self.link.send(commands)
+        for fn in self.subscribers:
+            try:
+                fn(tel)
+            except Exception:  # a broken viewer must not stop the vehicle's control
+                log.exception("telemetry subscriber failed")
+        return tel
+
+    async def run(self, max_ticks: int | None = None) -> None:
+        self._running = True
+        clock = self.clock
+        period = self.wall_period_s
+        deadline = clock.now()
+        n = 0
+        while self._running and (max_ticks is None or n < max_ticks):
+            deadline += period
+            await clock.sleep_until(deadline)
+            if not self._running:
+                break
+            woke = clock.now()
+            self.stats.jitter_s.append(max(0.0, woke - deadline))
+            self.last_tick_clock = woke
+            self.tick()
+            n += 1
+            self.stats.ticks += 1
+            done = clock.now()
+            self.stats.tick_s.append(done - woke)
+            if done > deadline + period:
+                self.stats.overruns += 1
+                self.stats.last_overrun_wall = time.time()
+                skipped = math.floor((done - deadline) / period)
+                self.stats.missed += max(0, skipped - 1)
+                deadline += (skipped - 1) * period if skipped > 1 else 0.0
+
+    def stop(self) -> None:
+        self._running = False

@@ -1,0 +1,136 @@
+"""The station: the control core, a vehicle link, the loop, the telemetry hub and the 3D view,
+assembled once and shared by the REST API and the command line."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import time
+
+from gcs.alarms import Alarms
+from gcs.clock import WallClock
+from gcs.control.gains import PAPER_CASE2, GainSet
+from gcs.core import StationCore
+from gcs.hub import TelemetryHub
+from gcs.link.sim_link import SimLink
+from gcs.loop import ControlLoop
+from gcs.telemetry import TelemetrySample
+from sim.simulator import DEFAULT_FLOOR_M
+from sim.vehicle import Vehicle, load_vehicle
+
+log = logging.getLogger(__name__)
+
+SATURATION_ALARM_S = 1.0
+
+
+class Station:
+    def __init__(
+        self,
+        vehicle: Vehicle | str = "l2rov",
+        *,
+        rate_hz: float = 20.0,
+        time_scale: float = 1.0,
+        gains: GainSet = PAPER_CASE2,
+        link=None,
+        clock=None,
+        view=None,
+        seed: int = 0,
+        initial_depth_m: float = 0.0,
+    ):
+        self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
+        self.core = StationCore(self.vehicle, gains)
+        self.clock = clock or WallClock()
+        self.link = link or SimLink(self.vehicle, 1.0 / rate_hz, seed=seed,
+                                    initial_depth_m=initial_depth_m)
+        if not self.link.simulated and time_scale != 1.0:
+            raise ValueError(f"time_scale = {time_scale}: only the simulator can run faster than real time")
+        self.loop = ControlLoop(self.core, self.link, self.clock, rate_hz=rate_hz,
+                                time_scale=time_scale)
+        self.hub = TelemetryHub()
+        self.alarms = Alarms()
+        self.view = view
+        self._task: asyncio.Task | None = None
+        self._saturated_since: float | None = None
+        self.loop.subscribe(self._publish)
+        self.loop.subscribe(self._monitor)
+        if view is not None:
+            self.loop.subscribe(lambda tel: view.update(tel.to_dict()))
+
+    # --- life cycle ------------------------------------------------------------------------
+    async def start(self) -> None:
+        self._task = asyncio.create_task(self.loop.run(), name="control-loop")
+
+    async def stop(self) -> None:
+        """Neutral thrust first, then stop the loop and the viewers."""
+        self.core.disarm()
+        self.link.neutral()
+        log.info("neutral thrust commanded; stopping")
+        self.loop.stop()
+        if self._task is not None:
+            try:
+                await asyncio.wait_for(self._task, timeout=1.0)
+            except (TimeoutError, asyncio.CancelledError):
+                self._task.cancel()
+        self.link.close()
+        if self.view is not None:
+            self.view.close()
+
+    # --- subscribers -------------------------------------------------------------------------
+    def _publish(self, tel: TelemetrySample) -> None:
+        self.hub.publish(tel.t, json.dumps({"type": "telemetry", "data": tel.to_dict()}))
+
+    def _monitor(self, tel: TelemetrySample) -> None:
+        if tel.saturated:
+            if self._saturated_since is None:
+                self._saturated_since = tel.t
+        else:
+            self._saturated_since = None
+        sat = self._saturated_since is not None and tel.t - self._saturated_since >= SATURATION_ALARM_S
+        self.alarms.set("thrusters_saturated", sat,
+                        "thrusters at their limit: the controller cannot apply the wrench it wants")
+        recent = time.time() - self.loop.stats.last_overrun_wall < 5.0
+        self.alarms.set("loop_overrun", recent, "control loop missed its deadline")
+
+    # --- views -------------------------------------------------------------------------------
+    def status(self) -> dict:
+        st = self.loop.stats.summary()
+        st["rate_hz"] = self.loop.rate_hz
+        return {
+            "armed": self.core.armed,
+            "modes": self.modes(),
+            "link": {"kind": self.link.kind, "ok": bool(self.link.ok)},
+            "loop": st,
+            "time_scale": self.loop.time_scale,
+            "alarms": [a.to_json() for a in self.alarms.active()],
+            "t": self.core.t,
+            "vehicle": self.vehicle.name,
+            "max_depth_m": self.core.max_depth_m,
+            "floor_depth_m": DEFAULT_FLOOR_M if self.link.simulated else None,
+            "simulated": bool(self.link.simulated),
+            "viser_port": getattr(self.view, "port", None),
+            "clients": len(self.hub.subscribers),
+            "telemetry_dropped": sum(s.dropped for s in self.hub.subscribers),
+        }
+
+    def modes(self) -> dict:
+        return {"auto_depth": self.core.auto_depth, "auto_heading": self.core.auto_heading}
+
+    def trajectory(self) -> dict:
+        from gcs.control.reference import MinJerkTrajectory
+        from gcs.units import to_deg
+
+        out = {"active": self.core.trajectory_active(), "elapsed_s": 0.0, "duration_s": 0.0,
+               "depth_m": None, "yaw_deg": None}
+        for key, ref, conv in (("depth_m", self.core.depth_ref, float),
+                               ("yaw_deg", self.core.yaw_ref, to_deg)):
+            if isinstance(ref, MinJerkTrajectory):
+                out[key] = [[t, conv(v)] for t, v in ref.points]
+                out["duration_s"] = max(out["duration_s"], ref.duration)
+                out["elapsed_s"] = max(out["elapsed_s"], min(self.core.t - ref.t0, ref.duration))
+        return out
+
+
+def finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None

@@ -1,0 +1,81 @@
+"""Start `gcs run` the way a user does, on free loopback ports, and stop it by its PID."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class StationProcess:
+    def __init__(self, *args: str, view: bool = False, time_scale: float = 10.0):
+        self.port = free_port()
+        cmd = [sys.executable, "-m", "gcs.cli", "run", "--port", str(self.port),
+               "--time-scale", str(time_scale), *args]
+        if view:
+            self.viser_port = free_port()
+            cmd += ["--viser-port", str(self.viser_port)]
+        else:
+            cmd += ["--no-view"]
+        self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"gcs-test-{self.port}.log"
+        self._log = open(self.log_path, "w")
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=self._log, stderr=subprocess.STDOUT)
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.client = httpx.Client(base_url=self.url, timeout=5.0)
+        deadline = time.monotonic() + 30
+        while True:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"gcs run exited: {self.output()}")
+            try:
+                if self.client.get("/api/v1/health").status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                self.stop()
+                raise RuntimeError(f"gcs run did not answer: {self.output()}")
+            time.sleep(0.05)
+
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+    def wait_for(self, predicate, timeout: float = 20.0, poll: float = 0.05):
+        """Poll the telemetry until predicate(sample) holds; return that sample."""
+        deadline = time.monotonic() + timeout
+        last = None
+        while time.monotonic() < deadline:
+            last = self.client.get("/api/v1/telemetry").json()
+            if predicate(last):
+                return last
+            time.sleep(poll)
+        raise AssertionError(f"condition not met in {timeout} s; last sample {last}")
+
+    def stop(self, sig=signal.SIGTERM, timeout: float = 10.0) -> float:
+        """Signal the process and wait; returns how long it took to exit."""
+        self.client.close()
+        t0 = time.monotonic()
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+        return time.monotonic() - t0

@@ -1,0 +1,131 @@
+"""The telemetry websocket against a real server: stream, decimation, pilot input, fan-out."""
+
+import base64
+import json
+import os
+import socket
+import time
+
+import pytest
+from websockets.sync.client import connect
+
+from tests.station_process import StationProcess
+
+
+@pytest.fixture(scope="module")
+def station():
+    s = StationProcess(time_scale=20.0)
+    yield s
+    s.stop()
+
+
+def ws_url(station):
+    return f"ws://127.0.0.1:{station.port}/api/v1/ws"
+
+
+def telemetry(ws, n, timeout=10.0):
+    out = []
+    deadline = time.monotonic() + timeout
+    while len(out) < n and time.monotonic() < deadline:
+        msg = json.loads(ws.recv(timeout=timeout))
+        if msg["type"] == "telemetry":
+            out.append(msg["data"])
+    return out
+
+
+def test_stream_carries_every_tick_in_order(station):
+    with connect(ws_url(station)) as ws:
+        samples = telemetry(ws, 100)
+    seqs = [s["seq"] for s in samples]
+    assert seqs == list(range(seqs[0], seqs[0] + 100))
+    dt = {round(b["t"] - a["t"], 9) for a, b in zip(samples, samples[1:], strict=False)}
+    assert dt == {0.05}
+    assert all(s["wall_time"] > 1e9 for s in samples)
+
+
+def test_client_may_ask_for_a_lower_rate(station):
+    with connect(ws_url(station)) as ws:
+        ws.send(json.dumps({"type": "rate", "hz": 5}))
+        telemetry(ws, 3)  # let the request land
+        samples = telemetry(ws, 20)
+    dts = [round(b["t"] - a["t"], 6) for a, b in zip(samples, samples[1:], strict=False)]
+    assert set(dts) == {0.2}
+
+
+def test_status_arrives_about_once_a_second(station):
+    with connect(ws_url(station)) as ws:
+        t0 = time.monotonic()
+        while True:
+            msg = json.loads(ws.recv(timeout=5))
+            if msg["type"] == "status":
+                break
+        assert time.monotonic() - t0 < 2.5
+        assert msg["data"]["link"]["kind"] == "sim"
+
+
+def test_pilot_input_flies_and_goes_neutral_when_it_stops(station):
+    c = station.client
+    c.post("/api/v1/arm")
+    c.put("/api/v1/modes", json={"auto_depth": False, "auto_heading": False})
+    try:
+        with connect(ws_url(station)) as ws:
+            for _ in range(10):
+                ws.send(json.dumps({"type": "input", "surge": 0.0, "sway": 0.0, "heave": 1.0, "yaw": 0.25}))
+                time.sleep(0.05)
+            s = station.client.get("/api/v1/telemetry").json()
+            assert s["tau_heave_n"] == pytest.approx(64.8)
+            assert s["tau_yaw_nm"] == pytest.approx(0.25 * 8.64)
+            last_input = time.time()
+            # no more input: within 0.5 s (+ one tick) the manual axes are neutral
+            s = station.wait_for(lambda s: s["tau_heave_n"] == 0.0, timeout=3)
+            assert s["wall_time"] - last_input >= 0.45
+            ws.send(json.dumps({"type": "input", "heave": 3.0}))
+            err = None
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:  # past the telemetry buffered while we waited
+                msg = json.loads(ws.recv(timeout=5))
+                if msg["type"] == "error":
+                    err = msg
+                    break
+            assert err["detail"][0]["field"] == "heave" and "[-1.0, 1.0]" in err["detail"][0]["msg"]
+    finally:
+        c.post("/api/v1/disarm")
+
+
+def stalled_client(port: int) -> socket.socket:
+    """A websocket client that completes the handshake and then never reads again."""
+    s = socket.create_connection(("127.0.0.1", port))
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall(
+        (f"GET /api/v1/ws HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+         f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode()
+    )
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += s.recv(1)
+    assert head.startswith(b"HTTP/1.1 101")
+    return s
+
+
+def test_a_stalled_client_does_not_slow_the_others():
+    # 1000 ticks/s: the stalled sockets' kernel buffers (a few MB on loopback) fill in seconds
+    station = StationProcess(time_scale=50.0)
+    stalled = [stalled_client(station.port) for _ in range(3)]
+    try:
+        deadline = time.monotonic() + 30
+        while station.client.get("/api/v1/status").json()["telemetry_dropped"] == 0:
+            assert time.monotonic() < deadline, "the stalled clients never filled their queues"
+            time.sleep(0.2)
+        with connect(ws_url(station)) as ws:
+            samples = telemetry(ws, 2000, timeout=30)
+        status = station.client.get("/api/v1/status").json()
+    finally:
+        for s in stalled:
+            s.close()
+        station.stop()
+    seqs = [s["seq"] for s in samples]
+    assert len(seqs) == 2000
+    assert seqs == list(range(seqs[0], seqs[0] + 2000))  # the live client lost nothing
+    assert status["clients"] == 3  # the stalled ones are still connected, dropping their oldest
+    assert status["telemetry_dropped"] > 0
