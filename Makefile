@@ -25,6 +25,7 @@ run: setup
 	$(BIN)/gcs run
 
 test: setup browser
+	cd web && npm test --silent
 	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: setup

@@ -31,6 +31,8 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency")
     b.add_argument("--quick", action="store_true", help="shorter runs")
+    b.add_argument("--soak", type=float, default=0.0, metavar="S",
+                   help="loop: also run S seconds at 20 Hz and report missed deadlines")
     return p
 
 

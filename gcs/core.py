@@ -151,10 +151,13 @@ class StationCore:
                 new[name] = MinJerkTrajectory(rows, t0=self.t, field=name)
             except ValueError as exc:
                 raise CommandError(name, pts, "strictly increasing times", str(exc)) from None
-        if "depth_m" in new:
-            self.depth_ref = new["depth_m"]
-        if "yaw_deg" in new:
-            self.yaw_ref = new["yaw_deg"]
+        # an axis left out keeps its reference; a finished trajectory there becomes its hold
+        # value, so the trajectory shown is only the one just sent
+        for name, attr in (("depth_m", "depth_ref"), ("yaw_deg", "yaw_ref")):
+            if name in new:
+                setattr(self, attr, new[name])
+            elif isinstance(getattr(self, attr), MinJerkTrajectory) and getattr(self, attr).done(self.t):
+                setattr(self, attr, Setpoint(getattr(self, attr).sample(self.t).pos))
 
     def cancel_trajectory(self) -> None:
         """Hold the reference where it is now."""

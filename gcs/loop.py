@@ -37,19 +37,23 @@ class LoopStats:
         self.overruns = 0  # ticks that ended after the next deadline
         self.missed = 0  # deadlines skipped entirely
         self.last_overrun_wall = -math.inf
+        self.jitter_max_s = 0.0  # over the whole run, not just the window
 
-    def summary(self) -> dict:
-        j = np.asarray(self.jitter_s) * 1e3
-        d = np.asarray(self.tick_s) * 1e3
+    def summary(self, window: int | None = None) -> dict:
+        """Percentiles over the last ``window`` ticks (all that are kept when None)."""
+        n = len(self.jitter_s) if window is None else min(window, len(self.jitter_s))
+        j = np.fromiter(self.jitter_s, float, len(self.jitter_s))[len(self.jitter_s) - n:] * 1e3
+        d = np.fromiter(self.tick_s, float, len(self.tick_s))[len(self.tick_s) - n:] * 1e3
 
         def pct(a, q):
             return float(np.percentile(a, q)) if a.size else 0.0
 
         return {
             "ticks": self.ticks,
+            "window_ticks": int(n),
             "jitter_p50_ms": pct(j, 50),
             "jitter_p99_ms": pct(j, 99),
-            "jitter_max_ms": float(j.max()) if j.size else 0.0,
+            "jitter_max_ms": self.jitter_max_s * 1e3,
             "tick_p50_ms": pct(d, 50),
             "tick_p99_ms": pct(d, 99),
             "overruns": self.overruns,
@@ -107,7 +111,9 @@ class ControlLoop:
             if not self._running:
                 break
             woke = clock.now()
-            self.stats.jitter_s.append(max(0.0, woke - deadline))
+            late = max(0.0, woke - deadline)
+            self.stats.jitter_s.append(late)
+            self.stats.jitter_max_s = max(self.stats.jitter_max_s, late)
             self.last_tick_clock = woke
             self.tick()
             n += 1

@@ -53,6 +53,7 @@ class Station:
         self.view = view
         self._task: asyncio.Task | None = None
         self._saturated_since: float | None = None
+        self._status_cache: tuple[float, str] | None = None
         self.loop.subscribe(self._publish)
         self.loop.subscribe(self._monitor)
         if view is not None:
@@ -94,8 +95,8 @@ class Station:
         self.alarms.set("loop_overrun", recent, "control loop missed its deadline")
 
     # --- views -------------------------------------------------------------------------------
-    def status(self) -> dict:
-        st = self.loop.stats.summary()
+    def status(self, window_ticks: int | None = None) -> dict:
+        st = self.loop.stats.summary(window_ticks)
         st["rate_hz"] = self.loop.rate_hz
         return {
             "armed": self.core.armed,
@@ -113,6 +114,14 @@ class Station:
             "clients": len(self.hub.subscribers),
             "telemetry_dropped": sum(s.dropped for s in self.hub.subscribers),
         }
+
+    def status_message(self, max_age_s: float = 0.5) -> str:
+        """The websocket's status message, computed at most every ``max_age_s`` for all clients
+        together (twenty dashboards must not mean twenty percentile computations a second)."""
+        now = time.monotonic()
+        if self._status_cache is None or now - self._status_cache[0] > max_age_s:
+            self._status_cache = (now, json.dumps({"type": "status", "data": self.status()}))
+        return self._status_cache[1]
 
     def modes(self) -> dict:
         return {"auto_depth": self.core.auto_depth, "auto_heading": self.core.auto_heading}

@@ -245,6 +245,10 @@ class VehicleView:
         self.port: int = self.server.get_port()
         self.host = host
         try:
+            # The view sits in a small frame of a dark dashboard: dark, with its (empty)
+            # control panel collapsed out of the way.
+            self.server.gui.configure_theme(dark_mode=True, show_share_button=False)
+            self.server.gui.main_panel.minimize()
             self._build_scene()
         except BaseException:
             self.server.stop()

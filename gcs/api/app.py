@@ -10,6 +10,7 @@ import asyncio
 import contextlib
 import json
 import math
+import os
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -24,7 +25,9 @@ from gcs.station import Station
 from sim.environment import Environment
 from sim.errors import RangeError
 
-WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+#: The dashboard's files: the repository's web/ folder, or GCS_WEB_DIR (used by the container
+#: image, where the package is installed away from the source tree).
+WEB_DIR = Path(os.environ.get("GCS_WEB_DIR", Path(__file__).resolve().parents[2] / "web"))
 AXES = ("depth", "yaw")
 STATUS_PERIOD_S = 1.0
 
@@ -50,8 +53,11 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         return {"ok": True}
 
     @app.get("/api/v1/status")
-    def status():
-        return station.status()
+    def status(window_ticks: int | None = None):
+        """``window_ticks``: compute the loop's timing percentiles over the last N ticks only."""
+        if window_ticks is not None and not 1 <= window_ticks <= 4000:
+            raise RangeError("window_ticks", window_ticks, "[1, 4000]")
+        return station.status(window_ticks)
 
     @app.get("/api/v1/telemetry")
     def telemetry():
@@ -168,7 +174,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
                     pass
                 if loop.time() >= next_status:
                     next_status = loop.time() + STATUS_PERIOD_S
-                    await websocket.send_text(json.dumps({"type": "status", "data": station.status()}))
+                    await websocket.send_text(station.status_message())
 
         async def receiver():
             while True:

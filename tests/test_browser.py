@@ -1,0 +1,114 @@
+"""The dashboard end to end: a real `gcs run`, Debian's Chromium driven by Playwright."""
+
+import re
+import time
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import expect, sync_playwright
+
+from tests.station_process import StationProcess
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                 "--disable-background-networking", "--no-first-run"]
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def station():
+    s = StationProcess(view=True, time_scale=10.0)
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture()
+def page(browser, station):
+    ctx = browser.new_context(viewport={"width": 1500, "height": 950})
+    pg = ctx.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(station.url + "/")
+    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+    yield pg
+    ctx.close()
+    assert errors == [], f"page errors: {errors}"
+
+
+def readout_m(page) -> float:
+    return float(re.match(r"\s*(-?[\d.]+)", page.locator("#depth-readout").inner_text()).group(1))
+
+
+def test_page_loads_and_the_numbers_move(page):
+    t0 = page.locator("#status-time").inner_text()
+    expect(page.locator("#status-link")).to_have_attribute("data-ok", "true")
+    expect(page.locator("#status-time")).not_to_have_text(t0, timeout=5000)
+    seq0 = page.evaluate("window.gcs.store.latest.seq")
+    page.wait_for_timeout(300)
+    assert page.evaluate("window.gcs.store.latest.seq") > seq0
+
+
+def test_auto_depth_settles_at_the_setpoint(page, station):
+    page.locator("#arm-button").click()
+    page.locator("#arm-confirm").click()
+    expect(page.locator("#status-armed")).to_have_attribute("data-armed", "true", timeout=5000)
+    page.locator("#auto-depth-toggle").check()
+    page.locator("#setpoint-depth").fill("0.5")
+    page.locator("#setpoint-depth-send").click()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and abs(readout_m(page) - 0.5) > 0.005:
+        page.wait_for_timeout(200)
+    # settled: a further 5 s of vehicle time later it is still there
+    t_settled = station.client.get("/api/v1/telemetry").json()["t"]
+    station.wait_for(lambda s: s["t"] > t_settled + 5.0)
+    assert readout_m(page) == pytest.approx(0.5, abs=0.005)
+    api = station.client.get("/api/v1/telemetry").json()
+    assert api["auto_depth"] is True and api["depth_ref_m"] == 0.5
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
+
+
+def test_editing_a_gain_changes_the_station(page, station):
+    field = page.locator("#gain-depth-b_p")
+    field.fill("25")
+    page.locator("#gain-depth-apply").click()
+    deadline = time.monotonic() + 5
+    while station.client.get("/api/v1/gains").json()["depth"]["b_p"] != 25.0:
+        assert time.monotonic() < deadline, "the new gain never reached the station"
+        time.sleep(0.1)
+    # an invalid value is refused in the page, and the station keeps its gain
+    page.locator("#gain-depth-mu_p").fill("1.5")
+    page.locator("#gain-depth-apply").click()
+    expect(page.locator("#gain-depth-mu_p-error")).to_contain_text("[0, 1]")
+    assert station.client.get("/api/v1/gains").json()["depth"]["mu_p"] == 0.1
+    station.client.post("/api/v1/gains/preset", json={"name": "paper-case2"})
+
+
+def test_keyboard_input_is_live_then_stale(page):
+    page.locator("body").click(position={"x": 5, "y": 5})
+    page.keyboard.down("KeyW")
+    expect(page.locator("#input-indicator")).to_have_attribute("data-state", "live", timeout=3000)
+    page.keyboard.up("KeyW")
+    expect(page.locator("#input-indicator")).not_to_have_attribute("data-state", "live", timeout=5000)
+
+
+def test_the_3d_view_renders_a_canvas(page, station):
+    frame = page.locator("#viewer-frame")
+    expect(frame).to_be_visible(timeout=20000)
+    port = station.client.get("/api/v1/status").json()["viser_port"]
+    assert frame.get_attribute("src").endswith(f":{port}/")
+    canvas = page.frame_locator("#viewer-frame").locator("canvas").first
+    expect(canvas).to_be_visible(timeout=20000)
+    box = canvas.bounding_box()
+    assert box["width"] > 100 and box["height"] > 100
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "dashboard-3d.png"))

@@ -1,0 +1,74 @@
+// REST client for the station's /api/v1 endpoints.
+
+const BASE = "/api/v1";
+
+/** Error carrying the HTTP status and the server's parsed `detail`. */
+export class ApiError extends Error {
+  constructor(status, detail, message) {
+    super(message);
+    this.status = status;
+    this.detail = detail;
+  }
+
+  /** 422 details as {field: msg} (messages for the same field are joined). */
+  fieldErrors() {
+    const out = {};
+    if (Array.isArray(this.detail)) {
+      for (const d of this.detail) {
+        const field = d.field ?? (Array.isArray(d.loc) ? d.loc[d.loc.length - 1] : "") ?? "";
+        const msg = d.msg ?? JSON.stringify(d);
+        out[field] = out[field] ? `${out[field]}; ${msg}` : msg;
+      }
+    }
+    return out;
+  }
+}
+
+function describe(status, detail) {
+  if (typeof detail === "string") return detail;
+  if (Array.isArray(detail)) return detail.map((d) => d.msg ?? JSON.stringify(d)).join("; ");
+  if (detail && typeof detail === "object") return JSON.stringify(detail);
+  return `HTTP ${status}`;
+}
+
+async function request(method, path, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  let res;
+  try {
+    res = await fetch(BASE + path, init);
+  } catch (e) {
+    throw new ApiError(0, null, `station unreachable (${e.message})`);
+  }
+  const text = await res.text();
+  let data = null;
+  if (text) {
+    try { data = JSON.parse(text); } catch { data = text; }
+  }
+  if (!res.ok) {
+    const detail = data && typeof data === "object" && "detail" in data ? data.detail : data;
+    throw new ApiError(res.status, detail, describe(res.status, detail));
+  }
+  return data;
+}
+
+export const api = {
+  status: () => request("GET", "/status"),
+  telemetry: () => request("GET", "/telemetry"),
+  arm: () => request("POST", "/arm"),
+  disarm: () => request("POST", "/disarm"),
+  setModes: (modes) => request("PUT", "/modes", modes),
+  gains: () => request("GET", "/gains"),
+  setGains: (axis, g) => request("PUT", `/gains/${axis}`, g),
+  presets: () => request("GET", "/gains/presets"),
+  applyPreset: (name) => request("POST", "/gains/preset", { name }),
+  setSetpoint: (sp) => request("PUT", "/setpoint", sp),
+  trajectory: () => request("GET", "/trajectory"),
+  sendTrajectory: (tr) => request("POST", "/trajectory", tr),
+  cancelTrajectory: () => request("DELETE", "/trajectory"),
+  disturbance: () => request("GET", "/sim/disturbance"),
+  setDisturbance: (d) => request("POST", "/sim/disturbance", d),
+};

@@ -1,0 +1,134 @@
+// Flight controls: arm/disarm with confirmation, auto-depth / auto-heading, typed setpoints.
+
+import { api, ApiError } from "./api.js";
+import { $, fmt, flash, parseNum, wrap180 } from "./dom.js";
+
+export class FlightControls {
+  /** @param {(st:object)=>void} onStatus receives the status returned by arm/disarm */
+  constructor(onStatus) {
+    this.onStatus = onStatus;
+    this.armed = false;
+    this.maxDepth = Infinity;
+    this.pendingMode = { auto_depth: 0, auto_heading: 0 };
+    this.modes = { auto_depth: false, auto_heading: false };
+    this.err = $("setpoint-error");
+    this.armBtn = $("arm-button");
+    this.dialog = $("arm-dialog");
+
+    this.armBtn.addEventListener("click", () => this.openArmDialog());
+    this.dialog.addEventListener("close", () => {
+      if (this.dialog.returnValue === "confirm") this._doArm(this._dialogWantsArm);
+    });
+
+    for (const [mode, id] of [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]]) {
+      const box = $(id);
+      box.addEventListener("change", () => this.setMode(mode, box.checked));
+    }
+    $("setpoint-depth-form").addEventListener("submit", (e) => {
+      e.preventDefault();
+      const v = parseNum($("setpoint-depth").value);
+      if (!Number.isFinite(v)) return this._error("depth setpoint must be a number", "setpoint-depth");
+      if (v < 0 || v > this.maxDepth) return this._error(`depth ${v} m is outside [0, ${this.maxDepth}] m`, "setpoint-depth");
+      this.setSetpoint({ depth_m: v });
+    });
+    $("setpoint-yaw-form").addEventListener("submit", (e) => {
+      e.preventDefault();
+      const v = parseNum($("setpoint-yaw").value);
+      if (!Number.isFinite(v)) return this._error("heading setpoint must be a number", "setpoint-yaw");
+      this.setSetpoint({ yaw_deg: v });
+    });
+    for (const id of ["setpoint-depth", "setpoint-yaw"]) $(id).addEventListener("input", () => { $(id).classList.remove("invalid"); this.err.textContent = ""; });
+  }
+
+  _error(msg, inputId) {
+    this.err.textContent = msg;
+    this.err.dataset.kind = "err";
+    if (inputId) $(inputId).classList.add("invalid");
+  }
+
+  openArmDialog() {
+    const arming = !this.armed;
+    this._dialogWantsArm = arming;
+    $("arm-dialog-title").textContent = arming ? "Arm thrusters?" : "Disarm thrusters?";
+    $("arm-dialog-text").textContent = arming
+      ? "The thrusters will respond to pilot input and to the automatic depth and heading loops. Check the vehicle is clear."
+      : "All thrusters stop. The vehicle will drift with its net buoyancy.";
+    const ok = $("arm-confirm");
+    ok.textContent = arming ? "Arm" : "Disarm";
+    ok.className = arming ? "btn btn-warn" : "btn btn-danger";
+    this.dialog.returnValue = "";
+    this.dialog.showModal();
+    // Enter should never arm by accident, but should disarm at once.
+    (arming ? $("arm-cancel") : ok).focus();
+  }
+
+  async _doArm(arm) {
+    try {
+      const st = arm ? await api.arm() : await api.disarm();
+      if (st && typeof st === "object" && "armed" in st) this.onStatus(st);
+      else this.setArmed(arm);
+    } catch (e) {
+      this._error(`${arm ? "arm" : "disarm"} failed: ${e.message}`);
+    }
+  }
+
+  setArmed(armed) {
+    this.armed = armed;
+    this.armBtn.dataset.armed = String(armed);
+    this.armBtn.textContent = armed ? "Disarm" : "Arm";
+    this.armBtn.title = armed ? "Thrusters are enabled — click to disarm" : "Thrusters are disabled — click to arm";
+  }
+
+  async setMode(mode, on) {
+    this.pendingMode[mode] += 1;
+    try {
+      const res = await api.setModes({ [mode]: on });
+      if (res && typeof res === "object") this.setModes(res.modes ?? res, true);
+      this.err.textContent = "";
+    } catch (e) {
+      const msg = e instanceof ApiError && Array.isArray(e.detail) ? Object.values(e.fieldErrors()).join("; ") : e.message;
+      this._error(`${mode.replace("_", " ")}: ${msg}`);
+      this.setModes(this.modes, true);
+    } finally {
+      this.pendingMode[mode] -= 1;
+    }
+  }
+
+  /** Update the toggles (skipped for a mode whose change is in flight unless forced). */
+  setModes(modes, force = false) {
+    if (!modes) return;
+    for (const [mode, id] of [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]]) {
+      if (typeof modes[mode] !== "boolean") continue;
+      if (!force && this.pendingMode[mode] > 0) continue;
+      this.modes[mode] = modes[mode];
+      $(id).checked = modes[mode];
+      $(id).closest(".mode-row").classList.toggle("on", modes[mode]);
+    }
+  }
+
+  updateTargets(s) {
+    $("auto-depth-target").textContent = `→ ${fmt(s.depth_ref_m, 2)} m`;
+    $("auto-heading-target").textContent = `→ ${fmt(s.yaw_ref_deg, 1)}°`;
+  }
+
+  async setSetpoint(sp) {
+    try {
+      await api.setSetpoint(sp);
+      const isDepth = "depth_m" in sp;
+      const what = isDepth ? `depth ${sp.depth_m.toFixed(2)} m` : `heading ${wrap180(sp.yaw_deg).toFixed(1)}°`;
+      const off = isDepth ? !this.modes.auto_depth : !this.modes.auto_heading;
+      flash(this.err, `target ${what}${off ? ` (auto ${isDepth ? "depth" : "heading"} is off)` : ""}`, "ok", 3000);
+      if ("depth_m" in sp) $("setpoint-depth").value = String(+sp.depth_m.toFixed(3));
+      if ("yaw_deg" in sp) $("setpoint-yaw").value = String(+sp.yaw_deg.toFixed(1));
+    } catch (e) {
+      if (e instanceof ApiError && e.status === 422) {
+        const fe = e.fieldErrors();
+        if (fe.depth_m) $("setpoint-depth").classList.add("invalid");
+        if (fe.yaw_deg) $("setpoint-yaw").classList.add("invalid");
+        this._error(Object.values(fe).join("; ") || e.message);
+      } else {
+        this._error(`setpoint not sent: ${e.message}`);
+      }
+    }
+  }
+}

@@ -1,0 +1,218 @@
+// Dashboard entry point: wires the station connection to the instruments, charts and tools.
+
+import { api } from "./api.js";
+import { $, fmt, wrap360 } from "./dom.js";
+import { StationSocket } from "./socket.js";
+import { TelemetryStore } from "./telemetry.js";
+import { Charts } from "./charts.js";
+import { AttitudeIndicator, Compass, DepthGauge } from "./gauges.js";
+import { GainsPanel } from "./gains.js";
+import { TrajectoryPanel } from "./trajectory.js";
+import { PilotInput } from "./pilot_input.js";
+import { DisturbancePanel } from "./disturbance.js";
+import { StatusBar } from "./status_bar.js";
+import { FlightControls } from "./flight.js";
+import { Viewer } from "./viewer.js";
+
+const STALE_MS = 1000;
+const HIDDEN_RATE_HZ = 2;
+
+const store = new TelemetryStore();
+const socket = new StationSocket();
+const statusBar = new StatusBar();
+const viewer = new Viewer();
+const gains = new GainsPanel();
+const trajectory = new TrajectoryPanel();
+const disturbance = new DisturbancePanel();
+const pilot = new PilotInput(socket);
+const charts = new Charts(store);
+let status = null;
+
+const flight = new FlightControls((st) => applyStatus(st));
+const depthGauge = new DepthGauge($("depth-gauge"), (d) => flight.setSetpoint({ depth_m: d }));
+const compass = new Compass($("compass"), (h) => flight.setSetpoint({ yaw_deg: h }));
+const attitude = new AttitudeIndicator($("attitude"));
+
+// Debug/test handle (read-only use): window.gcs.store, window.gcs.socket, ...
+window.gcs = { store, socket, charts, gains, trajectory, pilot, disturbance, flight, get status() { return status; } };
+
+// ---- status -----------------------------------------------------------------------------------
+
+function applyStatus(st) {
+  if (!st || typeof st !== "object") return;
+  status = st;
+  statusBar.render(st);
+  flight.setArmed(!!st.armed);
+  flight.setModes(st.modes);
+  const maxD = Number(st.max_depth_m);
+  if (maxD > 0) {
+    depthGauge.setMaxDepth(maxD);
+    trajectory.setMaxDepth(maxD);
+    flight.maxDepth = maxD;
+    $("setpoint-depth").max = String(maxD);
+  }
+  depthGauge.setFloorDepth(Number(st.floor_depth_m));
+  if (Number(st.time_scale) > 0) trajectory.timeScale = Number(st.time_scale);
+  const sim = !!st.simulated;
+  $("tab-disturbance").hidden = !sim;
+  disturbance.setSimulated(sim);
+  if (!sim && !$("panel-disturbance").hidden) selectTab("gains");
+  viewer.setPort(st.viser_port === null || st.viser_port === undefined ? null : Number(st.viser_port));
+}
+
+// ---- telemetry --------------------------------------------------------------------------------
+
+let instrumentsDirty = false;
+function onSample(s) {
+  flight.setArmed(!!s.armed);
+  statusBar.setArmed(!!s.armed);
+  if (!instrumentsDirty) {
+    instrumentsDirty = true;
+    requestAnimationFrame(drawInstruments);
+  }
+}
+
+function drawInstruments() {
+  instrumentsDirty = false;
+  const s = store.latest;
+  if (!s) return;
+  depthGauge.update(s.depth_m, s.depth_ref_m);
+  compass.update(s.yaw_deg, s.yaw_ref_deg, s.yaw_rate_dps);
+  attitude.update(s.roll_deg, s.pitch_deg);
+  $("depth-readout").textContent = `${fmt(s.depth_m, 3)} m`;
+  $("heading-readout").textContent = `${fmt(s.yaw_deg, 1)}° (${fmt(wrap360(s.yaw_deg), 0)})`;
+  $("attitude-readout").textContent = `roll ${fmt(s.roll_deg, 1)}°  pitch ${fmt(s.pitch_deg, 1)}°`;
+  statusBar.setTime(s.t);
+  flight.updateTargets(s);
+  flight.setModes({ auto_depth: s.auto_depth, auto_heading: s.auto_heading });
+  gains.updateLive(s);
+  document.body.classList.toggle("saturated", !!s.saturated);
+}
+
+store.onSample(onSample);
+socket.on("telemetry", (s) => store.push(s));
+socket.on("status", applyStatus);
+socket.on("message", (m) => {
+  if (m?.type !== "error") return;
+  const text = Array.isArray(m.detail) ? m.detail.map((d) => d.msg ?? JSON.stringify(d)).join("; ") : String(m.detail ?? "error");
+  console.warn("station:", text);
+  showToast(`Station: ${text}`, "err");
+});
+
+let toastTimer = 0;
+function showToast(text, kind = "ok") {
+  const t = $("toast");
+  t.textContent = text;
+  t.dataset.kind = kind;
+  t.hidden = false;
+  clearTimeout(toastTimer);
+  toastTimer = setTimeout(() => { t.hidden = true; }, 5000);
+}
+
+// ---- connection state -------------------------------------------------------------------------
+
+let bannerTimer = 0;
+socket.on("state", ({ state, attempt, retryAt }) => {
+  const banner = $("ws-banner");
+  document.body.classList.toggle("disconnected", state !== "open");
+  clearInterval(bannerTimer);
+  if (state === "open") {
+    banner.hidden = true;
+    statusBar.renderSocket("open", socket.url);
+    refreshAll();
+    return;
+  }
+  statusBar.renderSocket(state, `${socket.url} (attempt ${attempt})`);
+  if (state === "closed") {
+    banner.hidden = false;
+    const tickBanner = () => {
+      const secs = Math.max(0, (retryAt - performance.now()) / 1000);
+      $("ws-banner-detail").textContent = `reconnecting in ${secs.toFixed(1)} s (attempt ${attempt})`;
+    };
+    tickBanner();
+    bannerTimer = setInterval(tickBanner, 200);
+  } else if (!banner.hidden) {
+    $("ws-banner-detail").textContent = `reconnecting… (attempt ${attempt})`;
+  }
+});
+$("ws-banner").addEventListener("click", () => socket.retryNow());
+
+setInterval(() => {
+  const stale = socket.state === "open" ? store.age() > STALE_MS : !!store.latest;
+  statusBar.setStale(stale);
+  document.body.classList.toggle("stale", stale);
+}, 250);
+
+document.addEventListener("visibilitychange", () => {
+  // Fewer samples while nobody is looking; the full rate once the tab is back.
+  socket.setRate(document.hidden ? HIDDEN_RATE_HZ : Number(status?.loop?.rate_hz) || 20);
+});
+
+// ---- REST refreshes ---------------------------------------------------------------------------
+
+async function refreshAll() {
+  try { applyStatus(await api.status()); } catch { /* the websocket will tell us */ }
+  try { store.push(await api.telemetry()); } catch { /* none yet */ }
+  gains.load();
+  trajectory.poll();
+  if (status?.simulated) disturbance.load();
+}
+
+// Status by REST while the websocket is down (it pushes status ~1 Hz when up).
+setInterval(async () => {
+  if (socket.state === "open") return;
+  try {
+    applyStatus(await api.status());
+  } catch {
+    statusBar.unreachable();
+  }
+}, 2000);
+
+let trajPollBusy = false;
+setInterval(async () => {
+  if (trajPollBusy || document.hidden) return;
+  const active = trajectory.active?.active;
+  const now = performance.now();
+  if (!active && now - (trajectory.fetchedAt || 0) < 2000) return;
+  trajPollBusy = true;
+  await trajectory.poll();
+  trajPollBusy = false;
+}, 500);
+setInterval(() => trajectory.tick(), 100);
+setInterval(() => { if (!document.hidden) gains.poll(); }, 5000);
+
+// ---- UI plumbing ------------------------------------------------------------------------------
+
+function selectTab(name) {
+  for (const t of ["gains", "trajectory", "disturbance"]) {
+    $(`tab-${t}`).setAttribute("aria-selected", String(t === name));
+    $(`panel-${t}`).hidden = t !== name;
+  }
+}
+for (const t of ["gains", "trajectory", "disturbance"]) $(`tab-${t}`).addEventListener("click", () => selectTab(t));
+
+$("chart-window").addEventListener("change", (e) => charts.setWindow(e.target.value));
+charts.setWindow($("chart-window").value);
+$("chart-pause").addEventListener("click", () => {
+  const p = !charts.paused;
+  charts.setPaused(p);
+  $("chart-pause").setAttribute("aria-pressed", String(p));
+  $("chart-pause").textContent = p ? "Resume" : "Pause";
+});
+$("depth-range").addEventListener("change", (e) => depthGauge.setRangeMode(e.target.value));
+
+const help = $("help-overlay");
+const toggleHelp = (show = help.hidden) => { help.hidden = !show; };
+$("help-button").addEventListener("click", () => toggleHelp(true));
+$("help-close").addEventListener("click", () => toggleHelp(false));
+help.addEventListener("click", (e) => { if (e.target === help) toggleHelp(false); });
+window.addEventListener("keydown", (e) => {
+  const tag = e.target?.tagName;
+  const typing = tag === "INPUT" && !["checkbox", "radio", "range", "button"].includes(e.target.type) || tag === "TEXTAREA" || tag === "SELECT";
+  if (e.key === "Escape" && !help.hidden) { toggleHelp(false); return; }
+  if (typing || e.ctrlKey || e.metaKey || e.altKey) return;
+  if (e.key === "h" || e.key === "H" || e.key === "?") toggleHelp();
+});
+
+socket.connect();
+refreshAll();

@@ -1,0 +1,153 @@
+// Pilot input from the keyboard and the Gamepad API, sent over the websocket at 20 Hz while
+// held (the station treats input older than 0.5 s as neutral).
+
+import { $ } from "./dom.js";
+
+export const SEND_HZ = 20;
+export const DEADZONE = 0.12;
+const LIVE_MS = 200; // a send within this long counts as live
+const STALE_MS = 500; // the station's own timeout
+
+/** Key code → [axis, direction]. e.code is layout-independent (WASD on AZERTY too). */
+export const KEYMAP = {
+  KeyW: ["surge", +1], KeyS: ["surge", -1],
+  KeyA: ["yaw", -1], KeyD: ["yaw", +1],
+  KeyR: ["heave", -1], KeyF: ["heave", +1], // z is down: R rises, F dives
+  KeyQ: ["heave", -1], KeyE: ["heave", +1],
+  KeyZ: ["sway", -1], KeyC: ["sway", +1],
+};
+
+const AXES = ["surge", "sway", "heave", "yaw"];
+
+export function applyDeadzone(v, dz = DEADZONE) {
+  if (!Number.isFinite(v) || Math.abs(v) <= dz) return 0;
+  return (Math.sign(v) * (Math.abs(v) - dz)) / (1 - dz);
+}
+
+const clamp1 = (v) => Math.max(-1, Math.min(1, v));
+
+function isTyping(target) {
+  if (!target || !(target instanceof Element)) return false;
+  if (target.isContentEditable) return true;
+  const tag = target.tagName;
+  if (tag === "TEXTAREA" || tag === "SELECT") return true;
+  if (tag === "INPUT") {
+    const type = target.type;
+    return !["checkbox", "radio", "range", "button", "submit"].includes(type);
+  }
+  return false;
+}
+
+export class PilotInput {
+  constructor(socket) {
+    this.socket = socket;
+    this.keys = new Set();
+    this.scale = 0.5;
+    this.values = { surge: 0, sway: 0, heave: 0, yaw: 0 };
+    this.active = false;
+    this.lastSentOk = 0;
+    this.neutralToSend = 0;
+    this.gamepadName = null;
+    this.state = "none";
+    this.indicator = $("input-indicator");
+    this.source = $("input-source");
+    this.bars = Object.fromEntries(AXES.map((a) => [a, $(`input-bar-${a}`)]));
+    const scaleSel = $("input-scale");
+    this.scale = Number(scaleSel.value) || 0.5;
+    scaleSel.addEventListener("change", () => { this.scale = Number(scaleSel.value) || 0.5; });
+
+    window.addEventListener("keydown", (e) => {
+      if (e.ctrlKey || e.metaKey || e.altKey || isTyping(e.target)) return;
+      if (document.querySelector("dialog[open]")) return;
+      if (KEYMAP[e.code]) {
+        this.keys.add(e.code);
+        e.preventDefault();
+      }
+    });
+    window.addEventListener("keyup", (e) => {
+      if (KEYMAP[e.code]) this.keys.delete(e.code);
+    });
+    // Never leave a key "held" when the page loses focus.
+    window.addEventListener("blur", () => this.keys.clear());
+    document.addEventListener("visibilitychange", () => { if (document.hidden) this.keys.clear(); });
+    window.addEventListener("gamepadconnected", (e) => { this.gamepadName = e.gamepad.id; });
+    window.addEventListener("gamepaddisconnected", () => { this.gamepadName = null; });
+
+    this._timer = setInterval(() => this._tick(), 1000 / SEND_HZ);
+  }
+
+  _readGamepad() {
+    const pads = navigator.getGamepads ? navigator.getGamepads() : [];
+    for (const gp of pads) {
+      if (!gp || !gp.connected || gp.axes.length < 4) continue;
+      this.gamepadName = gp.id;
+      const a = gp.axes;
+      return {
+        surge: -applyDeadzone(a[1]),
+        sway: applyDeadzone(a[0]),
+        heave: -applyDeadzone(a[3]),
+        yaw: applyDeadzone(a[2]),
+      };
+    }
+    return null;
+  }
+
+  _tick() {
+    const v = { surge: 0, sway: 0, heave: 0, yaw: 0 };
+    for (const code of this.keys) {
+      const [axis, dir] = KEYMAP[code];
+      v[axis] += dir * this.scale;
+    }
+    const kbActive = this.keys.size > 0;
+    const pad = this._readGamepad();
+    let padActive = false;
+    if (pad) {
+      for (const a of AXES) {
+        if (pad[a] !== 0) padActive = true;
+        v[a] += pad[a];
+      }
+    }
+    for (const a of AXES) v[a] = clamp1(v[a]);
+    const wasActive = this.active;
+    this.active = kbActive || padActive;
+    this.values = v;
+    const now = performance.now();
+    if (this.active) {
+      if (this.socket.send({ type: "input", ...v })) this.lastSentOk = now;
+      this.neutralToSend = 3;
+    } else if (wasActive || this.neutralToSend > 0) {
+      // Stop at once rather than waiting for the station's 0.5 s timeout.
+      if (this.socket.send({ type: "input", surge: 0, sway: 0, heave: 0, yaw: 0 })) this.neutralToSend -= 1;
+      else this.neutralToSend = 0;
+    }
+    let state = "none";
+    if (this.active) state = now - this.lastSentOk <= LIVE_MS ? "live" : "stale";
+    this._render(state, kbActive, padActive, now);
+  }
+
+  _render(state, kbActive, padActive, now) {
+    this.state = state;
+    const ind = this.indicator;
+    if (ind.dataset.state !== state) {
+      ind.dataset.state = state;
+      ind.textContent = `INPUT ${state.toUpperCase()}`;
+    }
+    const ageMs = now - this.lastSentOk;
+    ind.title = state === "stale"
+      ? `Held but not reaching the station (last sent ${this.lastSentOk ? (ageMs / 1000).toFixed(1) + " s ago" : "never"}; after ${STALE_MS / 1000} s it is neutral)`
+      : state === "live" ? "Pilot input is being sent at 20 Hz" : "No key or stick held";
+    const src = [];
+    if (kbActive) src.push("keyboard");
+    if (padActive) src.push("gamepad");
+    this.source.textContent = src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad";
+    this.source.title = this.gamepadName || "Press a gamepad button to connect one";
+    for (const a of AXES) {
+      const x = this.values[a];
+      const bar = this.bars[a];
+      const left = x < 0 ? 50 + x * 50 : 50;
+      bar.style.left = `${left}%`;
+      bar.style.width = `${Math.abs(x) * 50}%`;
+      bar.dataset.value = x.toFixed(2);
+    }
+  }
+}

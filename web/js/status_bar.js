@@ -1,0 +1,96 @@
+// The status bar: link, station websocket, armed, loop timing, vehicle time, alarms.
+
+import { $, el, fmt } from "./dom.js";
+
+const SEVERITY_ORDER = { critical: 0, warning: 1, info: 2 };
+const MAX_CHIPS = 4;
+
+export class StatusBar {
+  constructor() {
+    this.link = $("status-link");
+    this.ws = $("status-ws");
+    this.armed = $("status-armed");
+    this.loop = $("status-loop");
+    this.time = $("status-time");
+    this.alarms = $("status-alarms");
+    this.sim = $("status-sim");
+    this.vehicle = $("status-vehicle");
+    this.stale = $("telemetry-stale");
+    this._alarmKey = "";
+  }
+
+  render(st) {
+    if (!st) return;
+    const link = st.link || {};
+    this.link.dataset.ok = String(!!link.ok);
+    this.link.querySelector(".txt").textContent = `${link.kind ?? "?"} · ${link.ok ? "ok" : "down"}`;
+    this.setArmed(!!st.armed);
+    const lp = st.loop || {};
+    const over = Number(lp.overruns) || 0;
+    this.loop.textContent = `${fmt(lp.rate_hz, 0)} Hz · p99 ${fmt(lp.jitter_p99_ms, 1)} ms${over ? ` · ${over} overrun${over === 1 ? "" : "s"}` : ""}`;
+    const extra = [
+      typeof lp.jitter_max_ms === "number" ? `max ${fmt(lp.jitter_max_ms, 2)} ms` : "",
+      typeof lp.tick_p99_ms === "number" ? `tick p99 ${fmt(lp.tick_p99_ms, 2)} ms` : "",
+      typeof lp.missed_deadlines === "number" ? `missed deadlines ${lp.missed_deadlines}` : "",
+    ].filter(Boolean).join("; ");
+    this.loop.title = `jitter p50 ${fmt(lp.jitter_p50_ms, 2)} ms, p99 ${fmt(lp.jitter_p99_ms, 2)} ms; ticks ${lp.ticks ?? "—"}; overruns ${over}${extra ? `; ${extra}` : ""}`;
+    this.loop.classList.toggle("warn", over > 0 || lp.jitter_p99_ms > 10);
+    this.setTime(st.t, st.time_scale);
+    this.sim.hidden = !st.simulated;
+    if (st.vehicle) this.vehicle.textContent = String(st.vehicle).toUpperCase();
+    this.renderAlarms(Array.isArray(st.alarms) ? st.alarms : []);
+  }
+
+  /** The station does not answer at all: what we last knew is no longer current. */
+  unreachable() {
+    this.link.dataset.ok = "false";
+    this.link.querySelector(".txt").textContent = "station unreachable";
+  }
+
+  setArmed(armed) {
+    this.armed.dataset.armed = String(armed);
+    this.armed.textContent = armed ? "ARMED" : "DISARMED";
+  }
+
+  setTime(t, scale) {
+    if (typeof t !== "number") return;
+    const m = Math.floor(t / 60);
+    const s = t - m * 60;
+    this._scale = scale ?? this._scale ?? 1;
+    const sc = this._scale !== 1 ? ` ×${this._scale}` : "";
+    this.time.textContent = `${m}:${s.toFixed(1).padStart(4, "0")}${sc}`;
+    this.time.title = `vehicle time ${t.toFixed(2)} s${sc ? `, time scale ${this._scale}` : ""}`;
+  }
+
+  renderAlarms(alarms) {
+    const key = JSON.stringify(alarms);
+    if (key === this._alarmKey) return;
+    this._alarmKey = key;
+    const sorted = [...alarms].sort((a, b) => (SEVERITY_ORDER[a.severity] ?? 3) - (SEVERITY_ORDER[b.severity] ?? 3));
+    this.alarms.replaceChildren();
+    if (!sorted.length) {
+      this.alarms.append(el("span", { class: "alarm-none muted small", text: "no alarms" }));
+      return;
+    }
+    for (const a of sorted.slice(0, MAX_CHIPS)) {
+      this.alarms.append(el("span", {
+        class: `alarm alarm-${a.severity || "info"}`, "data-testid": `alarm-${a.code}`,
+        dataset: { severity: a.severity || "info", code: a.code }, title: `${a.code}: ${a.message}`, text: a.message || a.code,
+      }));
+    }
+    if (sorted.length > MAX_CHIPS) {
+      const rest = sorted.slice(MAX_CHIPS);
+      this.alarms.append(el("span", { class: "alarm alarm-more", title: rest.map((a) => `${a.severity}: ${a.message}`).join("\n"), text: `+${rest.length}` }));
+    }
+  }
+
+  renderSocket(state, detail = "") {
+    this.ws.dataset.state = state;
+    this.ws.querySelector(".txt").textContent = state === "open" ? "connected" : state === "connecting" ? "connecting" : "disconnected";
+    this.ws.title = detail;
+  }
+
+  setStale(stale) {
+    this.stale.hidden = !stale;
+  }
+}

@@ -1,0 +1,127 @@
+// Bounded telemetry history: one fixed-size ring buffer per plotted field.
+
+/** Scalar fields kept for the charts (thrust_n is split into thrust0..thrust5). */
+export const COLUMNS = [
+  "t",
+  "depth_m", "depth_ref_m", "depth_err_m",
+  "yaw_deg", "yaw_ref_deg", "yaw_err_deg",
+  "tau_heave_n", "tau_yaw_nm",
+  "thrust0", "thrust1", "thrust2", "thrust3", "thrust4", "thrust5",
+];
+
+export class TelemetryStore {
+  /**
+   * @param {number} capacity samples kept (32768: the 5 min window even at the 100 Hz maximum loop rate;
+   *                 27 min at 20 Hz); memory is fixed at capacity × columns × 8 bytes (≈ 4 MB).
+   */
+  constructor(capacity = 32768) {
+    this.capacity = capacity;
+    this.cols = Object.fromEntries(COLUMNS.map((c) => [c, new Float64Array(capacity)]));
+    this.head = 0; // next write index
+    this.size = 0;
+    this.latest = null;
+    this.lastArrival = 0; // performance.now() of the latest sample
+    this.listeners = [];
+    this._rateCount = 0;
+    this._rateT0 = performance.now();
+    this.rxHz = 0;
+  }
+
+  onSample(fn) {
+    this.listeners.push(fn);
+  }
+
+  clear() {
+    this.head = 0;
+    this.size = 0;
+  }
+
+  push(s) {
+    if (!s || typeof s.t !== "number") return;
+    const now = performance.now();
+    if (this.size > 0) {
+      const lastT = this.cols.t[(this.head - 1 + this.capacity) % this.capacity];
+      if (s.t < lastT - 0.5) this.clear(); // the station restarted: start a new history
+      else if (s.t <= lastT) { this._accept(s, now); return; } // duplicate (REST + ws)
+    }
+    const i = this.head;
+    const c = this.cols;
+    c.t[i] = s.t;
+    c.depth_m[i] = num(s.depth_m);
+    c.depth_ref_m[i] = num(s.depth_ref_m);
+    c.depth_err_m[i] = num(s.depth_err_m);
+    c.yaw_deg[i] = num(s.yaw_deg);
+    c.yaw_ref_deg[i] = num(s.yaw_ref_deg);
+    c.yaw_err_deg[i] = num(s.yaw_err_deg);
+    c.tau_heave_n[i] = num(s.tau_heave_n);
+    c.tau_yaw_nm[i] = num(s.tau_yaw_nm);
+    const th = Array.isArray(s.thrust_n) ? s.thrust_n : [];
+    for (let k = 0; k < 6; k++) c[`thrust${k}`][i] = num(th[k]);
+    this.head = (i + 1) % this.capacity;
+    this.size = Math.min(this.capacity, this.size + 1);
+    this._accept(s, now);
+  }
+
+  _accept(s, now) {
+    this.latest = s;
+    this.lastArrival = now;
+    this._rateCount += 1;
+    if (now - this._rateT0 >= 1000) {
+      this.rxHz = (this._rateCount * 1000) / (now - this._rateT0);
+      this._rateCount = 0;
+      this._rateT0 = now;
+    }
+    for (const fn of this.listeners) fn(s);
+  }
+
+  /** Milliseconds since the latest sample arrived (Infinity if none yet). */
+  age() {
+    return this.latest ? performance.now() - this.lastArrival : Infinity;
+  }
+
+  /** Oldest vehicle time kept, or NaN. */
+  firstT() {
+    return this.size ? this.cols.t[(this.head - this.size + this.capacity) % this.capacity] : NaN;
+  }
+
+  /** Latest vehicle time, or NaN. */
+  lastT() {
+    return this.size ? this.cols.t[(this.head - 1 + this.capacity) % this.capacity] : NaN;
+  }
+
+  /**
+   * Copy the samples with t ≥ tMin, oldest first, for the named columns.
+   * `stride` keeps every n-th sample (the newest always included) to bound points per series.
+   * Returns an array of plain arrays [t, col1, col2, ...] (NaN becomes null = gap).
+   */
+  window(tMin, names, stride = 1) {
+    const n = this.size;
+    const cap = this.capacity;
+    const start = (this.head - n + cap) % cap;
+    const t = this.cols.t;
+    // Binary search for the first index with t >= tMin (ring order is time order).
+    let lo = 0, hi = n;
+    while (lo < hi) {
+      const mid = (lo + hi) >> 1;
+      if (t[(start + mid) % cap] < tMin) lo = mid + 1; else hi = mid;
+    }
+    const count = n - lo;
+    const out = [[], ...names.map(() => [])];
+    if (count <= 0) return out;
+    const first = lo + ((count - 1) % stride); // align so the newest sample is kept
+    const cols = names.map((nm) => this.cols[nm]);
+    for (let j = first; j < n; j += stride) {
+      const idx = (start + j) % cap;
+      out[0].push(t[idx]);
+      for (let k = 0; k < cols.length; k++) {
+        const v = cols[k][idx];
+        out[k + 1].push(Number.isFinite(v) ? v : null);
+      }
+    }
+    return out;
+  }
+}
+
+function num(v) {
+  return typeof v === "number" ? v : NaN;
+}

@@ -1,0 +1,300 @@
+// Trajectory editor: [t, value] waypoints per axis, sent to the station which moves the
+// reference through them by minimum-jerk segments; shows progress from GET /trajectory.
+
+import { api, ApiError } from "./api.js";
+import { $, el, fitCanvas, parseNum } from "./dom.js";
+
+/** The paper's reference profiles (depth in m, yaw in degrees), as waypoints [t_s, value]. */
+export const PAPER_REFERENCE = {
+  depth_m: [[0, 0.2], [5, 0.6], [12, 0.6], [17, 0.4], [22, 0.4], [26, 0.7], [30, 0.7]],
+  yaw_deg: [[0, 0], [4, 90], [10, 90], [14, -45], [20, -45], [24, 30], [30, 30]],
+};
+
+const AXES = [
+  { key: "depth", field: "depth_m", color: "#e8edf3", unit: "m" },
+  { key: "yaw", field: "yaw_deg", color: "#a78bfa", unit: "°" },
+];
+
+/** Minimum-jerk interpolation through waypoints (held before the first and after the last). */
+export function minJerkAt(pts, t) {
+  if (!pts.length) return NaN;
+  if (t <= pts[0][0]) return pts[0][1];
+  for (let i = 1; i < pts.length; i++) {
+    const [t0, v0] = pts[i - 1];
+    const [t1, v1] = pts[i];
+    if (t <= t1) {
+      const T = t1 - t0;
+      if (T <= 0) return v1;
+      const s = (t - t0) / T;
+      return v0 + (v1 - v0) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5);
+    }
+  }
+  return pts[pts.length - 1][1];
+}
+
+export class TrajectoryPanel {
+  constructor() {
+    this.rows = { depth: [], yaw: [] };
+    this.maxDepth = Infinity;
+    this.timeScale = 1; // vehicle seconds per wall second (status.time_scale)
+    this.active = null; // last GET /trajectory answer
+    this.fetchedAt = 0;
+    this.error = $("traj-error");
+    this.progress = $("traj-progress");
+    this.statusEl = $("traj-status");
+    this.canvas = $("traj-preview");
+    for (const ax of AXES) {
+      $(`traj-${ax.key}-add`).addEventListener("click", () => this.addRow(ax.key));
+    }
+    $("traj-preset-paper").addEventListener("click", () => this.loadPreset(PAPER_REFERENCE));
+    $("traj-clear-rows").addEventListener("click", () => {
+      this.rows = { depth: [], yaw: [] };
+      this.render();
+    });
+    $("traj-send").addEventListener("click", () => this.send());
+    $("traj-cancel").addEventListener("click", () => this.cancel());
+    new ResizeObserver(() => this.drawPreview()).observe(this.canvas);
+    this.render();
+  }
+
+  setMaxDepth(m) {
+    if (Number.isFinite(m) && m > 0) this.maxDepth = m;
+  }
+
+  loadPreset(p) {
+    this.rows.depth = p.depth_m.map(([t, v]) => ({ t: String(t), v: String(v) }));
+    this.rows.yaw = p.yaw_deg.map(([t, v]) => ({ t: String(t), v: String(v) }));
+    this.error.textContent = "";
+    this.render();
+  }
+
+  addRow(axis) {
+    const rows = this.rows[axis];
+    const last = rows[rows.length - 1];
+    const lt = last ? parseNum(last.t) : NaN;
+    rows.push({ t: Number.isFinite(lt) ? String(lt + 5) : "0", v: last ? last.v : "0" });
+    this.render();
+    const i = rows.length - 1;
+    document.querySelector(`[data-testid="traj-${axis}-t-${i}"]`)?.focus();
+  }
+
+  removeRow(axis, i) {
+    this.rows[axis].splice(i, 1);
+    this.render();
+  }
+
+  render() {
+    for (const ax of AXES) {
+      const body = $(`traj-${ax.key}-rows`);
+      body.replaceChildren();
+      this.rows[ax.key].forEach((row, i) => {
+        const tIn = el("input", { type: "number", step: "any", min: 0, class: "num", "data-testid": `traj-${ax.key}-t-${i}`, "aria-label": `${ax.key} waypoint ${i} time`, value: row.t });
+        const vIn = el("input", { type: "number", step: "any", class: "num", "data-testid": `traj-${ax.key}-v-${i}`, "aria-label": `${ax.key} waypoint ${i} value`, value: row.v });
+        tIn.addEventListener("input", () => { row.t = tIn.value; this._validate(); this.drawPreview(); });
+        vIn.addEventListener("input", () => { row.v = vIn.value; this._validate(); this.drawPreview(); });
+        const rm = el("button", { class: "btn btn-icon btn-ghost btn-xs", type: "button", "data-testid": `traj-${ax.key}-remove-${i}`, title: "Remove row", text: "×" });
+        rm.addEventListener("click", () => this.removeRow(ax.key, i));
+        body.append(el("tr", {}, el("td", {}, tIn), el("td", {}, vIn), el("td", {}, rm)));
+      });
+      if (!this.rows[ax.key].length) {
+        body.append(el("tr", { class: "empty" }, el("td", { colspan: 3, class: "muted small", text: "no waypoints (axis left out)" })));
+      }
+    }
+    this._validate();
+    this.drawPreview();
+  }
+
+  /** Parse and check the rows; marks bad cells; returns {body, errors}. */
+  _validate() {
+    const errors = [];
+    const body = {};
+    for (const ax of AXES) {
+      const pts = [];
+      const tbody = $(`traj-${ax.key}-rows`);
+      let prevT = -Infinity;
+      this.rows[ax.key].forEach((row, i) => {
+        const t = parseNum(row.t);
+        const v = parseNum(row.v);
+        const tIn = tbody.querySelector(`[data-testid="traj-${ax.key}-t-${i}"]`);
+        const vIn = tbody.querySelector(`[data-testid="traj-${ax.key}-v-${i}"]`);
+        let tBad = false, vBad = false;
+        if (!Number.isFinite(t) || t < 0) { tBad = true; errors.push(`${ax.key} row ${i + 1}: time must be a number ≥ 0`); }
+        else if (t <= prevT) { tBad = true; errors.push(`${ax.key} row ${i + 1}: times must increase`); }
+        if (!Number.isFinite(v)) { vBad = true; errors.push(`${ax.key} row ${i + 1}: value must be a number`); }
+        else if (ax.key === "depth" && (v < 0 || v > this.maxDepth)) { vBad = true; errors.push(`depth row ${i + 1}: ${v} m is outside [0, ${this.maxDepth}] m`); }
+        tIn?.classList.toggle("invalid", tBad);
+        vIn?.classList.toggle("invalid", vBad);
+        if (Number.isFinite(t)) prevT = Math.max(prevT, t);
+        pts.push([t, v]);
+      });
+      if (pts.length) body[ax.field] = pts;
+    }
+    if (!body.depth_m && !body.yaw_deg) errors.push("add at least one waypoint");
+    return { body, errors };
+  }
+
+  async send() {
+    const { body, errors } = this._validate();
+    if (errors.length) {
+      this.error.textContent = errors.slice(0, 3).join("; ");
+      return;
+    }
+    this.error.textContent = "";
+    try {
+      const res = await api.sendTrajectory(body);
+      if (res && typeof res === "object" && "active" in res) this._setActive(res);
+      else await this.poll();
+    } catch (e) {
+      this.error.textContent = `not sent: ${e.message}`;
+      if (e instanceof ApiError && e.status === 422) this._markServerErrors(e);
+    }
+  }
+
+  /** Highlight the cells named by 422 fields such as "depth_m[1][1]" (row 1, value). */
+  _markServerErrors(e) {
+    for (const field of Object.keys(e.fieldErrors())) {
+      const m = /^(depth_m|yaw_deg)(?:\[(\d+)\])?(?:\[(\d)\])?/.exec(field);
+      if (!m) continue;
+      const axis = m[1] === "depth_m" ? "depth" : "yaw";
+      const rows = m[2] === undefined ? this.rows[axis].map((_, i) => i) : [Number(m[2])];
+      const cols = m[3] === undefined ? ["t", "v"] : [m[3] === "0" ? "t" : "v"];
+      for (const i of rows) for (const c of cols) document.querySelector(`[data-testid="traj-${axis}-${c}-${i}"]`)?.classList.add("invalid");
+    }
+  }
+
+  async cancel() {
+    try {
+      const res = await api.cancelTrajectory();
+      if (res && typeof res === "object" && "active" in res) this._setActive(res);
+      else await this.poll();
+    } catch (e) {
+      this.error.textContent = `cancel failed: ${e.message}`;
+    }
+  }
+
+  async poll() {
+    try {
+      this._setActive(await api.trajectory());
+    } catch { /* keep the last answer */ }
+  }
+
+  _setActive(tr) {
+    this.active = tr;
+    this.fetchedAt = performance.now();
+    const active = !!tr?.active;
+    const dur = Number(tr?.duration_s) || 0;
+    const el_ = Number(tr?.elapsed_s) || 0;
+    this.progress.max = dur > 0 ? dur : 1;
+    this.progress.value = active ? Math.min(el_, dur) : 0;
+    this.statusEl.dataset.active = String(active);
+    this.statusEl.textContent = active ? `running ${el_.toFixed(1)} / ${dur.toFixed(1)} s` : "idle — reference held";
+    $("traj-cancel").disabled = !active;
+    this._cursor = active ? el_ : NaN;
+    this.drawPreview();
+  }
+
+  /** Local interpolation of progress between polls, for a smooth bar. */
+  tick() {
+    const tr = this.active;
+    if (!tr?.active) return;
+    const wallS = (performance.now() - this.fetchedAt) / 1000;
+    const el_ = Math.min((Number(tr.elapsed_s) || 0) + wallS * this.timeScale, Number(tr.duration_s) || 0);
+    this.progress.value = el_;
+    this.statusEl.textContent = `running ${el_.toFixed(1)} / ${(Number(tr.duration_s) || 0).toFixed(1)} s`;
+    this._cursor = el_;
+    this.drawPreview();
+  }
+
+  drawPreview() {
+    const c = this.canvas;
+    if (!c.isConnected || c.clientWidth === 0) return;
+    const { ctx, w, h } = fitCanvas(c);
+    ctx.clearRect(0, 0, w, h);
+    const { body } = this._parseLoose();
+    const act = this.active?.active ? this.active : null;
+    const sets = [];
+    for (const ax of AXES) {
+      const mine = body[ax.field] || [];
+      const running = act ? (act[ax.field] || []) : [];
+      sets.push({ ax, mine, running });
+    }
+    const allT = sets.flatMap((s) => [...s.mine, ...s.running].map((p) => p[0]));
+    const tMax = Math.max(10, ...allT) * 1.02;
+    const padL = 34, padR = 34, padT = 10, padB = 16;
+    const pw = w - padL - padR, ph = h - padT - padB;
+    const X = (t) => padL + (t / tMax) * pw;
+    ctx.font = "10px system-ui, sans-serif";
+    ctx.strokeStyle = "rgba(148,163,184,0.12)";
+    ctx.fillStyle = "#8b9bb0";
+    ctx.textAlign = "center";
+    ctx.textBaseline = "top";
+    const step = tMax > 60 ? 20 : tMax > 30 ? 10 : 5;
+    for (let t = 0; t <= tMax; t += step) {
+      const x = Math.round(X(t)) + 0.5;
+      ctx.beginPath(); ctx.moveTo(x, padT); ctx.lineTo(x, padT + ph); ctx.stroke();
+      ctx.fillText(`${t}s`, x, padT + ph + 3);
+    }
+    sets.forEach(({ ax, mine, running }, k) => {
+      const vals = [...mine, ...running].map((p) => p[1]).filter(Number.isFinite);
+      if (!vals.length) return;
+      let lo = Math.min(...vals), hi = Math.max(...vals);
+      if (hi - lo < 1e-6) { lo -= 1; hi += 1; }
+      const pad = (hi - lo) * 0.1;
+      lo -= pad; hi += pad;
+      const invert = ax.key === "depth";
+      const Y = (v) => padT + (invert ? (v - lo) / (hi - lo) : (hi - v) / (hi - lo)) * ph;
+      ctx.fillStyle = ax.color;
+      ctx.textAlign = k === 0 ? "right" : "left";
+      ctx.textBaseline = "middle";
+      const xLab = k === 0 ? padL - 4 : padL + pw + 4;
+      const vMin = Math.min(...vals), vMax = Math.max(...vals);
+      const digits = ax.key === "depth" ? 2 : 0;
+      ctx.fillText(`${+vMax.toFixed(digits)}`, xLab, Y(vMax));
+      if (vMax - vMin > 1e-9) ctx.fillText(`${+vMin.toFixed(digits)}`, xLab, Y(vMin));
+      ctx.fillText(ax.unit, xLab, padT + ph / 2);
+      const draw = (pts, alpha, dash) => {
+        if (!pts.length) return;
+        ctx.globalAlpha = alpha;
+        ctx.strokeStyle = ax.color;
+        ctx.lineWidth = 1.6;
+        ctx.setLineDash(dash);
+        ctx.beginPath();
+        const n = Math.round(pw);
+        for (let i = 0; i <= n; i++) {
+          const t = (tMax * i) / n;
+          const y = Y(minJerkAt(pts, t));
+          if (i === 0) ctx.moveTo(X(t), y); else ctx.lineTo(X(t), y);
+        }
+        ctx.stroke();
+        ctx.setLineDash([]);
+        for (const [t, v] of pts) {
+          ctx.beginPath();
+          ctx.arc(X(t), Y(v), 2.2, 0, Math.PI * 2);
+          ctx.fillStyle = ax.color;
+          ctx.fill();
+        }
+        ctx.globalAlpha = 1;
+      };
+      if (running.length) draw(running, 0.35, [4, 3]);
+      draw(mine, 1, []);
+    });
+    if (act && Number.isFinite(this._cursor)) {
+      const x = Math.round(X(this._cursor)) + 0.5;
+      ctx.strokeStyle = "#22d3ee";
+      ctx.lineWidth = 1;
+      ctx.beginPath(); ctx.moveTo(x, padT); ctx.lineTo(x, padT + ph); ctx.stroke();
+    }
+  }
+
+  _parseLoose() {
+    const body = {};
+    for (const ax of AXES) {
+      const pts = this.rows[ax.key]
+        .map((r) => [parseNum(r.t), parseNum(r.v)])
+        .filter(([t, v]) => Number.isFinite(t) && Number.isFinite(v))
+        .sort((a, b) => a[0] - b[0]);
+      if (pts.length) body[ax.field] = pts;
+    }
+    return { body };
+  }
+}
