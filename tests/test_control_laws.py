@@ -88,3 +88,25 @@ def test_int_criteria():
     assert metrics.int_time(t, tau) == pytest.approx(28 * 9.0)
     assert metrics.rmse([3.0, -4.0]) == pytest.approx(math.sqrt(12.5))
     assert metrics.istse([0.0, 1.0, 2.0], [1.0, 1.0, 1.0]) == pytest.approx(0.5 * (0 + 1) + 0.5 * (1 + 4))
+
+
+def test_bluerov2_preset_loads_and_allocates_what_it_can_actuate():
+    from sim.vehicle import available_vehicles, load_vehicle
+
+    assert {"l2rov", "bluerov2"} <= set(available_vehicles())
+    v = load_vehicle("bluerov2")
+    assert v.mass_kg == 13.5 and v.quadratic_damping[0] == 141.0
+    alloc = Allocator(v)
+    # four vectored horizontal thrusters and two vertical ones: pitch cannot be actuated, so the
+    # pseudo-inverse gives the nearest wrench; one without pitch is met exactly
+    assert np.linalg.matrix_rank(alloc.T) == 5
+    tau = np.array([10.0, -5.0, 8.0, 0.5, 0.0, 1.0])
+    assert np.allclose(alloc.allocate(tau).tau_applied, tau, atol=1e-9)
+    assert alloc.axis_max[4] == 0.0
+
+
+def test_unknown_vehicle_names_the_choices():
+    from sim.vehicle import load_vehicle
+
+    with pytest.raises(ValueError, match="available: bluerov2, l2rov"):
+        load_vehicle("nautilus")
