@@ -1,0 +1,147 @@
+"""The REST and websocket gate: tokens and roles, login throttling, body size, Origin.
+
+A pure ASGI middleware, so it sees websocket handshakes as well as HTTP requests and can refuse
+either before any route runs. Everything under ``/api/`` needs a token, except the health
+check; the dashboard's static files and the API docs do not (they hold no vehicle data). The
+token comes in ``Authorization: Bearer ...`` or, for browsers' websockets and download links,
+a ``token`` query parameter. Observers may only read: any other method is 403.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from urllib.parse import parse_qs, urlsplit
+
+from gcs.auth import LoginThrottle, Role, Tokens
+
+OPEN_PATHS = {"/api/v1/health"}
+READ_METHODS = {"GET", "HEAD", "OPTIONS"}
+MAX_BODY_BYTES = 256 * 1024
+
+
+def _headers(scope) -> dict[str, str]:
+    return {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+
+
+def presented_token(scope) -> str | None:
+    h = _headers(scope)
+    auth = h.get("authorization", "")
+    if auth.lower().startswith("bearer "):
+        return auth[7:].strip()
+    q = parse_qs(scope.get("query_string", b"").decode("latin-1"))
+    vals = q.get("token")
+    return vals[0] if vals else None
+
+
+def client_address(scope) -> str:
+    c = scope.get("client")
+    return c[0] if c else "unknown"
+
+
+def client_id(scope) -> str:
+    """Who is asking, for the control lease: the dashboard sends the id its websocket was
+    given (``X-GCS-Client``); a script that sends none is identified by its address."""
+    given = _headers(scope).get("x-gcs-client", "").strip()
+    return given[:64] if given else f"rest@{client_address(scope)}"
+
+
+def origin_allowed(scope, allowed: set[str]) -> bool:
+    """Cross-site websocket hijacking guard: a browser's Origin must be this station's own
+    host:port (or listed); clients that send no Origin (scripts) are not browsers."""
+    h = _headers(scope)
+    origin = h.get("origin")
+    if origin is None:
+        return True
+    if origin in allowed:
+        return True
+    o = urlsplit(origin)
+    return o.netloc != "" and o.netloc.lower() == h.get("host", "").lower()
+
+
+class SecurityMiddleware:
+    def __init__(self, app, *, tokens: Tokens, throttle: LoginThrottle,
+                 max_body_bytes: int = MAX_BODY_BYTES, allowed_origins: set[str] | None = None):
+        self.app = app
+        self.tokens = tokens
+        self.throttle = throttle
+        self.max_body_bytes = max_body_bytes
+        self.allowed_origins = allowed_origins or set()
+
+    async def __call__(self, scope, receive, send):
+        kind = scope["type"]
+        if kind not in ("http", "websocket"):
+            return await self.app(scope, receive, send)
+        path = scope["path"]
+        if not path.startswith("/api/") or path in OPEN_PATHS:
+            return await self.app(scope, receive, send)
+        who = client_address(scope)
+        wait = self.throttle.retry_after(who)
+        if wait > 0:
+            return await self._refuse(scope, receive, send, 429,
+                                      f"too many wrong tokens from {who}; retry in {math.ceil(wait)} s",
+                                      [(b"retry-after", str(math.ceil(wait)).encode())])
+        token = presented_token(scope)
+        role = self.tokens.role_of(token)
+        if role is None:
+            if token:
+                self.throttle.failed(who)
+            msg = "wrong token" if token else "missing token: send Authorization: Bearer <token> or ?token="
+            return await self._refuse(scope, receive, send, 401, msg,
+                                      [(b"www-authenticate", b'Bearer realm="gcs"')])
+        self.throttle.succeeded(who)
+        if kind == "websocket" and not origin_allowed(scope, self.allowed_origins):
+            return await self._refuse(scope, receive, send, 403,
+                                      f"origin {_headers(scope).get('origin')} may not open this websocket")
+        if kind == "http" and scope["method"] not in READ_METHODS and role is Role.OBSERVER:
+            return await self._refuse(scope, receive, send, 403,
+                                      "an observer token sees everything and commands nothing")
+        state = scope.setdefault("state", {})
+        state["role"] = role
+        state["client_id"] = client_id(scope)
+        if kind == "http":
+            length = _headers(scope).get("content-length")
+            if length is not None and (not length.isdigit() or int(length) > self.max_body_bytes):
+                return await self._too_large(scope, receive, send)
+            receive = self._counting(receive)
+        try:
+            await self.app(scope, receive, send)
+        except _BodyTooLarge:
+            await self._too_large(scope, receive, send)
+
+    def _counting(self, receive):
+        seen = 0
+        limit = self.max_body_bytes
+
+        async def wrapped():
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > limit:
+                    raise _BodyTooLarge()
+            return msg
+
+        return wrapped
+
+    async def _too_large(self, scope, receive, send):
+        await self._refuse(scope, receive, send, 413,
+                           f"request body is larger than the allowed {self.max_body_bytes} bytes")
+
+    async def _refuse(self, scope, receive, send, status: int, msg: str, headers=()):
+        body = json.dumps({"detail": msg}).encode()
+        hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                *headers]
+        if scope["type"] == "websocket":
+            first = await receive()
+            if first["type"] != "websocket.connect":
+                return
+            await send({"type": "websocket.http.response.start", "status": status, "headers": hdrs})
+            await send({"type": "websocket.http.response.body", "body": body})
+            return
+        await send({"type": "http.response.start", "status": status, "headers": hdrs})
+        await send({"type": "http.response.body", "body": body})
+
+
+class _BodyTooLarge(Exception):
+    pass

@@ -1,0 +1,87 @@
+"""Tokens, the control lease and the limits, on a stepped clock."""
+
+import pytest
+
+from gcs.auth import ControlLease, LeaseConflict, LoginThrottle, RateLimiter, Role, Tokens
+
+
+class Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_tokens_grant_roles():
+    t = Tokens.create("pilot-secret-1", "observer-secret-1")
+    assert t.role_of("pilot-secret-1") is Role.PILOT
+    assert t.role_of("observer-secret-1") is Role.OBSERVER
+    assert t.role_of("pilot-secret-2") is None and t.role_of(None) is None
+    g = Tokens.create()
+    assert len(g.pilot) >= 20 and g.pilot != g.observer
+    with pytest.raises(ValueError, match="at least 8"):
+        Tokens.create("short")
+
+
+def test_login_throttle_locks_out_after_repeated_failures():
+    c = Clock()
+    th = LoginThrottle(max_failures=3, window_s=10, lockout_s=30, clock=c)
+    for _ in range(2):
+        th.failed("10.0.0.9")
+    assert th.retry_after("10.0.0.9") == 0
+    th.failed("10.0.0.9")
+    assert th.retry_after("10.0.0.9") == 30
+    assert th.retry_after("10.0.0.8") == 0  # others are not affected
+    c.t = 29.5
+    assert th.retry_after("10.0.0.9") == pytest.approx(0.5)
+    c.t = 31
+    assert th.retry_after("10.0.0.9") == 0
+
+
+def test_failures_outside_the_window_do_not_add_up():
+    c = Clock()
+    th = LoginThrottle(max_failures=3, window_s=10, lockout_s=30, clock=c)
+    for t in (0, 6, 12, 18):
+        c.t = t
+        th.failed("a")
+    assert th.retry_after("a") == 0
+
+
+def test_rate_limiter_allows_bursts_then_the_rate():
+    c = Clock()
+    rl = RateLimiter(rate=10, burst=5, clock=c)
+    assert [rl.allow() for _ in range(6)] == [True] * 5 + [False]
+    c.t = 0.1  # one more token
+    assert rl.allow() and not rl.allow()
+
+
+def test_lease_goes_to_the_first_pilot_and_moves_only_when_taken():
+    c = Clock()
+    lease = ControlLease(clock=c)
+    events = []
+    lease.listeners.append(lambda old, new: events.append((old and old.client_id, new and new.client_id)))
+    assert lease.connect("ws-1", "pilot A")
+    assert not lease.connect("ws-2", "pilot B")
+    with pytest.raises(LeaseConflict, match="held by pilot A"):
+        lease.check("ws-2", "pilot B", "websocket")
+    lease.check("ws-1", "pilot A", "websocket")
+    lease.take("ws-2", "pilot B", "websocket")
+    assert lease.holds("ws-2") and events == [(None, "ws-1"), ("ws-1", "ws-2")]
+    lease.release("ws-1")  # not the holder: nothing happens
+    assert lease.holds("ws-2")
+    lease.release("ws-2")
+    assert lease.current() is None and events[-1] == ("ws-2", None)
+
+
+def test_a_silent_rest_holder_loses_the_lease():
+    c = Clock()
+    lease = ControlLease(rest_ttl_s=10, clock=c)
+    lease.check("rest@1.2.3.4", "script", "rest")
+    c.t = 9.0
+    lease.check("rest@1.2.3.4", "script", "rest")  # renews
+    c.t = 18.5
+    assert lease.holds("rest@1.2.3.4")
+    c.t = 19.5
+    assert lease.current() is None
+    assert lease.connect("ws-1", "pilot A")
