@@ -21,7 +21,7 @@ from gcs.control.allocation import Allocator
 from gcs.control.estimator import DepthRateFilter, yaw_rate
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.laws import nlpd_plus
-from gcs.control.reference import MinJerkTrajectory, Setpoint
+from gcs.control.reference import MinJerkTrajectory, RefSample, Setpoint
 from gcs.telemetry import TelemetrySample
 from gcs.units import deg, to_deg
 from sim.errors import RangeError
@@ -31,6 +31,9 @@ from sim.vehicle import Vehicle
 
 Z, YAW = 2, 5
 PILOT_TIMEOUT_S = 0.5
+#: While surfacing, the upward push stops once the measured depth is this shallow; the vehicle's
+#: positive buoyancy keeps it at the surface (see docs/failsafes.md).
+SURFACED_M = 0.1
 
 
 class CommandError(RangeError):
@@ -73,6 +76,13 @@ class StationCore:
         self.depth_filter = DepthRateFilter(depth_filter_alpha)
         self.gains = gains
         self.max_depth_m = vehicle.max_depth_m if max_depth_m is None else max_depth_m
+        if not (math.isfinite(self.max_depth_m) and 0.0 < self.max_depth_m <= vehicle.max_depth_m):
+            raise CommandError("max_depth_m", self.max_depth_m, f"(0, {vehicle.max_depth_m:g}] m")
+        #: failsafe surfacing (gcs.failsafe): the heave axis pushes up, whatever the pilot or
+        #: the depth loop want, until disarmed
+        self.surfacing = False
+        self.surface_thrust = 0.5  # fraction of the heave axis maximum
+        self._rehold = False
         self.armed = False
         self.auto_depth = False
         self.auto_heading = False
@@ -94,6 +104,21 @@ class StationCore:
 
     def disarm(self) -> None:
         self.armed = False
+        self.surfacing = False
+
+    def surface(self) -> None:
+        """Failsafe surfacing: from the next tick the heave axis pushes up with
+        ``surface_thrust`` of its maximum until the vehicle is within SURFACED_M of the surface.
+        Auto-depth is disengaged (its reference would fight the ascent); only disarming ends it."""
+        if self.armed:
+            self.surfacing = True
+            self.auto_depth = False
+            self.integral[Z] = 0.0
+
+    def rehold(self) -> None:
+        """After a gap in the sensor stream: on the next tick restart the depth-rate filter and
+        re-hold the engaged auto modes at the depth and heading measured then."""
+        self._rehold = True
 
     def set_modes(self, auto_depth: bool | None = None, auto_heading: bool | None = None) -> None:
         """Engaging an auto mode holds the present depth or heading (bumpless transfer)."""
@@ -180,16 +205,30 @@ class StationCore:
     def tick(self, s: SensorSample, now: float, wall_time: float = 0.0):
         """One control period. Returns (normalised thruster commands, TelemetrySample)."""
         self.t = s.t
+        if self._rehold:
+            self.depth_filter.reset()
         z, w_z = self.depth_filter.update(s.t, s.depth_m)
         psi_dot = yaw_rate(s.roll, s.pitch, s.q, s.r)
         self._z, self._yaw = z, s.yaw
+        if self._rehold:
+            self._rehold = False
+            if self.auto_depth:
+                self.depth_ref = Setpoint(min(max(z, 0.0), self.max_depth_m))
+                self.integral[Z] = 0.0
+            if self.auto_heading:
+                self.yaw_ref = Setpoint(s.yaw)
+                self.integral[YAW] = 0.0
         zr = self.depth_ref.sample(s.t)
+        if not 0.0 <= zr.pos <= self.max_depth_m:  # the reference never leads past the limits
+            zr = RefSample(min(max(zr.pos, 0.0), self.max_depth_m), 0.0, 0.0)
         yr = self.yaw_ref.sample(s.t)
 
         eta = np.array([0.0, 0.0, z, s.roll, s.pitch, s.yaw])
         cc = math.cos(s.pitch) * math.cos(s.roll)
         nu = np.array([0.0, 0.0, w_z / cc, s.p, s.q, s.r])
         pilot = self.pilot if self.pilot.fresh(now) else PilotInput()
+        if pilot.heave > 0.0 and z >= self.max_depth_m:  # no manual descent past the maximum
+            pilot = PilotInput(pilot.surge, pilot.sway, 0.0, pilot.yaw, pilot.received)
         amax = self.allocator.axis_max
         tau = np.array(
             [pilot.surge * amax[0], pilot.sway * amax[1], pilot.heave * amax[2],
@@ -218,6 +257,8 @@ class StationCore:
                 tau[Z] = law[Z]
             if self.auto_heading:
                 tau[YAW] = law[YAW]
+        if self.surfacing:
+            tau[Z] = -self.surface_thrust * amax[Z] if z > SURFACED_M else 0.0
         if not self.armed:
             tau[:] = 0.0
         alloc = self.allocator.allocate(tau)
@@ -263,7 +304,7 @@ class StationCore:
         self._t_int = t
         if dt <= 0.0:
             return
-        for j, on, g, e in ((Z, self.auto_depth, self.gains.depth, e_z),
+        for j, on, g, e in ((Z, self.auto_depth and not self.surfacing, self.gains.depth, e_z),
                             (YAW, self.auto_heading, self.gains.yaw, e_yaw)):
             if not on or g.k_i <= 0.0:
                 self.integral[j] = 0.0

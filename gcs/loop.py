@@ -21,6 +21,7 @@ import numpy as np
 
 from gcs.core import StationCore
 from gcs.telemetry import TelemetrySample
+from sim.sensors import SensorSample
 
 log = logging.getLogger(__name__)
 
@@ -80,6 +81,9 @@ class ControlLoop:
         self.subscribers: list[Callable[[TelemetrySample], None]] = []
         self._running = False
         self.last_tick_clock = -math.inf
+        #: optional ``guard(now, sample) -> sample or None`` run before the controller each tick
+        #: (the station's failsafes, gcs.failsafe): None means send neutral and skip the core
+        self.guard: Callable[[float, SensorSample | None], SensorSample | None] | None = None
 
     def subscribe(self, fn: Callable[[TelemetrySample], None]) -> None:
         self.subscribers.append(fn)
@@ -87,10 +91,17 @@ class ControlLoop:
     def tick(self) -> TelemetrySample | None:
         """One control period, synchronously."""
         sample = self.link.read()
+        now = self.clock.now()
+        if self.guard is not None:
+            try:
+                sample = self.guard(now, sample)
+            except Exception:  # a failing failsafe must fail safe: neutral this tick
+                log.exception("failsafe guard failed")
+                sample = None
         if sample is None:
             self.link.send(np.zeros(6))
             return None
-        commands, tel = self.core.tick(sample, now=self.clock.now(), wall_time=time.time())
+        commands, tel = self.core.tick(sample, now=now, wall_time=time.time())
         self.link.send(commands)
         for fn in self.subscribers:
             try:

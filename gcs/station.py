@@ -13,9 +13,11 @@ from gcs.alarms import Alarms
 from gcs.clock import WallClock
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.core import StationCore
+from gcs.failsafe import FailsafeConfig, StationFailsafes
 from gcs.hub import TelemetryHub
 from gcs.link.sim_link import SimLink
 from gcs.loop import ControlLoop
+from gcs.recording.attach import attach as attach_recording
 from gcs.telemetry import TelemetrySample
 from sim.simulator import DEFAULT_FLOOR_M
 from sim.vehicle import Vehicle, load_vehicle
@@ -38,9 +40,13 @@ class Station:
         view=None,
         seed: int = 0,
         initial_depth_m: float = 0.0,
+        failsafe: FailsafeConfig | None = None,
+        recordings=None,
     ):
         self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
-        self.core = StationCore(self.vehicle, gains)
+        failsafe = failsafe or FailsafeConfig()
+        self.core = StationCore(self.vehicle, gains,
+                                max_depth_m=failsafe.max_depth_for(self.vehicle.max_depth_m))
         self.clock = clock or WallClock()
         self.link = link or SimLink(self.vehicle, 1.0 / rate_hz, seed=seed,
                                     initial_depth_m=initial_depth_m)
@@ -54,17 +60,31 @@ class Station:
         self._task: asyncio.Task | None = None
         self._saturated_since: float | None = None
         self._status_cache: tuple[float, str] | None = None
+        #: what happened, oldest first: {id, t, station_time, wall_time, code, severity, message};
+        #: listeners are called with each new event, from the loop (see record_event)
+        self.events: list[dict] = []
+        self.event_listeners: list = []
+        self._pilots: set = set()
+        self.failsafes = StationFailsafes(self, failsafe)
         self.loop.subscribe(self._publish)
         self.loop.subscribe(self._monitor)
         if view is not None:
-            self.loop.subscribe(lambda tel: view.update(tel.to_dict()))
+            self.loop.subscribe(lambda tel: self.replay is None and view.update(tel.to_dict()))
+        # Dive recording and replay (gcs/recording): every armed period is recorded into the
+        # folder `recordings` (None: not recorded); while a recorded dive is on show
+        # (self.replay), live samples still fly and are recorded but are not shown.
+        self.replay = None
+        self.recording = attach_recording(self, recordings)
 
     # --- life cycle ------------------------------------------------------------------------
     async def start(self) -> None:
         self._task = asyncio.create_task(self.loop.run(), name="control-loop")
+        self.failsafes.watchdog.start()
+        await self.recording.replayer.started()
 
     async def stop(self) -> None:
         """Neutral thrust first, then stop the loop and the viewers."""
+        self.failsafes.watchdog.stop()
         self.core.disarm()
         self.link.neutral()
         log.info("neutral thrust commanded; stopping")
@@ -74,12 +94,45 @@ class Station:
                 await asyncio.wait_for(self._task, timeout=1.0)
             except (TimeoutError, asyncio.CancelledError):
                 self._task.cancel()
+        await self.recording.replayer.stop()
+        await asyncio.to_thread(self.recording.close)
         self.link.close()
         if self.view is not None:
             self.view.close()
 
+    # --- events and pilots -------------------------------------------------------------------
+    MAX_EVENTS = 10_000
+
+    def record_event(self, code: str, message: str, severity: str = "info") -> dict:
+        """Append an event to ``events`` and tell the listeners (a failing listener is logged)."""
+        e = {"id": (self.events[-1]["id"] + 1) if self.events else 1, "t": self.core.t,
+             "station_time": self.clock.now(), "wall_time": time.time(), "code": code,
+             "severity": severity, "message": message}
+        self.events.append(e)
+        if len(self.events) > self.MAX_EVENTS:
+            del self.events[: len(self.events) - self.MAX_EVENTS]
+        (log.warning if severity != "info" else log.info)("event %s: %s", code, message)
+        for fn in self.event_listeners:
+            try:
+                fn(e)
+            except Exception:
+                log.exception("event listener failed")
+        return e
+
+    def pilot_opened(self, key) -> None:
+        self._pilots.add(key)
+
+    def pilot_closed(self, key) -> None:
+        self._pilots.discard(key)
+
+    def pilot_connected(self, now: float | None = None) -> bool:
+        """The one definition of "a pilot is connected": an open dashboard websocket."""
+        return bool(self._pilots)
+
     # --- subscribers -------------------------------------------------------------------------
     def _publish(self, tel: TelemetrySample) -> None:
+        if self.replay is not None:  # the dashboard is shown a recorded dive instead
+            return
         self.hub.publish(tel.t, json.dumps({"type": "telemetry", "data": tel.to_dict()}))
 
     def _monitor(self, tel: TelemetrySample) -> None:
@@ -101,7 +154,11 @@ class Station:
         return {
             "armed": self.core.armed,
             "modes": self.modes(),
-            "link": {"kind": self.link.kind, "ok": bool(self.link.ok)},
+            "link": {"kind": self.link.kind,
+                     "ok": bool(self.link.ok) and self.failsafes.monitor.link_up,
+                     **(self.link.health() if hasattr(self.link, "health") else {})},
+            "failsafe": self.failsafes.status(self.clock.now()),
+            "pilot_connected": self.pilot_connected(),
             "loop": st,
             "time_scale": self.loop.time_scale,
             "alarms": [a.to_json() for a in self.alarms.active()],
@@ -113,6 +170,9 @@ class Station:
             "viser_port": getattr(self.view, "port", None),
             "clients": len(self.hub.subscribers),
             "telemetry_dropped": sum(s.dropped for s in self.hub.subscribers),
+            "mode": "live" if self.replay is None else "replay",
+            "replay": None if self.replay is None else self.replay.state(),
+            "recording": self.recording.status(),
         }
 
     def status_message(self, max_age_s: float = 0.5) -> str:

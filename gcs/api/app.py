@@ -19,6 +19,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 
 from gcs.api.errors import problem, range_error_handler, unprocessable, validation_error_handler
+from gcs.api.recordings import install as install_recording_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.control.gains import PRESETS, AxisGains, GainSet, preset
 from gcs.station import Station
@@ -51,6 +52,11 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     @app.get("/api/v1/health")
     def health():
         return {"ok": True}
+
+    @app.get("/api/v1/events")
+    def events(after: int = 0):
+        """Failsafe and link events, oldest first; ``after`` = the last id already seen."""
+        return [e for e in station.events if e["id"] > after]
 
     @app.get("/api/v1/status")
     def status(window_ticks: int | None = None):
@@ -156,6 +162,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     async def ws(websocket: WebSocket):
         await websocket.accept()
         sub = station.hub.subscribe()
+        station.pilot_opened(sub)
 
         def reply(obj: dict) -> None:
             if sub.queue.full():
@@ -215,7 +222,9 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
                 with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, Exception):
                     await t
             station.hub.unsubscribe(sub)
+            station.pilot_closed(sub)
 
+    install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

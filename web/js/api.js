@@ -1,4 +1,8 @@
-// REST client for the station's /api/v1 endpoints.
+// REST client for the station's /api/v1 endpoints. Every call carries the token and the
+// websocket's client id (auth.js); a 401 asks for a token (login overlay), a 409 about the
+// control lease makes the access UI re-read who holds control.
+
+import { auth, isLeaseConflict } from "./auth.js";
 
 const BASE = "/api/v1";
 
@@ -39,8 +43,9 @@ async function request(method, path, body) {
   }
   let res;
   try {
-    res = await fetch(BASE + path, init);
+    res = await auth.fetch(BASE + path, init);
   } catch (e) {
+    if (e.status === 401) throw new ApiError(401, e.message, e.message);
     throw new ApiError(0, null, `station unreachable (${e.message})`);
   }
   const text = await res.text();
@@ -50,6 +55,7 @@ async function request(method, path, body) {
   }
   if (!res.ok) {
     const detail = data && typeof data === "object" && "detail" in data ? data.detail : data;
+    if (isLeaseConflict(res.status, detail)) auth.noteConflict(detail);
     throw new ApiError(res.status, detail, describe(res.status, detail));
   }
   return data;
@@ -71,4 +77,24 @@ export const api = {
   cancelTrajectory: () => request("DELETE", "/trajectory"),
   disturbance: () => request("GET", "/sim/disturbance"),
   setDisturbance: (d) => request("POST", "/sim/disturbance", d),
+  control: () => request("GET", "/control"),
+  takeControl: (name) => request("POST", "/control/take", { name }),
+  releaseControl: () => request("POST", "/control/release"),
 };
+
+/**
+ * Try a token without adopting it (the login overlay): resolves {ok: true} or
+ * {ok: false, status, message}; 0 = the station did not answer.
+ */
+export async function probeToken(token) {
+  let res;
+  try {
+    res = await fetch(`${BASE}/status`, { headers: { Authorization: `Bearer ${token}` }, cache: "no-store" });
+  } catch (e) {
+    return { ok: false, status: 0, message: `station unreachable (${e.message})` };
+  }
+  if (res.ok) return { ok: true, status: res.status };
+  let detail = null;
+  try { detail = (await res.json())?.detail ?? null; } catch { /* not JSON */ }
+  return { ok: false, status: res.status, message: describe(res.status, detail) };
+}

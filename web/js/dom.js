@@ -84,3 +84,15 @@ export function flash(node, text, kind = "ok", ms = 4000) {
 }
 
 export const css = (name) => getComputedStyle(document.documentElement).getPropertyValue(name).trim();
+
+let toastTimer = 0;
+/** The page's transient message (#toast), hidden again after ms. */
+export function toast(text, kind = "ok", ms = 5000) {
+  const t = document.getElementById("toast");
+  if (!t) return;
+  t.textContent = text;
+  t.dataset.kind = kind;
+  t.hidden = false;
+  clearTimeout(toastTimer);
+  toastTimer = setTimeout(() => { t.hidden = true; }, ms);
+}

@@ -1,7 +1,9 @@
 // Dashboard entry point: wires the station connection to the instruments, charts and tools.
 
 import { api } from "./api.js";
-import { $, fmt, wrap360 } from "./dom.js";
+import { auth, errorFor } from "./auth.js";
+import { AccessUi } from "./access.js";
+import { $, fmt, toast as showToast, wrap360 } from "./dom.js";
 import { StationSocket } from "./socket.js";
 import { TelemetryStore } from "./telemetry.js";
 import { Charts } from "./charts.js";
@@ -32,9 +34,11 @@ const flight = new FlightControls((st) => applyStatus(st));
 const depthGauge = new DepthGauge($("depth-gauge"), (d) => flight.setSetpoint({ depth_m: d }));
 const compass = new Compass($("compass"), (h) => flight.setSetpoint({ yaw_deg: h }));
 const attitude = new AttitudeIndicator($("attitude"));
+// Login overlay, role badge, control lease; disables the command controls when they may not be used.
+const access = new AccessUi({ socket, pilot });
 
 // Debug/test handle (read-only use): window.gcs.store, window.gcs.socket, ...
-window.gcs = { store, socket, charts, gains, trajectory, pilot, disturbance, flight, get status() { return status; } };
+window.gcs = { store, socket, charts, gains, trajectory, pilot, disturbance, flight, auth, access, get status() { return status; } };
 
 // ---- status -----------------------------------------------------------------------------------
 
@@ -58,6 +62,9 @@ function applyStatus(st) {
   disturbance.setSimulated(sim);
   if (!sim && !$("panel-disturbance").hidden) selectTab("gains");
   viewer.setPort(st.viser_port === null || st.viser_port === undefined ? null : Number(st.viser_port));
+  // status.control mirrors the lease; while the websocket is up its `control` messages are newer.
+  if (st.control && socket.state !== "open") auth.onControl(st.control, "status");
+  access.applyLock();
 }
 
 // ---- telemetry --------------------------------------------------------------------------------
@@ -92,30 +99,47 @@ function drawInstruments() {
 store.onSample(onSample);
 socket.on("telemetry", (s) => store.push(s));
 socket.on("status", applyStatus);
+const lastErrorToast = new Map();
 socket.on("message", (m) => {
   if (m?.type !== "error") return;
   const text = Array.isArray(m.detail) ? m.detail.map((d) => d.msg ?? JSON.stringify(d)).join("; ") : String(m.detail ?? "error");
   console.warn("station:", text);
+  // One toast per kind every few seconds: a refused input arrives 20 times a second.
+  const kind = errorFor(m, "control") ? "control" : errorFor(m, "rate") ? "rate" : text;
+  // An input that crossed the lease moving: the "control taken" toast already says it all.
+  if (kind === "control" && !auth.canCommand()) return;
+  const now = performance.now();
+  if (now - (lastErrorToast.get(kind) ?? -Infinity) < 4000) return;
+  lastErrorToast.set(kind, now);
   showToast(`Station: ${text}`, "err");
 });
 
-let toastTimer = 0;
-function showToast(text, kind = "ok") {
-  const t = $("toast");
-  t.textContent = text;
-  t.dataset.kind = kind;
-  t.hidden = false;
-  clearTimeout(toastTimer);
-  toastTimer = setTimeout(() => { t.hidden = true; }, 5000);
-}
+// A new token or pilot label: connect again under it (and reload everything for a new token).
+auth.on((ev) => {
+  if (ev.type === "token") {
+    socket.restart();
+    refreshAll();
+  } else if (ev.type === "name") {
+    socket.restart();
+  } else if (ev.type === "login") {
+    socket.pauseForLogin();
+  }
+});
+
 
 // ---- connection state -------------------------------------------------------------------------
 
 let bannerTimer = 0;
-socket.on("state", ({ state, attempt, retryAt }) => {
+socket.on("state", ({ state, attempt, retryAt, login }) => {
   const banner = $("ws-banner");
   document.body.classList.toggle("disconnected", state !== "open");
   clearInterval(bannerTimer);
+  if (login) {
+    // Not a lost connection: no token yet (the login overlay asks for one).
+    banner.hidden = true;
+    statusBar.renderSocket("closed", "waiting for an access token");
+    return;
+  }
   if (state === "open") {
     banner.hidden = true;
     statusBar.renderSocket("open", socket.url);
@@ -151,7 +175,9 @@ document.addEventListener("visibilitychange", () => {
 // ---- REST refreshes ---------------------------------------------------------------------------
 
 async function refreshAll() {
+  if (auth.loginNeeded) return;
   try { applyStatus(await api.status()); } catch { /* the websocket will tell us */ }
+  if (auth.loginNeeded) return; // refused meanwhile: the panels would only show "not signed in"
   try { store.push(await api.telemetry()); } catch { /* none yet */ }
   gains.load();
   trajectory.poll();
@@ -160,7 +186,7 @@ async function refreshAll() {
 
 // Status by REST while the websocket is down (it pushes status ~1 Hz when up).
 setInterval(async () => {
-  if (socket.state === "open") return;
+  if (socket.state === "open" || auth.loginNeeded) return;
   try {
     applyStatus(await api.status());
   } catch {
@@ -170,7 +196,7 @@ setInterval(async () => {
 
 let trajPollBusy = false;
 setInterval(async () => {
-  if (trajPollBusy || document.hidden) return;
+  if (trajPollBusy || document.hidden || auth.loginNeeded) return;
   const active = trajectory.active?.active;
   const now = performance.now();
   if (!active && now - (trajectory.fetchedAt || 0) < 2000) return;
@@ -179,7 +205,7 @@ setInterval(async () => {
   trajPollBusy = false;
 }, 500);
 setInterval(() => trajectory.tick(), 100);
-setInterval(() => { if (!document.hidden) gains.poll(); }, 5000);
+setInterval(() => { if (!document.hidden && !auth.loginNeeded) gains.poll(); }, 5000);
 
 // ---- UI plumbing ------------------------------------------------------------------------------
 

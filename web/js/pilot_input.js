@@ -1,5 +1,7 @@
 // Pilot input from the keyboard and the Gamepad API, sent over the websocket at 20 Hz while
 // held (the station treats input older than 0.5 s as neutral).
+// Nothing is sent while commands are blocked (observer token, or another pilot holds control:
+// setBlocked); one message per tick at most, so never more than SEND_HZ messages a second.
 
 import { $ } from "./dom.js";
 
@@ -49,6 +51,7 @@ export class PilotInput {
     this.neutralToSend = 0;
     this.gamepadName = null;
     this.state = "none";
+    this.blocked = null; // why input is not sent (tooltip), or null
     this.indicator = $("input-indicator");
     this.source = $("input-source");
     this.bars = Object.fromEntries(AXES.map((a) => [a, $(`input-bar-${a}`)]));
@@ -92,6 +95,12 @@ export class PilotInput {
     return null;
   }
 
+  /** Stop (reason: tooltip text) or resume sending input. */
+  setBlocked(reason) {
+    this.blocked = reason || null;
+    if (this.blocked) this.neutralToSend = 0;
+  }
+
   _tick() {
     const v = { surge: 0, sway: 0, heave: 0, yaw: 0 };
     for (const code of this.keys) {
@@ -109,9 +118,16 @@ export class PilotInput {
     }
     for (const a of AXES) v[a] = clamp1(v[a]);
     const wasActive = this.active;
+    const now = performance.now();
+    if (this.blocked) {
+      // Held keys are not sent (the station would refuse them): show zeros, the values sent.
+      this.active = false;
+      this.values = { surge: 0, sway: 0, heave: 0, yaw: 0 };
+      this._render("none", kbActive, padActive, now);
+      return;
+    }
     this.active = kbActive || padActive;
     this.values = v;
-    const now = performance.now();
     if (this.active) {
       if (this.socket.send({ type: "input", ...v })) this.lastSentOk = now;
       this.neutralToSend = 3;
@@ -128,18 +144,19 @@ export class PilotInput {
   _render(state, kbActive, padActive, now) {
     this.state = state;
     const ind = this.indicator;
-    if (ind.dataset.state !== state) {
-      ind.dataset.state = state;
-      ind.textContent = `INPUT ${state.toUpperCase()}`;
-    }
+    const text = this.blocked ? "INPUT OFF" : `INPUT ${state.toUpperCase()}`;
+    if (ind.dataset.state !== state) ind.dataset.state = state;
+    if (ind.textContent !== text) ind.textContent = text;
+    ind.dataset.blocked = String(!!this.blocked);
     const ageMs = now - this.lastSentOk;
-    ind.title = state === "stale"
+    ind.title = this.blocked ? `Keyboard and gamepad input is not sent. ${this.blocked}` : state === "stale"
       ? `Held but not reaching the station (last sent ${this.lastSentOk ? (ageMs / 1000).toFixed(1) + " s ago" : "never"}; after ${STALE_MS / 1000} s it is neutral)`
       : state === "live" ? "Pilot input is being sent at 20 Hz" : "No key or stick held";
     const src = [];
     if (kbActive) src.push("keyboard");
     if (padActive) src.push("gamepad");
-    this.source.textContent = src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad";
+    this.source.textContent = this.blocked ? (src.length ? `${src.join(" + ")} (not sent)` : "not sent")
+      : src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad";
     this.source.title = this.gamepadName || "Press a gamepad button to connect one";
     for (const a of AXES) {
       const x = this.values[a];

@@ -1,0 +1,77 @@
+"""Who holds control: the lease endpoints and the dependency that guards flight commands.
+
+A flight command (arm, modes, gains, set-points, trajectories, disturbances) passes only for the
+pilot who holds the control lease; anyone else gets 409 naming the holder and how to take over.
+The dashboard identifies itself with the client id its websocket was given (``X-GCS-Client``);
+a script that sends none is known by its address, and holds the lease while it keeps commanding.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends, FastAPI, Request
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
+
+from gcs.auth import LeaseConflict, Role
+
+NAME_MAX = 32
+
+
+class TakeIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str | None = Field(None, max_length=NAME_MAX, description="a label shown to other pilots")
+
+
+def caller(request: Request) -> tuple[Role, str]:
+    """(role, client id) that the security middleware established for this request."""
+    return request.state.role, request.state.client_id
+
+
+def display_name(request: Request, given: str | None = None) -> str:
+    name = (given or request.headers.get("x-gcs-name") or "").strip()[:NAME_MAX]
+    return name or request.state.client_id
+
+
+def require_control(request: Request) -> None:
+    """Dependency of every flight command: the caller must hold (or freely get) the lease."""
+    station = request.app.state.station
+    _, cid = caller(request)
+    station.lease.check(cid, display_name(request), "websocket" if cid in station.ws_clients else "rest")
+
+
+async def lease_conflict_handler(request: Request, exc: LeaseConflict) -> JSONResponse:
+    return JSONResponse(status_code=409, content={"detail": str(exc), "holder": exc.holder.to_json()})
+
+
+def control_state(lease, client_id: str) -> dict:
+    h = lease.current()
+    return {"holder": h.to_json() if h else None, "you_hold": bool(h and h.client_id == client_id)}
+
+
+def install(app: FastAPI, station) -> None:
+    router = APIRouter(prefix="/api/v1/control", tags=["control"])
+    lease = station.lease
+
+    @router.get("")
+    def get_control(request: Request):
+        return control_state(lease, caller(request)[1])
+
+    @router.post("/take")
+    def take_control(request: Request, body: TakeIn | None = None):
+        """Take the control lease from whoever holds it; the holder is told at once."""
+        _, cid = caller(request)
+        via = "websocket" if cid in station.ws_clients else "rest"
+        lease.take(cid, display_name(request, body.name if body else None), via)
+        return control_state(lease, cid)
+
+    @router.post("/release")
+    def release_control(request: Request):
+        _, cid = caller(request)
+        lease.release(cid)
+        return control_state(lease, cid)
+
+    app.include_router(router)
+    app.add_exception_handler(LeaseConflict, lease_conflict_handler)
+
+
+CONTROL = [Depends(require_control)]

@@ -1,0 +1,234 @@
+// Dive log page: the recorded dives, each with its summary, a depth sparkline, downloads
+// (MCAP, CSV), replay (switches the station's dashboard to that dive) and delete.
+// The list is polled every few seconds so a dive being recorded shows up and grows.
+
+import { auth } from "./auth.js";
+import { $, el, fmt } from "./dom.js";
+
+const POLL_MS = 3000;
+const PROFILE_POINTS = 160;
+
+async function call(method, path, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  const res = await auth.fetch(`/api/v1${path}`, init); // token + client id (auth.js)
+  const data = await res.json().catch(() => null);
+  if (!res.ok) {
+    const d = data?.detail;
+    throw new Error(Array.isArray(d) ? d.map((x) => x.msg).join("; ") : String(d ?? `HTTP ${res.status}`));
+  }
+  return data;
+}
+
+function duration(s) {
+  if (typeof s !== "number" || !Number.isFinite(s)) return "—";
+  const h = Math.floor(s / 3600);
+  const m = Math.floor((s % 3600) / 60);
+  const sec = s - h * 3600 - m * 60;
+  return h ? `${h} h ${String(m).padStart(2, "0")} min` : m ? `${m} min ${sec.toFixed(0).padStart(2, "0")} s` : `${sec.toFixed(1)} s`;
+}
+
+function bytes(n) {
+  if (!Number.isFinite(n)) return "—";
+  if (n < 1024) return `${n} B`;
+  if (n < 1024 ** 2) return `${(n / 1024).toFixed(1)} kB`;
+  return `${(n / 1024 ** 2).toFixed(1)} MB`;
+}
+
+function when(iso) {
+  if (!iso) return "—";
+  const d = new Date(iso);
+  return Number.isNaN(d.getTime()) ? iso : d.toLocaleString();
+}
+
+/** Depth profile as a sparkline: depth grows downwards, the max envelope shaded. */
+function drawProfile(canvas, prof) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = canvas.clientWidth || 220;
+  const h = canvas.clientHeight || 56;
+  canvas.width = Math.round(w * dpr);
+  canvas.height = Math.round(h * dpr);
+  const g = canvas.getContext("2d");
+  g.setTransform(dpr, 0, 0, dpr, 0, 0);
+  g.clearRect(0, 0, w, h);
+  const t = prof?.time_s ?? [];
+  const d = prof?.depth_m ?? [];
+  const mx = prof?.max_depth_m ?? d;
+  canvas.dataset.points = String(t.length);
+  if (t.length < 2) {
+    g.fillStyle = "#56677c";
+    g.font = "11px system-ui";
+    g.fillText(t.length ? "one sample" : "no samples", 6, h / 2 + 4);
+    return;
+  }
+  const t0 = t[0], t1 = t[t.length - 1];
+  const dMax = Math.max(0.1, ...mx);
+  const x = (v) => 2 + ((v - t0) / (t1 - t0 || 1)) * (w - 4);
+  const y = (v) => 3 + (Math.max(0, v) / dMax) * (h - 6);
+  g.strokeStyle = "rgba(148,163,184,0.25)";
+  g.beginPath(); g.moveTo(0, y(0)); g.lineTo(w, y(0)); g.stroke();
+  g.fillStyle = "rgba(34,211,238,0.16)";
+  g.beginPath();
+  g.moveTo(x(t[0]), y(0));
+  for (let i = 0; i < t.length; i++) g.lineTo(x(t[i]), y(mx[i]));
+  g.lineTo(x(t[t.length - 1]), y(0));
+  g.closePath(); g.fill();
+  g.strokeStyle = "#22d3ee";
+  g.lineWidth = 1.4;
+  g.beginPath();
+  for (let i = 0; i < t.length; i++) (i ? g.lineTo : g.moveTo).call(g, x(t[i]), y(d[i]));
+  g.stroke();
+  g.fillStyle = "#8193a8";
+  g.font = "10px system-ui";
+  g.fillText(`${dMax.toFixed(2)} m`, w - 44, h - 4);
+}
+
+function stat(label, value, title) {
+  return el("div", { class: "dive-stat", title }, el("span", { class: "dive-stat-label", text: label }), el("span", { class: "mono", text: value }));
+}
+
+class DiveLog {
+  constructor() {
+    this.list = $("dives-list");
+    this.rows = new Map(); // id -> {node, key}
+    this.msg = $("dives-message");
+    this.pendingDelete = null;
+    $("dives-refresh").addEventListener("click", () => this.load());
+    const dlg = $("delete-dialog");
+    dlg.addEventListener("close", () => {
+      const id = this.pendingDelete;
+      this.pendingDelete = null;
+      if (dlg.returnValue === "confirm" && id) this.remove(id);
+    });
+    this.load();
+    setInterval(() => { if (!document.hidden) this.load(); }, POLL_MS);
+  }
+
+  say(text, kind = "ok") {
+    this.msg.textContent = text;
+    this.msg.dataset.kind = kind;
+  }
+
+  async load() {
+    let dives;
+    try {
+      const [list, status] = await Promise.all([call("GET", "/recordings"), call("GET", "/status").catch(() => null)]);
+      dives = list;
+      const rec = status?.recording;
+      $("dives-folder").textContent = rec ? `${rec.folder}${rec.ok ? "" : ` — ${rec.error}`}` : "recording off";
+      $("dives-folder").dataset.ok = String(!!rec?.ok);
+    } catch (e) {
+      this.say(`Could not load the dives: ${e.message}`, "err");
+      return;
+    }
+    $("dives-count").textContent = `${dives.length} dive${dives.length === 1 ? "" : "s"}`;
+    $("dives-count").dataset.count = String(dives.length);
+    $("dives-empty").hidden = dives.length > 0;
+    const seen = new Set();
+    let prev = null;
+    for (const d of dives) {
+      seen.add(d.id);
+      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete]);
+      let row = this.rows.get(d.id);
+      if (!row || row.key !== key) {
+        const node = this.render(d);
+        if (row) row.node.replaceWith(node);
+        row = { node, key };
+        this.rows.set(d.id, row);
+        this.details(d, node);
+      }
+      // keep the server's order (newest first)
+      if (prev ? prev.nextSibling !== row.node : this.list.firstChild !== row.node) {
+        if (prev) prev.after(row.node); else this.list.prepend(row.node);
+      }
+      prev = row.node;
+    }
+    for (const [id, row] of this.rows) {
+      if (!seen.has(id)) { row.node.remove(); this.rows.delete(id); }
+    }
+  }
+
+  render(d) {
+    const id = d.id;
+    const enc = encodeURIComponent(id);
+    const usable = d.complete && !d.active;
+    const badges = [
+      d.active && el("span", { class: "badge badge-rec", text: "RECORDING" }),
+      d.recovered && el("span", { class: "badge badge-warn", title: "The station stopped without closing this file; it was recovered on the next start", text: "RECOVERED" }),
+      !d.complete && !d.active && el("span", { class: "badge badge-warn", text: "INCOMPLETE" }),
+    ];
+    const canvas = el("canvas", { class: "dive-profile", "data-testid": `dive-profile-${id}`, "data-points": "0" });
+    const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { active: String(!!d.active), recovered: String(!!d.recovered) } },
+      el("div", { class: "dive-head" },
+        el("h3", { class: "mono", text: id }), ...badges,
+        el("span", { class: "spacer" }),
+        el("span", { class: "muted small", text: when(d.start) })),
+      el("div", { class: "dive-body" },
+        canvas,
+        el("div", { class: "dive-stats" },
+          stat("Duration", duration(d.duration_s)),
+          stat("Max depth", `${fmt(d.max_depth_m, 2)} m`),
+          el("div", { class: "dive-more" }),
+          stat("Size", bytes(d.size_bytes))),
+        el("div", { class: "dive-actions" },
+          el("button", { class: "btn btn-sm btn-primary", "data-testid": `dive-replay-${id}`, disabled: !usable, title: "Show this dive in the dashboard and the 3D view", onclick: () => this.replay(id) }, "Replay"),
+          el("a", { class: `btn btn-sm${usable ? "" : " disabled"}`, "data-testid": `dive-mcap-${id}`, href: usable ? auth.link(`/api/v1/recordings/${enc}/mcap`) : null, download: `${id}.mcap`, title: "MCAP file (opens in Foxglove)" }, "MCAP"),
+          el("a", { class: `btn btn-sm${usable ? "" : " disabled"}`, "data-testid": `dive-csv-${id}`, href: usable ? auth.link(`/api/v1/recordings/${enc}/csv`) : null, download: `${id}.csv`, title: "Telemetry as CSV" }, "CSV"),
+          el("button", { class: "btn btn-sm btn-danger", "data-testid": `dive-delete-${id}`, disabled: !!d.active, title: d.active ? "Disarm first: this dive is being recorded" : "Delete this dive", onclick: () => this.askDelete(id) }, "Delete"))));
+    return node;
+  }
+
+  async details(d, node) {
+    const enc = encodeURIComponent(d.id);
+    try {
+      const [info, prof] = await Promise.all([call("GET", `/recordings/${enc}`), call("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]);
+      drawProfile(node.querySelector("canvas"), prof);
+      const s = info.summary;
+      if (!s) return;
+      const more = node.querySelector(".dive-more");
+      const rm = s.rmse ?? {};
+      const int = s.int ?? {};
+      const alarms = s.alarms ?? [];
+      more.replaceWith(el("div", { class: "dive-more" },
+        stat("Mean depth", `${fmt(s.mean_depth_m, 2)} m`),
+        stat("RMSE depth", rm.depth_m == null ? "—" : `${fmt(rm.depth_m, 3)} m`, "while auto depth was on"),
+        stat("RMSE yaw", rm.yaw_deg == null ? "—" : `${fmt(rm.yaw_deg, 2)}°`, "while auto heading was on"),
+        stat("INT z / ψ", `${int.depth ? fmt(int.depth.samples, 0) : "—"} / ${int.yaw ? fmt(int.yaw.samples, 1) : "—"}`, "sum of |τ| over the auto samples (the paper's INT)"),
+        stat("Alarms", String(alarms.length), alarms.map((a) => `${a.code}: ${a.message}`).join("\n") || "none"),
+        stat("Vehicle", info.metadata?.vehicle ?? d.vehicle ?? "—")));
+    } catch (e) {
+      node.querySelector(".dive-more").textContent = e.message;
+    }
+  }
+
+  async replay(id) {
+    try {
+      await call("POST", "/replay", { recording: id });
+      location.href = "/";
+    } catch (e) {
+      this.say(`Replay of ${id} refused: ${e.message}`, "err");
+    }
+  }
+
+  askDelete(id) {
+    this.pendingDelete = id;
+    $("delete-dialog-text").textContent = `${id} will be removed from ${$("dives-folder").textContent.split(" — ")[0]} for good.`;
+    $("delete-dialog").returnValue = "";
+    $("delete-dialog").showModal();
+  }
+
+  async remove(id) {
+    try {
+      await call("DELETE", `/recordings/${encodeURIComponent(id)}`);
+      this.say(`Deleted ${id}.`);
+      await this.load();
+    } catch (e) {
+      this.say(`Could not delete ${id}: ${e.message}`, "err");
+    }
+  }
+}
+
+window.diveLog = new DiveLog();
