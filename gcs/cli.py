@@ -21,6 +21,8 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
     run.add_argument("--initial-depth", type=float, default=0.0, help="simulator start depth, m")
     run.add_argument("--no-view", action="store_true", help="do not start the 3D view")
+    run.add_argument("--token", help="the pilot token (default: $GCS_TOKEN, else a generated one)")
+    run.add_argument("--observer-token", help="the observer token (default: $GCS_OBSERVER_TOKEN, else generated)")
     run.add_argument("--recordings", metavar="DIR",
                      help="dive recordings folder (default: recordings in the user data directory)")
     from gcs.failsafe import FailsafeConfig
@@ -39,6 +41,8 @@ def _build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--viser-port", type=int, default=8080)
     rp.add_argument("--vehicle", default=None, help="vehicle of the 3D view (default: the recorded one)")
     rp.add_argument("--no-view", action="store_true", help="do not start the 3D view")
+    rp.add_argument("--token", help="the pilot token (default: $GCS_TOKEN, else a generated one)")
+    rp.add_argument("--observer-token", help="the observer token (default: $GCS_OBSERVER_TOKEN, else generated)")
 
     r = sub.add_parser("reproduce", help="re-run the paper's experiments in simulation")
     r.add_argument("--json", action="store_true", help="print one JSON object instead of tables")

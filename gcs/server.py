@@ -9,12 +9,15 @@ browsers still connected.
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import sys
 
 import uvicorn
 
 from gcs.api.app import create_app
+from gcs.api.ws import MAX_MESSAGE_BYTES
+from gcs.auth import Tokens
 from gcs.recording.library import default_folder as default_recordings
 from gcs.station import Station
 from sim.dynamics import warm_up
@@ -64,12 +67,15 @@ def run(args) -> int:
         spec = parse_link_spec(args.link)
         failsafe = FailsafeConfig.from_args(args)
         vehicle = load_vehicle(args.vehicle)
+        tokens = Tokens.create(getattr(args, "token", None) or os.environ.get("GCS_TOKEN") or None,
+                               getattr(args, "observer_token", None) or os.environ.get("GCS_OBSERVER_TOKEN")
+                               or None)
         if spec.kind == "serial":
             link = open_serial_link(spec, vehicle, args)
         view = None if args.no_view else make_view(vehicle, args.host, args.viser_port)
         station = Station(vehicle, rate_hz=args.rate, time_scale=args.time_scale, view=view,
                           seed=args.seed, initial_depth_m=args.initial_depth, link=link,
-                          failsafe=failsafe, recordings=recordings)
+                          failsafe=failsafe, recordings=recordings, tokens=tokens)
         station.recording.replayer.replay_only_file = replay_file
     except (ValueError, SerialLinkError) as exc:
         for part in (link, view):
@@ -78,13 +84,18 @@ def run(args) -> int:
         print(f"gcs run: {exc}", file=sys.stderr)
         return 2
     if args.host not in ("127.0.0.1", "localhost", "::1"):
-        log.warning("listening on %s without TLS or access control: anyone on this network can fly "
-                    "the vehicle", args.host)
+        log.warning("listening on %s without TLS: tokens and telemetry cross the network in clear; "
+                    "put the station behind a TLS proxy or a trusted network", args.host)
     app = create_app(station)
     config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning",
-                            timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=5)
+                            timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=5,
+                            ws_max_size=MAX_MESSAGE_BYTES)
     server = uvicorn.Server(config)
-    print(f"gcs: dashboard http://{args.host}:{args.port}/  (API docs /docs)", flush=True)
+    base = f"http://{args.host}:{args.port}/"
+    print(f"gcs: pilot login    {base}?token={tokens.pilot}", flush=True)
+    print(f"gcs: observer login {base}?token={tokens.observer}  (shareable: sees all, commands nothing)",
+          flush=True)
+    print(f"gcs: dashboard {base}  (API docs /docs; REST needs Authorization: Bearer <token>)", flush=True)
     if view is not None:
         print(f"gcs: 3D view http://{args.host}:{view.port}/", flush=True)
     print(f"gcs: vehicle {vehicle.name} over {station.link.kind}, {args.rate:g} Hz, "
@@ -132,4 +143,5 @@ def replay(args) -> int:
             "--vehicle", str(vehicle)] + (["--no-view"] if args.no_view else [])
     run_args = _build_parser().parse_args(argv)
     run_args.replay_file = path.resolve()
+    run_args.token, run_args.observer_token = args.token, args.observer_token
     return run(run_args)

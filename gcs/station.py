@@ -10,6 +10,7 @@ import math
 import time
 
 from gcs.alarms import Alarms
+from gcs.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.clock import WallClock
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.core import StationCore
@@ -42,6 +43,7 @@ class Station:
         initial_depth_m: float = 0.0,
         failsafe: FailsafeConfig | None = None,
         recordings=None,
+        tokens: Tokens | None = None,
     ):
         self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
         failsafe = failsafe or FailsafeConfig()
@@ -64,7 +66,13 @@ class Station:
         #: listeners are called with each new event, from the loop (see record_event)
         self.events: list[dict] = []
         self.event_listeners: list = []
-        self._pilots: set = set()
+        # access control (gcs/auth.py): the pilot and observer tokens, the one-pilot lease, and
+        # the open dashboard websockets (client id -> gcs.api.ws.WsClient) to tell of changes
+        self.tokens = tokens or Tokens.create()
+        self.throttle = LoginThrottle()
+        self.lease = ControlLease(clock=self.clock.now)
+        self.lease.listeners.append(self._control_changed)
+        self.ws_clients: dict = {}
         self.failsafes = StationFailsafes(self, failsafe)
         self.loop.subscribe(self._publish)
         self.loop.subscribe(self._monitor)
@@ -119,15 +127,25 @@ class Station:
                 log.exception("event listener failed")
         return e
 
-    def pilot_opened(self, key) -> None:
-        self._pilots.add(key)
-
-    def pilot_closed(self, key) -> None:
-        self._pilots.discard(key)
-
     def pilot_connected(self, now: float | None = None) -> bool:
-        """The one definition of "a pilot is connected": an open dashboard websocket."""
-        return bool(self._pilots)
+        """The one definition of "a pilot is connected": someone holds the control lease (a
+        pilot's dashboard websocket, or a script that keeps commanding). Observers do not count."""
+        return self.lease.current() is not None
+
+    def control_state(self, client_id: str | None = None) -> dict:
+        h = self.lease.current()
+        return {"holder": h.to_json() if h else None,
+                "you_hold": bool(h and client_id is not None and h.client_id == client_id)}
+
+    def _control_changed(self, old: Holder | None, new: Holder | None) -> None:
+        """Tell every dashboard at once, and keep it in the event log."""
+        for cid, client in list(self.ws_clients.items()):
+            client.send({"type": "control", **self.control_state(cid)})
+        if new is None:
+            self.record_event("control_released", f"{old.name} no longer holds control")
+        else:
+            who = f" from {old.name}" if old is not None else ""
+            self.record_event("control_taken", f"{new.name} ({new.via}) holds control{who}")
 
     # --- subscribers -------------------------------------------------------------------------
     def _publish(self, tel: TelemetrySample) -> None:
@@ -159,6 +177,7 @@ class Station:
                      **(self.link.health() if hasattr(self.link, "health") else {})},
             "failsafe": self.failsafes.status(self.clock.now()),
             "pilot_connected": self.pilot_connected(),
+            "control": self.control_state(),
             "loop": st,
             "time_scale": self.loop.time_scale,
             "alarms": [a.to_json() for a in self.alarms.active()],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -24,8 +25,11 @@ def free_port() -> int:
 class StationProcess:
     def __init__(self, *args: str, view: bool = False, time_scale: float = 10.0):
         self.port = free_port()
+        self.token = f"pilot-{secrets.token_hex(8)}"
+        self.observer_token = f"observer-{secrets.token_hex(8)}"
         cmd = [sys.executable, "-m", "gcs.cli", "run", "--port", str(self.port),
-               "--time-scale", str(time_scale), *args]
+               "--time-scale", str(time_scale), "--token", self.token,
+               "--observer-token", self.observer_token, *args]
         if view:
             self.viser_port = free_port()
             cmd += ["--viser-port", str(self.viser_port)]
@@ -35,7 +39,8 @@ class StationProcess:
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=self._log, stderr=subprocess.STDOUT)
         self.url = f"http://127.0.0.1:{self.port}"
-        self.client = httpx.Client(base_url=self.url, timeout=5.0)
+        self.client = httpx.Client(base_url=self.url, timeout=5.0,
+                                   headers={"Authorization": f"Bearer {self.token}"})
         deadline = time.monotonic() + 30
         while True:
             if self.proc.poll() is not None:
@@ -49,6 +54,16 @@ class StationProcess:
                 self.stop()
                 raise RuntimeError(f"gcs run did not answer: {self.output()}")
             time.sleep(0.05)
+
+    def ws_url(self, role: str = "observer", name: str | None = None) -> str:
+        """The websocket URL with a token; tests that only watch connect as observers, so they
+        never take the control lease from the REST client that commands."""
+        token = self.token if role == "pilot" else self.observer_token
+        return f"ws://127.0.0.1:{self.port}/api/v1/ws?token={token}" + (f"&name={name}" if name else "")
+
+    def page_url(self, path: str = "/") -> str:
+        """A dashboard page, signed in with the pilot token (the way `gcs run` prints it)."""
+        return f"{self.url}{path}?token={self.token}"
 
     def output(self) -> str:
         if not self._log.closed:

@@ -37,7 +37,7 @@ def page(browser, station):
     pg = ctx.new_page()
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(station.url + "/")
+    pg.goto(station.page_url("/"))
     expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
     yield pg
     ctx.close()

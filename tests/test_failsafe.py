@@ -172,11 +172,11 @@ def test_stale_pilot_input_is_neutral_at_once_and_raises_an_alarm(l2rov):
 def test_pilot_gone_for_exactly_five_seconds_takes_the_configured_action(l2rov, action):
     st, clock, link = make(l2rov, initial_depth_m=0.6, pilot_lost_action=action)
     link.inner.set_environment(Environment(buoyancy_n=-l2rov.net_buoyancy_n))  # stays at 0.6 m
-    st.pilot_opened("ws-1")
+    st.lease.connect("ws-1", "pilot ws-1")
     tick(st, clock, 4)
     st.core.arm()
     tick(st, clock, 4)
-    st.pilot_closed("ws-1")
+    st.lease.release("ws-1")
     tick(st, clock)
     t_gone = clock.now()  # the first tick without a pilot starts the count
     tick(st, clock, 99)  # t_gone + 4.95 s
@@ -195,7 +195,7 @@ def test_pilot_gone_for_exactly_five_seconds_takes_the_configured_action(l2rov, 
         assert st.core.surfacing and tel.tau_heave_n == pytest.approx(-0.5 * HEAVE_MAX_N)
     else:
         assert not st.core.armed and np.all(link.sent[-1] == 0.0)
-    st.pilot_opened("ws-2")
+    st.lease.connect("ws-2", "pilot ws-2")
     tick(st, clock)
     assert "pilot_lost" not in st.alarms and "pilot_back" in codes(st)
 
@@ -203,11 +203,11 @@ def test_pilot_gone_for_exactly_five_seconds_takes_the_configured_action(l2rov, 
 def test_pilot_gone_needs_a_pilot_seen_first_and_the_vehicle_armed(l2rov):
     st, clock, _ = make(l2rov)
     st.core.arm()
-    tick(st, clock, 200)  # a mission script over REST, no dashboard ever: nothing happens
+    tick(st, clock, 200)  # nobody ever held control: nothing happens
     assert "pilot_lost" not in codes(st)
-    st.pilot_opened("a")
+    st.lease.connect("a", "pilot a")
     tick(st, clock)
-    st.pilot_closed("a")
+    st.lease.release("a")
     st.core.disarm()
     tick(st, clock, 200)  # disarmed: the timer does not run
     st.core.arm()

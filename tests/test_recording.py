@@ -39,7 +39,9 @@ def dive(station, folder):
     c.post("/api/v1/trajectory", json={"yaw_deg": [[1.0, 0.0], [3.0, 25.0]]})
     c.put("/api/v1/gains/depth", json={"b_p": 30.0, "d_p": None, "mu_p": 1.0, "b_d": 6.0, "d_d": 0.3, "mu_d": 0.5})
     c.post("/api/v1/sim/disturbance", json={"buoyancy_n": 2.0})
-    with connect(f"ws://127.0.0.1:{station.port}/api/v1/ws") as ws:
+    with connect(station.ws_url("pilot")) as ws:
+        hello = json.loads(ws.recv(timeout=5))  # a pilot's dashboard takes control to fly by hand
+        c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]})
         ws.send(json.dumps({"type": "rate", "hz": 1}))  # this client does not read the stream
         ws.send(json.dumps({"type": "input", "surge": 0.5}))
         time.sleep(0.1)

@@ -46,7 +46,7 @@ def replaying(station, dive):
 
 
 def ws_url(station):
-    return f"ws://127.0.0.1:{station.port}/api/v1/ws"
+    return station.ws_url()
 
 
 def replay_samples(ws, n, timeout=10.0, until=None):
@@ -140,7 +140,9 @@ def test_commands_are_refused_during_replay_but_disarm(station, replaying):
     assert c.post("/api/v1/sim/disturbance", json={}).status_code == 409
     assert c.post("/api/v1/disarm").status_code == 200  # stopping the thrusters always works
     assert c.get("/api/v1/status").json()["armed"] is False
-    with connect(ws_url(station)) as ws:
+    with connect(station.ws_url("pilot")) as ws:
+        hello = json.loads(ws.recv(timeout=5))
+        assert c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]}).status_code == 200
         ws.send(json.dumps({"type": "input", "heave": 0.5}))
         deadline = time.monotonic() + 5
         while True:
@@ -200,9 +202,11 @@ def test_gcs_replay_opens_a_file_directly(dive, folder, tmp_path):
     port = free_port()
     log = open(tmp_path / "replay.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "replay", str(copy), "--port", str(port),
-                             "--no-view"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+                             "--no-view", "--token", "replay-pilot-token"], cwd=ROOT, stdout=log,
+                            stderr=subprocess.STDOUT)
     try:
-        c = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5)
+        c = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5,
+                         headers={"Authorization": "Bearer replay-pilot-token"})
         deadline = time.monotonic() + 30
         while True:
             assert proc.poll() is None, (tmp_path / "replay.log").read_text()

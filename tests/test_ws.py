@@ -19,8 +19,8 @@ def station():
     s.stop()
 
 
-def ws_url(station):
-    return f"ws://127.0.0.1:{station.port}/api/v1/ws"
+def ws_url(station, role="observer"):
+    return station.ws_url(role)
 
 
 def telemetry(ws, n, timeout=10.0):
@@ -31,6 +31,13 @@ def telemetry(ws, n, timeout=10.0):
         if msg["type"] == "telemetry":
             out.append(msg["data"])
     return out
+
+
+def test_first_message_is_hello_with_role_and_control(station):
+    with connect(ws_url(station)) as ws:
+        hello = json.loads(ws.recv(timeout=5))
+    assert hello["type"] == "hello" and hello["role"] == "observer"
+    assert hello["client_id"].startswith("ws-") and set(hello["control"]) == {"holder", "you_hold"}
 
 
 def test_stream_carries_every_tick_in_order(station):
@@ -68,7 +75,13 @@ def test_pilot_input_flies_and_goes_neutral_when_it_stops(station):
     c.post("/api/v1/arm")
     c.put("/api/v1/modes", json={"auto_depth": False, "auto_heading": False})
     try:
-        with connect(ws_url(station)) as ws:
+        with connect(ws_url(station, "pilot")) as ws:
+            hello = json.loads(ws.recv(timeout=5))
+            assert hello["type"] == "hello" and hello["role"] == "pilot"
+            # the REST client took the lease when it armed: this pilot must take over
+            assert hello["control"]["you_hold"] is False
+            r = c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]})
+            assert r.json()["you_hold"] is True
             for _ in range(10):
                 ws.send(json.dumps({"type": "input", "surge": 0.0, "sway": 0.0, "heave": 1.0, "yaw": 0.25}))
                 time.sleep(0.05)
@@ -92,13 +105,13 @@ def test_pilot_input_flies_and_goes_neutral_when_it_stops(station):
         c.post("/api/v1/disarm")
 
 
-def stalled_client(port: int) -> socket.socket:
+def stalled_client(port: int, token: str) -> socket.socket:
     """A websocket client that completes the handshake and then never reads again."""
     s = socket.create_connection(("127.0.0.1", port))
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     key = base64.b64encode(os.urandom(16)).decode()
     s.sendall(
-        (f"GET /api/v1/ws HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+        (f"GET /api/v1/ws?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
          f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode()
     )
     head = b""
@@ -111,7 +124,7 @@ def stalled_client(port: int) -> socket.socket:
 def test_a_stalled_client_does_not_slow_the_others():
     # 1000 ticks/s: the stalled sockets' kernel buffers (a few MB on loopback) fill in seconds
     station = StationProcess(time_scale=50.0)
-    stalled = [stalled_client(station.port) for _ in range(3)]
+    stalled = [stalled_client(station.port, station.observer_token) for _ in range(3)]
     try:
         deadline = time.monotonic() + 30
         while station.client.get("/api/v1/status").json()["telemetry_dropped"] == 0:

@@ -6,21 +6,21 @@ station's state without locks; each one validates fully before it changes anythi
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-import json
-import math
 import os
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, HTTPException
 from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 
+from gcs.api.control import CONTROL
+from gcs.api.control import install as install_control_api
 from gcs.api.errors import problem, range_error_handler, unprocessable, validation_error_handler
 from gcs.api.recordings import install as install_recording_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
+from gcs.api.security import SecurityMiddleware
+from gcs.api.ws import install as install_websocket
 from gcs.control.gains import PRESETS, AxisGains, GainSet, preset
 from gcs.station import Station
 from sim.environment import Environment
@@ -30,7 +30,20 @@ from sim.errors import RangeError
 #: image, where the package is installed away from the source tree).
 WEB_DIR = Path(os.environ.get("GCS_WEB_DIR", Path(__file__).resolve().parents[2] / "web"))
 AXES = ("depth", "yaw")
-STATUS_PERIOD_S = 1.0
+
+_DETAIL = {"content": {"application/json": {"schema": {"type": "object", "properties": {
+    "detail": {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "object"}}]}}}}}}
+#: Answers any endpoint may give, documented once for all of them.
+COMMON_RESPONSES = {
+    400: {"description": "malformed request body (not JSON)", **_DETAIL},
+    401: {"description": "missing or wrong token", **_DETAIL},
+    403: {"description": "an observer token commands nothing", **_DETAIL},
+    409: {"description": "another pilot holds control, replay is on, or the link is not the simulator",
+          **_DETAIL},
+    413: {"description": "request body too large", **_DETAIL},
+    422: {"description": "refused input: field, value and allowed range", **_DETAIL},
+    429: {"description": "too many wrong tokens from this address", **_DETAIL},
+}
 
 
 def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
@@ -43,7 +56,10 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
             await station.stop()
 
     app = FastAPI(title="L2ROV ground-control station", version="1.0.0", lifespan=lifespan,
-                  description="Mission scripts depend on these names; changes are additive.")
+                  description="Mission scripts depend on these names; changes are additive. Every "
+                              "endpoint but the health check needs `Authorization: Bearer <token>` "
+                              "(or `?token=`).",
+                  responses=COMMON_RESPONSES)
     app.state.station = station
     app.add_exception_handler(RangeError, range_error_handler)
     app.add_exception_handler(RequestValidationError, validation_error_handler)
@@ -65,18 +81,18 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
             raise RangeError("window_ticks", window_ticks, "[1, 4000]")
         return station.status(window_ticks)
 
-    @app.get("/api/v1/telemetry")
+    @app.get("/api/v1/telemetry", responses={503: {"description": "the loop has not ticked yet"}})
     def telemetry():
         if core.last is None:
             raise HTTPException(503, "no telemetry yet: the loop has not ticked")
         return core.last.to_dict()
 
-    @app.post("/api/v1/arm")
+    @app.post("/api/v1/arm", dependencies=CONTROL)
     def arm():
         core.arm()
         return station.status()
 
-    @app.post("/api/v1/disarm")
+    @app.post("/api/v1/disarm", dependencies=CONTROL)
     def disarm():
         core.disarm()
         return station.status()
@@ -85,7 +101,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     def get_modes():
         return station.modes()
 
-    @app.put("/api/v1/modes")
+    @app.put("/api/v1/modes", dependencies=CONTROL)
     def put_modes(body: ModesIn):
         core.set_modes(auto_depth=body.auto_depth, auto_heading=body.auto_heading)
         return station.modes()
@@ -98,7 +114,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     def get_presets():
         return {name: g.to_json() for name, g in PRESETS.items()}
 
-    @app.put("/api/v1/gains/{axis}")
+    @app.put("/api/v1/gains/{axis}", dependencies=CONTROL)
     def put_gains(axis: str, body: GainsIn):
         if axis not in AXES:
             return unprocessable([problem("axis", axis, f"axis = {axis!r} is not a closed-loop axis; "
@@ -108,7 +124,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         core.set_gains(GainSet(depth=new, yaw=gs.yaw) if axis == "depth" else GainSet(depth=gs.depth, yaw=new))
         return core.gains.to_json()
 
-    @app.post("/api/v1/gains/preset")
+    @app.post("/api/v1/gains/preset", dependencies=CONTROL)
     def post_preset(body: PresetIn):
         core.set_gains(preset(body.name))
         return core.gains.to_json()
@@ -118,12 +134,12 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         tel = core.last
         return {"depth_m": tel.depth_ref_m if tel else None, "yaw_deg": tel.yaw_ref_deg if tel else None}
 
-    @app.put("/api/v1/setpoint")
+    @app.put("/api/v1/setpoint", dependencies=CONTROL)
     def put_setpoint(body: SetpointIn):
         core.set_setpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg)
         return {"depth_m": body.depth_m, "yaw_deg": body.yaw_deg}
 
-    @app.post("/api/v1/trajectory")
+    @app.post("/api/v1/trajectory", dependencies=CONTROL)
     def post_trajectory(body: TrajectoryIn):
         if body.depth_m is None and body.yaw_deg is None:
             return unprocessable([problem("body", None, "give depth_m, yaw_deg or both")])
@@ -134,7 +150,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     def get_trajectory():
         return station.trajectory()
 
-    @app.delete("/api/v1/trajectory")
+    @app.delete("/api/v1/trajectory", dependencies=CONTROL)
     def delete_trajectory():
         core.cancel_trajectory()
         return station.trajectory()
@@ -148,7 +164,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         _sim_only()
         return station.link.environment.to_dict()
 
-    @app.post("/api/v1/sim/disturbance")
+    @app.post("/api/v1/sim/disturbance", dependencies=CONTROL)
     def post_disturbance(body: DisturbanceIn):
         _sim_only()
         env = Environment(buoyancy_n=body.buoyancy_n,
@@ -158,75 +174,13 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         station.link.set_environment(env)
         return env.to_dict()
 
-    @app.websocket("/api/v1/ws")
-    async def ws(websocket: WebSocket):
-        await websocket.accept()
-        sub = station.hub.subscribe()
-        station.pilot_opened(sub)
-
-        def reply(obj: dict) -> None:
-            if sub.queue.full():
-                sub.queue.get_nowait()
-            sub.queue.put_nowait(json.dumps(obj))
-
-        async def sender():
-            loop = asyncio.get_running_loop()
-            next_status = loop.time()
-            while True:
-                timeout = max(0.0, next_status - loop.time())
-                try:
-                    text = await asyncio.wait_for(sub.queue.get(), timeout=timeout)
-                    await websocket.send_text(text)
-                except TimeoutError:
-                    pass
-                if loop.time() >= next_status:
-                    next_status = loop.time() + STATUS_PERIOD_S
-                    await websocket.send_text(station.status_message())
-
-        async def receiver():
-            while True:
-                text = await websocket.receive_text()
-                try:
-                    handle_client_message(text)
-                except RangeError as exc:
-                    reply({"type": "error", "detail": [problem(exc.field, exc.value, str(exc))]})
-
-        def handle_client_message(text: str) -> None:
-            try:
-                msg = json.loads(text)
-            except ValueError:
-                raise RangeError("message", text[:80], "a JSON object", "message is not valid JSON") from None
-            if not isinstance(msg, dict):
-                raise RangeError("message", msg, "a JSON object", "message must be a JSON object")
-            kind = msg.get("type")
-            if kind == "input":
-                core.set_pilot_input(station.clock.now(), **{k: msg.get(k, 0.0)
-                                                            for k in ("surge", "sway", "heave", "yaw")})
-            elif kind == "rate":
-                hz = msg.get("hz")
-                top = station.loop.rate_hz
-                if isinstance(hz, bool) or not isinstance(hz, (int, float)) or not math.isfinite(hz) \
-                        or not 0 < hz <= top:
-                    raise RangeError("hz", hz, f"(0, {top:g}]")
-                sub.min_interval_s = 1.0 / hz
-            else:
-                raise RangeError("type", kind, "input, rate", f"type = {kind!r}: allowed: input, rate")
-
-        tasks = [asyncio.create_task(sender()), asyncio.create_task(receiver())]
-        try:
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            for t in tasks:
-                t.cancel()
-            for t in tasks:
-                with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, Exception):
-                    await t
-            station.hub.unsubscribe(sub)
-            station.pilot_closed(sub)
-
+    install_websocket(app, station)  # /api/v1/ws (gcs/api/ws.py)
+    install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():
         app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")
+    # added last, so it runs first: nothing is reached without a valid token
+    app.add_middleware(SecurityMiddleware, tokens=station.tokens, throttle=station.throttle)
     return app

@@ -19,11 +19,15 @@ from sim.errors import RangeError
 def _json_safe(v):
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)
+    if isinstance(v, (bytes, bytearray)):
+        return bytes(v[:200]).decode("utf-8", "replace")
     if isinstance(v, (list, tuple)):
         return [_json_safe(x) for x in v]
     if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    return v
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    if v is None or isinstance(v, (str, int, float, bool)):
+        return v
+    return repr(v)[:200]
 
 
 def problem(field: str, value, msg: str) -> dict:

@@ -27,7 +27,8 @@ from gcs.recording.reader import DiveReader
 
 
 def router(station) -> APIRouter:
-    r = APIRouter(prefix="/api/v1/recordings", tags=["recordings"])
+    r = APIRouter(prefix="/api/v1/recordings", tags=["recordings"],
+                  responses={404: {"description": "no recording with this id"}})
 
     def library() -> DiveLibrary:
         lib = station.recording.library

@@ -27,7 +27,7 @@ from gcs.recording.replay import NotReplaying
 from sim.errors import RangeError
 
 #: Mutating requests under these prefixes stay allowed during replay.
-ALLOWED_IN_REPLAY = ("/api/v1/replay", "/api/v1/recordings", "/api/v1/disarm")
+ALLOWED_IN_REPLAY = ("/api/v1/replay", "/api/v1/recordings", "/api/v1/disarm", "/api/v1/control")
 MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 
 

@@ -103,26 +103,19 @@ class SecurityMiddleware:
             length = _headers(scope).get("content-length")
             if length is not None and (not length.isdigit() or int(length) > self.max_body_bytes):
                 return await self._too_large(scope, receive, send)
-            receive = self._counting(receive)
-        try:
-            await self.app(scope, receive, send)
-        except _BodyTooLarge:
-            await self._too_large(scope, receive, send)
-
-    def _counting(self, receive):
-        seen = 0
-        limit = self.max_body_bytes
-
-        async def wrapped():
-            nonlocal seen
-            msg = await receive()
-            if msg["type"] == "http.request":
-                seen += len(msg.get("body", b""))
-                if seen > limit:
-                    raise _BodyTooLarge()
-            return msg
-
-        return wrapped
+            # a body without a length (chunked) is read here, up to the limit, then handed on
+            body = bytearray()
+            while True:
+                msg = await receive()
+                if msg["type"] != "http.request":
+                    return
+                body += msg.get("body", b"")
+                if len(body) > self.max_body_bytes:
+                    return await self._too_large(scope, receive, send)
+                if not msg.get("more_body", False):
+                    break
+            receive = _replay_body(bytes(body), receive)
+        await self.app(scope, receive, send)
 
     async def _too_large(self, scope, receive, send):
         await self._refuse(scope, receive, send, 413,
@@ -143,5 +136,15 @@ class SecurityMiddleware:
         await send({"type": "http.response.body", "body": body})
 
 
-class _BodyTooLarge(Exception):
-    pass
+def _replay_body(body: bytes, receive):
+    """A receive() that gives the already-read body once, then defers to the real one."""
+    sent = False
+
+    async def wrapped():
+        nonlocal sent
+        if not sent:
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return wrapped

@@ -1,0 +1,138 @@
+"""The dashboard websocket: telemetry and status out, pilot input and rate requests in.
+
+The security middleware has already checked the token and the Origin. Here each connection gets
+a client id (sent first, in a ``hello`` with its role and who holds control); a pilot's
+connection takes the control lease if nobody holds it and gives it back when it closes. Pilot
+input counts only from the lease holder; observers' input is refused. Incoming messages are
+rate-limited per connection, so a flood costs the sender an error message, not the loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import math
+import secrets
+import time
+from dataclasses import dataclass
+
+from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+
+from gcs.api.control import NAME_MAX
+from gcs.api.errors import problem
+from gcs.auth import LeaseConflict, RateLimiter, Role
+from gcs.hub import Subscriber
+from sim.errors import RangeError
+
+STATUS_PERIOD_S = 1.0
+MESSAGE_RATE_HZ = 50.0
+MESSAGE_BURST = 100
+MAX_MESSAGE_BYTES = 64 * 1024
+
+
+@dataclass(eq=False)
+class WsClient:
+    client_id: str
+    name: str
+    role: Role
+    sub: Subscriber
+
+    def send(self, obj: dict) -> None:
+        """Queue a message for this client only (drop-oldest, like telemetry)."""
+        q = self.sub.queue
+        if q.full():
+            q.get_nowait()
+            self.sub.dropped += 1
+        q.put_nowait(json.dumps(obj))
+
+
+def install(app: FastAPI, station) -> None:
+    core = station.core
+
+    @app.websocket("/api/v1/ws")
+    async def ws(websocket: WebSocket):
+        role: Role = websocket.state.role
+        host = websocket.client.host if websocket.client else "unknown"
+        name = (websocket.query_params.get("name") or "").strip()[:NAME_MAX] or f"dashboard@{host}"
+        cid = f"ws-{secrets.token_hex(6)}"
+        await websocket.accept()
+        if role is Role.PILOT:
+            station.lease.connect(cid, name)
+        await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "role": role.value,
+                                              "name": name, "control": station.control_state(cid)}))
+        client = WsClient(cid, name, role, station.hub.subscribe())
+        station.ws_clients[cid] = client
+        limiter = RateLimiter(MESSAGE_RATE_HZ, MESSAGE_BURST)
+        last_rate_warning = -math.inf
+
+        async def sender():
+            loop = asyncio.get_running_loop()
+            next_status = loop.time()
+            while True:
+                timeout = max(0.0, next_status - loop.time())
+                try:
+                    text = await asyncio.wait_for(client.sub.queue.get(), timeout=timeout)
+                    await websocket.send_text(text)
+                except TimeoutError:
+                    pass
+                if loop.time() >= next_status:
+                    next_status = loop.time() + STATUS_PERIOD_S
+                    await websocket.send_text(station.status_message())
+
+        async def receiver():
+            nonlocal last_rate_warning
+            while True:
+                text = await websocket.receive_text()
+                if not limiter.allow():
+                    now = time.monotonic()
+                    if now - last_rate_warning >= 1.0:
+                        last_rate_warning = now
+                        client.send({"type": "error", "detail": [problem(
+                            "rate", None, f"more than {MESSAGE_RATE_HZ:g} messages/s (bursts of "
+                            f"{MESSAGE_BURST}): messages are being dropped")]})
+                    continue
+                try:
+                    handle(text)
+                except RangeError as exc:
+                    client.send({"type": "error", "detail": [problem(exc.field, exc.value, str(exc))]})
+
+        def handle(text: str) -> None:
+            try:
+                msg = json.loads(text)
+            except ValueError:
+                raise RangeError("message", text[:80], "a JSON object", "message is not valid JSON") from None
+            if not isinstance(msg, dict):
+                raise RangeError("message", msg, "a JSON object", "message must be a JSON object")
+            kind = msg.get("type")
+            if kind == "input":
+                if role is not Role.PILOT:
+                    raise RangeError("role", role.value, "pilot", "an observer token commands nothing")
+                try:
+                    station.lease.check(cid, name, "websocket")
+                except LeaseConflict as exc:
+                    raise RangeError("control", None, "the control lease", str(exc)) from None
+                core.set_pilot_input(station.clock.now(), **{k: msg.get(k, 0.0)
+                                                            for k in ("surge", "sway", "heave", "yaw")})
+            elif kind == "rate":
+                hz = msg.get("hz")
+                top = station.loop.rate_hz
+                if isinstance(hz, bool) or not isinstance(hz, (int, float)) or not math.isfinite(hz) \
+                        or not 0 < hz <= top:
+                    raise RangeError("hz", hz, f"(0, {top:g}]")
+                client.sub.min_interval_s = 1.0 / hz
+            else:
+                raise RangeError("type", kind, "input, rate", f"type = {kind!r}: allowed: input, rate")
+
+        tasks = [asyncio.create_task(sender()), asyncio.create_task(receiver())]
+        try:
+            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, Exception):
+                    await t
+            station.hub.unsubscribe(client.sub)
+            station.ws_clients.pop(cid, None)
+            station.lease.release(cid)
