@@ -31,6 +31,7 @@ test: setup browser
 bench: setup
 	$(BIN)/gcs bench sim
 	$(BIN)/gcs bench loop
+	$(BIN)/gcs bench recording
 
 lint: setup
 	$(BIN)/ruff check .

@@ -177,7 +177,7 @@ class Station:
                      **(self.link.health() if hasattr(self.link, "health") else {})},
             "failsafe": self.failsafes.status(self.clock.now()),
             "pilot_connected": self.pilot_connected(),
-            "control": self.control_state(),
+            "control": {"holder": self.control_state()["holder"]},
             "loop": st,
             "time_scale": self.loop.time_scale,
             "alarms": [a.to_json() for a in self.alarms.active()],

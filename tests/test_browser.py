@@ -5,13 +5,11 @@ import time
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import expect, sync_playwright
+from playwright.sync_api import expect
 
 from tests.station_process import StationProcess
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                 "--disable-background-networking", "--no-first-run"]
 
 pytestmark = pytest.mark.browser
 
@@ -23,22 +21,17 @@ def station():
     s.stop()
 
 
-@pytest.fixture(scope="module")
-def browser():
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture()
 def page(browser, station):
     ctx = browser.new_context(viewport={"width": 1500, "height": 950})
     pg = ctx.new_page()
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
+    station.client.post("/api/v1/control/release")  # the test's REST client lets go
     pg.goto(station.page_url("/"))
     expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+    # the page is the only pilot: it holds control, so its command controls are live
+    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
     yield pg
     ctx.close()
     assert errors == [], f"page errors: {errors}"
@@ -90,7 +83,8 @@ def test_editing_a_gain_changes_the_station(page, station):
     page.locator("#gain-depth-apply").click()
     expect(page.locator("#gain-depth-mu_p-error")).to_contain_text("[0, 1]")
     assert station.client.get("/api/v1/gains").json()["depth"]["mu_p"] == 0.1
-    station.client.post("/api/v1/gains/preset", json={"name": "paper-case2"})
+    page.locator("#gains-preset-case2").click()
+    expect(page.locator("#gains-preset-case2")).to_have_attribute("aria-pressed", "true")
 
 
 def test_keyboard_input_is_live_then_stale(page):
@@ -112,3 +106,46 @@ def test_the_3d_view_renders_a_canvas(page, station):
     assert box["width"] > 100 and box["height"] > 100
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard-3d.png"))
+
+
+def open_page(browser, url):
+    ctx = browser.new_context(viewport={"width": 1500, "height": 950})
+    pg = ctx.new_page()
+    pg.goto(url)
+    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+    return ctx, pg
+
+
+def test_an_observer_sees_but_cannot_command(browser, station):
+    ctx, pg = open_page(browser, f"{station.url}/?token={station.observer_token}")
+    try:
+        expect(pg.locator("#role-badge")).to_have_attribute("data-role", "observer")
+        expect(pg.locator("#arm-button")).to_be_disabled()
+        expect(pg.locator("#auto-depth-toggle")).to_be_disabled()
+        assert "token=" not in pg.url  # the token left the address bar
+        seq0 = pg.evaluate("window.gcs.store.latest.seq")
+        pg.wait_for_timeout(300)
+        assert pg.evaluate("window.gcs.store.latest.seq") > seq0  # but the numbers move
+    finally:
+        ctx.close()
+
+
+def test_a_second_pilot_takes_control_and_the_first_is_told(browser, station):
+    station.client.post("/api/v1/control/release")
+    ctx_a, a = open_page(browser, station.page_url("/"))
+    ctx_b, b = open_page(browser, station.page_url("/"))
+    try:
+        expect(a.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
+        expect(b.locator("#control-holder")).to_have_attribute("data-you-hold", "false", timeout=5000)
+        expect(b.locator("#arm-button")).to_be_disabled()
+        b.locator("#take-control").click()
+        b.locator("#take-confirm").click()
+        expect(b.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
+        expect(a.locator("#control-holder")).to_have_attribute("data-you-hold", "false", timeout=5000)
+        expect(a.locator("#arm-button")).to_be_disabled()
+        expect(b.locator("#arm-button")).to_be_enabled()
+        ARTIFACTS.mkdir(exist_ok=True)
+        a.screenshot(path=str(ARTIFACTS / "dashboard-control-taken.png"))
+    finally:
+        ctx_a.close()
+        ctx_b.close()

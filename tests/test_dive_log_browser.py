@@ -1,18 +1,18 @@
 """The dive log page and the dashboard's replay controls, in Debian's Chromium (Playwright)."""
 
+import re
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import expect, sync_playwright
+from playwright.sync_api import expect
 
 from tests.recording_files import fly_a_dive
 from tests.station_process import StationProcess
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                 "--disable-background-networking", "--no-first-run"]
 
 pytestmark = pytest.mark.browser
+REPLAY_MODE = re.compile(r"\breplay-mode\b")
 
 
 @pytest.fixture(scope="module")
@@ -31,14 +31,6 @@ def station(folder):
 def dives(station):
     """Two dives: a long one to replay, a short one to delete."""
     return fly_a_dive(station, vehicle_seconds=12.0), fly_a_dive(station, vehicle_seconds=0.5)
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture()
@@ -100,7 +92,7 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
     expect(page).to_have_url(station.url + "/")
     banner = page.locator("#replay-banner")
     expect(banner).to_be_visible()
-    expect(page.locator("body")).to_have_class("replay-mode")
+    expect(page.locator("body")).to_have_class(REPLAY_MODE)
     expect(page.locator("#replay-title")).to_have_text(long_id)
     # commands visibly disabled: the panels are inert and the station refuses anyway
     assert page.locator(".col-right").get_attribute("inert") is not None
@@ -139,7 +131,7 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
 
     page.locator("#replay-exit").click()  # back to live
     expect(banner).to_be_hidden()
-    expect(page.locator("body")).not_to_have_class("replay-mode")
+    expect(page.locator("body")).not_to_have_class(REPLAY_MODE)
     assert station.client.get("/api/v1/replay").json()["mode"] == "live"
     assert page.locator(".col-right").get_attribute("inert") is None
     page.wait_for_function("window.gcs.store.latest && !window.gcs.store.latest.replay")

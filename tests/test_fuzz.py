@@ -9,7 +9,7 @@ from pathlib import Path
 from tests.station_process import StationProcess
 
 
-def test_schemathesis_finds_no_server_error_and_no_undocumented_status():
+def test_schemathesis_finds_no_server_error_and_no_undocumented_status(tmp_path):
     st = shutil.which("schemathesis") or str(Path(sys.executable).parent / "schemathesis")
     s = StationProcess(time_scale=5.0)
     try:
@@ -17,7 +17,7 @@ def test_schemathesis_finds_no_server_error_and_no_undocumented_status():
             [st, "run", f"{s.url}/openapi.json", "-H", f"Authorization: Bearer {s.token}",
              "-c", "not_a_server_error,status_code_conformance", "--max-examples", "15", "-w", "1",
              "--phases", "examples,coverage,fuzzing", "--seed", "1", "--no-color"],
-            capture_output=True, text=True, timeout=600,
+            capture_output=True, text=True, timeout=600, cwd=tmp_path,
         )
         health = s.client.get("/api/v1/health").status_code
     finally:

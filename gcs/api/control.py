@@ -36,7 +36,8 @@ def require_control(request: Request) -> None:
     """Dependency of every flight command: the caller must hold (or freely get) the lease."""
     station = request.app.state.station
     _, cid = caller(request)
-    station.lease.check(cid, display_name(request), "websocket" if cid in station.ws_clients else "rest")
+    ws = station.ws_clients.get(cid)
+    station.lease.check(cid, ws.name if ws else display_name(request), "websocket" if ws else "rest")
 
 
 async def lease_conflict_handler(request: Request, exc: LeaseConflict) -> JSONResponse:
@@ -60,8 +61,9 @@ def install(app: FastAPI, station) -> None:
     def take_control(request: Request, body: TakeIn | None = None):
         """Take the control lease from whoever holds it; the holder is told at once."""
         _, cid = caller(request)
-        via = "websocket" if cid in station.ws_clients else "rest"
-        lease.take(cid, display_name(request, body.name if body else None), via)
+        ws = station.ws_clients.get(cid)
+        name = display_name(request, body.name if body else None) if (body and body.name) or not ws else ws.name
+        lease.take(cid, name, "websocket" if ws else "rest")
         return control_state(lease, cid)
 
     @router.post("/release")

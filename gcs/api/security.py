@@ -89,7 +89,8 @@ class SecurityMiddleware:
             msg = "wrong token" if token else "missing token: send Authorization: Bearer <token> or ?token="
             return await self._refuse(scope, receive, send, 401, msg,
                                       [(b"www-authenticate", b'Bearer realm="gcs"')])
-        self.throttle.succeeded(who)
+        # a valid request does not wipe the address's failures: behind one NAT, a working
+        # dashboard must not reset the count of someone guessing tokens
         if kind == "websocket" and not origin_allowed(scope, self.allowed_origins):
             return await self._refuse(scope, receive, send, 403,
                                       f"origin {_headers(scope).get('origin')} may not open this websocket")

@@ -11,15 +11,16 @@ import { api, probeToken } from "./api.js";
 import { auth, clockTime, describeHolder, errorFor, tokenFromInput, NAME_MAX } from "./auth.js";
 import { $, el, toast } from "./dom.js";
 
-/** Every control that sends a command (buttons, toggles, set-point fields, replay transport). */
+/** Every control that sends a flight command (the station wants the control lease for those). */
 export const COMMAND_IDS = [
   "arm-button", "auto-depth-toggle", "auto-heading-toggle",
   "setpoint-depth", "setpoint-depth-send", "setpoint-yaw", "setpoint-yaw-send",
   "gains-preset-case1", "gains-preset-case2", "gain-depth-apply", "gain-yaw-apply",
   "traj-send", "traj-cancel",
   "dist-apply", "dist-clear", "dist-preset-float", "dist-preset-sheet",
-  "replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit",
 ];
+/** Commands refused to observers only (replay needs no lease): the replay transport. */
+export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit"];
 /** Click-to-command instruments (SVG: the tooltip goes on their parent). */
 const COMMAND_SURFACES = ["depth-gauge", "compass"];
 
@@ -274,6 +275,10 @@ export class AccessUi {
     for (const id of COMMAND_IDS) {
       const node = $(id);
       if (node) setLocked(node, reason, kind);
+    }
+    for (const id of OBSERVER_LOCKED_IDS) {
+      const node = $(id);
+      if (node) setLocked(node, kind === "observer" ? reason : null, kind);
     }
     for (const id of COMMAND_SURFACES) {
       const node = $(id);

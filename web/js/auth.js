@@ -46,17 +46,21 @@ export function cleanName(name) {
   const s = String(name ?? "")
     .replace(/\s+/g, " ")
     .replace(/[\u0000-\u001f\u007f-\u009f]/g, "")
-    .trim()
-    .slice(0, NAME_MAX)
     .trim();
-  return s || DEFAULT_NAME;
+  // NAME_MAX characters (code points, as the station counts them), never half an emoji
+  return Array.from(s).slice(0, NAME_MAX).join("").trim() || DEFAULT_NAME;
 }
 
-/** Headers for a REST call: the bearer token, and the websocket's client id once known. */
-export function authHeaders(token, clientId) {
+/**
+ * Headers for a REST call: the bearer token, the websocket's client id once known, and the
+ * pilot name (X-GCS-Name: the holder's label when a command takes a free lease) when it can be
+ * sent as a header at all (printable ASCII; the websocket URL carries any name).
+ */
+export function authHeaders(token, clientId, name) {
   const h = {};
   if (token) h.Authorization = `Bearer ${token}`;
   if (clientId) h["X-GCS-Client"] = clientId;
+  if (name && /^[\x20-\x7e]+$/.test(name)) h["X-GCS-Name"] = name;
   return h;
 }
 
@@ -262,7 +266,7 @@ export class AuthState {
   }
 
   headers() {
-    return authHeaders(this.token, this.clientId);
+    return authHeaders(this.token, this.clientId, this.name);
   }
 
   /**
@@ -312,7 +316,8 @@ export class AuthState {
 
   _setControl(ctrl, source) {
     const prev = this.control;
-    const next = normalizeControl(ctrl, this.clientId);
+    // status.control is the same for every client (its you_hold means nothing): derive ours
+    const next = normalizeControl(source === "status" ? { holder: ctrl.holder } : ctrl, this.clientId);
     const same = prev.you_hold === next.you_hold
       && (prev.holder?.client_id ?? null) === (next.holder?.client_id ?? null)
       && (prev.holder?.name ?? null) === (next.holder?.name ?? null);

@@ -44,12 +44,18 @@ test("cleanName: printable, one line, bounded, default", () => {
   assert.equal(cleanName(""), DEFAULT_NAME);
   assert.equal(cleanName(null), DEFAULT_NAME);
   assert.equal(cleanName("x".repeat(100)).length, NAME_MAX);
+  const emoji = cleanName("🐙".repeat(40)); // counted in code points, none cut in half
+  assert.equal(Array.from(emoji).length, NAME_MAX);
+  assert.equal(emoji, "🐙".repeat(NAME_MAX));
 });
 
 test("authHeaders: bearer token, client id once known", () => {
   assert.deepEqual(authHeaders(null, null), {});
   assert.deepEqual(authHeaders("tok", null), { Authorization: "Bearer tok" });
   assert.deepEqual(authHeaders("tok", "ws-1"), { Authorization: "Bearer tok", "X-GCS-Client": "ws-1" });
+  assert.deepEqual(authHeaders("tok", "ws-1", "alice"), { Authorization: "Bearer tok", "X-GCS-Client": "ws-1", "X-GCS-Name": "alice" });
+  // a header must be ISO-8859-1 for fetch(): other names are left to the websocket URL
+  assert.deepEqual(authHeaders("tok", null, "Zoë 🐙"), { Authorization: "Bearer tok" });
 });
 
 test("wsUrlFor: token and name in the query, wss on https", () => {
@@ -124,7 +130,7 @@ test("AuthState: token from the URL into session storage, name from local storag
   assert.equal(clean, "http://h:8000/");
   assert.equal(session.getItem(TOKEN_KEY), "pilot-token-123");
   assert.ok(!a.loginNeeded);
-  assert.deepEqual(a.headers(), { Authorization: "Bearer pilot-token-123" });
+  assert.deepEqual(a.headers(), { Authorization: "Bearer pilot-token-123", "X-GCS-Name": "alice" });
   // a reload of the same tab keeps the token
   assert.equal(new AuthState({ session, local }).token, "pilot-token-123");
   a.setName("  Bob  ");
@@ -139,7 +145,7 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   assert.equal(a.clientId, "ws-me");
   assert.equal(a.role, "pilot");
   assert.ok(a.canCommand());
-  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "ws-me" });
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "ws-me", "X-GCS-Name": "dashboard" });
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
   const moved = events.find((e) => e.type === "control");
@@ -149,9 +155,13 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
   assert.equal(events.length, 0);
+  // status.control carries a you_hold computed for nobody: ours comes from the client id
+  a.onControl({ holder: { ...BOB, client_id: "ws-me" }, you_hold: false }, "status");
+  assert.equal(a.control.you_hold, true);
+  a.onControl({ holder: BOB, you_hold: false }, "websocket");
   a.onDisconnect();
   assert.equal(a.clientId, null);
-  assert.deepEqual(a.headers(), { Authorization: "Bearer t" });
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Name": "dashboard" });
   a.requireLogin("wrong token");
   assert.ok(a.loginNeeded);
   assert.equal(events.at(-2).type, "login");
@@ -173,7 +183,7 @@ test("AuthState.fetch sends nothing while a token is needed", async () => {
     globalThis.fetch = async (url, init) => { seen = init.headers; return new Response(JSON.stringify({ detail: "wrong token" }), { status: 401 }); };
     const res = await a.fetch("/api/v1/status", { headers: { "Content-Type": "application/json" } });
     assert.equal(res.status, 401);
-    assert.deepEqual(seen, { Authorization: "Bearer tok", "Content-Type": "application/json" });
+    assert.deepEqual(seen, { Authorization: "Bearer tok", "X-GCS-Name": "dashboard", "Content-Type": "application/json" });
     assert.ok(a.loginNeeded);
     assert.equal(a.loginReason, "wrong token");
   } finally {
