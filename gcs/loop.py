@@ -35,8 +35,8 @@ class LoopStats:
         self.jitter_s: deque[float] = deque(maxlen=window)
         self.tick_s: deque[float] = deque(maxlen=window)
         self.ticks = 0
-        self.overruns = 0  # ticks that ended after the next deadline
-        self.missed = 0  # deadlines skipped entirely
+        self.overruns = 0  # ticks whose own work took longer than a period
+        self.missed = 0  # deadlines that passed while the loop was late (their ticks skipped)
         self.last_overrun_wall = -math.inf
         self.jitter_max_s = 0.0  # over the whole run, not just the window
 
@@ -125,18 +125,21 @@ class ControlLoop:
             late = max(0.0, woke - deadline)
             self.stats.jitter_s.append(late)
             self.stats.jitter_max_s = max(self.stats.jitter_max_s, late)
+            if late >= period:
+                # woke after the next deadline too: those ticks are missed, not made up in a
+                # burst; the schedule stays on its grid
+                k = math.floor(late / period)
+                self.stats.missed += k
+                deadline += k * period
             self.last_tick_clock = woke
             self.tick()
             n += 1
             self.stats.ticks += 1
             done = clock.now()
             self.stats.tick_s.append(done - woke)
-            if done > deadline + period:
+            if done - woke > period:
                 self.stats.overruns += 1
                 self.stats.last_overrun_wall = time.time()
-                skipped = math.floor((done - deadline) / period)
-                self.stats.missed += max(0, skipped - 1)
-                deadline += (skipped - 1) * period if skipped > 1 else 0.0
 
     def stop(self) -> None:
         self._running = False

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+import secrets
+import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 
 import httpx
@@ -26,11 +29,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _start(rate: float) -> tuple[subprocess.Popen, int]:
+TOKEN = secrets.token_urlsafe(18)
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+def _start(rate: float, recordings: str) -> tuple[subprocess.Popen, int]:
     port, vport = _free_port(), _free_port()
     p = subprocess.Popen(
         [sys.executable, "-m", "gcs.cli", "run", "--port", str(port), "--viser-port", str(vport),
-         "--rate", str(rate)],
+         "--rate", str(rate), "--token", TOKEN, "--recordings", recordings],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )
     deadline = time.monotonic() + 30
@@ -52,7 +59,7 @@ async def _clients(port: int, n: int, warmup: float, seconds: float) -> list[flo
     t_end = t_start + seconds
 
     async def one():
-        async with websockets.connect(f"ws://127.0.0.1:{port}/api/v1/ws", max_queue=None) as ws:
+        async with websockets.connect(f"ws://127.0.0.1:{port}/api/v1/ws?token={TOKEN}", max_queue=None) as ws:
             while time.time() < t_end:
                 try:
                     text = await asyncio.wait_for(ws.recv(), timeout=1.0)
@@ -70,16 +77,18 @@ async def _clients(port: int, n: int, warmup: float, seconds: float) -> list[flo
 
 
 def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> dict:
-    proc, port = _start(rate)
+    recordings = tempfile.mkdtemp(prefix="gcs-bench-")
+    proc, port = _start(rate, recordings)
     try:
         lat = asyncio.run(_clients(port, clients, warmup, seconds))
         # the loop's own view of the window: jitter percentiles over the last ticks
         window = int(seconds * rate)
         status = httpx.get(f"http://127.0.0.1:{port}/api/v1/status",
-                           params={"window_ticks": min(window, 4000)}, timeout=5).json()["loop"]
+                           params={"window_ticks": min(window, 4000)}, headers=AUTH, timeout=5).json()["loop"]
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+        shutil.rmtree(recordings, ignore_errors=True)
     lat_ms = np.asarray(lat) * 1e3
     return {
         "rate_hz": rate,

@@ -8,6 +8,7 @@ browsers still connected.
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import signal
@@ -91,6 +92,10 @@ def run(args) -> int:
                             timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=5,
                             ws_max_size=MAX_MESSAGE_BYTES)
     server = uvicorn.Server(config)
+    # Everything built so far lives for the whole run: move it out of the collector's sight so
+    # full collections (which stop the control loop's thread) stay short.
+    gc.collect()
+    gc.freeze()
     base = f"http://{args.host}:{args.port}/"
     print(f"gcs: pilot login    {base}?token={tokens.pilot}", flush=True)
     print(f"gcs: observer login {base}?token={tokens.observer}  (shareable: sees all, commands nothing)",

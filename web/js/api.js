@@ -35,7 +35,8 @@ function describe(status, detail) {
   return `HTTP ${status}`;
 }
 
-async function request(method, path, body) {
+/** One REST call: JSON in and out, the token and client id attached, errors as ApiError. */
+export async function request(method, path, body) {
   const init = { method, headers: {} };
   if (body !== undefined) {
     init.headers["Content-Type"] = "application/json";

@@ -2,26 +2,13 @@
 // (MCAP, CSV), replay (switches the station's dashboard to that dive) and delete.
 // The list is polled every few seconds so a dive being recorded shows up and grows.
 
+import { request } from "./api.js";
 import { auth } from "./auth.js";
 import { $, el, fmt } from "./dom.js";
 
 const POLL_MS = 3000;
 const PROFILE_POINTS = 160;
 
-async function call(method, path, body) {
-  const init = { method, headers: {} };
-  if (body !== undefined) {
-    init.headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
-  }
-  const res = await auth.fetch(`/api/v1${path}`, init); // token + client id (auth.js)
-  const data = await res.json().catch(() => null);
-  if (!res.ok) {
-    const d = data?.detail;
-    throw new Error(Array.isArray(d) ? d.map((x) => x.msg).join("; ") : String(d ?? `HTTP ${res.status}`));
-  }
-  return data;
-}
 
 function duration(s) {
   if (typeof s !== "number" || !Number.isFinite(s)) return "—";
@@ -115,7 +102,7 @@ class DiveLog {
   async load() {
     let dives;
     try {
-      const [list, status] = await Promise.all([call("GET", "/recordings"), call("GET", "/status").catch(() => null)]);
+      const [list, status] = await Promise.all([request("GET", "/recordings"), request("GET", "/status").catch(() => null)]);
       dives = list;
       const rec = status?.recording;
       $("dives-folder").textContent = rec ? `${rec.folder}${rec.ok ? "" : ` — ${rec.error}`}` : "recording off";
@@ -184,7 +171,7 @@ class DiveLog {
   async details(d, node) {
     const enc = encodeURIComponent(d.id);
     try {
-      const [info, prof] = await Promise.all([call("GET", `/recordings/${enc}`), call("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]);
+      const [info, prof] = await Promise.all([request("GET", `/recordings/${enc}`), request("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]);
       drawProfile(node.querySelector("canvas"), prof);
       const s = info.summary;
       if (!s) return;
@@ -206,7 +193,7 @@ class DiveLog {
 
   async replay(id) {
     try {
-      await call("POST", "/replay", { recording: id });
+      await request("POST", "/replay", { recording: id });
       location.href = "/";
     } catch (e) {
       this.say(`Replay of ${id} refused: ${e.message}`, "err");
@@ -222,7 +209,7 @@ class DiveLog {
 
   async remove(id) {
     try {
-      await call("DELETE", `/recordings/${encodeURIComponent(id)}`);
+      await request("DELETE", `/recordings/${encodeURIComponent(id)}`);
       this.say(`Deleted ${id}.`);
       await this.load();
     } catch (e) {

@@ -16,7 +16,7 @@
 // replay-step-back, replay-step, replay-scrub (range, seconds), replay-time, replay-speed
 // (select), replay-exit, replay-error; body.replay-mode while replaying.
 
-import { auth } from "./auth.js";
+import { request } from "./api.js";
 import { $, el } from "./dom.js";
 
 const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
@@ -25,20 +25,6 @@ const EXIT_GRACE_MS = 1500; // ignore queued replay messages this long after goi
 const INERT_SELECTORS = [".col-right", "#depth-gauge", "#compass"];
 const PILOT_KEYS = new Set(["KeyW", "KeyS", "KeyA", "KeyD", "KeyR", "KeyF", "KeyQ", "KeyE", "KeyZ", "KeyC"]);
 
-async function call(method, path, body) {
-  const init = { method, headers: {} };
-  if (body !== undefined) {
-    init.headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
-  }
-  const res = await auth.fetch(`/api/v1${path}`, init); // token + client id (auth.js)
-  const data = await res.json().catch(() => null);
-  if (!res.ok) {
-    const d = data?.detail;
-    throw new Error(Array.isArray(d) ? d.map((x) => x.msg).join("; ") : String(d ?? `HTTP ${res.status}`));
-  }
-  return data;
-}
 
 function clock(s) {
   if (typeof s !== "number" || !Number.isFinite(s)) return "—";
@@ -138,7 +124,7 @@ class ReplayUi {
 
   async refresh() {
     try {
-      const r = await call("GET", "/replay");
+      const r = await request("GET", "/replay");
       if (r.mode === "replay") {
         this.enter(r.replay);
         if (r.sample) this.gcs.store.push({ ...r.sample, replay: { ...r.replay } });
@@ -235,7 +221,7 @@ class ReplayUi {
   async control(body) {
     const err = $("replay-error");
     try {
-      const r = await call("POST", "/replay/control", body);
+      const r = await request("POST", "/replay/control", body);
       err.textContent = "";
       if (r?.replay) this._render({ ...r.replay, playing: r.replay.playing });
     } catch (e) {
@@ -245,7 +231,7 @@ class ReplayUi {
 
   async exit() {
     try {
-      await call("DELETE", "/replay");
+      await request("DELETE", "/replay");
       this.leave();
     } catch (e) {
       $("replay-error").textContent = e.message;
