@@ -42,3 +42,19 @@ def browser():
         b = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    """A module's recordings folder (for the dive recording, replay and dive log tests)."""
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="module")
+def recording_station(folder):
+    """A real `gcs run` recording into ``folder``, ten times faster than real time."""
+    from tests.station_process import StationProcess
+
+    s = StationProcess("--recordings", str(folder), time_scale=10.0)
+    yield s
+    s.stop()

@@ -7,7 +7,6 @@ import pytest
 from playwright.sync_api import expect
 
 from tests.recording_files import fly_a_dive
-from tests.station_process import StationProcess
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
@@ -16,15 +15,8 @@ REPLAY_MODE = re.compile(r"\breplay-mode\b")
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("browser-recordings")
-
-
-@pytest.fixture(scope="module")
-def station(folder):
-    s = StationProcess("--recordings", str(folder), time_scale=10.0)
-    yield s
-    s.stop()
+def station(recording_station):
+    return recording_station
 
 
 @pytest.fixture(scope="module")

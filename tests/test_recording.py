@@ -18,15 +18,8 @@ from tests.station_process import StationProcess
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("recordings")
-
-
-@pytest.fixture(scope="module")
-def station(folder):
-    s = StationProcess("--recordings", str(folder), time_scale=10.0)
-    yield s
-    s.stop()
+def station(recording_station):
+    return recording_station
 
 
 @pytest.fixture(scope="module")

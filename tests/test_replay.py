@@ -14,19 +14,12 @@ from websockets.sync.client import connect
 from gcs.recording import schemas
 from gcs.telemetry import FIELDS
 from tests.recording_files import fly_a_dive, read_dive, wait_for_dives
-from tests.station_process import ROOT, StationProcess, free_port
+from tests.station_process import ROOT, free_port
 
 
 @pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("replay-recordings")
-
-
-@pytest.fixture(scope="module")
-def station(folder):
-    s = StationProcess("--recordings", str(folder), time_scale=10.0)
-    yield s
-    s.stop()
+def station(recording_station):
+    return recording_station
 
 
 @pytest.fixture(scope="module")
