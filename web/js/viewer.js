@@ -6,11 +6,21 @@ import { $ } from "./dom.js";
 
 const PROBE_MIN_MS = 3000;
 const PROBE_MAX_MS = 60000;
+// Below about this width viser switches to its phone layout, whose control sheet covers the
+// scene; the frame is laid out at least this wide and scaled down to fit instead.
+const MIN_LAYOUT_PX = 800;
+
+/** The scale and the frame's layout size that fill a box of w x h at >= MIN_LAYOUT_PX wide. */
+export function frameFit(w, h, min = MIN_LAYOUT_PX) {
+  const scale = w > 0 && w < min ? w / min : 1;
+  return { scale, width: w / scale, height: h / scale };
+}
 
 export class Viewer {
   constructor() {
     this.frame = $("viewer-frame");
     this.placeholder = $("viewer-placeholder");
+    new ResizeObserver(() => this._fit()).observe(this.frame.parentElement);
     this.port = null;
     this.url = null;
     this.loaded = false;
@@ -20,6 +30,15 @@ export class Viewer {
       this.loaded = false;
       this.delay = PROBE_MIN_MS;
       this._probe();
+    });
+  }
+
+  _fit() {
+    const box = this.frame.parentElement.getBoundingClientRect();
+    const { scale, width, height } = frameFit(box.width, box.height);
+    Object.assign(this.frame.style, {
+      width: `${width}px`, height: `${height}px`,
+      transform: scale === 1 ? "" : `scale(${scale})`, transformOrigin: "0 0",
     });
   }
 

@@ -111,3 +111,10 @@ test("angle wrapping", () => {
   close(wrap180(180), 180);
   close(wrap180(-180), 180);
 });
+
+test("the 3D frame is laid out wide enough for viser's desktop layout, then scaled to fit", async () => {
+  const { frameFit } = await import("../js/viewer.js");
+  assert.deepEqual(frameFit(400, 300), { scale: 0.5, width: 800, height: 600 });
+  assert.deepEqual(frameFit(1000, 500), { scale: 1, width: 1000, height: 500 });
+  assert.deepEqual(frameFit(0, 0), { scale: 1, width: 0, height: 0 });
+});
