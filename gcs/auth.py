@@ -78,9 +78,6 @@ class LoginThrottle:
         if len(self._failures) > 10_000:  # bounded memory under a spray of addresses
             self._failures.clear()
 
-    def succeeded(self, who: str) -> None:
-        self._failures.pop(who, None)
-
 
 class RateLimiter:
     """A token bucket: ``rate`` messages per second on average, bursts up to ``burst``."""

@@ -19,12 +19,22 @@ class Subscriber:
     min_interval_s: float = 0.0  # the client's requested decimation, in vehicle time
     last_t: float = float("-inf")
 
+    def offer(self, text: str) -> None:
+        """Queue without waiting: when the client has let its queue fill, drop the oldest."""
+        q = self.queue
+        if q.full():
+            try:
+                q.get_nowait()
+                self.dropped += 1
+            except asyncio.QueueEmpty:
+                pass
+        q.put_nowait(text)
+
 
 class TelemetryHub:
     def __init__(self, maxsize: int = 64):
         self.maxsize = maxsize
         self.subscribers: set[Subscriber] = set()
-        self.published = 0
 
     def subscribe(self) -> Subscriber:
         s = Subscriber(queue=asyncio.Queue(maxsize=self.maxsize))
@@ -35,17 +45,15 @@ class TelemetryHub:
         self.subscribers.discard(s)
 
     def publish(self, t: float, text: str) -> None:
-        """Offer one message to every subscriber; drop-oldest where a queue is full."""
-        self.published += 1
+        """Offer one message to every subscriber, each at its own requested rate."""
         for s in self.subscribers:
             if t - s.last_t < s.min_interval_s - 1e-9:
                 continue
             s.last_t = t
-            q = s.queue
-            if q.full():
-                try:
-                    q.get_nowait()
-                    s.dropped += 1
-                except asyncio.QueueEmpty:
-                    pass
-            q.put_nowait(text)
+            s.offer(text)
+
+    def reset_decimation(self) -> None:
+        """Decimation follows vehicle time; after a jump back (a replay seek, back to live) it
+        would hold samples back, so every client starts afresh."""
+        for s in self.subscribers:
+            s.last_t = float("-inf")

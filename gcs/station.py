@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import math
 import time
 
 from gcs.alarms import Alarms
@@ -218,7 +217,3 @@ class Station:
                 out["duration_s"] = max(out["duration_s"], ref.duration)
                 out["elapsed_s"] = max(out["elapsed_s"], min(self.core.t - ref.t0, ref.duration))
         return out
-
-
-def finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None

@@ -8,7 +8,7 @@ in the names (``_m``, ``_deg``, ``_n``...) because degrees appear only at the st
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 
 #: Field name -> (unit, description). Order is the CSV column order.
 FIELDS: dict[str, tuple[str, str]] = {
@@ -73,9 +73,12 @@ class TelemetrySample:
     auto_heading: bool = False
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        """A plain dict for JSON. Built field by field: ``dataclasses.asdict`` deep-copies and
+        costs about ten times more, and this runs on every tick for each consumer."""
+        d = {name: getattr(self, name) for name in _NAMES}
         d["thrust_n"] = list(self.thrust_n)
         return d
 
 
-assert [f.name for f in fields(TelemetrySample)] == list(FIELDS), "FIELDS and the dataclass differ"
+_NAMES = tuple(FIELDS)
+assert [f.name for f in fields(TelemetrySample)] == list(_NAMES), "FIELDS and the dataclass differ"

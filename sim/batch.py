@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from sim import dynamics as dyn
-from sim.vehicle import Vehicle
+from sim.vehicle import Vehicle, forces_from_commands
 
 
 class BatchSimulator:
@@ -48,8 +48,7 @@ class BatchSimulator:
 
     def step(self, commands: np.ndarray, duration: float) -> None:
         """Hold normalised commands (N, 6) for ``duration`` s (same map as a lone thruster)."""
-        c = np.clip(commands, -1.0, 1.0)
-        self.U[:] = np.where(c >= 0.0, c * self._hi, -c * self._lo)
+        self.U[:] = forces_from_commands(commands, self._lo, self._hi)
         n = max(1, math.ceil(duration / self.max_step - 1e-9))
         dyn.rk4_steps_batch(self.X, self.U, self.P, self.E, duration / n, n)
         self.t += duration

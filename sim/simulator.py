@@ -15,7 +15,7 @@ import numpy as np
 from sim import dynamics as dyn
 from sim.environment import Environment
 from sim.sensors import SensorModel, SensorSample
-from sim.vehicle import Vehicle
+from sim.vehicle import Vehicle, forces_from_commands
 
 DEFAULT_FLOOR_M = 1.2  # the paper's pool
 
@@ -58,12 +58,12 @@ class Simulator:
             noise=noise,
         )
         self._u = np.zeros(6)
+        self._lo, self._hi = vehicle.thruster_limits()
 
     # --- the link-shaped interface -------------------------------------------------------
     def step(self, commands, duration: float) -> None:
         """Hold normalised thruster commands (each in [-1, 1]) for ``duration`` seconds."""
-        for i, th in enumerate(self.vehicle.thrusters):
-            self._u[i] = th.force_from_command(float(commands[i]))
+        self._u[:] = forces_from_commands(commands, self._lo, self._hi)
         self._integrate(duration)
 
     def step_wrench(self, tau, duration: float) -> None:

@@ -30,17 +30,6 @@ class Thruster:
     max_reverse_n: float
     time_constant_s: float
 
-    def force_from_command(self, command: float) -> float:
-        """Map a normalised command in [-1, 1] to the steady thrust it produces (linear map,
-        the BTD150's near-linear force/voltage curve of the paper's Figure 6)."""
-        c = min(1.0, max(-1.0, command))
-        return c * (self.max_forward_n if c >= 0.0 else self.max_reverse_n)
-
-    def command_from_force(self, force_n: float) -> float:
-        """Inverse of :meth:`force_from_command`, saturating at the thruster's limits."""
-        if force_n >= 0.0:
-            return min(1.0, force_n / self.max_forward_n)
-        return max(-1.0, force_n / self.max_reverse_n)
 
 
 @dataclass(frozen=True)
@@ -123,6 +112,21 @@ class Vehicle:
     def with_changes(self, **changes) -> Vehicle:
         """A copy with some parameters changed (Monte-Carlo runs, perturbed plants)."""
         return replace(self, **changes)
+
+
+def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The thrusters' map from normalised commands in [-1, 1] to steady thrust: linear on each
+    side (the BTD150's near-linear force/voltage curve of the paper's Figure 6), up to ``hi``
+    forward and down to ``lo`` in reverse (``Vehicle.thruster_limits``). Works on (6,) or
+    (N, 6) arrays; the simulator, the batch and the station all use this one map."""
+    c = np.clip(np.asarray(commands, dtype=float), -1.0, 1.0)
+    return np.where(c >= 0.0, c * hi, -c * lo)
+
+
+def commands_from_forces(forces, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`forces_from_commands`, for forces already within the limits."""
+    f = np.asarray(forces, dtype=float)
+    return np.where(f >= 0.0, f / hi, f / -lo)
 
 
 def _skew(a: np.ndarray) -> np.ndarray:

@@ -139,3 +139,16 @@ def test_hub_drops_oldest_for_a_full_queue_and_decimates():
     got, dropped, dec = run(go())
     assert got == ["m7", "m8", "m9"] and dropped == 7
     assert dec == ["m0", "m4", "m8"]
+
+
+def test_telemetry_dict_carries_every_field_once(l2rov):
+    import dataclasses
+
+    from gcs.telemetry import FIELDS
+
+    _, tel = StationCore(l2rov).tick(sample(0.0, depth=0.3), now=0.0)
+    d = tel.to_dict()
+    assert list(d) == list(FIELDS)
+    expected = dataclasses.asdict(tel)
+    expected["thrust_n"] = list(tel.thrust_n)
+    assert d == expected and isinstance(d["thrust_n"], list)

@@ -62,7 +62,8 @@ def install(app: FastAPI, station) -> None:
         """Take the control lease from whoever holds it; the holder is told at once."""
         _, cid = caller(request)
         ws = station.ws_clients.get(cid)
-        name = display_name(request, body.name if body else None) if (body and body.name) or not ws else ws.name
+        given = body.name if body else None
+        name = display_name(request, given) if given or ws is None else ws.name
         lease.take(cid, name, "websocket" if ws else "rest")
         return control_state(lease, cid)
 

@@ -40,11 +40,7 @@ class WsClient:
 
     def send(self, obj: dict) -> None:
         """Queue a message for this client only (drop-oldest, like telemetry)."""
-        q = self.sub.queue
-        if q.full():
-            q.get_nowait()
-            self.sub.dropped += 1
-        q.put_nowait(json.dumps(obj))
+        self.sub.offer(json.dumps(obj))
 
 
 def install(app: FastAPI, station) -> None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.vehicle import Vehicle
+from sim.vehicle import Vehicle, commands_from_forces
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,9 +41,5 @@ class Allocator:
         f = self.T_inv @ np.asarray(tau, dtype=float)
         sat = (f < self.lo) | (f > self.hi)
         f = np.clip(f, self.lo, self.hi)
-        cmd = np.where(f >= 0.0, f / self.hi, f / -self.lo)
-        return Allocation(forces=f, commands=cmd, tau_applied=self.T @ f, saturated=sat)
-
-    def forces_from_commands(self, commands) -> np.ndarray:
-        c = np.clip(np.asarray(commands, dtype=float), -1.0, 1.0)
-        return np.where(c >= 0.0, c * self.hi, -c * self.lo)
+        return Allocation(forces=f, commands=commands_from_forces(f, self.lo, self.hi),
+                          tau_applied=self.T @ f, saturated=sat)

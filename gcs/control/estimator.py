@@ -48,9 +48,3 @@ def yaw_rate(roll: float, pitch: float, q: float, r: float) -> float:
     """psi' = (sin(phi) q + cos(phi) r) / cos(theta), the last row of J(eta) nu."""
     return (math.sin(roll) * q + math.cos(roll) * r) / math.cos(pitch)
 
-
-def euler_rates(roll: float, pitch: float, p: float, q: float, r: float):
-    """(phi', theta', psi') from body rates through T(phi, theta)."""
-    sf, cf = math.sin(roll), math.cos(roll)
-    ct, tt = math.cos(pitch), math.tan(pitch)
-    return (p + (sf * q + cf * r) * tt, cf * q - sf * r, (sf * q + cf * r) / ct)

@@ -22,8 +22,6 @@ from gcs.control.saturation import nl_term
 from sim.model import VehicleModel, jacobian
 from sim.sensors import wrap_pi
 
-YAW = 5
-
 
 def tracking_error(eta, eta_d) -> np.ndarray:
     """e = eta - eta_d with the angle errors wrapped to (-pi, pi] (the short way round)."""

@@ -11,8 +11,6 @@ the linear case: the whole line is the linear region, and the slope b d^(mu - 1)
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -66,6 +64,3 @@ def nl_potential(e, b, d, mu):
         out = np.where(a > d, outside, inside)
     return float(out) if np.ndim(out) == 0 else out
 
-
-def is_linear(d: float, mu: float) -> bool:
-    return math.isinf(d) or mu == 1.0

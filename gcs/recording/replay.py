@@ -303,8 +303,4 @@ class ReplayController:
         self.station.hub.publish(t, text)
 
     def _reset_decimation(self) -> None:
-        """The hub decimates per client by vehicle time (``Subscriber.last_t``); after a jump
-        back in time (a seek, a step back, live again) that would hold samples back, so start
-        each client's decimation afresh."""
-        for sub in list(self.station.hub.subscribers):
-            sub.last_t = float("-inf")
+        self.station.hub.reset_decimation()
