@@ -53,11 +53,13 @@ def install(app: FastAPI, station) -> None:
         name = (websocket.query_params.get("name") or "").strip()[:NAME_MAX] or f"dashboard@{host}"
         cid = f"ws-{secrets.token_hex(6)}"
         await websocket.accept()
+        # registered before the hello goes out (and with no await in between): the browser may
+        # use its client id at once, to take control, and the station must already know that id
+        # is this websocket. The lease is settled first, so the others hear of it and this one
+        # learns it from its hello.
+        client = WsClient(cid, name, role, station.hub.subscribe())
         if role is Role.PILOT:
             station.lease.connect(cid, name)
-        await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "role": role.value,
-                                              "name": name, "control": station.control_state(cid)}))
-        client = WsClient(cid, name, role, station.hub.subscribe())
         station.ws_clients[cid] = client
         limiter = RateLimiter(MESSAGE_RATE_HZ, MESSAGE_BURST)
         last_rate_warning = -math.inf
@@ -120,8 +122,11 @@ def install(app: FastAPI, station) -> None:
             else:
                 raise RangeError("type", kind, "input, rate", f"type = {kind!r}: allowed: input, rate")
 
-        tasks = [asyncio.create_task(sender()), asyncio.create_task(receiver())]
+        tasks = []
         try:
+            await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "role": role.value,
+                                                  "name": name, "control": station.control_state(cid)}))
+            tasks = [asyncio.create_task(sender()), asyncio.create_task(receiver())]
             await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
         finally:
             for t in tasks:
