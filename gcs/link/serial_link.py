@@ -39,7 +39,6 @@ log = logging.getLogger(__name__)
 LINK_FORMS = "sim, serial:PATH[?baud=N]"
 SERIAL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
                 1000000, 1500000, 2000000)
-HEARTBEAT_S = 0.2
 HELLO_RETRY_S = 0.5
 READ_TIMEOUT_S = 0.01
 WRITE_TIMEOUT_S = 0.05
@@ -84,7 +83,8 @@ def parse_link_spec(spec: str) -> LinkSpec:
 
 def check_budget(baud: int, sensor_rate_hz: float) -> float:
     """The vehicle-to-station line load at this baud; refuses a line that cannot carry it."""
-    rates = {proto.SensorSample: sensor_rate_hz, proto.Status: 2.0, proto.Heartbeat: 1.0 / HEARTBEAT_S}
+    rates = {proto.SensorSample: sensor_rate_hz, proto.Status: 1.0 / proto.STATUS_S,
+             proto.Heartbeat: 1.0 / proto.HEARTBEAT_S}
     load = proto.link_load(rates, baud)
     if load > 0.9:
         ok = [b for b in SERIAL_BAUDS if proto.link_load(rates, b) <= 0.9]
@@ -272,7 +272,7 @@ class SerialLink:
                     self._handle(msg)
             now = time.monotonic()
             if now >= next_hb:
-                next_hb = now + HEARTBEAT_S
+                next_hb = now + proto.HEARTBEAT_S
                 self._queue(proto.encode_frame(proto.Heartbeat(seq=hb_seq, time_s=now)))
                 hb_seq = (hb_seq + 1) & 0xFFFFFFFF
             if self.handshake == "pending" and now - self._hello_sent > HELLO_RETRY_S:
