@@ -30,12 +30,16 @@ class DeviceProcess:
                 self.path = self.proc.stdout.readline().strip()
                 break
             if time.monotonic() > deadline or self.proc.poll() is not None:
-                self.stop()
-                raise RuntimeError(f"gcs device printed no path: {self.log()}")
+                self._fail("gcs device printed no path")
         if not self.path:
-            self.stop()
-            raise RuntimeError(f"gcs device exited: {self.log()}")
+            self._fail("gcs device exited")
         self.ready_at = time.monotonic()  # same clock as the station's events' station_time
+
+    def _fail(self, what: str) -> None:
+        """Stop the process and raise with its log, read before stop() removes the file."""
+        log = self.log()
+        self.stop()
+        raise RuntimeError(f"{what}: {log}")
 
     def log(self) -> str:
         self._err.flush()

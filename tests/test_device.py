@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import serial
 
-from gcs.device import CAPABILITIES, Faults, PacedWriter, VirtualVehicle, frame
 from gcs.link import protocol as proto
 from gcs.link.samples import from_wire
+from gcs.vboard import CAPABILITIES, Faults, PacedWriter, VirtualVehicle
 from tests.device_process import DeviceProcess, read_messages
 
 F = proto.StateFlag
@@ -30,7 +30,8 @@ def of(msgs, cls):
 
 
 def station_hello(version=proto.PROTOCOL_VERSION) -> bytes:
-    return b"\x00" + frame(proto.Hello(protocol_version=version, role=proto.Role.STATION, name="test"), version)
+    hello = proto.Hello(protocol_version=version, role=proto.Role.STATION, name="test")
+    return b"\x00" + proto.encode_frame(hello, version=version)
 
 
 def command(seq, value=0.25) -> bytes:

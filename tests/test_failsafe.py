@@ -2,7 +2,7 @@
 
 The station is the real one (core, loop tick, failsafes, alarms, events) over the simulator
 link; the test owns the clock and ticks the loop itself, so "after exactly 3 periods" is an
-exact statement about ticks. Faults come from :class:`gcs.device.Faults`, the same injector the
+exact statement about ticks. Faults come from :class:`gcs.vboard.Faults`, the same injector the
 virtual vehicle uses.
 """
 
@@ -17,11 +17,11 @@ import pytest
 from gcs.clock import SteppedClock, WallClock
 from gcs.control.reference import Setpoint
 from gcs.core import StationCore
-from gcs.device import NO_FAULTS, Faults
 from gcs.failsafe import FailsafeConfig, FailsafeMonitor, LoopWatchdog, Vitals
 from gcs.link.sim_link import SimLink
 from gcs.loop import ControlLoop
 from gcs.station import Station
+from gcs.vboard import NO_FAULTS, Faults
 from sim.environment import Environment
 from sim.errors import RangeError
 
