@@ -40,13 +40,13 @@ P_BAND = 111  # waterline band, m
 P_FLOOR = 112  # floor depth, m (inf: none)
 P_FLOOR_K = 113
 P_FLOOR_C = 114
-P_CORIOLIS = 115  # 1.0 on, 0.0 off
+P_CORIOLIS = 115  # 1.0 on, 0.0 off (the paper neglects C; docs/paper.md §13)
 P_DIRECT = 116  # 1.0: input u is the body wrench tau itself (ideal actuators)
 NP = 117
 
 # Layout of the environment vector E (run-time perturbations).
-E_EXTRA_B = 0  # extra buoyancy, N (the paper's floats), acting at the centre of buoyancy
-E_DSCALE = 1  # 6: damping scale per axis (the paper's plastic sheet scales N_r)
+E_EXTRA_B = 0  # extra buoyancy, N (the paper's floats, docs/paper.md §6), at the centre of buoyancy
+E_DSCALE = 1  # 6: damping scale per axis (the paper's plastic sheet scales N_r, docs/paper.md §6)
 E_CURRENT = 7  # 3: water current in NED, m/s
 E_EXT = 10  # 6: external body wrench (w_e of eq 1), N and N m
 NE = 16
@@ -157,7 +157,8 @@ def derivative(x, u, P, E, dx):
         t4 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
         t += 6
         t5 = P[t] * f0 + P[t + 1] * f1 + P[t + 2] * f2 + P[t + 3] * f3 + P[t + 4] * f4 + P[t + 5] * f5
-    # restoring, with buoyancy lost linearly across the waterline band as the hull surfaces
+    # restoring, in Fossen's sign (the negative of the paper's eq 12, docs/paper.md §1), with
+    # buoyancy lost linearly across the waterline band as the hull surfaces
     z = x[2]
     band = P[P_BAND]
     sub = 1.0
@@ -192,6 +193,7 @@ def derivative(x, u, P, E, dx):
     d4 = E[ds + 4] * (P[P_DL + 4] + P[P_DQ + 4] * abs(q)) * q
     d5 = E[ds + 5] * (P[P_DL + 5] + P[P_DQ + 5] * abs(r)) * r
     # Coriolis and centripetal: C_RB(nu) nu + C_A(nu_r) nu_r, origin at the centre of gravity
+    # (kept unless switched off, where the paper neglects it: docs/paper.md §13)
     c0 = 0.0
     c1 = 0.0
     c2 = 0.0

@@ -1,4 +1,5 @@
-"""Run-time perturbations of the plant: the paper's floats and plastic sheet, and currents.
+"""Run-time perturbations of the plant: the paper's floats and plastic sheet (docs/paper.md §6),
+and currents.
 
 The environment is what changes while the vehicle flies, as opposed to the vehicle file, which
 does not. It is validated here so that a bad value from the API never reaches the kernel.

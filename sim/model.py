@@ -1,4 +1,4 @@
-"""The 6-DOF vehicle model of eq 1-2 in matrix form (Fossen's convention, PAPER.md item 1).
+"""The 6-DOF vehicle model of eq 1-2 in matrix form (Fossen's convention, docs/paper.md §1).
 
     M nu' + C(nu) nu + D(nu) nu + g(eta) = tau,      eta' = J(eta) nu
 
@@ -73,7 +73,8 @@ def jacobian_dot(eta, nu) -> np.ndarray:
 class VehicleModel:
     """Constant model matrices of one vehicle, and the state-dependent ones as methods.
 
-    ``coriolis=False`` gives the paper's low-speed simplification (C = 0).
+    ``coriolis=False`` gives the paper's low-speed simplification (C = 0); by default C(nu) is kept
+    (docs/paper.md §13).
     """
 
     def __init__(self, vehicle: Vehicle, coriolis: bool = True):
@@ -113,7 +114,8 @@ class VehicleModel:
         return np.diag(self.Dl + self.Dq * np.abs(np.asarray(nu, dtype=float)))
 
     def restoring(self, eta, buoyancy_n: float | None = None) -> np.ndarray:
-        """g(eta), Fossen 2011 eq 4.6; with B > W and tau = 0 the vehicle rises."""
+        """g(eta), Fossen 2011 eq 4.6; with B > W and tau = 0 the vehicle rises. This is the
+        negative of the paper's eq 12 (docs/paper.md §1)."""
         W = self.W
         B = self.B if buoyancy_n is None else buoyancy_n
         phi, theta = eta[3], eta[4]

@@ -48,7 +48,8 @@ class SensorModel:
     """Turns the true state into a noisy, quantised :class:`SensorSample`.
 
     Depth comes from a pressure reading quantised at the sensor's resolution (the MS5803-14BA
-    resolves 0.2 mbar, about 2 mm of water), as the real board reports it. ``noise=False`` gives
+    resolves 0.2 mbar, about 2 mm of water), as the real board reports it; the noise levels are
+    defaults, not from the paper (docs/paper.md §11). ``noise=False`` gives
     exact readings for tests of the closed loop's mathematics. All randomness comes from one
     seeded generator, so a run repeats exactly.
     """

@@ -90,11 +90,12 @@ class Vehicle:
         return -np.diag(self.added_mass)
 
     def mass_matrix(self) -> np.ndarray:
-        """M = M_RB + M_A (eq 3); the paper's eq 4 keeps only its diagonal."""
+        """M = M_RB + M_A (eq 3); the paper's eq 4 keeps only its diagonal (docs/paper.md §13)."""
         return self.rigid_body_mass_matrix() + self.added_mass_matrix()
 
     def thruster_matrix(self) -> np.ndarray:
-        """The 6 x n configuration matrix T with tau = T f: column i is (F_i, r_i x F_i)."""
+        """The 6 x n configuration matrix T with tau = T f: column i is (F_i, r_i x F_i), with the
+        signs that eq 15 leaves out (docs/paper.md §9)."""
         cols = []
         for th in self.thrusters:
             d = np.asarray(th.direction, dtype=float)
@@ -116,9 +117,9 @@ class Vehicle:
 
 def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The thrusters' map from normalised commands in [-1, 1] to steady thrust: linear on each
-    side (the BTD150's near-linear force/voltage curve of the paper's Figure 6), up to ``hi``
-    forward and down to ``lo`` in reverse (``Vehicle.thruster_limits``). Works on (6,) or
-    (N, 6) arrays; the simulator, the batch and the station all use this one map."""
+    side (the BTD150's near-linear force/voltage curve of the paper's Figure 6; docs/paper.md
+    §11), up to ``hi`` forward and down to ``lo`` in reverse (``Vehicle.thruster_limits``). Works
+    on (6,) or (N, 6) arrays; the simulator, the batch and the station all use this one map."""
     c = np.clip(np.asarray(commands, dtype=float), -1.0, 1.0)
     return np.where(c >= 0.0, c * hi, -c * lo)
 

@@ -14,7 +14,7 @@ def test_presets_are_tables_3_and_4():
         "b_p": 20.0, "d_p": 0.05, "mu_p": 0.1, "b_d": 13.0, "d_d": 0.25, "mu_d": 0.2,
         "k_i": 0.0, "i_limit": 0.0,
     }
-    # PAPER.md item 3: Table 4's yaw d values are degrees
+    # docs/paper.md §3: Table 4's yaw d values are degrees
     assert PAPER_CASE2.yaw.d_p == pytest.approx(0.09983, abs=1e-5)
     assert PAPER_CASE2.yaw.d_d == pytest.approx(0.24993, abs=1e-5)
 

@@ -1,4 +1,4 @@
-"""Thruster allocation (PAPER.md item 9): tau -> six thruster forces -> normalised commands.
+"""Thruster allocation (docs/paper.md §9): tau -> six thruster forces -> normalised commands.
 
 The configuration matrix T (tau = T f) is built from each thruster's position and direction
 (``Vehicle.thruster_matrix``). Its inverse (the pseudo-inverse where a vehicle cannot actuate

@@ -1,4 +1,4 @@
-"""State estimation for the closed-loop axes (PAPER.md item 8), the same for sim and hardware.
+"""State estimation for the closed-loop axes (docs/paper.md §8), the same for sim and hardware.
 
 L2ROV measures no vertical velocity, so the depth rate comes from the pressure depth through an
 alpha-beta filter (the steady-state Kalman filter of a constant-velocity model): it predicts

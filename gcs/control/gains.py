@@ -1,9 +1,9 @@
 """Gain sets of the saturation-based PD(+) law, validated, with the paper's presets.
 
 One axis has ``b_p, d_p, mu_p`` (proportional term) and ``b_d, d_d, mu_d`` (derivative term),
-in SI units on errors in m, m/s, rad, rad/s; ``d = inf`` (``None`` in JSON) is the linear case.
-Optional integral action (``k_i``, with the integral term clamped to ``i_limit``) is the paper's
-future work and is off unless ``k_i > 0``.
+in SI units on errors in m, m/s, rad, rad/s; ``d = inf`` (``None`` in JSON) is the linear case
+(docs/paper.md §14). Optional integral action (``k_i``, with the integral term clamped to
+``i_limit``) is the paper's future work and is off unless ``k_i > 0`` (docs/paper.md §12).
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ PAPER_CASE1 = GainSet(
     yaw=AxisGains(b_p=11.0, d_p=INF, mu_p=1.0, b_d=1.5, d_d=INF, mu_d=1.0),
 )
 
-#: Table 4: NLPD+. The yaw d values of the table are degrees (PAPER.md item 3): 5.72 deg and
+#: Table 4: NLPD+. The yaw d values of the table are degrees (docs/paper.md §3): 5.72 deg and
 #: 14.32 deg/s, i.e. 0.0998 rad and 0.2499 rad/s.
 PAPER_CASE2 = GainSet(
     depth=AxisGains(b_p=20.0, d_p=0.05, mu_p=0.1, b_d=13.0, d_d=0.25, mu_d=0.2),

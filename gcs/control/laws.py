@@ -4,13 +4,15 @@ NLPD with gravity/buoyancy compensation (eq 40), set-point regulation:
 
     tau = g(eta) - J^T(eta) [K_p(.) e + K_d(.) e']
 
-NLPD+ (eq 58 with the sign of PAPER.md item 2, the law for which the closed loop (61) holds):
+NLPD+ (eq 58 with its sign corrected, docs/paper.md §2: the law for which the closed loop (61)
+holds):
 
     tau = J^T(eta) [M_eta eta_d'' + C_eta eta_d' + D_eta eta_d' + g_eta - K_p(.) e - K_d(.) e']
 
 with e = eta - eta_d. K_p(.) e is computed as the vector of saturation terms u(e_j) (eq 37),
 never as a gain times an error, so no division by a vanishing error happens. Axes without gains
-(``None``) have no feedback and no reference (their e and eta_d' are zero).
+(``None``) have no feedback and no reference (their e and eta_d' are zero; docs/paper.md §15).
+g(eta) is Fossen's restoring vector, the negative of the paper's eq 12 (docs/paper.md §1).
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from sim.sensors import wrap_pi
 
 
 def tracking_error(eta, eta_d) -> np.ndarray:
-    """e = eta - eta_d with the angle errors wrapped to (-pi, pi] (the short way round)."""
+    """e = eta - eta_d with the angle errors wrapped to (-pi, pi], the short way round
+    (docs/paper.md §7)."""
     e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
     for j in (3, 4, 5):
         e[j] = wrap_pi(e[j])
@@ -48,8 +51,9 @@ def nlpd(model: VehicleModel, eta, e, e_dot, gains) -> np.ndarray:
 def nlpd_plus(
     model: VehicleModel, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains, extra=None
 ) -> np.ndarray:
-    """Eq 58 as corrected: tracking with model feed-forward. ``extra`` is an earth-frame term
-    subtracted with the feedback (the integral action). Returns the body wrench tau."""
+    """Eq 58 as corrected (docs/paper.md §2): tracking with model feed-forward. ``extra`` is an
+    earth-frame term subtracted with the feedback (the integral action, docs/paper.md §12).
+    Returns the body wrench tau."""
     M_eta, C_eta, D_eta, g_eta, J = model.earth_frame(eta, nu)
     e = tracking_error(eta, eta_d)
     fb = feedback(e, e_dot, gains)

@@ -1,6 +1,6 @@
 """Evaluation criteria of the paper: RMSE, INT (eq 67) and ISTSE.
 
-INT is reported twice (PAPER.md item 5): the paper's figures fit the sum of |tau| over the
+INT is reported twice (docs/paper.md §5): the paper's figures fit the sum of |tau| over the
 20 Hz samples between t1 = 2 s and t2 = 30 s, not the time integral; both are given, labelled.
 """
 

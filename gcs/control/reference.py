@@ -4,7 +4,8 @@ A reference supplies position, velocity and acceleration, because NLPD+ feeds th
 forward (eq 58). A trajectory passes through timed waypoints; each segment is the quintic
 minimum-jerk move s(x) = 10x^3 - 15x^4 + 6x^5, which starts and ends at rest with zero
 acceleration, so chaining segments gives a reference that is smooth up to acceleration. Before
-its first waypoint and after its last, a trajectory holds the end value.
+its first waypoint and after its last, a trajectory holds the end value. The paper shows its
+trajectories only as figures; the reproduction's own are in docs/paper.md §10.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
 The two branches meet at |h| = d (both give b d^mu sign(h)), u is odd, mu = 1 gives the linear
 law b h whatever d is, and mu = 0 a hard saturation at b. ``d = inf`` is the paper's notation for
 the linear case: the whole line is the linear region, and the slope b d^(mu - 1) is read as b
-(Tables 3's gains with mu = 1).
+(Table 3's gains with mu = 1; docs/paper.md §14).
 """
 
 from __future__ import annotations
