@@ -21,26 +21,28 @@ class Alarm:
 
 
 class Alarms:
-    def __init__(self):
-        self._active: dict[str, Alarm] = {}
-        self.listeners: list = []  # called with (event, alarm) on raise and clear
+    """The active alarms. ``on_change(action, alarm)`` is told of each raise and clear: the
+    station publishes it on its bus, the control process sends it to the server."""
 
-    def raise_(self, code: str, message: str, severity: str = "warning") -> None:
+    def __init__(self, on_change=None):
+        self._active: dict[str, Alarm] = {}
+        self.on_change = on_change
+
+    def raise_(self, code: str, message: str, severity: str = "warning", since: float | None = None) -> None:
         if severity not in SEVERITIES:
             raise ValueError(f"severity = {severity!r}; allowed: {', '.join(SEVERITIES)}")
         a = self._active.get(code)
         if a is not None and a.message == message and a.severity == severity:
             return
-        a = Alarm(code, message, severity, a.since if a else time.time())
+        a = Alarm(code, message, severity, a.since if a else (since or time.time()))
         self._active[code] = a
-        for fn in self.listeners:
-            fn("raised", a)
+        if self.on_change is not None:
+            self.on_change("raised", a)
 
     def clear(self, code: str) -> None:
         a = self._active.pop(code, None)
-        if a is not None:
-            for fn in self.listeners:
-                fn("cleared", a)
+        if a is not None and self.on_change is not None:
+            self.on_change("cleared", a)
 
     def set(self, code: str, active: bool, message: str, severity: str = "warning") -> None:
         if active:

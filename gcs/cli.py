@@ -1,9 +1,38 @@
-"""The `gcs` command: run the station, reproduce the paper, benchmark."""
+"""The `gcs` command: run the station, replay a dive, a virtual vehicle, reproduce the paper, benchmark.
+
+The command line is the only place that knows about argparse: it turns options into a
+:class:`gcs.config.StationConfig` (and a :class:`gcs.failsafe.FailsafeConfig`, one option per
+field of it), which the server takes.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 import sys
+from pathlib import Path
+
+from gcs.failsafe.config import FailsafeConfig
+
+
+def add_failsafe_arguments(parser: argparse.ArgumentParser) -> None:
+    """One ``gcs run`` option per FailsafeConfig field, with the default and unit in the help."""
+    g = parser.add_argument_group("failsafes (see docs/failsafes.md)")
+    for f in dataclasses.fields(FailsafeConfig):
+        m = f.metadata
+        kind = {"int": int, "float": float, "str": str}[str(f.type).split(" ")[0]]
+        default = "the vehicle's rating" if f.default is None else f"{f.default:g}" if isinstance(
+            f.default, float) else str(f.default)
+        unit = f" {m['unit']}" if m["unit"] and f.default is not None else ""
+        metavar = None if m["allowed"] else (m["unit"] or "X").upper().replace("PERIODS", "N")
+        g.add_argument(m["flag"], dest=f"failsafe_{f.name}", type=kind, default=None, metavar=metavar,
+                       choices=m["allowed"], help=f"{m['help']} (default {default}{unit})")
+
+
+def failsafe_from_args(args: argparse.Namespace) -> FailsafeConfig:
+    given = {f.name: getattr(args, f"failsafe_{f.name}", None) for f in dataclasses.fields(FailsafeConfig)}
+    return FailsafeConfig(**{k: v for k, v in given.items() if v is not None})
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -25,12 +54,16 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--observer-token", help="the observer token (default: $GCS_OBSERVER_TOKEN, else generated)")
     run.add_argument("--recordings", metavar="DIR",
                      help="dive recordings folder (default: recordings in the user data directory)")
-    from gcs.failsafe import FailsafeConfig
-
-    FailsafeConfig.add_arguments(run)
+    run.add_argument("--single-process", action="store_true",
+                     help="run the control loop inside the server process (debugging, benchmark baseline)")
+    run.add_argument("--control-socket", metavar="PATH",
+                     help="the control process's socket (default: one per --port in the user runtime dir)")
+    run.add_argument("--orphan-timeout", type=float, default=30.0, metavar="S",
+                     help="a control process without a server, disarmed, exits after S seconds (30)")
+    add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
-    from gcs.device import add_arguments as add_device_arguments
+    from gcs.vboard.cli import add_arguments as add_device_arguments
 
     add_device_arguments(d)
 
@@ -46,7 +79,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="re-run the paper's experiments in simulation")
     r.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
-    r.add_argument("--plots", metavar="DIR", help="write PNG figures in the manner of Figs 5, 10-13")
+    r.add_argument("--plots", metavar="DIR", help="write PNG figures in the manner of Figs 5, 10-13 "
+                                                  "(needs the 'paper' extra: matplotlib)")
     r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
 
     b = sub.add_parser("bench", help="print speed figures")
@@ -56,7 +90,34 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
+    b.add_argument("--stress", action="store_true",
+                   help="loop: the loaded run (websocket clients, browser, exports, replay, CPU hogs), "
+                        "control process with and without real-time scheduling, and in-process")
+    b.add_argument("--duration", type=float, default=600.0, metavar="S",
+                   help="loop --stress: seconds per configuration (default 600)")
     return p
+
+
+def tokens_from_args(args):
+    from gcs.auth import Tokens
+
+    return Tokens.create(getattr(args, "token", None) or os.environ.get("GCS_TOKEN") or None,
+                         getattr(args, "observer_token", None) or os.environ.get("GCS_OBSERVER_TOKEN") or None)
+
+
+def config_from_run_args(args):
+    """The StationConfig of `gcs run`'s options (RangeError/ValueError name what is wrong)."""
+    from gcs.config import StationConfig
+    from gcs.recording.library import default_folder
+
+    return StationConfig(
+        vehicle=args.vehicle, link=args.link, rate_hz=args.rate, time_scale=args.time_scale,
+        seed=args.seed, initial_depth_m=args.initial_depth, failsafe=failsafe_from_args(args),
+        host=args.host, port=args.port, viser_port=args.viser_port, view=not args.no_view,
+        recordings=Path(args.recordings) if args.recordings else default_folder(),
+        single_process=args.single_process,
+        control_socket=Path(args.control_socket) if args.control_socket else None,
+        orphan_timeout_s=args.orphan_timeout)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,27 +125,33 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "run":
         from gcs.server import run
 
-        return run(args)
+        try:
+            config, tokens = config_from_run_args(args), tokens_from_args(args)
+        except ValueError as exc:
+            print(f"gcs run: {exc}", file=sys.stderr)
+            return 2
+        return run(config, tokens)
     if args.command == "replay":
         from gcs.server import replay
 
-        return replay(args)
+        try:
+            tokens = tokens_from_args(args)
+        except ValueError as exc:
+            print(f"gcs replay: {exc}", file=sys.stderr)
+            return 2
+        return replay(args, tokens)
     if args.command == "device":
-        from gcs.device import main as device_main
+        from gcs.vboard.cli import main as device_main
 
         return device_main(args)
     if args.command == "reproduce":
-        from gcs.reproduce import main as reproduce_main
+        from gcs.paper.reproduce import main as reproduce_main
 
         return reproduce_main(args)
-    if args.command == "bench" and args.what == "recording":
-        from gcs.bench_recording import main as recording_bench_main
-
-        return recording_bench_main(args)
     if args.command == "bench":
-        from gcs import bench
+        from gcs.bench import main as bench_main
 
-        return bench.main(args)
+        return bench_main(args)
     return 2
 
 

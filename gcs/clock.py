@@ -23,6 +23,11 @@ class WallClock:
         else:
             await asyncio.sleep(0)
 
+    def sleep_until_blocking(self, deadline: float) -> None:
+        delay = deadline - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
 
 class SteppedClock:
     """Virtual time that jumps to each deadline: a 30 s dive runs in milliseconds.
@@ -44,3 +49,7 @@ class SteppedClock:
         if deadline > self.t:
             self.t = deadline
         await asyncio.sleep(0)
+
+    def sleep_until_blocking(self, deadline: float) -> None:
+        if deadline > self.t:
+            self.t = deadline

@@ -1,4 +1,8 @@
-"""The control loop: one asyncio task, deadline-scheduled, the same for simulator and hardware.
+"""The control loop: deadline-scheduled, the same for simulator and hardware.
+
+It runs as an asyncio task (single-process station, tests on a stepped clock) or as the whole
+of the control process's main thread (:meth:`ControlLoop.run_blocking`); both call the same
+:meth:`ControlLoop.tick`.
 
 Deadlines advance by a fixed period from the start time (``next += period``), never from when
 the last tick happened to finish, so timing errors do not accumulate into drift. Each tick reads
@@ -84,12 +88,17 @@ class ControlLoop:
         #: optional ``guard(now, sample) -> sample or None`` run before the controller each tick
         #: (the station's failsafes, gcs.failsafe): None means send neutral and skip the core
         self.guard: Callable[[float, SensorSample | None], SensorSample | None] | None = None
+        #: optional ``before_tick()``: the commands that arrived since the last tick are applied
+        #: here, the one point where the controller's state changes (gcs.flight)
+        self.before_tick: Callable[[], None] | None = None
 
     def subscribe(self, fn: Callable[[TelemetrySample], None]) -> None:
         self.subscribers.append(fn)
 
     def tick(self) -> TelemetrySample | None:
         """One control period, synchronously."""
+        if self.before_tick is not None:
+            self.before_tick()
         sample = self.link.read()
         now = self.clock.now()
         if self.guard is not None:
@@ -111,35 +120,59 @@ class ControlLoop:
         return tel
 
     async def run(self, max_ticks: int | None = None) -> None:
+        """The loop as an asyncio task (the single-process station and the tests)."""
         self._running = True
         clock = self.clock
-        period = self.wall_period_s
         deadline = clock.now()
         n = 0
         while self._running and (max_ticks is None or n < max_ticks):
-            deadline += period
+            deadline += self.wall_period_s
             await clock.sleep_until(deadline)
             if not self._running:
                 break
-            woke = clock.now()
-            late = max(0.0, woke - deadline)
-            self.stats.jitter_s.append(late)
-            self.stats.jitter_max_s = max(self.stats.jitter_max_s, late)
-            if late >= period:
-                # woke after the next deadline too: those ticks are missed, not made up in a
-                # burst; the schedule stays on its grid
-                k = math.floor(late / period)
-                self.stats.missed += k
-                deadline += k * period
-            self.last_tick_clock = woke
-            self.tick()
+            deadline = self._timed_tick(deadline)
             n += 1
-            self.stats.ticks += 1
-            done = clock.now()
-            self.stats.tick_s.append(done - woke)
-            if done - woke > period:
-                self.stats.overruns += 1
-                self.stats.last_overrun_wall = time.time()
+
+    def run_blocking(self, max_ticks: int | None = None, idle: Callable[[float], None] | None = None) -> None:
+        """The loop as the whole of a thread (the control process): sleeps to each deadline on
+        the clock. ``idle(deadline)`` runs after each tick with the time left, for work that
+        must never delay a tick (a bounded garbage collection, channel upkeep)."""
+        self._running = True
+        clock = self.clock
+        deadline = clock.now()
+        n = 0
+        while self._running and (max_ticks is None or n < max_ticks):
+            deadline += self.wall_period_s
+            clock.sleep_until_blocking(deadline)
+            if not self._running:
+                break
+            deadline = self._timed_tick(deadline)
+            n += 1
+            if idle is not None:
+                idle(deadline + self.wall_period_s)
+
+    def _timed_tick(self, deadline: float) -> float:
+        """Tick once at ``deadline`` with the timing accounting; returns the deadline to keep."""
+        clock, period = self.clock, self.wall_period_s
+        woke = clock.now()
+        late = max(0.0, woke - deadline)
+        self.stats.jitter_s.append(late)
+        self.stats.jitter_max_s = max(self.stats.jitter_max_s, late)
+        if late >= period:
+            # woke after the next deadline too: those ticks are missed, not made up in a
+            # burst; the schedule stays on its grid
+            k = math.floor(late / period)
+            self.stats.missed += k
+            deadline += k * period
+        self.last_tick_clock = woke
+        self.tick()
+        self.stats.ticks += 1
+        done = clock.now()
+        self.stats.tick_s.append(done - woke)
+        if done - woke > period:
+            self.stats.overruns += 1
+            self.stats.last_overrun_wall = time.time()
+        return deadline
 
     def stop(self) -> None:
         self._running = False

@@ -1,5 +1,23 @@
-"""The station: the control core, a vehicle link, the loop, the telemetry hub and the 3D view,
-assembled once and shared by the REST API and the command line."""
+"""The station's server side, wired in one place: the bus and everything that subscribes to it.
+
+Read this constructor to see the whole station. The flight (:mod:`gcs.flight`: core, link,
+loop, failsafes) is reached only through a control port (:mod:`gcs.control_port`), in a control
+process of its own or in this process; what it produces arrives in :meth:`Station.flight_output`
+and is published on the bus (:mod:`gcs.bus`), where each consumer subscribes:
+
+====================  ==========================================================
+topic                 subscribers
+====================  ==========================================================
+telemetry             websocket hub, 3D view (both only while live), recorder
+command               recorder (commands, gains, disturbances channels)
+event                 event log (``events``), recorder
+alarm                 recorder
+status, link_state    the status mirror of the control port
+====================  ==========================================================
+
+Commands enter through :meth:`Station.command`: the replay veto and the control lease are
+checked here, then the control loop applies the command and answers.
+"""
 
 from __future__ import annotations
 
@@ -8,63 +26,52 @@ import json
 import logging
 import time
 
+from gcs import bus
+from gcs import commands as cmd
 from gcs.alarms import Alarms
 from gcs.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.clock import WallClock
-from gcs.control.gains import PAPER_CASE2, GainSet
-from gcs.core import StationCore
-from gcs.failsafe import FailsafeConfig, StationFailsafes
+from gcs.config import StationConfig, build_flight
+from gcs.control_port import CommandRefused, InProcessControl
 from gcs.hub import TelemetryHub
-from gcs.link.sim_link import SimLink
-from gcs.loop import ControlLoop
 from gcs.recording.attach import attach as attach_recording
 from gcs.telemetry import TelemetrySample
-from sim.simulator import DEFAULT_FLOOR_M
+from sim.errors import RangeError
 from sim.vehicle import Vehicle, load_vehicle
 
 log = logging.getLogger(__name__)
 
-SATURATION_ALARM_S = 1.0
+
+class RefusedInReplay(RangeError):
+    def __init__(self, name: str):
+        super().__init__("type", name, "live mode",
+                         f"{name}: commands are refused during replay; return to live first")
+
+
+REPLAY_REFUSAL = ("the station is replaying a recorded dive: commands are refused; "
+                  "DELETE /api/v1/replay returns to live")
 
 
 class Station:
-    def __init__(
-        self,
-        vehicle: Vehicle | str = "l2rov",
-        *,
-        rate_hz: float = 20.0,
-        time_scale: float = 1.0,
-        gains: GainSet = PAPER_CASE2,
-        link=None,
-        clock=None,
-        view=None,
-        seed: int = 0,
-        initial_depth_m: float = 0.0,
-        failsafe: FailsafeConfig | None = None,
-        recordings=None,
-        tokens: Tokens | None = None,
-    ):
+    MAX_EVENTS = 10_000
+
+    def __init__(self, vehicle: Vehicle | str = "l2rov", *, config: StationConfig | None = None,
+                 link=None, clock=None, view=None, tokens: Tokens | None = None, port=None,
+                 **options):
+        """``config`` (or, for tests, its fields as keyword arguments: ``rate_hz``,
+        ``time_scale``, ``seed``, ``initial_depth_m``, ``failsafe``, ``recordings``) says what to
+        fly. Without ``port`` the flight runs in this process on ``clock`` (and ``link``, when
+        given); ``gcs run`` passes the port of its control process."""
+        name = vehicle if isinstance(vehicle, str) else vehicle.name
+        config = config or StationConfig(vehicle=name, **options)
+        self.config = config
         self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
-        failsafe = failsafe or FailsafeConfig()
-        self.core = StationCore(self.vehicle, gains,
-                                max_depth_m=failsafe.max_depth_for(self.vehicle.max_depth_m))
         self.clock = clock or WallClock()
-        self.link = link or SimLink(self.vehicle, 1.0 / rate_hz, seed=seed,
-                                    initial_depth_m=initial_depth_m)
-        if not self.link.simulated and time_scale != 1.0:
-            raise ValueError(f"time_scale = {time_scale}: only the simulator can run faster than real time")
-        self.loop = ControlLoop(self.core, self.link, self.clock, rate_hz=rate_hz,
-                                time_scale=time_scale)
-        self.hub = TelemetryHub()
-        self.alarms = Alarms()
-        self.view = view
-        self._task: asyncio.Task | None = None
-        self._saturated_since: float | None = None
-        self._status_cache: tuple[float, str] | None = None
-        #: what happened, oldest first: {id, t, station_time, wall_time, code, severity, message};
-        #: listeners are called with each new event, from the loop (see record_event)
+        self.bus = bus.Bus()
+        self.alarms = Alarms(on_change=lambda action, a: self.bus.publish(bus.ALARM, (action, a)))
+        #: what happened, oldest first: Event.to_json() dicts with their id
         self.events: list[dict] = []
-        self.event_listeners: list = []
+        self.last_telemetry: TelemetrySample | None = None
         # access control (gcs/auth.py): the pilot and observer tokens, the one-pilot lease, and
         # the open dashboard websockets (client id -> gcs.api.ws.WsClient) to tell of changes
         self.tokens = tokens or Tokens.create()
@@ -72,61 +79,151 @@ class Station:
         self.lease = ControlLease(clock=self.clock.now)
         self.lease.listeners.append(self._control_changed)
         self.ws_clients: dict = {}
-        self.failsafes = StationFailsafes(self, failsafe)
-        self.loop.subscribe(self._publish)
-        self.loop.subscribe(self._monitor)
-        if view is not None:
-            self.loop.subscribe(lambda tel: self.replay is None and view.update(tel.to_dict()))
-        # Dive recording and replay (gcs/recording): every armed period is recorded into the
-        # folder `recordings` (None: not recorded); while a recorded dive is on show
-        # (self.replay), live samples still fly and are recorded but are not shown.
-        self.replay = None
-        self.recording = attach_recording(self, recordings)
+        if port is None:
+            flight = build_flight(config.flight_part(), self.clock, self.flight_output, link=link,
+                                  vehicle=self.vehicle)
+            port = InProcessControl(flight)
+        self.port = port
+        port.out = self.flight_output
+        self.hub = TelemetryHub()
+        self.view = view
+        self._status_cache: tuple[float, str] | None = None
 
-    # --- life cycle ------------------------------------------------------------------------
+        # --- the wiring: every subscriber of the bus, in one place -------------------------
+        self.recording = attach_recording(self, config.recordings)
+        self.replayer = self.recording.replayer
+        self.bus.subscribe(bus.TELEMETRY, self._publish_live)
+        if view is not None:
+            self.bus.subscribe(bus.TELEMETRY, lambda tel: self.replay is None and view.update(tel.to_dict()))
+        self.bus.subscribe(bus.EVENT, self._log_event)
+        self.bus.subscribe(bus.LINK_STATE, self._control_link)
+        self.recording.subscribe(self.bus)
+
+    # --- the single-process station's parts (tests, --single-process) ------------------------
+    @property
+    def flight(self):
+        return self.port.flight
+
+    @property
+    def core(self):
+        return self.port.flight.core
+
+    @property
+    def loop(self):
+        return self.port.flight.loop
+
+    @property
+    def link(self):
+        return self.port.flight.link
+
+    @property
+    def failsafes(self):
+        return self.port.flight.failsafes
+
+    @property
+    def replay(self):
+        """The replay session on show, or None when live."""
+        return self.replayer.session
+
+    # --- life cycle ----------------------------------------------------------------------------
     async def start(self) -> None:
-        self._task = asyncio.create_task(self.loop.run(), name="control-loop")
-        self.failsafes.watchdog.start()
-        await self.recording.replayer.started()
+        self.bus.bind(asyncio.get_running_loop())
+        await self.port.start()
+        self._presence()
+        await self.replayer.started()
 
     async def stop(self) -> None:
         """Neutral thrust first, then stop the loop and the viewers."""
-        self.failsafes.watchdog.stop()
-        self.core.disarm()
-        self.link.neutral()
+        await self.port.stop()
         log.info("neutral thrust commanded; stopping")
-        self.loop.stop()
-        if self._task is not None:
-            try:
-                await asyncio.wait_for(self._task, timeout=1.0)
-            except (TimeoutError, asyncio.CancelledError):
-                self._task.cancel()
-        await self.recording.replayer.stop()
+        await self.replayer.stop()
         await asyncio.to_thread(self.recording.close)
-        self.link.close()
         if self.view is not None:
             self.view.close()
 
-    # --- events and pilots -------------------------------------------------------------------
-    MAX_EVENTS = 10_000
+    # --- what the flight sends ---------------------------------------------------------------
+    def flight_output(self, topic: str, payload) -> None:
+        """Everything the control side produces comes through here, in the order produced."""
+        if topic == bus.TELEMETRY:
+            self.last_telemetry = payload
+            self.lease.current()  # a REST holder's lease may have run out: tell the flight
+        elif topic == bus.ALARM:  # mirrored into the station's alarms, which publish it
+            action, a = payload
+            if action == "raised":
+                self.alarms.raise_(a.code, a.message, a.severity, since=a.since)
+            else:
+                self.alarms.clear(a.code)
+            return
+        elif topic == bus.EVENT:
+            self._store_event(payload)
+            return
+        self.bus.publish(topic, payload)
 
     def record_event(self, code: str, message: str, severity: str = "info") -> dict:
-        """Append an event to ``events`` and tell the listeners (a failing listener is logged)."""
-        e = {"id": (self.events[-1]["id"] + 1) if self.events else 1, "t": self.core.t,
-             "station_time": self.clock.now(), "wall_time": time.time(), "code": code,
-             "severity": severity, "message": message}
-        self.events.append(e)
+        """An event of the station itself (control lease, recording...)."""
+        t = self.last_telemetry.t if self.last_telemetry is not None else 0.0
+        return self._store_event(bus.Event(code, severity, message, t=t, station_time=self.clock.now(),
+                                           wall_time=time.time()))
+
+    def _store_event(self, e: bus.Event) -> dict:
+        e = bus.Event(e.code, e.severity, e.message, e.t, e.station_time, e.wall_time,
+                      id=(self.events[-1]["id"] + 1) if self.events else 1)
+        self.events.append(e.to_json())
         if len(self.events) > self.MAX_EVENTS:
             del self.events[: len(self.events) - self.MAX_EVENTS]
-        (log.warning if severity != "info" else log.info)("event %s: %s", code, message)
-        for fn in self.event_listeners:
-            try:
-                fn(e)
-            except Exception:
-                log.exception("event listener failed")
-        return e
+        self.bus.publish(bus.EVENT, e)
+        return self.events[-1]
 
-    def pilot_connected(self, now: float | None = None) -> bool:
+    @staticmethod
+    def _log_event(e: bus.Event) -> None:
+        (log.warning if e.severity != "info" else log.info)("event %s: %s", e.code, e.message)
+
+    def _publish_live(self, tel: TelemetrySample) -> None:
+        if self.replay is not None:  # the dashboard is shown a recorded dive instead
+            return
+        self.hub.publish(tel.t, json.dumps({"type": "telemetry", "data": tel.to_dict()}))
+
+    # --- commands ------------------------------------------------------------------------------
+    async def command(self, command: cmd.Command, *, client_id: str | None = None, name: str | None = None,
+                      via: str = "rest") -> dict:
+        """Check, then have the control loop apply ``command``; returns the control state after
+        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
+        self.gate(command, client_id=client_id, name=name, via=via)
+        return await self.port.call(command, source="websocket" if via == "websocket" else "api")
+
+    def send(self, command: cmd.Command, *, client_id: str, name: str, via: str = "websocket", reply=None) -> None:
+        """Like :meth:`command` but without waiting (pilot input at the stick's rate)."""
+        self.gate(command, client_id=client_id, name=name, via=via)
+        self.port.submit(command, source=via if via == "websocket" else "api", reply=reply)
+
+    def gate(self, command: cmd.Command, *, client_id, name, via) -> None:
+        if self.replay is not None and not command.in_replay:
+            if via == "websocket":
+                raise RefusedInReplay(command.name)
+            raise CommandRefused(409, REPLAY_REFUSAL)
+        if command.needs_control and client_id is not None:
+            self.lease.check(client_id, name or client_id, via)
+
+    def lease_command(self, command: cmd.Command) -> None:
+        """Take or release control (the lease lives here); recorded like any command."""
+        if isinstance(command, cmd.TakeControl):
+            self.lease.take(command.client_id, command.who, "websocket" if command.client_id in self.ws_clients
+                            else "rest")
+        elif isinstance(command, cmd.ReleaseControl):
+            self.lease.release(command.client_id)
+        t = self.last_telemetry.t if self.last_telemetry is not None else 0.0
+        self.bus.publish(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), "api"))
+
+    def _control_link(self, state: dict) -> None:
+        """The control process attached or went away: the pilot must know at once."""
+        lost = not state["up"]
+        self.alarms.set("control_lost", lost, "the control process is gone: the vehicle is not "
+                        "controlled (its link's own watchdog stops the thrusters)", "critical")
+        if lost:
+            self.record_event("control_lost", f"control process lost: {state.get('why')}", "critical")
+
+    # --- pilots --------------------------------------------------------------------------------
+    def pilot_connected(self) -> bool:
         """The one definition of "a pilot is connected": someone holds the control lease (a
         pilot's dashboard websocket, or a script that keeps commanding). Observers do not count."""
         return self.lease.current() is not None
@@ -136,8 +233,12 @@ class Station:
         return {"holder": h.to_json() if h else None,
                 "you_hold": bool(h and client_id is not None and h.client_id == client_id)}
 
+    def _presence(self) -> None:
+        self.port.submit(cmd.PilotPresence(connected=self.lease.holder is not None), source="station")
+
     def _control_changed(self, old: Holder | None, new: Holder | None) -> None:
-        """Tell every dashboard at once, and keep it in the event log."""
+        """Tell the flight (the no-pilot failsafe) and every dashboard at once, and log it."""
+        self._presence()
         for cid, client in list(self.ws_clients.items()):
             client.send({"type": "control", **self.control_state(cid)})
         if new is None:
@@ -146,46 +247,31 @@ class Station:
             who = f" from {old.name}" if old is not None else ""
             self.record_event("control_taken", f"{new.name} ({new.via}) holds control{who}")
 
-    # --- subscribers -------------------------------------------------------------------------
-    def _publish(self, tel: TelemetrySample) -> None:
-        if self.replay is not None:  # the dashboard is shown a recorded dive instead
-            return
-        self.hub.publish(tel.t, json.dumps({"type": "telemetry", "data": tel.to_dict()}))
+    # --- views ---------------------------------------------------------------------------------
+    def state(self) -> dict:
+        """The control state (modes, gains, set-point, trajectory...) as of the last command."""
+        return self.port.state()
 
-    def _monitor(self, tel: TelemetrySample) -> None:
-        if tel.saturated:
-            if self._saturated_since is None:
-                self._saturated_since = tel.t
-        else:
-            self._saturated_since = None
-        sat = self._saturated_since is not None and tel.t - self._saturated_since >= SATURATION_ALARM_S
-        self.alarms.set("thrusters_saturated", sat,
-                        "thrusters at their limit: the controller cannot apply the wrench it wants")
-        recent = time.time() - self.loop.stats.last_overrun_wall < 5.0
-        self.alarms.set("loop_overrun", recent, "control loop missed its deadline")
-
-    # --- views -------------------------------------------------------------------------------
-    def status(self, window_ticks: int | None = None) -> dict:
-        st = self.loop.stats.summary(window_ticks)
-        st["rate_hz"] = self.loop.rate_hz
+    def status(self, flight_status: dict | None = None) -> dict:
+        f = dict(flight_status or self.port.status())
+        if self.last_telemetry is not None:
+            f["t"] = max(f.get("t", 0.0), self.last_telemetry.t)
+        state = self.state() or f.get("state") or {}
+        f.pop("state", None)
+        for k in ("armed", "modes"):  # as of the last command answered, not the last status sent
+            if k in state:
+                f[k] = state[k]
+        f.pop("last_telemetry", None)
+        process = f.pop("process", {})
         return {
-            "armed": self.core.armed,
-            "modes": self.modes(),
-            "link": {"kind": self.link.kind,
-                     "ok": bool(self.link.ok) and self.failsafes.monitor.link_up,
-                     **(self.link.health() if hasattr(self.link, "health") else {})},
-            "failsafe": self.failsafes.status(self.clock.now()),
+            **f,
+            "realtime": bool(process.get("realtime")),
             "pilot_connected": self.pilot_connected(),
             "control": {"holder": self.control_state()["holder"]},
-            "loop": st,
-            "time_scale": self.loop.time_scale,
+            "control_process": {**process, **self.port.describe()},
             "alarms": [a.to_json() for a in self.alarms.active()],
-            "t": self.core.t,
             "vehicle": self.vehicle.name,
-            "max_depth_m": self.core.max_depth_m,
-            "floor_depth_m": DEFAULT_FLOOR_M if self.link.simulated else None,
-            "simulated": bool(self.link.simulated),
-            "viser_port": getattr(self.view, "port", None),
+            "viser_port": self.view.port if self.view is not None else None,
             "clients": len(self.hub.subscribers),
             "telemetry_dropped": sum(s.dropped for s in self.hub.subscribers),
             "mode": "live" if self.replay is None else "replay",
@@ -202,18 +288,34 @@ class Station:
         return self._status_cache[1]
 
     def modes(self) -> dict:
-        return {"auto_depth": self.core.auto_depth, "auto_heading": self.core.auto_heading}
+        return self.state()["modes"]
 
-    def trajectory(self) -> dict:
-        from gcs.control.reference import MinJerkTrajectory
-        from gcs.units import to_deg
+    def _now_t(self) -> float:
+        """Vehicle time of the newest thing known: the last telemetry or the last answer."""
+        tel = self.last_telemetry
+        return max(self.state().get("t", 0.0), tel.t if tel is not None else 0.0)
 
-        out = {"active": self.core.trajectory_active(), "elapsed_s": 0.0, "duration_s": 0.0,
-               "depth_m": None, "yaw_deg": None}
-        for key, ref, conv in (("depth_m", self.core.depth_ref, float),
-                               ("yaw_deg", self.core.yaw_ref, to_deg)):
-            if isinstance(ref, MinJerkTrajectory):
-                out[key] = [[t, conv(v)] for t, v in ref.points]
-                out["duration_s"] = max(out["duration_s"], ref.duration)
-                out["elapsed_s"] = max(out["elapsed_s"], min(self.core.t - ref.t0, ref.duration))
+    def setpoint(self) -> dict:
+        """The references now: the last tick's, unless a command changed them since."""
+        tel, state = self.last_telemetry, self.state()
+        if tel is not None and tel.t > state.get("t", 0.0):
+            return {"depth_m": tel.depth_ref_m, "yaw_deg": tel.yaw_ref_deg}
+        return state["setpoint"]
+
+    def trajectory(self, tr: dict | None = None) -> dict:
+        """The trajectory in effect (as last answered), its progress at the newest time known."""
+        tr = dict(tr or self.state()["trajectory"])
+        t0 = tr.pop("t0", {})
+        if t0:
+            now = self._now_t()
+            tr["elapsed_s"] = max(min(now - t, tr["duration_s"]) for t in t0.values())
+            tr["active"] = tr["elapsed_s"] < tr["duration_s"]
+        return tr
+
+    def describe(self) -> dict:
+        """The dive metadata, read when a dive starts."""
+        s = self.state()
+        out = {**self.port.describe_flight(), "gains": s["gains"]}
+        if s.get("environment") is not None:
+            out["environment"] = s["environment"]
         return out

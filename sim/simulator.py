@@ -74,6 +74,10 @@ class Simulator:
     def sense(self) -> SensorSample:
         return self.sensors.read(self.t, self.x)
 
+    def neutral(self) -> None:
+        """Zero thrust from now on, without advancing the world (a stop or a watchdog)."""
+        self._u[:] = 0.0
+
     # --- perturbations ------------------------------------------------------------------
     def set_environment(self, env: Environment) -> None:
         self.environment = env

@@ -10,6 +10,7 @@ import asyncio
 import math
 import threading
 import time
+from collections import deque
 
 import numpy as np
 import pytest
@@ -46,6 +47,18 @@ class FaultyLink:
         self.sent: list[np.ndarray] = []
         self.neutrals: list[str] = []  # thread names that called neutral()
         self._last = None
+        self.problem = None
+        self.notes = deque()
+
+    def health(self):
+        return {}
+
+    @property
+    def environment(self):
+        return self.inner.environment
+
+    def set_environment(self, env):
+        self.inner.set_environment(env)
 
     def read(self):
         if self.none:

@@ -1,7 +1,10 @@
 """The FastAPI application: REST API v1, the telemetry websocket, and the dashboard's files.
 
-Handlers run on the same event loop as the control loop, between ticks, so they change the
-station's state without locks; each one validates fully before it changes anything.
+Every handler is a coroutine on the event loop, so the server's own state (the control lease,
+the dashboards' queues) has one thread. No handler changes the controller: each builds a
+command (gcs.commands), and the control loop applies it at the start of its next tick and
+answers (gcs.station.Station.command). The answer carries the control state right after the
+command, which the GET endpoints then read, so a GET after a PUT sees what the PUT did.
 """
 
 from __future__ import annotations
@@ -10,20 +13,27 @@ import os
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 
-from gcs.api.control import CONTROL
+from gcs import commands as cmd
+from gcs.api.control import caller_identity
 from gcs.api.control import install as install_control_api
-from gcs.api.errors import problem, range_error_handler, unprocessable, validation_error_handler
+from gcs.api.errors import (
+    command_refused_handler,
+    problem,
+    range_error_handler,
+    unprocessable,
+    validation_error_handler,
+)
 from gcs.api.recordings import install as install_recording_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.api.security import SecurityMiddleware
 from gcs.api.ws import install as install_websocket
-from gcs.control.gains import PRESETS, AxisGains, GainSet, preset
+from gcs.control.gains import PRESETS, AxisGains, preset
+from gcs.control_port import CommandRefused
 from gcs.station import Station
-from sim.environment import Environment
 from sim.errors import RangeError
 
 #: The dashboard's files: the repository's web/ folder, or GCS_WEB_DIR (used by the container
@@ -63,116 +73,116 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     app.state.station = station
     app.add_exception_handler(RangeError, range_error_handler)
     app.add_exception_handler(RequestValidationError, validation_error_handler)
-    core = station.core
+    app.add_exception_handler(CommandRefused, command_refused_handler)
+
+    async def command(request: Request, c: cmd.Command) -> dict:
+        """Hand a flight command to the control loop as this caller; the control state after it."""
+        _, state = await station.command(c, **caller_identity(request))
+        return state
 
     @app.get("/api/v1/health")
-    def health():
+    async def health():
         return {"ok": True}
 
     @app.get("/api/v1/events")
-    def events(after: int = 0):
+    async def events(after: int = 0):
         """Failsafe and link events, oldest first; ``after`` = the last id already seen."""
         return [e for e in station.events if e["id"] > after]
 
     @app.get("/api/v1/status")
-    def status(window_ticks: int | None = None):
+    async def status(window_ticks: int | None = None):
         """``window_ticks``: compute the loop's timing percentiles over the last N ticks only."""
         if window_ticks is not None and not 1 <= window_ticks <= 4000:
             raise RangeError("window_ticks", window_ticks, "[1, 4000]")
-        return station.status(window_ticks)
+        return station.status(await station.port.query_status(window_ticks))
 
     @app.get("/api/v1/telemetry", responses={503: {"description": "the loop has not ticked yet"}})
-    def telemetry():
-        if core.last is None:
+    async def telemetry():
+        tel = station.last_telemetry
+        if tel is None:
             raise HTTPException(503, "no telemetry yet: the loop has not ticked")
-        return core.last.to_dict()
+        return tel.to_dict()
 
-    @app.post("/api/v1/arm", dependencies=CONTROL)
-    def arm():
-        core.arm()
+    @app.post("/api/v1/arm")
+    async def arm(request: Request):
+        await command(request, cmd.Arm())
         return station.status()
 
-    @app.post("/api/v1/disarm", dependencies=CONTROL)
-    def disarm():
-        core.disarm()
+    @app.post("/api/v1/disarm")
+    async def disarm(request: Request):
+        await command(request, cmd.Disarm())
         return station.status()
 
     @app.get("/api/v1/modes")
-    def get_modes():
+    async def get_modes():
         return station.modes()
 
-    @app.put("/api/v1/modes", dependencies=CONTROL)
-    def put_modes(body: ModesIn):
-        core.set_modes(auto_depth=body.auto_depth, auto_heading=body.auto_heading)
-        return station.modes()
+    @app.put("/api/v1/modes")
+    async def put_modes(request: Request, body: ModesIn):
+        return (await command(request, cmd.SetModes(auto_depth=body.auto_depth,
+                                                    auto_heading=body.auto_heading)))["modes"]
 
     @app.get("/api/v1/gains")
-    def get_gains():
-        return core.gains.to_json()
+    async def get_gains():
+        return station.state()["gains"]
 
     @app.get("/api/v1/gains/presets")
-    def get_presets():
+    async def get_presets():
         return {name: g.to_json() for name, g in PRESETS.items()}
 
-    @app.put("/api/v1/gains/{axis}", dependencies=CONTROL)
-    def put_gains(axis: str, body: GainsIn):
+    @app.put("/api/v1/gains/{axis}")
+    async def put_gains(request: Request, axis: str, body: GainsIn):
         if axis not in AXES:
             return unprocessable([problem("axis", axis, f"axis = {axis!r} is not a closed-loop axis; "
                                                         f"allowed: {', '.join(AXES)}")])
         new = AxisGains.from_json(body.model_dump())
-        gs = core.gains
-        core.set_gains(GainSet(depth=new, yaw=gs.yaw) if axis == "depth" else GainSet(depth=gs.depth, yaw=new))
-        return core.gains.to_json()
+        return (await command(request, cmd.SetGains(**{axis: new})))["gains"]
 
-    @app.post("/api/v1/gains/preset", dependencies=CONTROL)
-    def post_preset(body: PresetIn):
-        core.set_gains(preset(body.name))
-        return core.gains.to_json()
+    @app.post("/api/v1/gains/preset")
+    async def post_preset(request: Request, body: PresetIn):
+        preset(body.name)  # an unknown name is refused here, with the allowed ones
+        return (await command(request, cmd.ApplyPreset(preset=body.name)))["gains"]
 
     @app.get("/api/v1/setpoint")
-    def get_setpoint():
-        tel = core.last
-        return {"depth_m": tel.depth_ref_m if tel else None, "yaw_deg": tel.yaw_ref_deg if tel else None}
+    async def get_setpoint():
+        return station.setpoint()
 
-    @app.put("/api/v1/setpoint", dependencies=CONTROL)
-    def put_setpoint(body: SetpointIn):
-        core.set_setpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg)
+    @app.put("/api/v1/setpoint")
+    async def put_setpoint(request: Request, body: SetpointIn):
+        await command(request, cmd.SetSetpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg))
         return {"depth_m": body.depth_m, "yaw_deg": body.yaw_deg}
 
-    @app.post("/api/v1/trajectory", dependencies=CONTROL)
-    def post_trajectory(body: TrajectoryIn):
+    @app.post("/api/v1/trajectory")
+    async def post_trajectory(request: Request, body: TrajectoryIn):
         if body.depth_m is None and body.yaw_deg is None:
             return unprocessable([problem("body", None, "give depth_m, yaw_deg or both")])
-        core.set_trajectory(depth_m=body.depth_m, yaw_deg=body.yaw_deg)
-        return station.trajectory()
+        state = await command(request, cmd.SetTrajectory(depth_m=body.depth_m, yaw_deg=body.yaw_deg))
+        return station.trajectory(state["trajectory"])
 
     @app.get("/api/v1/trajectory")
-    def get_trajectory():
+    async def get_trajectory():
         return station.trajectory()
 
-    @app.delete("/api/v1/trajectory", dependencies=CONTROL)
-    def delete_trajectory():
-        core.cancel_trajectory()
-        return station.trajectory()
+    @app.delete("/api/v1/trajectory")
+    async def delete_trajectory(request: Request):
+        return station.trajectory((await command(request, cmd.CancelTrajectory()))["trajectory"])
 
     def _sim_only():
-        if not station.link.simulated:
+        if not station.config.link == "sim":
             raise HTTPException(409, "disturbances exist only on the simulator; this link is hardware")
 
     @app.get("/api/v1/sim/disturbance")
-    def get_disturbance():
+    async def get_disturbance():
         _sim_only()
-        return station.link.environment.to_dict()
+        return station.state()["environment"]
 
-    @app.post("/api/v1/sim/disturbance", dependencies=CONTROL)
-    def post_disturbance(body: DisturbanceIn):
+    @app.post("/api/v1/sim/disturbance")
+    async def post_disturbance(request: Request, body: DisturbanceIn):
         _sim_only()
-        env = Environment(buoyancy_n=body.buoyancy_n,
-                          damping_scale={**dict.fromkeys(("surge", "sway", "heave", "roll", "pitch", "yaw"), 1.0),
-                                         **body.damping_scale},
-                          current_mps=tuple(body.current_mps))
-        station.link.set_environment(env)
-        return env.to_dict()
+        c = cmd.SetDisturbance(buoyancy_n=body.buoyancy_n, damping_scale=dict(body.damping_scale),
+                               current_mps=tuple(body.current_mps))
+        c.environment()  # validated here too, so a bad value is refused with its field
+        return (await command(request, c))["environment"]
 
     install_websocket(app, station)  # /api/v1/ws (gcs/api/ws.py)
     install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)

@@ -1,4 +1,4 @@
-"""Who holds control: the lease endpoints and the dependency that guards flight commands.
+"""Who holds control: the lease endpoints, and who a command comes from.
 
 A flight command (arm, modes, gains, set-points, trajectories, disturbances) passes only for the
 pilot who holds the control lease; anyone else gets 409 naming the holder and how to take over.
@@ -8,11 +8,12 @@ a script that sends none is known by its address, and holds the lease while it k
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends, FastAPI, Request
+from fastapi import APIRouter, FastAPI, Request
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 from gcs.auth import LeaseConflict, Role
+from gcs.commands import ReleaseControl, TakeControl
 
 NAME_MAX = 32
 
@@ -32,12 +33,13 @@ def display_name(request: Request, given: str | None = None) -> str:
     return name or request.state.client_id
 
 
-def require_control(request: Request) -> None:
-    """Dependency of every flight command: the caller must hold (or freely get) the lease."""
+def caller_identity(request: Request) -> dict:
+    """Who sends a command: the dashboard whose websocket has this client id, or a script."""
     station = request.app.state.station
     _, cid = caller(request)
     ws = station.ws_clients.get(cid)
-    station.lease.check(cid, ws.name if ws else display_name(request), "websocket" if ws else "rest")
+    return {"client_id": cid, "name": ws.name if ws else display_name(request),
+            "via": "websocket" if ws else "rest"}
 
 
 async def lease_conflict_handler(request: Request, exc: LeaseConflict) -> JSONResponse:
@@ -54,27 +56,25 @@ def install(app: FastAPI, station) -> None:
     lease = station.lease
 
     @router.get("")
-    def get_control(request: Request):
+    async def get_control(request: Request):
         return control_state(lease, caller(request)[1])
 
     @router.post("/take")
-    def take_control(request: Request, body: TakeIn | None = None):
+    async def take_control(request: Request, body: TakeIn | None = None):
         """Take the control lease from whoever holds it; the holder is told at once."""
         _, cid = caller(request)
         ws = station.ws_clients.get(cid)
         given = body.name if body else None
         name = display_name(request, given) if given or ws is None else ws.name
-        lease.take(cid, name, "websocket" if ws else "rest")
+        station.lease_command(TakeControl(client_id=cid, who=name))
         return control_state(lease, cid)
 
     @router.post("/release")
-    def release_control(request: Request):
+    async def release_control(request: Request):
         _, cid = caller(request)
-        lease.release(cid)
+        station.lease_command(ReleaseControl(client_id=cid))
         return control_state(lease, cid)
 
     app.include_router(router)
     app.add_exception_handler(LeaseConflict, lease_conflict_handler)
 
-
-CONTROL = [Depends(require_control)]

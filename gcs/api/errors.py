@@ -53,3 +53,8 @@ async def validation_error_handler(request: Request, exc: RequestValidationError
         items.append(problem(field, value, f"{field}: {e.get('msg', 'invalid')}"
                              + ("" if value is None else f" (got {_json_safe(value)!r})")))
     return unprocessable(items)
+
+
+async def command_refused_handler(request: Request, exc) -> JSONResponse:
+    """A command the station or its control loop refused as a whole (409, 503)."""
+    return JSONResponse(status_code=exc.status, content={"detail": exc.detail})

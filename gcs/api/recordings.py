@@ -104,9 +104,8 @@ def router(station) -> APIRouter:
 
 
 def install(app: FastAPI, station) -> None:
-    """Recordings and replay routes, and the replay-mode command guard."""
+    """Recordings and replay routes (the replay veto on commands is in gcs.station.Station.gate)."""
     from gcs.api import replay
 
     app.include_router(router(station))
     app.include_router(replay.router(station))
-    app.add_middleware(replay.RefuseCommandsInReplay, station=station)

@@ -10,9 +10,9 @@
     DELETE /api/v1/replay                                    back to live
 
 The state: ``recording, file, playing, speed, time_s, duration_s, t, seq, samples, ended,
-replay_only``. While replaying, every command (a POST, PUT or DELETE under ``/api/v1`` other
-than replay, recordings and disarm) is refused with 409; disarm stays allowed because stopping
-the thrusters must always be possible. A station started with ``gcs replay FILE`` is replay-only:
+replay_only``. While replaying, every command but disarm is refused with 409 (the veto is part
+of the one command path, gcs.station.Station.gate); disarm stays allowed because stopping the
+thrusters must always be possible. A station started with ``gcs replay FILE`` is replay-only:
 it has no live mode to return to, so DELETE is 409 there.
 """
 
@@ -20,16 +20,10 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, ConfigDict, Field
-from starlette.responses import JSONResponse
 
 from gcs.recording.library import DiveBusy, InvalidId, UnknownDive
 from gcs.recording.replay import NotReplaying
 from sim.errors import RangeError
-
-#: Mutating requests under these prefixes stay allowed during replay.
-ALLOWED_IN_REPLAY = ("/api/v1/replay", "/api/v1/recordings", "/api/v1/disarm", "/api/v1/control")
-MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
-
 
 class ReplayIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -97,23 +91,3 @@ def router(station) -> APIRouter:
         return view()
 
     return r
-
-
-class RefuseCommandsInReplay:
-    """ASGI middleware: while the station replays, commands over HTTP get 409 before any
-    handler runs, so no command can reach the live vehicle from a dashboard showing the past."""
-
-    def __init__(self, app, station):
-        self.app = app
-        self.station = station
-
-    async def __call__(self, scope, receive, send):
-        if (scope["type"] == "http" and self.station.replay is not None
-                and scope["method"] in MUTATING and scope["path"].startswith("/api/v1/")
-                and not scope["path"].startswith(ALLOWED_IN_REPLAY)):
-            response = JSONResponse(status_code=409, content={
-                "detail": "the station is replaying a recorded dive: commands are refused; "
-                          "DELETE /api/v1/replay returns to live"})
-            await response(scope, receive, send)
-            return
-        await self.app(scope, receive, send)

@@ -22,6 +22,7 @@ from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 from gcs.api.control import NAME_MAX
 from gcs.api.errors import problem
 from gcs.auth import LeaseConflict, RateLimiter, Role
+from gcs.commands import PilotInput
 from gcs.hub import Subscriber
 from sim.errors import RangeError
 
@@ -44,8 +45,6 @@ class WsClient:
 
 
 def install(app: FastAPI, station) -> None:
-    core = station.core
-
     @app.websocket("/api/v1/ws")
     async def ws(websocket: WebSocket):
         role: Role = websocket.state.role
@@ -95,6 +94,11 @@ def install(app: FastAPI, station) -> None:
                 except RangeError as exc:
                     client.send({"type": "error", "detail": [problem(exc.field, exc.value, str(exc))]})
 
+        def answered(reply) -> None:
+            """The loop's answer to this client's pilot input: only refusals are told."""
+            if reply[0] == "error":
+                client.send({"type": "error", "detail": [problem(reply[2] or "input", reply[3], reply[5])]})
+
         def handle(text: str) -> None:
             try:
                 msg = json.loads(text)
@@ -106,15 +110,14 @@ def install(app: FastAPI, station) -> None:
             if kind == "input":
                 if role is not Role.PILOT:
                     raise RangeError("role", role.value, "pilot", "an observer token commands nothing")
+                command = PilotInput(**{k: msg.get(k, 0.0) for k in ("surge", "sway", "heave", "yaw")})
                 try:
-                    station.lease.check(cid, name, "websocket")
+                    station.send(command, client_id=cid, name=name, via="websocket", reply=answered)
                 except LeaseConflict as exc:
                     raise RangeError("control", None, "the control lease", str(exc)) from None
-                core.set_pilot_input(station.clock.now(), **{k: msg.get(k, 0.0)
-                                                            for k in ("surge", "sway", "heave", "yaw")})
             elif kind == "rate":
                 hz = msg.get("hz")
-                top = station.loop.rate_hz
+                top = station.config.rate_hz
                 if isinstance(hz, bool) or not isinstance(hz, (int, float)) or not math.isfinite(hz) \
                         or not 0 < hz <= top:
                     raise RangeError("hz", hz, f"(0, {top:g}]")

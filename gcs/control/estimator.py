@@ -11,7 +11,12 @@ J(eta), exact up to gyro noise.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+
+from sim.sensors import SensorSample
+
+ATTITUDE_FIELDS = ("roll", "pitch", "yaw", "p", "q", "r")
 
 
 class DepthRateFilter:
@@ -42,6 +47,37 @@ class DepthRateFilter:
         self.z = zp + self.alpha * r
         self.w = self.w + self.beta / dt * r
         return self.z, self.w
+
+
+class HeldReadings:
+    """A reading the vehicle could not make (NaN) is replaced by its last valid value.
+
+    The controller then never sees NaN, whatever the sensor; the failsafes decide, from
+    :attr:`depth_valid` and :attr:`attitude_valid` and how long they stay false, when a held
+    value is too old to fly on. Before the first valid reading the held value is 0.
+    """
+
+    def __init__(self):
+        self._held: dict[str, float] = {}
+        self.depth_valid = False
+        self.attitude_valid = False
+
+    def fill(self, s: SensorSample) -> SensorSample:
+        subst = {}
+        self.depth_valid = math.isfinite(s.depth_m)
+        if self.depth_valid:
+            self._held["depth_m"] = s.depth_m
+        else:
+            subst["depth_m"] = self._held.get("depth_m", 0.0)
+        self.attitude_valid = True
+        for name in ATTITUDE_FIELDS:
+            x = getattr(s, name)
+            if math.isfinite(x):
+                self._held[name] = x
+            else:
+                self.attitude_valid = False
+                subst[name] = self._held.get(name, 0.0)
+        return dataclasses.replace(s, **subst) if subst else s
 
 
 def yaw_rate(roll: float, pitch: float, q: float, r: float) -> float:

@@ -1,0 +1,51 @@
+"""Vehicle links: what the control loop talks to, the same exchange for every kind of vehicle.
+
+:class:`VehicleLink` is the one shape the loop, the failsafes and the status rely on, so none of
+them probes a link with ``hasattr``. A link that also drives a simulated world
+(:class:`SimulatedLink`) accepts run-time disturbances.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Protocol, runtime_checkable
+
+from sim.environment import Environment
+from sim.sensors import SensorSample
+
+
+@runtime_checkable
+class VehicleLink(Protocol):
+    #: "sim", "serial", ...: shown in the status and the dive metadata
+    kind: str
+    #: True when the vehicle is the simulator (disturbances, faster than real time)
+    simulated: bool
+    #: False while the link knows it cannot reach the vehicle
+    ok: bool
+    #: why the link is not ok, in words for the pilot (None when it is)
+    problem: str | None
+    #: (code, severity, message) the link wants in the event log; drained by the failsafes
+    notes: deque
+
+    def read(self) -> SensorSample | None:
+        """The newest sensor sample, or None when there is none yet."""
+
+    def send(self, commands) -> None:
+        """Six normalised thruster commands in [-1, 1], for one control period."""
+
+    def neutral(self) -> None:
+        """Zero thrust now (stopping, watchdog); safe to call from any thread."""
+
+    def health(self) -> dict:
+        """Link-specific counters for the status (frames, errors...)."""
+
+    def close(self) -> None:
+        """Neutral, then release the port."""
+
+
+@runtime_checkable
+class SimulatedLink(VehicleLink, Protocol):
+    environment: Environment
+
+    def set_environment(self, env: Environment) -> None:
+        """Perturb the simulated world (extra buoyancy, damping, current)."""

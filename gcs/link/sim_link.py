@@ -7,6 +7,8 @@ simulated vehicle in lock-step with the loop whatever the time scale.
 
 from __future__ import annotations
 
+from collections import deque
+
 from sim.environment import Environment
 from sim.sensors import SensorSample
 from sim.simulator import Simulator
@@ -21,6 +23,8 @@ class SimLink:
         self.sim = Simulator(vehicle, seed=seed, **sim_kw)
         self.period_s = period_s
         self.ok = True
+        self.problem: str | None = None
+        self.notes: deque = deque(maxlen=100)
 
     def read(self) -> SensorSample | None:
         """The newest sensor sample (None when the link has none; never for the simulator)."""
@@ -32,7 +36,7 @@ class SimLink:
 
     def neutral(self) -> None:
         """Zero thrust, without advancing the world (used when stopping)."""
-        self.sim._u[:] = 0.0
+        self.sim.neutral()
 
     def set_environment(self, env: Environment) -> None:
         self.sim.set_environment(env)
@@ -40,6 +44,9 @@ class SimLink:
     @property
     def environment(self) -> Environment:
         return self.sim.environment
+
+    def health(self) -> dict:
+        return {}
 
     def close(self) -> None:
         self.neutral()

@@ -1,10 +1,10 @@
-"""Wiring recording and replay into a station: which station events become which messages.
+"""Recording and replay of a station: which bus messages become which dive channels.
 
-:func:`attach` is called once by :class:`gcs.station.Station` and returns the pieces it keeps
-(:class:`DiveRecording`). It subscribes the recorder to the loop (every tick), to the alarms
-(raised and cleared), to the station's events (``station.event_listeners``: failsafes and
-other things the station did, each a dict with ``t, code, severity, message``), and to the
-command log, which it installs on the core and the link.
+:func:`attach` builds the recorder, the dive library and the replay controller for a station;
+:meth:`DiveRecording.subscribe` puts the recorder on the station's bus (gcs.station wires it):
+every telemetry sample, every accepted command (``/commands``; gains and disturbances also go
+to their own channels), every event and every alarm raised or cleared. A command is recorded
+because it was published, whatever its class: nothing here lists commands.
 """
 
 from __future__ import annotations
@@ -13,25 +13,21 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from gcs import bus
 from gcs.recording import schemas
-from gcs.recording.commands import CORE_COMMANDS, LINK_COMMANDS, CommandLog
 from gcs.recording.library import DiveLibrary
 from gcs.recording.replay import ReplayController
 from gcs.recording.writer import Recorder
-from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
 
-
-class RefusedInReplay(RangeError):
-    def __init__(self, name: str):
-        super().__init__("type", name, "live mode",
-                         f"{name}: commands are refused during replay; return to live first")
+#: Commands whose effect also has a channel of its own, and which part of the state it shows.
+STATE_CHANNELS = {"set_gains": (schemas.GAINS, "gains"), "apply_preset": (schemas.GAINS, "gains"),
+                  "set_environment": (schemas.DISTURBANCE, "environment")}
 
 
 @dataclass
 class DiveRecording:
-    commands: CommandLog
     recorder: Recorder | None
     library: DiveLibrary | None
     replayer: ReplayController
@@ -40,82 +36,41 @@ class DiveRecording:
         return None if self.recorder is None else self.recorder.status()
 
     def close(self) -> None:
-        """Stop replay and recording (blocking: run it off the event loop)."""
+        """Stop recording (blocking: run it off the event loop)."""
         if self.recorder is not None:
             self.recorder.close()
 
+    def subscribe(self, b: bus.Bus) -> None:
+        r = self.recorder
+        if r is None:
+            return
+        b.subscribe(bus.TELEMETRY, r.on_tick)
+        b.subscribe(bus.COMMAND, lambda c: record_command(r, c))
+        b.subscribe(bus.EVENT, lambda e: r.note(schemas.EVENTS, {
+            "t": e.t, "kind": e.code, "severity": e.severity, "message": e.message,
+            "data": schemas.jsonable(e.to_json())}))
+        b.subscribe(bus.ALARM, lambda m: r.note(schemas.ALARMS, {
+            "t": self.now(), "event": m[0], "code": m[1].code, "severity": m[1].severity,
+            "message": m[1].message}))
 
-def describe(station) -> dict:
-    """The dive metadata, read when a dive starts (on the loop's side, so it is cheap)."""
-    out = {
-        "vehicle": station.vehicle.name,
-        "link": station.link.kind,
-        "simulated": bool(station.link.simulated),
-        "rate_hz": station.loop.rate_hz,
-        "time_scale": station.loop.time_scale,
-        "max_depth_m": station.core.max_depth_m,
-        "gains": station.core.gains.to_json(),
-    }
-    env = getattr(station.link, "environment", None)
-    if env is not None:
-        out["environment"] = env.to_dict()
-    return out
+    now = staticmethod(lambda: 0.0)
+
+
+def record_command(recorder: Recorder, c: bus.AcceptedCommand) -> None:
+    recorder.note(schemas.COMMANDS, {"t": c.t, "command": c.name, "args": schemas.jsonable(c.args),
+                                     "source": c.source})
+    channel = STATE_CHANNELS.get(c.name)
+    if channel is not None and c.state is not None and c.state.get(channel[1]) is not None:
+        recorder.note(channel[0], {"t": c.t, "source": "command", **schemas.jsonable(c.state[channel[1]])})
 
 
 def attach(station, recordings: Path | str | None) -> DiveRecording:
-    commands = CommandLog()
-    commands.watch(station.core, CORE_COMMANDS)
-    commands.watch(station.link, LINK_COMMANDS)
-
-    def refuse(name: str) -> None:
-        # HTTP commands are refused before they get here (gcs.api.replay); pilot input comes
-        # over the websocket, so it is stopped here. Disarm always goes through.
-        if station.replay is not None and name == "set_pilot_input":
-            raise RefusedInReplay(name)
-
-    commands.refuse = refuse
     recorder = library = None
     if recordings is not None:
-        recorder = Recorder(recordings, lambda: describe(station), alarms=station.alarms)
+        recorder = Recorder(recordings, station.describe, alarms=station.alarms)
         library = DiveLibrary(recordings, recorder)
         for rid in library.recover_all():
             log.warning("dive %s was not closed properly and has been recovered", rid)
-        station.loop.subscribe(recorder.on_tick)
-        _feed(station, commands, recorder)
-    return DiveRecording(commands, recorder, library, ReplayController(station, library))
-
-
-def _feed(station, commands: CommandLog, recorder: Recorder) -> None:
-    def now() -> float:
-        return station.core.t
-
-    def on_command(name: str, args: dict) -> None:
-        args = {k: v for k, v in args.items() if k not in ("self", "now")}
-        if name == "set_gains":
-            recorder.note(schemas.GAINS, {"t": now(), "source": "command",
-                                          **schemas.jsonable(args.get("gains"))})
-        elif name == "set_environment":
-            recorder.note(schemas.DISTURBANCE, {"t": now(), "source": "command",
-                                                **schemas.jsonable(args.get("env"))})
-        else:
-            recorder.note(schemas.COMMANDS, {"t": now(), "command": name, "args": schemas.jsonable(args)})
-
-    def on_alarm(event: str, alarm) -> None:
-        recorder.note(schemas.ALARMS, {"t": now(), "event": event, "code": alarm.code,
-                                       "severity": alarm.severity, "message": alarm.message})
-
-    def on_event(event) -> None:
-        data = schemas.jsonable(event)
-        if not isinstance(data, dict):
-            data = {"value": data}
-        kind = str(data.get("code") or data.get("kind") or "event")
-        t = data.get("t")
-        recorder.note(schemas.EVENTS, {"t": t if isinstance(t, (int, float)) else now(), "kind": kind,
-                                       "severity": str(data.get("severity", "info")),
-                                       "message": str(data.get("message") or kind), "data": data})
-
-    commands.listeners.append(on_command)
-    station.alarms.listeners.append(on_alarm)
-    listeners = getattr(station, "event_listeners", None)
-    if isinstance(listeners, list):
-        listeners.append(on_event)
+    rec = DiveRecording(recorder, library, ReplayController(station, library))
+    rec.now = lambda: station.last_telemetry.t if station.last_telemetry is not None else 0.0
+    return rec

@@ -1,7 +1,7 @@
 """Replay: a recorded dive shown in the dashboard and the 3D view in place of live telemetry.
 
 The live loop is not touched: it keeps ticking, controlling and recording. What changes is what
-the station *shows*: while ``station.replay`` is set, the station stops handing live samples to
+the station *shows*: while a replay session is on show (``ReplayController.session``), the station stops handing live samples to
 the websocket hub and the 3D view, and a :class:`ReplaySession` hands them recorded ones instead,
 each marked ``"mode": "replay"`` in the websocket envelope and with a ``replay`` object (dive
 id, position, duration, playing, speed) inside ``data``. Commands are refused meanwhile
@@ -227,6 +227,8 @@ class ReplayController:
         self.library = library
         #: ``gcs replay FILE``: the file shown from the start, with no live mode to go back to.
         self.replay_only_file: Path | None = None
+        #: the dive on show (None: live); only this controller sets it
+        self.session: ReplaySession | None = None
         self._aio: asyncio.AbstractEventLoop | None = None
 
     async def started(self) -> None:
@@ -234,10 +236,6 @@ class ReplayController:
         self._aio = asyncio.get_running_loop()
         if self.replay_only_file is not None:
             await self.start(path=self.replay_only_file, replay_only=True)
-
-    @property
-    def session(self) -> ReplaySession | None:
-        return self.station.replay
 
     async def start(self, recording: str | None = None, path: Path | None = None, *,
                     replay_only: bool = False) -> dict:
@@ -250,24 +248,24 @@ class ReplayController:
             recording = p.stem
         self._aio = asyncio.get_running_loop()
         reader = await asyncio.to_thread(DiveReader, p)
-        old = self.station.replay
-        self.station.replay = None
+        old = self.session
+        self.session = None
         if old is not None:
             await asyncio.to_thread(old.close)
         session = await asyncio.to_thread(ReplaySession, reader, recording, self._show, replay_only=replay_only)
-        self.station.replay = session
+        self.session = session
         return await asyncio.to_thread(session.refresh)
 
     async def stop(self) -> None:
         """Back to live."""
-        s = self.station.replay
-        self.station.replay = None
+        s = self.session
+        self.session = None
         if s is not None:
             await asyncio.to_thread(s.close)
             self._reset_decimation()
 
     async def control(self, action: str, **kw) -> dict:
-        s = self.station.replay
+        s = self.session
         if s is None:
             raise NotReplaying("the station is live, not replaying")
         fn = {"play": lambda: s.play(), "pause": lambda: s.pause(),
@@ -291,12 +289,12 @@ class ReplayController:
         aio = self._aio
         if aio is not None and not aio.is_closed():
             aio.call_soon_threadsafe(self._publish, session, t, text, rewound)
-        view = getattr(self.station, "view", None)
-        if view is not None and self.station.replay is session:
+        view = self.station.view
+        if view is not None and self.session is session:
             view.update(data)
 
     def _publish(self, session: ReplaySession, t: float, text: str, rewound: bool) -> None:
-        if self.station.replay is not session:  # replaced, or back to live
+        if self.session is not session:  # replaced, or back to live
             return
         if rewound:
             self._reset_decimation()

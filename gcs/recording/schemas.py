@@ -101,6 +101,7 @@ SCHEMAS: dict[str, dict] = {
             "t": {"type": "number", "description": "vehicle time of the last tick [s]"},
             "command": {"type": "string"},
             "args": _FREE_OBJECT,
+            "source": {"type": "string", "description": "api | websocket | failsafe | station"},
         },
         "required": ["t", "command", "args"],
     },

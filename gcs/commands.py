@@ -1,0 +1,278 @@
+"""Commands as messages: one small typed command per action, applied by the control loop.
+
+The API handlers, the websocket and the failsafes never change the controller's state
+themselves. They build one of the commands below and hand it to the control side
+(:meth:`gcs.flight.Flight.submit`, through :mod:`gcs.control_port`), which applies it at one
+defined point, the start of the next tick, before the sensor sample is read, and answers with
+the result or the refusal. A tick therefore always sees a command either entirely or not at all,
+and every command that took effect is published once on the bus (topic ``command``), which is
+how it reaches the dive recording: a new command class is recorded without any change to the
+recorder.
+
+Each command says, as class attributes:
+
+- ``name``: the stable name recorded in dive files (``set_setpoint``, ...);
+- ``needs_control``: only the holder of the control lease may send it (flight commands);
+- ``in_replay``: allowed while a recorded dive is on show (only disarm: stopping the thrusters
+  must always be possible);
+- ``recorded``: appears in the dive's ``/commands`` channel.
+
+``apply(flight)`` validates completely before it changes anything (the core's methods do) and
+raises :class:`gcs.core.CommandError` (422) or :class:`CommandConflict` (409) to refuse.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, ClassVar
+
+from gcs.control.gains import AxisGains, GainSet, preset
+from sim.environment import AXES as ENV_AXES
+from sim.environment import Environment
+
+if TYPE_CHECKING:
+    from gcs.flight import Flight
+
+
+class CommandConflict(Exception):
+    """A command that cannot apply in the station's present state (HTTP 409)."""
+
+
+@dataclass(frozen=True)
+class Command:
+    name: ClassVar[str] = "command"
+    needs_control: ClassVar[bool] = True
+    in_replay: ClassVar[bool] = False
+    recorded: ClassVar[bool] = True
+
+    def apply(self, f: Flight):  # pragma: no cover - every command overrides it
+        raise NotImplementedError
+
+    def args(self) -> dict:
+        """The command's arguments as recorded (JSON-able)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Arm(Command):
+    name: ClassVar[str] = "arm"
+
+    def apply(self, f):
+        f.core.arm()
+
+
+@dataclass(frozen=True)
+class Disarm(Command):
+    name: ClassVar[str] = "disarm"
+    in_replay: ClassVar[bool] = True
+
+    def apply(self, f):
+        f.core.disarm()
+
+
+@dataclass(frozen=True)
+class SetModes(Command):
+    """Engaging an auto mode holds the present depth or heading (bumpless transfer)."""
+
+    name: ClassVar[str] = "set_modes"
+    auto_depth: bool | None = None
+    auto_heading: bool | None = None
+
+    def apply(self, f):
+        f.core.set_modes(auto_depth=self.auto_depth, auto_heading=self.auto_heading)
+
+
+@dataclass(frozen=True)
+class SetGains(Command):
+    """New gains for one axis or both; an axis left out keeps its gains. Merged on the loop, so
+    two pilots changing different axes at once both get what they asked for."""
+
+    name: ClassVar[str] = "set_gains"
+    depth: AxisGains | None = None
+    yaw: AxisGains | None = None
+
+    def apply(self, f):
+        g = f.core.gains
+        f.core.set_gains(GainSet(depth=self.depth or g.depth, yaw=self.yaw or g.yaw))
+
+    def args(self) -> dict:
+        return {k: (None if v is None else v.to_json()) for k, v in
+                (("depth", self.depth), ("yaw", self.yaw))}
+
+
+@dataclass(frozen=True)
+class ApplyPreset(Command):
+    name: ClassVar[str] = "apply_preset"
+    preset: str = ""
+
+    def apply(self, f):
+        f.core.set_gains(preset(self.preset))
+
+
+@dataclass(frozen=True)
+class SetSetpoint(Command):
+    name: ClassVar[str] = "set_setpoint"
+    depth_m: float | None = None
+    yaw_deg: float | None = None
+
+    def apply(self, f):
+        f.core.set_setpoint(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
+
+
+@dataclass(frozen=True)
+class SetTrajectory(Command):
+    """Waypoints ``[[t, value], ...]`` per axis, t relative to when the loop applies it."""
+
+    name: ClassVar[str] = "set_trajectory"
+    depth_m: tuple | list | None = None
+    yaw_deg: tuple | list | None = None
+
+    def apply(self, f):
+        f.core.set_trajectory(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
+
+
+@dataclass(frozen=True)
+class CancelTrajectory(Command):
+    name: ClassVar[str] = "cancel_trajectory"
+
+    def apply(self, f):
+        f.core.cancel_trajectory()
+
+
+@dataclass(frozen=True)
+class PilotInput(Command):
+    """Manual axes in [-1, 1], fresh for the core's pilot timeout from when they are applied."""
+
+    name: ClassVar[str] = "set_pilot_input"
+    surge: float = 0.0
+    sway: float = 0.0
+    heave: float = 0.0
+    yaw: float = 0.0
+
+    def apply(self, f):
+        f.core.set_pilot_input(f.clock.now(), surge=self.surge, sway=self.sway, heave=self.heave,
+                               yaw=self.yaw)
+
+
+@dataclass(frozen=True)
+class SetDisturbance(Command):
+    """The simulator's environment: extra buoyancy, damping per axis, current (simulator only)."""
+
+    name: ClassVar[str] = "set_environment"
+    buoyancy_n: float = 0.0
+    damping_scale: dict = field(default_factory=dict)
+    current_mps: tuple = (0.0, 0.0, 0.0)
+
+    def environment(self) -> Environment:
+        return Environment(buoyancy_n=self.buoyancy_n,
+                           damping_scale={**dict.fromkeys(ENV_AXES, 1.0), **self.damping_scale},
+                           current_mps=tuple(self.current_mps))
+
+    def apply(self, f):
+        if not f.link.simulated:
+            raise CommandConflict("disturbances exist only on the simulator; this link is hardware")
+        f.link.set_environment(self.environment())
+
+
+@dataclass(frozen=True)
+class Surface(Command):
+    """Failsafe surfacing: the heave axis pushes up until disarmed (gcs.core.StationCore.surface)."""
+
+    name: ClassVar[str] = "surface"
+
+    def apply(self, f):
+        f.core.surface()
+
+
+@dataclass(frozen=True)
+class Hold(Command):
+    """Hold the present depth and/or heading: stop any trajectory and engage the auto mode."""
+
+    name: ClassVar[str] = "hold"
+    depth: bool = False
+    heading: bool = False
+
+    def apply(self, f):
+        core = f.core
+        if core.trajectory_active():
+            core.cancel_trajectory()
+        core.set_modes(auto_depth=True if self.depth else None,
+                       auto_heading=True if self.heading else None)
+
+
+@dataclass(frozen=True)
+class Rehold(Command):
+    """After a gap in the sensor stream: re-hold the engaged auto modes where the vehicle is."""
+
+    name: ClassVar[str] = "rehold"
+
+    def apply(self, f):
+        f.core.rehold()
+
+
+# --- the control lease: applied by the server, which holds the lease --------------------------
+
+
+@dataclass(frozen=True)
+class TakeControl(Command):
+    name: ClassVar[str] = "take_control"
+    needs_control: ClassVar[bool] = False
+    in_replay: ClassVar[bool] = True
+    client_id: str = ""
+    who: str = ""
+
+
+@dataclass(frozen=True)
+class ReleaseControl(Command):
+    name: ClassVar[str] = "release_control"
+    needs_control: ClassVar[bool] = False
+    in_replay: ClassVar[bool] = True
+    client_id: str = ""
+
+
+# --- station internals: not recorded --------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PilotPresence(Command):
+    """Whether a pilot holds the control lease (the no-pilot failsafe's input). The server
+    sends it on every change and when it attaches; a control process that loses its server
+    sets it to False itself."""
+
+    name: ClassVar[str] = "pilot_presence"
+    needs_control: ClassVar[bool] = False
+    in_replay: ClassVar[bool] = True
+    recorded: ClassVar[bool] = False
+    connected: bool = False
+
+    def apply(self, f):
+        f.pilot_connected = self.connected
+
+
+@dataclass(frozen=True)
+class QueryStatus(Command):
+    """The control side's status, with loop timing over the last ``window_ticks`` ticks."""
+
+    name: ClassVar[str] = "status"
+    needs_control: ClassVar[bool] = False
+    in_replay: ClassVar[bool] = True
+    recorded: ClassVar[bool] = False
+    window_ticks: int | None = None
+
+    def apply(self, f):
+        return f.status(self.window_ticks)
+
+
+@dataclass(frozen=True)
+class Shutdown(Command):
+    """Disarm, neutral thrust, and stop the control loop (the station is stopping)."""
+
+    name: ClassVar[str] = "shutdown"
+    needs_control: ClassVar[bool] = False
+    in_replay: ClassVar[bool] = True
+    recorded: ClassVar[bool] = False
+
+    def apply(self, f):
+        f.core.disarm()
+        f.link.neutral()
+        f.loop.stop()

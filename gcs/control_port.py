@@ -1,0 +1,314 @@
+"""The server's side of the control loop: hand it commands, receive what it produces.
+
+Two ports with one interface, so the server cannot tell where the loop runs:
+
+- :class:`ControlProcessPort` (``gcs run``): the flight runs in a control process of its own
+  (:mod:`gcs.control_process`), reached over :mod:`gcs.control_channel`; it starts that
+  process, or reattaches to one still flying from a server that died;
+- :class:`InProcessControl` (``--single-process``, stepped-clock tests): the flight runs as an
+  asyncio task of this process.
+
+``call(command)`` waits for the loop's answer: ``(result, state)``, or the refusal raised as
+:class:`sim.errors.RangeError` (422) or :class:`CommandRefused` (409, 503). ``out(topic,
+payload)`` (set by the station) receives telemetry, commands, events and alarms in order.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+
+from gcs import bus
+from gcs import commands as cmd
+from gcs import control_channel as chan
+from sim.errors import RangeError
+
+log = logging.getLogger(__name__)
+
+#: How long a command may wait for the loop before the API answers 503.
+ANSWER_TIMEOUT_S = 3.0
+START_TIMEOUT_S = 60.0
+
+
+class CommandRefused(Exception):
+    def __init__(self, status: int, detail: str):
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+
+
+def decode(reply) -> tuple:
+    """``(result, state)`` of a reply, or raise its refusal."""
+    if reply[0] == "ok":
+        return reply[1], reply[2]
+    _, kind, field, value, allowed, message = reply
+    if kind == "range":
+        raise RangeError(field, value, allowed, message)
+    raise CommandRefused({"conflict": 409, "lost": 503}.get(kind, 500), message)
+
+
+class _Port:
+    out = staticmethod(lambda topic, payload: None)
+
+    def __init__(self):
+        self._aio: asyncio.AbstractEventLoop | None = None
+
+    async def call(self, command: cmd.Command, source: str = "api") -> tuple:
+        aio = asyncio.get_running_loop()
+        fut = aio.create_future()
+
+        def answer(r):
+            def settle():
+                if not fut.done():
+                    fut.set_result(r)
+            aio.call_soon_threadsafe(settle)
+
+        self.submit(command, source, answer)
+        try:
+            reply = await asyncio.wait_for(fut, ANSWER_TIMEOUT_S)
+        except TimeoutError:
+            raise CommandRefused(503, f"{command.name}: the control loop did not answer within "
+                                      f"{ANSWER_TIMEOUT_S:g} s") from None
+        return decode(reply)
+
+
+class InProcessControl(_Port):
+    """The flight as an asyncio task of the server process."""
+
+    def __init__(self, flight):
+        super().__init__()
+        self.flight = flight
+        self._task: asyncio.Task | None = None
+
+    @property
+    def out(self):
+        return self.flight.out
+
+    @out.setter
+    def out(self, fn):
+        self.flight.out = fn
+
+    async def start(self) -> None:
+        self._task = asyncio.create_task(self.flight.loop.run(), name="control-loop")
+        self.flight.failsafes.watchdog.start()
+
+    async def stop(self) -> None:
+        f = self.flight
+        f.failsafes.watchdog.stop()
+        f.apply_now(cmd.Disarm(), source="station")
+        f.apply_now(cmd.Shutdown(), source="station")
+        if self._task is not None:
+            try:
+                await asyncio.wait_for(self._task, timeout=1.0)
+            except (TimeoutError, asyncio.CancelledError):
+                self._task.cancel()
+        f.link.close()
+
+    def submit(self, command, source="api", reply=None) -> None:
+        self.flight.submit(command, source, reply)
+
+    def status(self) -> dict:
+        return self.flight.status()
+
+    async def query_status(self, window_ticks: int | None) -> dict:
+        return self.flight.status(window_ticks)
+
+    def state(self) -> dict:
+        return self.flight.state()
+
+    def describe(self) -> dict:
+        return {"mode": "single-process", "up": True}
+
+    def describe_flight(self) -> dict:
+        return self.flight.describe()
+
+
+class ControlProcessPort(_Port):
+    """The flight in a control process of its own, over a SEQPACKET socket."""
+
+    def __init__(self, config):
+        super().__init__()
+        self.config = config
+        self.path = config.socket_path()
+        self.proc: subprocess.Popen | None = None  # None when attached to a running one
+        self.channel: chan.Channel | None = None
+        self.pid: int | None = None
+        self.up = False
+        self.reattached = False
+        self._ids = itertools.count(1)
+        self._pending: dict[int, object] = {}
+        self._status: dict = {}
+        self._state: dict = {}
+        self._flight: dict = {}
+        self._hello: asyncio.Future | None = None
+        self._stopping = False
+
+    # --- life cycle ------------------------------------------------------------------------
+    def launch(self) -> None:
+        """Before the server starts: find the control process already flying on this socket,
+        or start one and wait until it listens (RuntimeError with its reason if it cannot)."""
+        probe = self._try_connect()
+        if probe is not None:
+            probe.close()
+            self.reattached = True
+            return
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "gcs.control_process", "--socket", str(self.path)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
+        # a fresh interpreter in a session of its own: a Ctrl-C meant for the server, or the
+        # server's death, does not stop the vehicle's control; the server tells it to stop
+        self.proc.stdin.write(json.dumps(self.config.flight_part()).encode())
+        self.proc.stdin.close()
+        line = self.proc.stdout.readline().decode(errors="replace").strip()
+        if line != "ready":
+            self.proc.wait(timeout=START_TIMEOUT_S)
+            raise RuntimeError(line.removeprefix("error ") or
+                               f"the control process exited ({self.proc.returncode}) before it was ready")
+
+    async def start(self) -> None:
+        """Attach to the control process (the lifespan of the server)."""
+        self._aio = asyncio.get_running_loop()
+        if self.proc is None and not self.reattached:
+            await asyncio.to_thread(self.launch)
+        sock = self._try_connect()
+        if sock is None:
+            raise RuntimeError(f"no control process listens on {self.path}")
+        self.channel = chan.Channel(sock)
+        self._hello = self._aio.create_future()
+        self._aio.add_reader(sock.fileno(), self._readable)
+        hello = await asyncio.wait_for(self._hello, 10.0)
+        if hello.get("refused"):
+            raise RuntimeError(hello["refused"])
+        if hello["flight"] != self.config.flight_part():
+            self.channel.close()
+            raise RuntimeError(f"a control process (pid {hello['pid']}) already flies on {self.path} with "
+                               f"another configuration; stop it first (kill {hello['pid']})")
+        self.pid = hello["pid"]
+        self._flight = hello["describe"]
+        self._status = hello["status"]
+        self._state = self._status.get("state", {})
+        self.up = True
+        if self.reattached:
+            log.warning("reattached to the control process %d, still flying on %s", self.pid, self.path)
+
+    def _try_connect(self):
+        try:
+            return chan.connect(self.path)
+        except (FileNotFoundError, ConnectionRefusedError):
+            return None
+
+    async def stop(self) -> None:
+        """Tell the control process to disarm, go neutral and exit; wait for it."""
+        self._stopping = True
+        if self.channel is not None and not self.channel.closed:
+            self.channel.send("cmd", 0, cmd.Shutdown(), "station")
+            self.channel.flush()
+        if self.proc is not None:
+            try:
+                await asyncio.wait_for(asyncio.to_thread(self.proc.wait), 3.0)
+            except TimeoutError:
+                self._kill()
+        elif self.pid is not None:  # reattached: wait for it to go
+            for _ in range(60):
+                if not _alive(self.pid):
+                    break
+                await asyncio.sleep(0.05)
+        self._detach()
+
+    def _kill(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGKILL)
+            self.proc.wait()
+
+    def _detach(self) -> None:
+        if self.channel is not None:
+            if self._aio is not None and not self._aio.is_closed():
+                try:
+                    self._aio.remove_reader(self.channel.sock.fileno())
+                except (ValueError, OSError):
+                    pass
+            self.channel.close()
+
+    # --- messages ----------------------------------------------------------------------------
+    def _readable(self) -> None:
+        try:
+            messages = self.channel.receive()
+        except chan.Closed as exc:
+            self._lost(str(exc))
+            return
+        for m in messages:
+            kind = m[0]
+            if kind == "reply":
+                _, rid, reply = m
+                if reply[0] == "ok":
+                    self._state = reply[2]
+                fn = self._pending.pop(rid, None)
+                if fn is not None:
+                    fn(reply)
+            elif kind == "hello":
+                if self._hello is not None and not self._hello.done():
+                    self._hello.set_result(m[1])
+            elif kind == bus.STATUS:
+                self._status = m[1]
+                self._state = m[1].get("state", self._state)
+            else:
+                self.out(kind, m[1])
+
+    def _lost(self, why: str) -> None:
+        self._detach()
+        was_up, self.up = self.up, False
+        for fn in self._pending.values():
+            fn(("error", "lost", None, None, None, "the control process is gone"))
+        self._pending.clear()
+        if self._hello is not None and not self._hello.done():
+            self._hello.set_result({"refused": f"the control process closed the channel: {why}"})
+        if was_up and not self._stopping:
+            log.critical("control process %s lost: %s", self.pid, why)
+            self.out(bus.LINK_STATE, {"up": False, "why": why})
+
+    def submit(self, command, source="api", reply=None) -> None:
+        if not self.up or self.channel is None or self.channel.closed:
+            if reply is not None:
+                reply(("error", "lost", None, None, None, "the control process is not running: "
+                                                          "the vehicle is not controlled"))
+            return
+        rid = next(self._ids)
+        if reply is not None:
+            self._pending[rid] = reply
+        self.channel.send("cmd", rid, command, source)
+
+    def status(self) -> dict:
+        return self._status
+
+    async def query_status(self, window_ticks: int | None) -> dict:
+        if not self.up:
+            return self._status
+        result, _ = await self.call(cmd.QueryStatus(window_ticks), source="station")
+        return result
+
+    def state(self) -> dict:
+        return self._state
+
+    def describe(self) -> dict:
+        return {"mode": "process", "up": self.up, "pid": self.pid, "socket": str(self.path),
+                "reattached": self.reattached,
+                "channel_dropped": self.channel.dropped if self.channel else 0}
+
+    def describe_flight(self) -> dict:
+        return self._flight
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -1,0 +1,207 @@
+"""The control process: the flight (:mod:`gcs.flight`) alone in an interpreter of its own.
+
+Started by the server (:class:`gcs.control_port.ControlProcessPort`) as ``python -m
+gcs.control_process --socket PATH`` with the flight part of the station's configuration on its
+standard input. It shares no interpreter lock with the web server, the 3D view, the recorder,
+exports or replay, and asks the OS for what a real-time loop needs (:func:`realtime`): FIFO
+scheduling at a modest priority, its memory locked, and the garbage collector kept out of the
+tick (frozen after start-up, collected in the time left after a tick).
+
+It serves one server at a time on a SEQPACKET socket. Between ticks it accepts a server,
+reads the commands that arrived (applied at the start of the next tick), and sends what the
+tick produced. If the server goes away, the flight goes on under the no-pilot failsafe, and a
+restarted server reattaches; left alone and disarmed for ``orphan_timeout_s``, it exits.
+A ``Shutdown`` command, or SIGTERM, disarms, commands neutral and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import ctypes.util
+import gc
+import json
+import logging
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from gcs import bus
+from gcs import commands as cmd
+from gcs import control_channel as chan
+from gcs.clock import WallClock
+from gcs.config import build_flight
+
+log = logging.getLogger("gcs.control")
+
+FIFO_PRIORITY = 10
+STATUS_PERIOD_S = 0.25
+MCL_CURRENT, MCL_FUTURE = 1, 2
+
+
+def realtime(priority: int = FIFO_PRIORITY) -> dict:
+    """Ask for SCHED_FIFO and locked memory; say what was granted and, if not, why."""
+    out: dict = {"realtime": False, "scheduler": "SCHED_OTHER", "priority": 0, "memory_locked": False}
+    why = []
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        out.update(realtime=True, scheduler="SCHED_FIFO", priority=priority)
+    except (OSError, AttributeError) as exc:
+        why.append(f"SCHED_FIFO refused ({getattr(exc, 'strerror', None) or exc})")
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) == 0:
+            out["memory_locked"] = True
+        else:
+            why.append(f"mlockall refused ({os.strerror(ctypes.get_errno())})")
+    except OSError as exc:
+        why.append(f"mlockall unavailable ({exc})")
+    if why:
+        out["why"] = "; ".join(why)
+    return out
+
+
+class ControlProcess:
+    def __init__(self, part: dict, socket_path: Path):
+        self.part = part
+        self.path = socket_path
+        self.channel: chan.Channel | None = None
+        self.flight = build_flight(part, WallClock(), self._out)
+        self.listener = chan.listen(socket_path)
+        self.orphan_since: float | None = time.monotonic()
+        self.orphan_timeout_s = float(part.get("orphan_timeout_s", 30.0))
+        self._next_status = 0.0
+        self._ticks = 0
+        loop = self.flight.loop
+        self._apply = self.flight.apply_pending
+        loop.before_tick = self._before_tick
+
+    # --- channel ------------------------------------------------------------------------------
+    def _out(self, topic: str, payload) -> None:
+        if self.channel is not None:
+            self.channel.send(topic, payload)
+
+    def _accept(self) -> None:
+        try:
+            sock, _ = self.listener.accept()
+        except (BlockingIOError, InterruptedError):
+            return
+        chan.tune(sock)
+        new = chan.Channel(sock)
+        if self.channel is not None:
+            new.send("hello", {"refused": f"the control process {os.getpid()} already has a server"})
+            new.close()
+            return
+        self.channel = new
+        self.orphan_since = None
+        f = self.flight
+        new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
+                           "status": f.status()})
+        f.record_event("server_attached", "a station server is attached to the control process")
+
+    def _receive(self) -> None:
+        c = self.channel
+        if c is None:
+            return
+        try:
+            messages = c.receive()
+        except chan.Closed as exc:
+            self._server_gone(str(exc))
+            return
+        for kind, rid, command, source in messages:
+            if kind != "cmd":
+                continue
+            reply = None if rid == 0 else (lambda r, rid=rid: self._reply(rid, r))
+            self.flight.submit(command, source, reply)
+
+    def _reply(self, rid: int, r) -> None:
+        if self.channel is not None:
+            self.channel.send("reply", rid, r)
+
+    def _server_gone(self, why: str) -> None:
+        if self.channel is not None:
+            self.channel.close()
+        self.channel = None
+        self.orphan_since = time.monotonic()
+        f = self.flight
+        f.submit(cmd.PilotPresence(connected=False), "station")
+        f.record_event("server_lost", f"the station server went away ({why}): flying on, "
+                                      "no pilot connected", "warning")
+
+    # --- the loop's hooks ---------------------------------------------------------------------
+    def _before_tick(self) -> None:
+        self._accept()
+        self._receive()
+        self._apply()
+
+    def _idle(self, next_deadline: float) -> None:
+        """After a tick, before the next deadline: channel upkeep, status, bounded GC."""
+        f = self.flight
+        now = time.monotonic()
+        if self.channel is not None:
+            if now >= self._next_status:
+                self._next_status = now + STATUS_PERIOD_S
+                self.channel.send(bus.STATUS, f.status())
+            self.channel.flush()
+            if self.channel.closed:
+                self._server_gone("closed")
+        elif (self.orphan_since is not None and not f.core.armed
+              and now - self.orphan_since > self.orphan_timeout_s):
+            log.warning("no station server for %.0f s and disarmed: exiting", self.orphan_timeout_s)
+            f.loop.stop()
+        self._ticks += 1
+        left = next_deadline - time.monotonic()
+        if left > 0.004:
+            gc.collect(0)
+            if self._ticks % 200 == 0 and left > 0.010:
+                gc.collect(1)
+
+    def run(self) -> int:
+        f = self.flight
+        f.realtime = realtime()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server decides when to stop
+        signal.signal(signal.SIGTERM, lambda *_: f.submit(cmd.Shutdown(), "station"))
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        f.failsafes.watchdog.start()
+        try:
+            f.loop.run_blocking(idle=self._idle)
+        finally:
+            f.failsafes.watchdog.stop()
+            f.core.disarm()
+            f.link.close()
+            if self.channel is not None:
+                f.record_event("control_stopped", "control process stopped: disarmed, neutral thrust")
+                self.channel.flush()
+                self.channel.close()
+            self.listener.close()
+            try:
+                self.path.unlink()
+            except FileNotFoundError:
+                pass
+        return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="gcs.control_process")
+    p.add_argument("--socket", required=True, type=Path)
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    from sim.dynamics import warm_up
+
+    warm_up()
+    part = json.loads(sys.stdin.read())
+    try:
+        process = ControlProcess(part, args.socket)
+    except Exception as exc:  # the server prints it as its own start-up error
+        print(f"error {exc}", flush=True)
+        return 2
+    print("ready", flush=True)  # listening: the server may connect
+    return process.run()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
