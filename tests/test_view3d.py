@@ -309,31 +309,37 @@ def test_trail_grows_and_is_bounded(view):
     assert np.allclose(view.trail.points[-1, 1], (0, 0, -0.9), atol=1e-6)
 
 
-def test_update_does_not_wait_for_a_busy_pusher(view, monkeypatch):
+def test_update_returns_while_a_draw_is_blocked_and_only_the_newest_is_drawn(view, monkeypatch):
     entered = threading.Event()
     release = threading.Event()
-    original = view._render
+    finished = threading.Event()
+    drawn: list[float] = []
+    original = view.pusher.draw
 
-    def slow_render(s):
+    def blocked_draw(s):
         entered.set()
+        # Bounded only so that an update() that does wait fails the test instead of hanging it.
         release.wait(5.0)
+        drawn.append(s["depth_m"])
         original(s)
+        finished.set()
 
-    monkeypatch.setattr(view, "_render", slow_render)
+    monkeypatch.setattr(view.pusher, "draw", blocked_draw)
     view.update(sample(depth_m=0.2))
     assert entered.wait(3.0), "pusher never picked up the first sample"
 
-    # The pusher is now stuck inside a render; update must still return at once.
-    t0 = time.perf_counter()
-    view.update(sample(depth_m=0.7))
-    elapsed = time.perf_counter() - t0
-    print(f"update() while the pusher was busy took {elapsed * 1e6:.1f} us")
-    assert not release.is_set()
-    assert view._latest["depth_m"] == 0.7  # stored, not yet drawn
+    # The pusher is now stuck inside a draw that only this thread can release, so an update()
+    # that waited for it would only come back after the draw had run out its wait and finished.
+    for depth in (0.3, 0.4, 0.5, 0.6, 0.7):
+        view.update(sample(depth_m=depth))
+    assert not finished.is_set(), "update() waited for the draw in progress"
+    assert view.pusher.latest["depth_m"] == 0.7  # stored, not yet drawn
     assert not np.isclose(view.vehicle.position[2], -0.7)
 
     release.set()
     wait_for(lambda: np.isclose(view.vehicle.position[2], -0.7), what="newest sample drawn")
+    # What arrived while the pusher was busy is coalesced into the newest sample: one draw.
+    assert drawn == [0.2, 0.7]
 
 
 def test_update_copies_the_callers_dict(view):
@@ -346,13 +352,13 @@ def test_update_copies_the_callers_dict(view):
 
 def test_pushes_no_faster_than_rate(view, monkeypatch):
     starts: list[float] = []
-    original = view._render
+    original = view.pusher.draw
 
     def timed(s):
         starts.append(time.monotonic())
         original(s)
 
-    monkeypatch.setattr(view, "_render", timed)
+    monkeypatch.setattr(view.pusher, "draw", timed)
     deadline = time.monotonic() + 3.0
     i = 0
     while len(starts) < 5 and time.monotonic() < deadline:
@@ -375,7 +381,7 @@ def test_garbage_fields_fall_back_to_defaults(view):
 
 
 def test_failing_render_does_not_kill_the_pusher(view, monkeypatch, caplog):
-    original = view._render
+    original = view.pusher.draw
     calls = []
 
     def flaky(s):
@@ -384,12 +390,12 @@ def test_failing_render_does_not_kill_the_pusher(view, monkeypatch, caplog):
             raise RuntimeError("injected")
         original(s)
 
-    monkeypatch.setattr(view, "_render", flaky)
+    monkeypatch.setattr(view.pusher, "draw", flaky)
     view.update(sample(depth_m=0.1))
     wait_for(lambda: len(calls) >= 1, what="first render")
     view.update(sample(depth_m=0.6))
     wait_for(lambda: np.isclose(view.vehicle.position[2], -0.6), what="recovery")
-    assert view._thread.is_alive()
+    assert view.pusher.thread.is_alive()
     assert "injected" in caplog.text
 
 
@@ -398,7 +404,7 @@ def test_close_stops_thread_and_frees_port():
     port = v.port
     assert httpx.get(f"http://127.0.0.1:{port}/", timeout=5.0).status_code == 200
     v.close()
-    assert not v._thread.is_alive()
+    assert not v.pusher.thread.is_alive()
     with pytest.raises(httpx.ConnectError):
         httpx.get(f"http://127.0.0.1:{port}/", timeout=2.0)
     # The port can be listened on again (SO_REUSEADDR only skips TIME_WAIT leftovers;

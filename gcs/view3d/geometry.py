@@ -1,0 +1,50 @@
+"""The vehicle and the pool as the 3D view draws them: hull size, thrusters, floor, extent.
+
+Checked when built, so an inconsistent vehicle file fails when the station starts rather than
+as a broken scene later.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ViewGeometry:
+    """What the view needs to know about the vehicle and the pool, in the body frame.
+
+    Kept separate from the simulator's vehicle description so that the view can draw a real
+    vehicle too; the station builds it from whichever vehicle file it loaded.
+    """
+
+    #: Hull length, width, height (m), along body x, y, z.
+    hull_size_m: tuple[float, float, float]
+    #: Thruster positions in the body frame (x forward, y starboard, z down), m.
+    thruster_positions_m: tuple[tuple[float, float, float], ...]
+    #: Unit vectors along which each thruster pushes for a positive command, body frame.
+    thruster_directions: tuple[tuple[float, float, float], ...]
+    #: Force (N) that counts as effort 1 for each thruster.
+    thruster_limits_n: tuple[float, ...]
+    #: Pool floor depth (m, positive down); ``None`` draws no floor.
+    floor_depth_m: float | None = 1.2
+    #: Pool extent north x east (m), centred on the NED origin.
+    pool_size_m: tuple[float, float] = (3.0, 2.0)
+
+    def __post_init__(self) -> None:
+        """Reject inconsistent geometry at construction, not as a broken scene later."""
+        n = len(self.thruster_positions_m)
+        if len(self.thruster_directions) != n or len(self.thruster_limits_n) != n:
+            raise ValueError(
+                "thruster_positions_m, thruster_directions and thruster_limits_n must have "
+                f"the same length (got {n}, {len(self.thruster_directions)}, "
+                f"{len(self.thruster_limits_n)})"
+            )
+        if len(self.hull_size_m) != 3 or any(not s > 0 for s in self.hull_size_m):
+            raise ValueError(f"hull_size_m must be three positive lengths, got {self.hull_size_m}")
+        for limit in self.thruster_limits_n:
+            if not limit > 0:
+                raise ValueError(f"thruster limits must be positive, got {self.thruster_limits_n}")
+        for d in self.thruster_directions:
+            if len(d) != 3 or not math.isclose(math.hypot(*d), 1.0, rel_tol=1e-3):
+                raise ValueError(f"thruster direction {d} is not a unit vector")

@@ -1,0 +1,120 @@
+"""The 3D view as the station uses it: one object that owns the viser server, the scene and
+the thread that draws, and that starts and stops them in the right order.
+
+viser behaviours this module relies on (viser 1.1.1):
+
+* ``ViserServer(host, port)`` binds in its constructor. If ``port`` is taken it silently tries
+  ``port + 1``, ``port + 2`` ... (up to 1000 attempts), and ``server.get_port()`` returns the
+  port actually bound (``port=0`` lets the OS choose). The environment variable
+  ``_VISER_PORT_OVERRIDE`` replaces the requested port.
+* The constructor waits without a timeout for the server thread to bind. If no bind ever
+  succeeds (for instance an unresolvable host name) it never returns, so the host is resolved
+  here first to turn that hang into an immediate error.
+* The web client is served over plain HTTP on the same port as the websocket: ``GET /`` is
+  viser's single-file ``index.html``.
+* Messages queued after ``server.stop()`` trigger a warning, so :meth:`VehicleView.close`
+  stops the pusher thread before it stops the server.
+"""
+
+from __future__ import annotations
+
+import atexit
+import socket
+
+import viser
+
+from gcs.view3d.geometry import ViewGeometry
+from gcs.view3d.scene import Scene
+from gcs.view3d.thread import Pusher
+
+
+class VehicleView:
+    """A viser server showing the vehicle, its reference pose, its thrusters and its trail.
+
+    ``update`` is safe to call from the control loop at any rate; the scene follows at up to
+    ``rate_hz``. Scene handles are exposed (``vehicle``, ``hull``, ``ghost``, ``thrusters``,
+    ``thrust_vectors``, ``trail``, ``server``; all of them on :attr:`scene`) so the station can
+    add GUI or overlays, and so tests can read back what was pushed. :attr:`pusher` is the
+    thread that draws.
+
+    Args:
+        geometry: vehicle and pool geometry.
+        host: address to bind; the default keeps the view local to the station's machine.
+        port: requested port. viser moves to the next free port if it is taken; read
+            :attr:`port` for the one actually used.
+        rate_hz: maximum scene update rate.
+        trail_length, trail_min_step_m: the trail's size and spacing, as
+            :class:`~gcs.view3d.scene.Scene` takes them.
+    """
+
+    def __init__(
+        self,
+        geometry: ViewGeometry,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        rate_hz: float = 20.0,
+        *,
+        trail_length: int = 400,
+        trail_min_step_m: float = 0.005,
+    ) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+        if trail_length < 2:
+            raise ValueError(f"trail_length must be at least 2, got {trail_length}")
+        if not 0 <= port <= 65535:
+            raise ValueError(f"port must be in 0..65535, got {port}")
+        # viser's constructor blocks forever if it can never bind; an unresolvable host is the
+        # likely cause, so fail fast here instead.
+        try:
+            socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+        except socket.gaierror as e:
+            raise ValueError(f"cannot resolve host {host!r} for the 3D view: {e}") from e
+
+        self.geometry = geometry
+        self.rate_hz = float(rate_hz)
+
+        self.server = viser.ViserServer(host=host, port=port, label="Vehicle 3D", verbose=False)
+        #: The port viser actually bound; may differ from the one requested.
+        self.port: int = self.server.get_port()
+        self.host = host
+        try:
+            # The view sits in a small frame of a dark dashboard: dark, with its (empty)
+            # control panel collapsed out of the way.
+            self.server.gui.configure_theme(dark_mode=True, show_share_button=False)
+            self.server.gui.main_panel.minimize()
+            self.scene = Scene(self.server, geometry, trail_length=trail_length,
+                               trail_min_step_m=trail_min_step_m)
+        except BaseException:
+            self.server.stop()
+            raise
+        s = self.scene
+        self.water, self.floor, self.vehicle, self.hull = s.water, s.floor, s.vehicle, s.hull
+        self.thrusters, self.thrust_vectors = s.thrusters, s.thrust_vectors
+        self.ghost, self.ghost_hull, self.trail = s.ghost, s.ghost_hull, s.trail
+
+        self._closed = False
+        self.pusher = Pusher(self.scene.render, self.rate_hz)
+        # viser registers its own stop() with atexit; registering after it means this runs
+        # first (LIFO), so at interpreter exit the pusher is stopped before the server and
+        # never writes into a stopped server.
+        atexit.register(self.close)
+
+    def update(self, sample: dict) -> None:
+        """Remember ``sample`` as the newest state; returns immediately, never waiting for a
+        draw in progress (see :meth:`Pusher.offer <gcs.view3d.thread.Pusher.offer>`)."""
+        self.pusher.offer(sample)
+
+    def close(self) -> None:
+        """Stop the pusher thread, then the viser server (which frees the port). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        atexit.unregister(self.close)
+        self.pusher.close()
+        self.server.stop()
+
+    def __enter__(self) -> VehicleView:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
