@@ -175,18 +175,21 @@ def test_device_watchdog_over_a_real_pty():
         port = serial.serial_for_url(dev.path, baudrate=115_200, timeout=0.01)
         port.write(station_hello())
         read_messages(port, lambda m: isinstance(m, proto.Status) and m.state & F.HANDSHAKE_OK)
-        s = read_messages(port, lambda m: isinstance(m, proto.SensorSample))[-1]
+        read_messages(port, lambda m: isinstance(m, proto.SensorSample))
         port.write(command(0, 0.3))  # one command, then nothing
-        t_cmd = s.time_s
         msgs = read_messages(port, lambda m: isinstance(m, proto.Status) and m.state & F.WATCHDOG_TRIPPED,
                              timeout=3.0)
         port.close()
         statuses = of(msgs, proto.Status)
         assert not statuses[0].state & F.WATCHDOG_TRIPPED, "the command was applied first"
+        # Measured from the vehicle time at which the board took the command (it logs it), so
+        # however late the command crossed a loaded machine, the watchdog is timed exactly.
+        accepted = re.search(r"t=([\d.]+) thruster commands arriving", dev.log())
+        tripped = re.search(r"t=([\d.]+) no thruster command", dev.log())
+        assert accepted and tripped, dev.log()
+        t_cmd = float(accepted.group(1))
+        assert float(tripped.group(1)) - t_cmd == pytest.approx(0.5, abs=0.002)  # log has 3 decimals
         t_before = max(m.time_s for m in of(msgs, proto.SensorSample))
-        assert 0.45 <= t_before - t_cmd <= 0.55  # 0.5 s within one sensor period
-        logged = re.search(r"t=([\d.]+) no thruster command", dev.log())
-        assert logged, dev.log()
-        assert 0.5 <= float(logged.group(1)) - t_cmd <= 0.5 + 0.05 + 0.011
+        assert 0.45 - 0.002 <= t_before - t_cmd <= 0.5 + 0.002  # the last sample before the trip
     finally:
         dev.stop()

@@ -385,6 +385,13 @@ def test_foreign_version_rejected_but_hello_still_readable():
     assert dec.frames_rejected == 1 and dec.frames_ok == 1
 
 
+def test_encode_frame_stamps_another_version_as_built_by_hand():
+    # The virtual board plays a board of another version through this one framing function.
+    assert encode_frame(Heartbeat(seq=1, time_s=0.5), version=2) == raw_frame(0x02, 2, struct.pack("<Id", 1, 0.5))
+    hello = Hello(protocol_version=2, role=Role.VEHICLE, name="future")
+    assert encode_frame(hello, version=2) == raw_frame(0x01, 2, struct.pack("<BBI16s", 2, 2, 0, b"future"))
+
+
 # ----------------------------------------------------------------------------------------------
 # StreamDecoder
 

@@ -60,4 +60,3 @@ def quat_from_z_to(d: tuple[float, float, float]) -> tuple[float, float, float, 
         return (0.0, 1.0, 0.0, 0.0)
     n = math.sqrt(w * w + dx * dx + dy * dy)
     return (w / n, -dy / n, dx / n, 0.0)
-

@@ -294,4 +294,3 @@ def seq_delta(previous: int, current: int) -> int:
     (above 2**31) means ``current`` is older, i.e. reordered or a sender restart.
     """
     return (current - previous) % (1 << 32)
-
