@@ -53,7 +53,7 @@ def folder(tmp_path_factory):
 @pytest.fixture(scope="module")
 def recording_station(folder):
     """A real `gcs run` recording into ``folder``, ten times faster than real time."""
-    from tests.station_process import StationProcess
+    from gcs.bench.launch import StationProcess
 
     s = StationProcess("--recordings", str(folder), time_scale=10.0)
     yield s

@@ -10,12 +10,12 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from tests.station_process import ROOT, StationProcess, free_port
+from gcs.bench.launch import ROOT, StationProcess, free_port
 
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess()
+    s = StationProcess(time_scale=10.0)
     yield s
     s.stop()
 
@@ -159,7 +159,7 @@ def test_oversized_bodies_are_refused_with_413(station):
 
 
 def test_wrong_tokens_lock_an_address_out():
-    s = StationProcess()
+    s = StationProcess(time_scale=10.0)
     try:
         with anon(s, "guess-000000") as c:
             for _ in range(10):

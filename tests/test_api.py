@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from tests.station_process import StationProcess
+from gcs.bench.launch import StationProcess
 
 REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg", "pitch_deg",
             "depth_rate_mps", "yaw_rate_dps", "tau_heave_n", "tau_yaw_nm", "thrust_n", "armed",
@@ -13,7 +13,7 @@ REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg",
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess()
+    s = StationProcess(time_scale=10.0)
     yield s
     s.stop()
 
@@ -185,7 +185,7 @@ def test_dashboard_and_vendor_files_are_served(api):
 
 
 def test_sigterm_commands_neutral_then_stops():
-    s = StationProcess()
+    s = StationProcess(time_scale=10.0)
     s.client.post("/api/v1/arm")
     s.client.put("/api/v1/modes", json={"auto_depth": True})
     s.stop()

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from tests.station_process import StationProcess
+from gcs.bench.launch import StationProcess
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 

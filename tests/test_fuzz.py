@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.station_process import StationProcess
+from gcs.bench.launch import StationProcess
 
 
 def test_schemathesis_finds_no_server_error_and_no_undocumented_status(tmp_path):

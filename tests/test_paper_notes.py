@@ -36,13 +36,8 @@ def _accel(vehicle, eta, nu, env=None):
 
 
 def _reproduce():
-    """The reproduction module (gcs.paper.reproduce; gcs.reproduce before it moved there)."""
-    for name in ("gcs.paper.reproduce", "gcs.reproduce"):
-        try:
-            return importlib.import_module(name)
-        except ModuleNotFoundError:
-            continue
-    raise ModuleNotFoundError("the reproduction module")
+    """The reproduction module, :mod:`gcs.paper.reproduce`."""
+    return importlib.import_module("gcs.paper.reproduce")
 
 
 # --- §1: g(eta) is minus the paper's eq 12 --------------------------------------------------

@@ -11,10 +11,10 @@ import time
 import pytest
 from websockets.sync.client import connect
 
+from gcs.bench.launch import StationProcess
 from gcs.recording import schemas
 from gcs.telemetry import FIELDS
 from tests.recording_files import fly_a_dive, foxglove_compatible, read_dive, validator, wait_for_dives
-from tests.station_process import StationProcess
 
 
 @pytest.fixture(scope="module")

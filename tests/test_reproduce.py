@@ -1,10 +1,15 @@
-"""`gcs reproduce` end to end: the command a user runs, its JSON, its figures."""
+"""`gcs reproduce` end to end: the command a user runs, its JSON, its figures; and matplotlib
+staying an optional extra (`l2rov-gcs[paper]`) that only the figures need."""
 
+import ast
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+from gcs.bench.launch import ROOT
 
 KEYS = {"rmse_z_m", "rmse_yaw_deg", "int_z_samples", "int_yaw_samples", "int_z_ns",
         "int_yaw_nms", "ss_err_z_m", "ss_err_yaw_deg"}
@@ -56,3 +61,41 @@ def test_figures_written(results):
     assert "fig5_saturation.png" in names and "fig10_scenario1_case1.png" in names
     for p in plots.iterdir():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# Runs the CLI in a fresh interpreter where importing matplotlib fails as if it were not installed.
+WITHOUT_MATPLOTLIB = ("import sys; sys.modules['matplotlib'] = None; from gcs.cli import main; "
+                      "sys.exit(main(sys.argv[1:]))")
+
+
+def test_reproduce_without_plots_needs_no_matplotlib():
+    out = subprocess.run([sys.executable, "-c", WITHOUT_MATPLOTLIB, "reproduce", "--json"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert set(json.loads(out.stdout)) == {"scenario1", "scenario2", "scenario2_literal"}
+
+
+def test_plots_without_matplotlib_name_the_extra(tmp_path):
+    out = subprocess.run([sys.executable, "-c", WITHOUT_MATPLOTLIB, "reproduce", "--plots", str(tmp_path / "figs")],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 2
+    assert "pip install 'l2rov-gcs[paper]'" in out.stderr
+    assert "Traceback" not in out.stderr
+    assert not (tmp_path / "figs").exists()
+
+
+def _imported_modules(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            names.add(node.module)
+    return names
+
+
+def test_only_the_paper_package_imports_matplotlib():
+    offenders = [str(f.relative_to(ROOT)) for f in sorted((ROOT / "gcs").rglob("*.py"))
+                 if "paper" not in f.relative_to(ROOT / "gcs").parts
+                 and any(m.split(".")[0] == "matplotlib" for m in _imported_modules(f))]
+    assert offenders == []

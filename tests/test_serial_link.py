@@ -18,11 +18,11 @@ import tty
 import numpy as np
 import pytest
 
+from gcs.bench.launch import StationProcess
 from gcs.link import protocol as proto
 from gcs.link.serial_link import LinkSpec, SerialLink, SerialLinkError, check_budget, parse_link_spec
 from sim.errors import RangeError
 from tests.device_process import ROOT, DeviceProcess
-from tests.station_process import StationProcess
 
 RHO_G = 1000.0 * 9.81
 

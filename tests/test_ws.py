@@ -9,7 +9,7 @@ import time
 import pytest
 from websockets.sync.client import connect
 
-from tests.station_process import StationProcess
+from gcs.bench.launch import StationProcess
 
 
 @pytest.fixture(scope="module")

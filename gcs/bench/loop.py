@@ -1,57 +1,27 @@
 """`gcs bench loop`: jitter of the live control loop and telemetry latency, measured end to end.
 
 For each configuration it starts `gcs run` (with the 3D view) as a subprocess on free loopback
-ports, connects N websocket clients from this process, and after a warm-up measures for a fixed
-time: each client timestamps every telemetry message on receipt and subtracts the tick's
-``wall_time`` (same machine, same clock), and the station's own status gives the loop's wake-up
-jitter, overruns and missed deadlines over the window.
+ports (:class:`gcs.bench.launch.StationProcess`, as the tests do), connects N websocket clients
+from this process, and after a warm-up measures for a fixed time: each client timestamps every
+telemetry message on receipt and subtracts the tick's ``wall_time`` (same machine, same clock),
+and the station's own status gives the loop's wake-up jitter, overruns and missed deadlines over
+the window.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
-import secrets
 import shutil
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 
-import httpx
 import numpy as np
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from gcs.bench.launch import StationProcess
 
 
-TOKEN = secrets.token_urlsafe(18)
-AUTH = {"Authorization": f"Bearer {TOKEN}"}
-
-
-def _start(rate: float, recordings: str) -> tuple[subprocess.Popen, int]:
-    port, vport = _free_port(), _free_port()
-    p = subprocess.Popen(
-        [sys.executable, "-m", "gcs.cli", "run", "--port", str(port), "--viser-port", str(vport),
-         "--rate", str(rate), "--token", TOKEN, "--recordings", recordings],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/v1/health", timeout=1).status_code == 200:
-                return p, port
-        except httpx.TransportError:
-            time.sleep(0.05)
-    p.kill()
-    raise RuntimeError("gcs run did not start")
-
-
-async def _clients(port: int, n: int, warmup: float, seconds: float) -> list[float]:
+async def _clients(url: str, n: int, warmup: float, seconds: float) -> list[float]:
     import websockets
 
     latencies: list[float] = []
@@ -59,7 +29,7 @@ async def _clients(port: int, n: int, warmup: float, seconds: float) -> list[flo
     t_end = t_start + seconds
 
     async def one():
-        async with websockets.connect(f"ws://127.0.0.1:{port}/api/v1/ws?token={TOKEN}", max_queue=None) as ws:
+        async with websockets.connect(url, max_queue=None) as ws:
             while time.time() < t_end:
                 try:
                     text = await asyncio.wait_for(ws.recv(), timeout=1.0)
@@ -78,16 +48,19 @@ async def _clients(port: int, n: int, warmup: float, seconds: float) -> list[flo
 
 def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> dict:
     recordings = tempfile.mkdtemp(prefix="gcs-bench-")
-    proc, port = _start(rate, recordings)
     try:
-        lat = asyncio.run(_clients(port, clients, warmup, seconds))
+        station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True)
+    except BaseException:
+        shutil.rmtree(recordings, ignore_errors=True)
+        raise
+    try:
+        lat = asyncio.run(_clients(station.ws_url("pilot"), clients, warmup, seconds))
         # the loop's own view of the window: jitter percentiles over the last ticks
         window = int(seconds * rate)
-        status = httpx.get(f"http://127.0.0.1:{port}/api/v1/status",
-                           params={"window_ticks": min(window, 4000)}, headers=AUTH, timeout=5).json()["loop"]
+        status = station.client.get("/api/v1/status", params={"window_ticks": min(window, 4000)}).json()["loop"]
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        station.stop()
+        station.log_path.unlink(missing_ok=True)
         shutil.rmtree(recordings, ignore_errors=True)
     lat_ms = np.asarray(lat) * 1e3
     return {

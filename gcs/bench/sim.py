@@ -1,9 +1,8 @@
-"""`gcs bench`: speed figures printed as numbers (never asserted in tests).
+"""`gcs bench sim`: how fast the simulator runs, the figure the compiled kernels exist for.
 
-``gcs bench sim``: single-vehicle RK4 steps per second on the L2ROV, the wall time of the four
-scenario 1/2 reproduction runs, and batch vehicle-steps per second for 10,000 vehicles, with a
-plain-numpy RK4 of the same model as the in-process baseline. ``gcs bench loop``: the station
-loop's jitter and telemetry latency (see :mod:`gcs.loop_bench`).
+Single-vehicle RK4 steps per second on the L2ROV, the wall time of the four scenario 1/2
+reproduction runs, and batch vehicle-steps per second for 10,000 vehicles, with a plain-numpy
+RK4 of the same model as the in-process baseline. Printed, never asserted in tests.
 """
 
 from __future__ import annotations
@@ -59,7 +58,7 @@ def bench_sim(quick: bool = False) -> dict:
     single_per_call = calls * 10 / (time.perf_counter() - t0)
     baseline = _numpy_rk4_baseline(v, 500 if quick else 3000)
 
-    from gcs.reproduce import CASES, SCENARIOS, run_case
+    from gcs.paper.reproduce import CASES, SCENARIOS, run_case
 
     run_case(CASES["case1"], SCENARIOS["scenario1"], duration_s=1.0)  # warm
     t0 = time.perf_counter()
@@ -89,15 +88,11 @@ def bench_sim(quick: bool = False) -> dict:
 
 
 def main(args) -> int:
-    if args.what == "sim":
-        r = bench_sim(args.quick)
-        print(f"single vehicle RK4 (10 steps per call)   {r['single_steps_per_s']:>14,.0f} steps/s")
-        print(f"single vehicle RK4 (1 step per call)     {r['single_steps_per_s_one_call_each']:>14,.0f} steps/s")
-        print(f"plain numpy RK4 baseline                 {r['numpy_baseline_steps_per_s']:>14,.0f} steps/s")
-        print(f"  ratio compiled / numpy                 {r['speedup_vs_numpy']:>14.1f} x")
-        print(f"scenario 1+2 reproduction, 4 runs        {r['reproduction_4_runs_s']:>14.3f} s")
-        print(f"batch, 10,000 vehicles                   {r['batch_vehicle_steps_per_s']:>14,.0f} vehicle-steps/s")
-        return 0
-    from gcs.loop_bench import main as loop_main
-
-    return loop_main(args)
+    r = bench_sim(args.quick)
+    print(f"single vehicle RK4 (10 steps per call)   {r['single_steps_per_s']:>14,.0f} steps/s")
+    print(f"single vehicle RK4 (1 step per call)     {r['single_steps_per_s_one_call_each']:>14,.0f} steps/s")
+    print(f"plain numpy RK4 baseline                 {r['numpy_baseline_steps_per_s']:>14,.0f} steps/s")
+    print(f"  ratio compiled / numpy                 {r['speedup_vs_numpy']:>14.1f} x")
+    print(f"scenario 1+2 reproduction, 4 runs        {r['reproduction_4_runs_s']:>14.3f} s")
+    print(f"batch, 10,000 vehicles                   {r['batch_vehicle_steps_per_s']:>14,.0f} vehicle-steps/s")
+    return 0

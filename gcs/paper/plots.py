@@ -2,13 +2,21 @@
 
 Each of Figures 10-13 is one scenario and case: reference and actual, error, and control input,
 for depth (left) and yaw (right). Figure 5 is the saturation term u(h) for several mu.
+
+This is the only module that imports matplotlib (the optional ``paper`` extra), at import time,
+so that importing it is the test of whether figures can be drawn.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window: also on machines without a display
+
+import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+import numpy as np  # noqa: E402
 
 FIGURES = {
     ("scenario1", "case1"): "fig10_scenario1_case1.png",
@@ -20,17 +28,7 @@ FIGURES = {
 }
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def figure_tracking(run, title: str, path: Path) -> None:
-    plt = _pyplot()
     fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
     ax[0, 0].plot(run.t, run.z_ref, "--", label="reference")
     ax[0, 0].plot(run.t, run.z, label="actual")
@@ -62,7 +60,6 @@ def figure_tracking(run, title: str, path: Path) -> None:
 def figure_saturation(path: Path) -> None:
     from gcs.control.saturation import nl_term
 
-    plt = _pyplot()
     h = np.linspace(-3.0, 3.0, 601)
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for mu in (0.0, 0.25, 0.5, 0.75, 1.0):

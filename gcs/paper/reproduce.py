@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from gcs.control import metrics
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2, GainSet
 from gcs.control.reference import moves
 from gcs.core import StationCore
+from gcs.paper import PLOTS_EXTRA
 from sim.environment import Environment
 from sim.simulator import Simulator
 from sim.vehicle import Vehicle, load_vehicle
@@ -168,11 +170,27 @@ def format_tables(results: dict) -> str:
     return "\n".join(lines)
 
 
-def main(args) -> int:
-    results, runs = reproduce(seed=args.seed)
-    if args.plots:
-        from gcs.plots import write_figures
+def _figure_writer():
+    """``write_figures`` of :mod:`gcs.paper.plots`, or None when matplotlib is not installed."""
+    try:
+        from gcs.paper.plots import write_figures
+    except ModuleNotFoundError as e:
+        if e.name is None or e.name.split(".")[0] != "matplotlib":
+            raise
+        return None
+    return write_figures
 
+
+def main(args) -> int:
+    write_figures = None
+    if args.plots:  # before the runs, so a missing extra costs no wait
+        write_figures = _figure_writer()
+        if write_figures is None:
+            print(f"gcs reproduce --plots needs matplotlib, which is not installed: {PLOTS_EXTRA}",
+                  file=sys.stderr)
+            return 2
+    results, runs = reproduce(seed=args.seed)
+    if write_figures is not None:
         write_figures(runs, args.plots)
     if args.json:
         print(json.dumps(results))

@@ -1,0 +1,32 @@
+"""`gcs bench`: the speed figures, printed as numbers and never asserted in tests.
+
+Benchmarks are not on the flight path, so they live here rather than beside the station's
+modules. One entry point, :func:`main`, serves the CLI; each benchmark is its own module,
+imported only when asked for:
+
+* ``sim`` (:mod:`gcs.bench.sim`): simulator steps per second and the paper's reproduction time;
+* ``loop`` (:mod:`gcs.bench.loop`): the live station loop's jitter and telemetry latency;
+* ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times.
+
+:mod:`gcs.bench.launch` starts a real station on free ports, for the loop benchmark and the tests.
+"""
+
+from __future__ import annotations
+
+import sys
+
+BENCHMARKS = ("sim", "loop", "recording")
+
+
+def main(args) -> int:
+    """Run the benchmark named by ``args.what`` (one of :data:`BENCHMARKS`)."""
+    if args.what == "sim":
+        from gcs.bench.sim import main as run
+    elif args.what == "loop":
+        from gcs.bench.loop import main as run
+    elif args.what == "recording":
+        from gcs.bench.recording import main as run
+    else:
+        print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
+        return 2
+    return run(args)
