@@ -74,6 +74,8 @@ class ControlProcess:
         self.orphan_timeout_s = float(part.get("orphan_timeout_s", 30.0))
         self._next_status = 0.0
         self._ticks = 0
+        self._served = False  # a server was attached before
+        self.dropped = 0  # telemetry the servers before this one did not read in time
         loop = self.flight.loop
         self._apply = self.flight.apply_pending
         loop.before_tick = self._before_tick
@@ -99,7 +101,9 @@ class ControlProcess:
         f = self.flight
         new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
                            "status": f.status()})
-        f.record_event("server_attached", "a station server is attached to the control process")
+        if self._served:
+            f.record_event("server_attached", "a station server reattached to the control process")
+        self._served = True
 
     def _receive(self) -> None:
         c = self.channel
@@ -122,6 +126,7 @@ class ControlProcess:
 
     def _server_gone(self, why: str) -> None:
         if self.channel is not None:
+            self.dropped += self.channel.dropped
             self.channel.close()
         self.channel = None
         self.orphan_since = time.monotonic()
@@ -143,6 +148,7 @@ class ControlProcess:
         if self.channel is not None:
             if now >= self._next_status:
                 self._next_status = now + STATUS_PERIOD_S
+                f.realtime["telemetry_dropped"] = self.dropped + self.channel.dropped
                 self.channel.send(bus.STATUS, f.status())
             self.channel.flush()
             if self.channel.closed:

@@ -166,6 +166,7 @@ class Flight:
         loop, link = self.loop, self.link
         st = loop.stats.summary(window_ticks)
         st["rate_hz"] = loop.rate_hz
+        self.realtime.setdefault("telemetry_dropped", 0)
         return {
             "armed": self.core.armed,
             "modes": {"auto_depth": self.core.auto_depth, "auto_heading": self.core.auto_heading},
