@@ -63,6 +63,7 @@ export async function request(method, path, body) {
 }
 
 export const api = {
+  schema: () => request("GET", "/schema"),
   status: () => request("GET", "/status"),
   telemetry: () => request("GET", "/telemetry"),
   arm: () => request("POST", "/arm"),
@@ -70,7 +71,6 @@ export const api = {
   setModes: (modes) => request("PUT", "/modes", modes),
   gains: () => request("GET", "/gains"),
   setGains: (axis, g) => request("PUT", `/gains/${axis}`, g),
-  presets: () => request("GET", "/gains/presets"),
   applyPreset: (name) => request("POST", "/gains/preset", { name }),
   setSetpoint: (sp) => request("PUT", "/setpoint", sp),
   trajectory: () => request("GET", "/trajectory"),

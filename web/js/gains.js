@@ -1,46 +1,59 @@
 // Gain editor for the saturation-based PD+ depth and yaw controllers.
-// Each axis has P and D terms with gains b (> 0), d (> 0, or ∞ = linear) and μ ∈ [0, 1].
+// Each axis has P and D terms with gains b, d (or ∞ = linear) and μ. Their allowed ranges, units
+// and the presets come from the station (GET /api/v1/schema, schema.js); this module only lays
+// them out, checks values against them, and plots u(h).
 
 import { api, ApiError } from "./api.js";
 import { $, el, flash, parseNum } from "./dom.js";
 import { SaturationPlot } from "./saturation.js";
+import { boundsOf, checkValue, loadSchema, prettyUnit } from "./schema.js";
 
+/** The fields this editor shows (the others, k_i and i_limit, are kept as the station has them). */
 export const FIELDS = ["b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d"];
 
+// Layout only: titles, the symbol of each term's input, and the default half-width of its plot
+// (in the units of h). Units and ranges are the station's.
 const AXES = {
   depth: {
     title: "Depth",
-    terms: {
-      p: { name: "P term", h: "e (m)", u: "u_p (N)", dUnit: "m", bUnit: "N/m^μ", hRange: 0.3 },
-      d: { name: "D term", h: "ė (m/s)", u: "u_d (N)", dUnit: "m/s", bUnit: "N/(m/s)^μ", hRange: 0.3 },
-    },
+    terms: { p: { name: "P term", h: "e", u: "u_p", hRange: 0.3 }, d: { name: "D term", h: "ė", u: "u_d", hRange: 0.3 } },
   },
   yaw: {
     title: "Yaw",
-    terms: {
-      p: { name: "P term", h: "e (rad)", u: "u_p (N·m)", dUnit: "rad", bUnit: "N·m/rad^μ", hRange: Math.PI / 2, deg: true },
-      d: { name: "D term", h: "ė (rad/s)", u: "u_d (N·m)", dUnit: "rad/s", bUnit: "N·m/(rad/s)^μ", hRange: 1.0, deg: true },
-    },
+    terms: { p: { name: "P term", h: "e", u: "u_p", hRange: Math.PI / 2 }, d: { name: "D term", h: "ė", u: "u_d", hRange: 1.0 } },
   },
 };
 
-// Logarithmic slider ranges (log10 of the value) and linear μ.
-const LOG_RANGE = { b: [-3, 3], d: [-3, 1] };
-const SLIDER_STEPS = 600;
+// Sliders: a bounded field (μ) slides linearly over its allowed range; an unbounded one over
+// these decades (log10 of the value), a choice of what is useful to reach by dragging.
+const LOG_DECADES = { b: [-3, 3], d: [-3, 1] };
+const LOG_STEPS = 600;
+const LIN_STEPS = 100;
 
-function toSlider(kind, v) {
-  if (kind === "mu") return String(Math.round(v * 100));
-  const [lo, hi] = LOG_RANGE[kind];
-  if (!(v > 0)) return "0";
-  const s = ((Math.log10(v) - lo) / (hi - lo)) * SLIDER_STEPS;
-  return String(Math.round(Math.max(0, Math.min(SLIDER_STEPS, s))));
+/** The slider scale of a field from its schema spec, or null (slider off) without one. */
+export function sliderScale(kind, spec) {
+  if (!spec) return null;
+  const { lo, hi } = boundsOf(spec);
+  if (Number.isFinite(lo) && Number.isFinite(hi)) return { log: false, lo, hi, steps: LIN_STEPS };
+  const [a, b] = LOG_DECADES[kind] ?? LOG_DECADES.b;
+  return { log: true, lo: a, hi: b, steps: LOG_STEPS };
 }
 
-function fromSlider(kind, s) {
-  if (kind === "mu") return Number(s) / 100;
-  const [lo, hi] = LOG_RANGE[kind];
-  const v = 10 ** (lo + ((hi - lo) * Number(s)) / SLIDER_STEPS);
-  return Number(v.toPrecision(3));
+export function toSlider(scale, v) {
+  if (!scale || !Number.isFinite(v)) return "0";
+  let s;
+  if (scale.log) {
+    if (!(v > 0)) return "0";
+    s = ((Math.log10(v) - scale.lo) / (scale.hi - scale.lo)) * scale.steps;
+  } else {
+    s = ((v - scale.lo) / (scale.hi - scale.lo)) * scale.steps;
+  }
+  return String(Math.round(Math.max(0, Math.min(scale.steps, s))));
+}
+
+export function fromSlider(scale, s) {
+  if (scale.log) return Number((10 ** (scale.lo + ((scale.hi - scale.lo) * Number(s)) / scale.steps)).toPrecision(3));
+  return scale.lo + ((scale.hi - scale.lo) * Number(s)) / scale.steps;
 }
 
 function kindOf(field) {
@@ -53,20 +66,18 @@ function fmtValue(v) {
   return String(v);
 }
 
-/** Client-side checks (worded like the station's 422 messages); returns {field: message}. */
-export function validateGains(g) {
+/**
+ * Client-side checks against the station's ranges (`specs`: the schema's fields of an axis),
+ * worded like its 422 messages; returns {field: message}. A field without a spec is only
+ * checked to be a number (or null); the station checks it when it is sent.
+ */
+export function validateGains(g, specs, fields = FIELDS) {
   const errs = {};
-  for (const f of FIELDS) {
+  for (const f of fields) {
     const v = g[f];
-    const kind = kindOf(f);
-    if (kind === "d" && v === null) continue;
-    if (!Number.isFinite(v)) {
-      errs[f] = `${f} must be a number${kind === "d" ? " (or ∞)" : ""}`;
-      continue;
-    }
-    if (kind === "b" && !(v > 0)) errs[f] = `${f} = ${v} is outside the allowed range (0, ∞)`;
-    if (kind === "d" && !(v > 0)) errs[f] = `${f} = ${v} is outside the allowed range (0, ∞] (tick ∞ for the linear law)`;
-    if (kind === "mu" && !(v >= 0 && v <= 1)) errs[f] = `${f} = ${v} is outside the allowed range [0, 1]`;
+    const spec = specs?.[f];
+    const msg = spec ? checkValue(f, spec, v) : v === null || Number.isFinite(v) ? "" : `${f} must be a number`;
+    if (msg) errs[f] = msg;
   }
   return errs;
 }
@@ -86,10 +97,15 @@ class AxisEditor {
     this.cfg = AXES[axis];
     this.applied = null;
     this.onApplied = onApplied;
+    this.specs = null; // the schema's fields of this axis: ranges, units, descriptions
+    this.scales = {};
     this.inputs = {};
     this.sliders = {};
     this.errors = {};
     this.infs = {};
+    this.symbols = {};
+    this.unitEls = {};
+    this.heads = {};
     this.lastFiniteD = { d_p: 0.1, d_d: 0.1 };
     this.serverErrors = {};
     this.root = el("div", { class: "gain-editor", id: `gains-editor-${axis}` });
@@ -114,12 +130,39 @@ class AxisEditor {
     this._refresh();
   }
 
+  /** Ranges, units and descriptions of this axis from the station's schema (gains.axes[axis]). */
+  applySchema(axisSchema) {
+    const fields = axisSchema?.fields;
+    if (!fields) return;
+    this.specs = fields;
+    for (const term of ["p", "d"]) {
+      const t = this.cfg.terms[term];
+      const ts = axisSchema.terms?.[term] ?? {};
+      const hLabel = `${t.h} (${prettyUnit(ts.h_unit)})`;
+      this.heads[term].textContent = `h = ${hLabel}`;
+      this[`plot_${term}`].setLabels(hLabel, `${t.u} (${prettyUnit(ts.u_unit)})`);
+    }
+    for (const f of FIELDS) {
+      const spec = fields[f];
+      const unit = prettyUnit(spec?.unit);
+      this.unitEls[f].textContent = unit;
+      this.symbols[f].title = `${f}${unit ? ` (${unit})` : ""}${spec?.description ? `: ${spec.description}` : ""}`;
+      const scale = sliderScale(kindOf(f), spec);
+      this.scales[f] = scale;
+      if (scale) this.sliders[f].max = String(scale.steps);
+      const v = parseNum(this.inputs[f].value);
+      this.sliders[f].value = toSlider(scale, Number.isFinite(v) ? v : this.lastFiniteD[f]);
+    }
+    this._refresh();
+  }
+
   _termBlock(term) {
     const t = this.cfg.terms[term];
     const rows = el("div", { class: "gain-rows" });
-    for (const kind of ["b", "d", "mu"]) rows.append(this._row(kind, term, t));
+    for (const kind of ["b", "d", "mu"]) rows.append(this._row(kind, term));
+    this.heads[term] = el("span", { class: "muted small", text: `h = ${t.h}` });
     const block = el("div", { class: "gain-term" },
-      el("div", { class: "gain-term-head" }, el("h3", { text: t.name }), el("span", { class: "muted small", text: `h = ${t.h}` })),
+      el("div", { class: "gain-term-head" }, el("h3", { text: t.name }), this.heads[term]),
       rows);
     const canvas = el("canvas", { class: "sat-plot", id: `gain-${this.axis}-plot-${term}` });
     this[`plot_${term}`] = new SaturationPlot(canvas, { hLabel: t.h, uLabel: t.u, hRange: t.hRange });
@@ -127,14 +170,13 @@ class AxisEditor {
     return { block, figure };
   }
 
-  _row(kind, term, t) {
+  _row(kind, term) {
     const f = `${kind}_${term}`;
     const id = `gain-${this.axis}-${f}`;
     const symbol = { b: "b", d: "d", mu: "μ" }[kind];
-    const unit = kind === "b" ? t.bUnit : kind === "d" ? t.dUnit : "";
     const input = el("input", { type: "number", id, step: "any", "aria-label": `${this.axis} ${f}`, class: "num" });
     const slider = el("input", {
-      type: "range", id: `${id}-slider`, min: 0, max: kind === "mu" ? 100 : SLIDER_STEPS, step: 1,
+      type: "range", id: `${id}-slider`, min: 0, max: LOG_STEPS, step: 1,
       "aria-label": `${this.axis} ${f} slider`, tabindex: -1,
     });
     const err = el("div", { class: "field-error", id: `${id}-error`, role: "alert" });
@@ -144,19 +186,18 @@ class AxisEditor {
     input.addEventListener("input", () => {
       delete this.serverErrors[f];
       const v = parseNum(input.value);
-      if (Number.isFinite(v)) slider.value = toSlider(kind, v);
+      if (Number.isFinite(v)) slider.value = toSlider(this.scales[f], v);
       this._refresh();
     });
     slider.addEventListener("input", () => {
+      if (!this.scales[f]) return;
       delete this.serverErrors[f];
-      input.value = fmtValue(fromSlider(kind, slider.value));
+      input.value = fmtValue(fromSlider(this.scales[f], slider.value));
       this._refresh();
     });
-    const cells = [
-      el("label", { class: "gain-sym", for: id, title: `${f}${unit ? ` (${unit})` : ""}` }, symbol, el("sub", { text: term.toUpperCase() })),
-      slider,
-      input,
-    ];
+    const sym = el("label", { class: "gain-sym", for: id, title: f }, symbol, el("sub", { text: term.toUpperCase() }));
+    this.symbols[f] = sym;
+    const cells = [sym, slider, input];
     if (kind === "d") {
       const inf = el("input", { type: "checkbox", id: `${id}-inf`, "aria-label": `${this.axis} ${f} infinite` });
       this.infs[f] = inf;
@@ -168,7 +209,7 @@ class AxisEditor {
           input.value = "";
         } else {
           input.value = fmtValue(this.lastFiniteD[f]);
-          slider.value = toSlider("d", this.lastFiniteD[f]);
+          slider.value = toSlider(this.scales[f], this.lastFiniteD[f]);
         }
         this._refresh();
       });
@@ -176,9 +217,8 @@ class AxisEditor {
     } else {
       cells.push(el("span", { class: "inf-spacer" }));
     }
-    const unitText = kind === "mu" ? "" : unit;
-    const unitEl = el("span", { class: "unit small", text: unitText });
-    if (kind === "d" && t.deg) this[`degHint_${f}`] = unitEl;
+    const unitEl = el("span", { class: "unit small", text: "" });
+    this.unitEls[f] = unitEl;
     cells.push(unitEl);
     return el("div", { class: "gain-row-wrap" }, el("div", { class: "gain-row" }, ...cells), err);
   }
@@ -202,7 +242,7 @@ class AxisEditor {
         if (v !== null) this.lastFiniteD[f] = v;
       }
       this.inputs[f].value = v === null ? "" : fmtValue(v);
-      this.sliders[f].value = toSlider(kind, v === null ? this.lastFiniteD[f] : v);
+      this.sliders[f].value = toSlider(this.scales[f], v === null ? this.lastFiniteD[f] : v);
     }
     this.serverErrors = {};
     this._refresh();
@@ -226,7 +266,7 @@ class AxisEditor {
 
   async apply() {
     const g = this.values();
-    const errs = validateGains(g);
+    const errs = validateGains(g, this.specs);
     if (Object.keys(errs).length) {
       this._refresh();
       flash(this.message, "not sent: fix the fields marked in red", "err", 4000);
@@ -258,21 +298,22 @@ class AxisEditor {
   /** Re-validate, update messages, dirty flag, sliders' state and the u(h) plots. */
   _refresh() {
     const g = this.values();
-    const errs = validateGains(g);
+    const errs = validateGains(g, this.specs);
     for (const f of FIELDS) {
       const msg = errs[f] || this.serverErrors[f] || "";
       this.errors[f].textContent = msg;
       this.inputs[f].classList.toggle("invalid", !!msg);
       this.inputs[f].setAttribute("aria-invalid", msg ? "true" : "false");
+      const inf = kindOf(f) === "d" && this.infs[f].checked;
+      this.sliders[f].disabled = inf || !this.scales[f];
       if (kindOf(f) === "d") {
-        const inf = this.infs[f].checked;
         this.inputs[f].disabled = inf;
         this.inputs[f].placeholder = inf ? "∞" : "";
-        this.sliders[f].disabled = inf;
-        const hint = this[`degHint_${f}`];
-        if (hint) {
-          const unit = this.cfg.terms[f.endsWith("_p") ? "p" : "d"].dUnit;
-          hint.textContent = !inf && g[f] > 0 ? `${unit} ≈ ${((g[f] * 180) / Math.PI).toFixed(1)}°${unit === "rad/s" ? "/s" : ""}` : unit;
+        // an angle in radians: its value in degrees beside the unit
+        const unit = this.specs?.[f]?.unit ?? "";
+        if (unit.startsWith("rad")) {
+          this.unitEls[f].textContent = !inf && g[f] > 0
+            ? `${unit} ≈ ${((g[f] * 180) / Math.PI).toFixed(1)}°${unit.slice(3)}` : unit;
         }
       }
     }
@@ -284,8 +325,9 @@ class AxisEditor {
     this.root.dataset.valid = String(!invalid);
     this.root.dataset.dirty = String(dirty);
     const ap = this.applied;
-    this.plot_p.set({ b: g.b_p, d: g.d_p, mu: g.mu_p }, ap ? { b: ap.b_p, d: ap.d_p, mu: ap.mu_p } : null);
-    this.plot_d.set({ b: g.b_d, d: g.d_d, mu: g.mu_d }, ap ? { b: ap.b_d, d: ap.d_d, mu: ap.mu_d } : null);
+    const ok = (term) => ["b", "d", "mu"].every((k) => !errs[`${k}_${term}`]);
+    this.plot_p.set({ b: g.b_p, d: g.d_p, mu: g.mu_p }, ap ? { b: ap.b_p, d: ap.d_p, mu: ap.mu_p } : null, ok("p"));
+    this.plot_d.set({ b: g.b_d, d: g.d_d, mu: g.mu_d }, ap ? { b: ap.b_d, d: ap.d_d, mu: ap.mu_d } : null, ok("d"));
   }
 
   setLive(hp, hd) {
@@ -316,20 +358,32 @@ export class GainsPanel {
     }
   }
 
+  /** The station's schema (ranges, units, presets), then the gains in force. */
   async load() {
+    try {
+      this.applySchema(await loadSchema());
+    } catch (e) {
+      flash(this.message, `gain ranges unavailable: ${e.message}`, "err", 0);
+    }
     try {
       const g = await api.gains();
       this._setAll(g, false);
     } catch (e) {
       flash(this.message, `gains unavailable: ${e.message}`, "err", 0);
     }
-    try {
-      this.presets = await api.presets();
+  }
+
+  applySchema(schema) {
+    const gs = schema?.gains;
+    if (!gs) return;
+    for (const axis of ["depth", "yaw"]) this.editors[axis].applySchema(gs.axes?.[axis]);
+    this.presets = gs.presets ?? null;
+    if (this.presets) {
       const describe = (p) => ["depth", "yaw"].map((a) => `${a}: ${FIELDS.map((f) => `${f}=${p[a][f] === null ? "∞" : p[a][f]}`).join(" ")}`).join("\n");
       if (this.presets["paper-case1"]) $("gains-preset-case1").title = describe(this.presets["paper-case1"]);
       if (this.presets["paper-case2"]) $("gains-preset-case2").title = describe(this.presets["paper-case2"]);
-      this._markPresets();
-    } catch { /* presets are optional decoration */ }
+    }
+    this._markPresets();
   }
 
   _setAll(g, overwrite) {

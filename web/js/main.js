@@ -10,6 +10,7 @@ import { Charts } from "./charts.js";
 import { AttitudeIndicator, Compass, DepthGauge } from "./gauges.js";
 import { GainsPanel } from "./gains.js";
 import { TrajectoryPanel } from "./trajectory.js";
+import { loadSchema } from "./schema.js";
 import { PilotInput } from "./pilot_input.js";
 import { DisturbancePanel } from "./disturbance.js";
 import { StatusBar } from "./status_bar.js";
@@ -179,7 +180,8 @@ async function refreshAll() {
   try { applyStatus(await api.status()); } catch { /* the websocket will tell us */ }
   if (auth.loginNeeded) return; // refused meanwhile: the panels would only show "not signed in"
   try { store.push(await api.telemetry()); } catch { /* none yet */ }
-  gains.load();
+  gains.load(); // the station's schema (gain ranges, units, presets) first, then the gains
+  loadSchema().then((schema) => trajectory.applySchema(schema), () => { /* the gains panel says why */ });
   trajectory.poll();
   if (status?.simulated) disturbance.load();
 }

@@ -3,10 +3,13 @@
 //   u(h) = b · |h|^μ · sign(h)     if |h| > d
 //   u(h) = b · d^(μ−1) · h         if |h| ≤ d          (continuous at |h| = d)
 //   d = ∞ (null)  →  u(h) = b · h  (the linear PD law)
+//
+// The station's law is gcs/control/saturation.py; satLaw is tested against values it wrote
+// (web/tests/golden.json, from tests/write_golden.py).
 
 import { fitCanvas } from "./dom.js";
 
-/** u(h) for gains b > 0, d > 0 or null (= ∞), μ ∈ [0, 1]. */
+/** u(h; b, d, μ) with d = null (or Infinity) for ∞; the gains' ranges are the station's. */
 export function satLaw(h, b, d, mu) {
   if (d === null || d === undefined || d === Infinity) return b * h;
   const a = Math.abs(h);
@@ -47,20 +50,29 @@ export class SaturationPlot {
     this.opts = opts;
     this.edit = null; // {b, d, mu}
     this.applied = null;
+    this.valid = false;
     this.live = NaN;
     this._pending = false;
     new ResizeObserver(() => this.draw()).observe(canvas);
   }
 
-  set(edit, applied) {
+  /** The law being edited (drawn only when `valid`: its gains are within the station's
+   * ranges) and the one in force. */
+  set(edit, applied, valid = true) {
     this.edit = edit;
     this.applied = applied;
+    this.valid = valid;
     const c = this.canvas;
     if (edit) {
       c.dataset.b = String(edit.b);
       c.dataset.d = edit.d === null ? "inf" : String(edit.d);
       c.dataset.mu = String(edit.mu);
     }
+    this.request();
+  }
+
+  setLabels(hLabel, uLabel) {
+    this.opts = { ...this.opts, hLabel, uLabel };
     this.request();
   }
 
@@ -93,8 +105,8 @@ export class SaturationPlot {
     const padL = 40, padR = 8, padT = 8, padB = 18;
     const pw = w - padL - padR, ph = h - padT - padB;
     const e = this.edit;
-    const valid = e && Number.isFinite(e.b) && e.b > 0 && Number.isFinite(e.mu) && e.mu >= 0 && e.mu <= 1 &&
-      (e.d === null || (Number.isFinite(e.d) && e.d > 0));
+    const valid = !!e && this.valid && Number.isFinite(e.b) && Number.isFinite(e.mu) &&
+      (e.d === null || Number.isFinite(e.d));
     const hMax = this._hMax();
     const laws = [];
     if (valid) laws.push(e);

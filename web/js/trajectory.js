@@ -3,19 +3,20 @@
 
 import { api, ApiError } from "./api.js";
 import { $, el, fitCanvas, parseNum } from "./dom.js";
+import { loadSchema, prettyUnit } from "./schema.js";
 
-/** The paper's reference profiles (depth in m, yaw in degrees), as waypoints [t_s, value]. */
-export const PAPER_REFERENCE = {
-  depth_m: [[0, 0.2], [5, 0.6], [12, 0.6], [17, 0.4], [22, 0.4], [26, 0.7], [30, 0.7]],
-  yaw_deg: [[0, 0], [4, 90], [10, 90], [14, -45], [20, -45], [24, 30], [30, 30]],
-};
-
+// The axes of POST /trajectory; their units come from the station's schema (trajectory.axes),
+// and so does the paper's reference (trajectory.paper_reference).
 const AXES = [
-  { key: "depth", field: "depth_m", color: "#e8edf3", unit: "m" },
-  { key: "yaw", field: "yaw_deg", color: "#a78bfa", unit: "°" },
+  { key: "depth", field: "depth_m", color: "#e8edf3" },
+  { key: "yaw", field: "yaw_deg", color: "#a78bfa" },
 ];
 
-/** Minimum-jerk interpolation through waypoints (held before the first and after the last). */
+/**
+ * Minimum-jerk interpolation through waypoints (held before the first and after the last): the
+ * position of gcs/control/reference.py's MinJerkTrajectory, tested against values it wrote
+ * (web/tests/golden.json).
+ */
 export function minJerkAt(pts, t) {
   if (!pts.length) return NaN;
   if (t <= pts[0][0]) return pts[0][1];
@@ -25,8 +26,9 @@ export function minJerkAt(pts, t) {
     if (t <= t1) {
       const T = t1 - t0;
       if (T <= 0) return v1;
-      const s = (t - t0) / T;
-      return v0 + (v1 - v0) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5);
+      const x = (t - t0) / T;
+      // s(x) = 10x³ − 15x⁴ + 6x⁵, evaluated in the station's order (it ends at rest at 1)
+      return v0 + (v1 - v0) * (x * x * x * (10 + x * (-15 + 6 * x)));
     }
   }
   return pts[pts.length - 1][1];
@@ -35,6 +37,7 @@ export function minJerkAt(pts, t) {
 export class TrajectoryPanel {
   constructor() {
     this.rows = { depth: [], yaw: [] };
+    this.units = { depth_m: "", yaw_deg: "" }; // from the station's schema
     this.maxDepth = Infinity;
     this.timeScale = 1; // vehicle seconds per wall second (status.time_scale)
     this.active = null; // last GET /trajectory answer
@@ -46,7 +49,7 @@ export class TrajectoryPanel {
     for (const ax of AXES) {
       $(`traj-${ax.key}-add`).addEventListener("click", () => this.addRow(ax.key));
     }
-    $("traj-preset-paper").addEventListener("click", () => this.loadPreset(PAPER_REFERENCE));
+    $("traj-preset-paper").addEventListener("click", () => this.loadPaperReference());
     $("traj-clear-rows").addEventListener("click", () => {
       this.rows = { depth: [], yaw: [] };
       this.render();
@@ -61,9 +64,27 @@ export class TrajectoryPanel {
     if (Number.isFinite(m) && m > 0) this.maxDepth = m;
   }
 
+  /** Units of the axes from the station's schema. */
+  applySchema(schema) {
+    const axes = schema?.trajectory?.axes;
+    if (!axes) return;
+    for (const ax of AXES) this.units[ax.field] = prettyUnit(axes[ax.field]?.unit);
+    this.drawPreview();
+  }
+
+  /** The rows of the paper's reference, as the station publishes it. */
+  async loadPaperReference() {
+    try {
+      const schema = await loadSchema();
+      this.applySchema(schema);
+      this.loadPreset(schema.trajectory.paper_reference);
+    } catch (e) {
+      this.error.textContent = `paper reference unavailable: ${e.message}`;
+    }
+  }
+
   loadPreset(p) {
-    this.rows.depth = p.depth_m.map(([t, v]) => ({ t: String(t), v: String(v) }));
-    this.rows.yaw = p.yaw_deg.map(([t, v]) => ({ t: String(t), v: String(v) }));
+    for (const ax of AXES) this.rows[ax.key] = (p[ax.field] ?? []).map(([t, v]) => ({ t: String(t), v: String(v) }));
     this.error.textContent = "";
     this.render();
   }
@@ -251,7 +272,7 @@ export class TrajectoryPanel {
       const digits = ax.key === "depth" ? 2 : 0;
       ctx.fillText(`${+vMax.toFixed(digits)}`, xLab, Y(vMax));
       if (vMax - vMin > 1e-9) ctx.fillText(`${+vMin.toFixed(digits)}`, xLab, Y(vMin));
-      ctx.fillText(ax.unit, xLab, padT + ph / 2);
+      ctx.fillText(this.units[ax.field], xLab, padT + ph / 2);
       const draw = (pts, alpha, dash) => {
         if (!pts.length) return;
         ctx.globalAlpha = alpha;

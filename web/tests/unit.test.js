@@ -3,52 +3,100 @@
 import { test } from "node:test";
 import assert from "node:assert/strict";
 
+import { readFileSync } from "node:fs";
+
 import { satLaw } from "../js/saturation.js";
-import { minJerkAt, PAPER_REFERENCE } from "../js/trajectory.js";
-import { validateGains } from "../js/gains.js";
+import { minJerkAt } from "../js/trajectory.js";
+import { FIELDS, fromSlider, sliderScale, toSlider, validateGains } from "../js/gains.js";
+import { checkValue, prettyUnit } from "../js/schema.js";
 import { TelemetryStore } from "../js/telemetry.js";
 import { applyDeadzone, KEYMAP } from "../js/pilot_input.js";
 import { wrap180, wrap360 } from "../js/dom.js";
 
 const close = (a, b, tol = 1e-9) => assert.ok(Math.abs(a - b) <= tol, `${a} != ${b}`);
 
-test("satLaw: d = ∞ is the linear law b·h", () => {
-  for (const h of [-2, -0.1, 0, 0.3, 5]) close(satLaw(h, 7, null, 0.3), 7 * h);
+// Values written by the station's Python (tests/write_golden.py; tests/test_golden.py keeps the
+// file current): its saturation law, its minimum-jerk reference, and its schema document.
+const GOLDEN = JSON.parse(readFileSync(new URL("./golden.json", import.meta.url), "utf8"));
+const SCHEMA = GOLDEN.schema;
+
+/** Agreement to 1e-9 relative (exact for an exact zero). */
+function agrees(actual, expected, what) {
+  const tol = 1e-9 * Math.max(Math.abs(expected), Math.abs(actual));
+  assert.ok(Math.abs(actual - expected) <= tol, `${what}: ${actual} != ${expected}`);
+}
+
+test("satLaw agrees with gcs.control.saturation.nl_term on every golden case", () => {
+  assert.ok(GOLDEN.saturation.length >= 10);
+  for (const c of GOLDEN.saturation) {
+    assert.equal(c.h.length, c.u.length);
+    c.h.forEach((h, i) => agrees(satLaw(h, c.b, c.d, c.mu), c.u[i], `${c.name} at h = ${h}`));
+  }
 });
 
-test("satLaw: linear inside |h| ≤ d, power law outside, continuous at d", () => {
-  const b = 20, d = 0.05, mu = 0.1;
-  close(satLaw(0.02, b, d, mu), b * d ** (mu - 1) * 0.02);
-  close(satLaw(0.3, b, d, mu), b * 0.3 ** mu);
-  close(satLaw(-0.3, b, d, mu), -b * 0.3 ** mu);
-  close(satLaw(d, b, d, mu), satLaw(d * (1 + 1e-12), b, d, mu), 1e-6);
-  close(satLaw(0, b, d, mu), 0);
+test("minJerkAt agrees with gcs.control.reference.MinJerkTrajectory on every golden case", () => {
+  assert.ok(GOLDEN.min_jerk.length >= 3);
+  for (const c of GOLDEN.min_jerk) {
+    c.t.forEach((t, i) => agrees(minJerkAt(c.points, t), c.pos[i], `${c.name} at t = ${t}`));
+  }
 });
 
-test("satLaw: μ = 1 is linear whatever d", () => {
-  for (const h of [-1, 0.01, 0.7]) close(satLaw(h, 3, 0.2, 1), 3 * h);
+test("the golden paper trajectories are the schema's paper reference", () => {
+  const ref = SCHEMA.trajectory.paper_reference;
+  for (const field of ["depth_m", "yaw_deg"]) {
+    const c = GOLDEN.min_jerk.find((k) => k.name === `paper ${field}`);
+    assert.deepEqual(c.points, ref[field]);
+  }
 });
 
-test("validateGains: accepts the paper-like values, names each bad field", () => {
-  const ok = { b_p: 70, d_p: null, mu_p: 1, b_d: 5, d_d: 0.1, mu_d: 0 };
-  assert.deepEqual(validateGains(ok), {});
-  const bad = validateGains({ b_p: 0, d_p: -1, mu_p: 1.5, b_d: NaN, d_d: null, mu_d: -0.1 });
+test("validateGains refuses exactly what the station refuses, for every field", () => {
+  const specs = SCHEMA.gains.axes.depth.fields;
+  const fields = SCHEMA.gains.fields;
+  assert.deepEqual(validateGains(GOLDEN.gain_base, specs, fields), {});
+  assert.ok(GOLDEN.gain_checks.some((c) => c.ok) && GOLDEN.gain_checks.some((c) => !c.ok));
+  for (const { field, value, ok } of GOLDEN.gain_checks) {
+    const errs = validateGains({ ...GOLDEN.gain_base, [field]: value }, specs, fields);
+    assert.equal(!errs[field], ok, `${field} = ${value}: station says ${ok ? "ok" : "refused"}, page ${errs[field] ?? "ok"}`);
+    if (!ok && value !== null) assert.ok(errs[field].includes(specs[field].allowed), errs[field]);
+  }
+});
+
+test("validateGains: the station's wording, each bad field named; no spec, no range check", () => {
+  const specs = SCHEMA.gains.axes.depth.fields;
+  const bad = validateGains({ b_p: 0, d_p: -1, mu_p: 1.5, b_d: NaN, d_d: null, mu_d: -0.1 }, specs);
   assert.deepEqual(Object.keys(bad).sort(), ["b_d", "b_p", "d_p", "mu_d", "mu_p"]);
-  assert.match(bad.mu_p, /mu_p = 1\.5 is outside the allowed range \[0, 1\]/);
+  assert.equal(bad.mu_p, `mu_p = 1.5 is outside the allowed range ${specs.mu_p.allowed}`);
+  assert.deepEqual(validateGains({ b_p: -5, d_p: null, mu_p: 7, b_d: 1, d_d: 1, mu_d: 1 }, null), {});
+  assert.match(validateGains({ ...GOLDEN.gain_base, b_p: NaN }, null).b_p, /must be a number/);
+  assert.equal(checkValue("x", { type: "number", exclusiveMaximum: 2 }, 2), "x = 2 is outside the allowed range (-Infinity, 2)");
 });
 
-test("minJerkAt: passes through waypoints, holds outside, midpoint halfway", () => {
-  const pts = PAPER_REFERENCE.depth_m;
-  for (const [t, v] of pts) close(minJerkAt(pts, t), v);
-  close(minJerkAt(pts, -1), 0.2);
-  close(minJerkAt(pts, 99), 0.7);
-  close(minJerkAt(pts, 2.5), 0.4);
-  close(minJerkAt(PAPER_REFERENCE.yaw_deg, 12), 22.5);
+test("the editor's fields are gain fields of the schema, for both axes", () => {
+  for (const axis of ["depth", "yaw"]) {
+    for (const f of FIELDS) assert.ok(SCHEMA.gains.axes[axis].fields[f], `${axis} ${f}`);
+  }
 });
 
-test("paper reference matches the brief", () => {
-  assert.deepEqual(PAPER_REFERENCE.depth_m, [[0, 0.2], [5, 0.6], [12, 0.6], [17, 0.4], [22, 0.4], [26, 0.7], [30, 0.7]]);
-  assert.deepEqual(PAPER_REFERENCE.yaw_deg, [[0, 0], [4, 90], [10, 90], [14, -45], [20, -45], [24, 30], [30, 30]]);
+test("sliders: linear over a bounded range, logarithmic otherwise, none without a spec", () => {
+  const specs = SCHEMA.gains.axes.depth.fields;
+  const mu = sliderScale("mu", specs.mu_p);
+  assert.equal(mu.log, false);
+  assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.maximum)), specs.mu_p.maximum);
+  assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.minimum)), specs.mu_p.minimum);
+  close(fromSlider(mu, toSlider(mu, 0.37)), 0.37);
+  const b = sliderScale("b", specs.b_p);
+  assert.equal(b.log, true);
+  close(fromSlider(b, toSlider(b, 20)), 20, 0.5);
+  assert.equal(sliderScale("b", undefined), null);
+  assert.equal(toSlider(null, 3), "0");
+});
+
+test("units as the station writes them, shown with their symbols", () => {
+  assert.equal(prettyUnit(SCHEMA.gains.axes.yaw.fields.b_p.unit), "N·m/rad^μ");
+  assert.equal(prettyUnit(SCHEMA.gains.axes.depth.fields.b_d.unit), "N/(m/s)^μ");
+  assert.equal(prettyUnit(SCHEMA.trajectory.axes.yaw_deg.unit), "°");
+  assert.equal(prettyUnit("deg/s"), "°/s");
+  assert.equal(prettyUnit(""), "");
 });
 
 function sample(t, extra = {}) {
