@@ -20,6 +20,7 @@ import itertools
 import json
 import logging
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -146,53 +147,61 @@ class ControlProcessPort(_Port):
         self._status: dict = {}
         self._state: dict = {}
         self._flight: dict = {}
-        self._hello: asyncio.Future | None = None
         self._stopping = False
+        self._sock = None
 
     # --- life cycle ------------------------------------------------------------------------
     def launch(self) -> None:
-        """Before the server starts: find the control process already flying on this socket,
-        or start one and wait until it listens (RuntimeError with its reason if it cannot)."""
-        probe = self._try_connect()
-        if probe is not None:
-            probe.close()
-            self.reattached = True
-            return
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gcs.control_process", "--socket", str(self.path)],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
-        # a fresh interpreter in a session of its own: a Ctrl-C meant for the server, or the
-        # server's death, does not stop the vehicle's control; the server tells it to stop
-        self.proc.stdin.write(json.dumps(self.config.flight_part()).encode())
-        self.proc.stdin.close()
-        line = self.proc.stdout.readline().decode(errors="replace").strip()
-        if line != "ready":
-            self.proc.wait(timeout=START_TIMEOUT_S)
-            raise RuntimeError(line.removeprefix("error ") or
-                               f"the control process exited ({self.proc.returncode}) before it was ready")
-
-    async def start(self) -> None:
-        """Attach to the control process (the lifespan of the server)."""
-        self._aio = asyncio.get_running_loop()
-        if self.proc is None and not self.reattached:
-            await asyncio.to_thread(self.launch)
+        """Before the server starts: find the control process already flying on this socket, or
+        start one, and take its hello (RuntimeError with the reason if it cannot be used)."""
         sock = self._try_connect()
         if sock is None:
-            raise RuntimeError(f"no control process listens on {self.path}")
-        self.channel = chan.Channel(sock)
-        self._hello = self._aio.create_future()
-        self._aio.add_reader(sock.fileno(), self._readable)
-        hello = await asyncio.wait_for(self._hello, 10.0)
-        if hello.get("refused"):
-            raise RuntimeError(hello["refused"])
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "gcs.control_process", "--socket", str(self.path)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
+            # a fresh interpreter in a session of its own: a Ctrl-C meant for the server, or the
+            # server's death, does not stop the vehicle's control; the server tells it to stop
+            self.proc.stdin.write(json.dumps(self.config.flight_part()).encode())
+            self.proc.stdin.close()
+            line = self.proc.stdout.readline().decode(errors="replace").strip()
+            if line != "ready":
+                self.proc.wait(timeout=START_TIMEOUT_S)
+                raise RuntimeError(line.removeprefix("error ") or
+                                   f"the control process exited ({self.proc.returncode}) before it was ready")
+            sock = self._try_connect()
+            if sock is None:
+                self._kill()
+                raise RuntimeError(f"the control process does not listen on {self.path}")
+        else:
+            self.reattached = True
+        sock.settimeout(10.0)
+        try:
+            kind, hello = pickle.loads(sock.recv(chan.MAX_MESSAGE))
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError) as exc:
+            sock.close()
+            raise RuntimeError(f"no answer from the control process on {self.path}: {exc}") from None
+        sock.setblocking(False)
+        if kind != "hello" or hello.get("refused"):
+            sock.close()
+            raise RuntimeError(hello.get("refused", "the control process did not say hello"))
         if hello["flight"] != self.config.flight_part():
-            self.channel.close()
+            sock.close()
             raise RuntimeError(f"a control process (pid {hello['pid']}) already flies on {self.path} with "
                                f"another configuration; stop it first (kill {hello['pid']})")
         self.pid = hello["pid"]
         self._flight = hello["describe"]
         self._status = hello["status"]
         self._state = self._status.get("state", {})
+        self._sock = sock
+
+    async def start(self) -> None:
+        """Take the channel on the server's event loop (the lifespan of the server)."""
+        self._aio = asyncio.get_running_loop()
+        if self._sock is None:
+            await asyncio.to_thread(self.launch)
+        sock, self._sock = self._sock, None
+        self.channel = chan.Channel(sock)
+        self._aio.add_reader(sock.fileno(), self._readable)
         self.up = True
         if self.reattached:
             log.warning("reattached to the control process %d, still flying on %s", self.pid, self.path)
@@ -251,9 +260,6 @@ class ControlProcessPort(_Port):
                 fn = self._pending.pop(rid, None)
                 if fn is not None:
                     fn(reply)
-            elif kind == "hello":
-                if self._hello is not None and not self._hello.done():
-                    self._hello.set_result(m[1])
             elif kind == bus.STATUS:
                 self._status = m[1]
                 self._state = m[1].get("state", self._state)
@@ -266,8 +272,6 @@ class ControlProcessPort(_Port):
         for fn in self._pending.values():
             fn(("error", "lost", None, None, None, "the control process is gone"))
         self._pending.clear()
-        if self._hello is not None and not self._hello.done():
-            self._hello.set_result({"refused": f"the control process closed the channel: {why}"})
         if was_up and not self._stopping:
             log.critical("control process %s lost: %s", self.pid, why)
             self.out(bus.LINK_STATE, {"up": False, "why": why})
@@ -287,10 +291,13 @@ class ControlProcessPort(_Port):
         return self._status
 
     async def query_status(self, window_ticks: int | None) -> dict:
-        if not self.up:
-            return self._status
-        result, _ = await self.call(cmd.QueryStatus(window_ticks), source="station")
-        return result
+        if self.up:
+            try:
+                result, _ = await self.call(cmd.QueryStatus(window_ticks), source="station")
+                return result
+            except CommandRefused:  # gone meanwhile: the last status it sent
+                pass
+        return self._status
 
     def state(self) -> dict:
         return self._state

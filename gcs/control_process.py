@@ -26,6 +26,7 @@ import os
 import signal
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
 from gcs import bus
@@ -76,6 +77,8 @@ class ControlProcess:
         self._ticks = 0
         self._served = False  # a server was attached before
         self.dropped = 0  # telemetry the servers before this one did not read in time
+        #: events, alarms and commands produced while no server was attached (the newest ones)
+        self.unsent: deque = deque(maxlen=1000)
         loop = self.flight.loop
         self._apply = self.flight.apply_pending
         loop.before_tick = self._before_tick
@@ -84,6 +87,8 @@ class ControlProcess:
     def _out(self, topic: str, payload) -> None:
         if self.channel is not None:
             self.channel.send(topic, payload)
+        elif topic not in chan.DROPPABLE:  # kept for the next server: what happened meanwhile
+            self.unsent.append((topic, payload))
 
     def _accept(self) -> None:
         try:
@@ -101,6 +106,8 @@ class ControlProcess:
         f = self.flight
         new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
                            "status": f.status()})
+        while self.unsent:
+            new.send(*self.unsent.popleft())
         if self._served:
             f.record_event("server_attached", "a station server reattached to the control process")
         self._served = True

@@ -28,6 +28,7 @@ from gcs.api.errors import (
     validation_error_handler,
 )
 from gcs.api.recordings import install as install_recording_api
+from gcs.api.schema import install as install_schema_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.api.security import SecurityMiddleware
 from gcs.api.ws import install as install_websocket
@@ -184,6 +185,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         c.environment()  # validated here too, so a bad value is refused with its field
         return (await command(request, c))["environment"]
 
+    install_schema_api(app, station)  # /api/v1/schema (gcs/api/schema.py)
     install_websocket(app, station)  # /api/v1/ws (gcs/api/ws.py)
     install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)

@@ -1,0 +1,128 @@
+"""The control loop in its own process: it outlives its server, and its death is seen at once.
+
+Real processes, started as a user starts them (`gcs run`), stopped by their PIDs.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from gcs.bench.launch import StationProcess
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def wait(predicate, timeout: float = 20.0, what: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"{what} not reached within {timeout} s")
+
+
+def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
+    st = StationProcess("--recordings", str(tmp_path))
+    try:
+        s = st.client.get("/api/v1/status").json()
+        cp = s["control_process"]
+        assert cp["mode"] == "process" and cp["up"] is True and cp["pid"] != st.proc.pid
+        assert alive(cp["pid"])
+        # root on Linux gets SCHED_FIFO; elsewhere the status says it did not, and why
+        assert s["realtime"] is (cp["scheduler"] == "SCHED_FIFO")
+        if not s["realtime"]:
+            assert "SCHED_FIFO refused" in cp["why"]
+        assert os.sched_getscheduler(cp["pid"]) == (os.SCHED_FIFO if s["realtime"] else os.SCHED_OTHER)
+    finally:
+        st.stop()
+    wait(lambda: not alive(cp["pid"]), 10, "the control process's exit after the server's")
+
+
+def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(tmp_path):
+    sock = tmp_path / "control.sock"
+    args = ("--control-socket", str(sock), "--recordings", str(tmp_path / "rec"), "--initial-depth", "0.5",
+            "--pilot-lost-after", "1")
+    first = StationProcess(*args, time_scale=5.0)
+    second = None
+    try:
+        c = first.client
+        c.post("/api/v1/arm")
+        c.put("/api/v1/modes", json={"auto_depth": True})
+        c.put("/api/v1/setpoint", json={"depth_m": 0.4})
+        pid = c.get("/api/v1/status").json()["control_process"]["pid"]
+        t_killed = c.get("/api/v1/telemetry").json()["t"]
+        first.proc.send_signal(signal.SIGKILL)  # no shutdown, no goodbye
+        first.proc.wait()
+        time.sleep(1.0)
+        assert alive(pid), "the control process went down with its server"
+        second = StationProcess(*args, time_scale=5.0)
+        s = second.client.get("/api/v1/status").json()
+        assert s["control_process"]["pid"] == pid and s["control_process"]["reattached"] is True
+        assert s["armed"] is True and s["t"] > t_killed + 4.0  # it kept flying, 5x faster than the wall
+        codes = [e["code"] for e in second.client.get("/api/v1/events").json()]
+        assert "server_lost" in codes and "pilot_lost" in codes and "server_attached" in codes
+        assert codes.index("server_lost") < codes.index("pilot_lost") < codes.index("server_attached")
+        tel = second.client.get("/api/v1/telemetry").json()
+        assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(0.4)  # held under the failsafe
+        assert second.client.post("/api/v1/disarm").status_code == 200
+    finally:
+        if second is not None:
+            second.stop()
+        else:
+            first.stop()
+    wait(lambda: not alive(pid), 10, "the control process's exit once the new server stopped")
+
+
+def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_vehicle(tmp_path):
+    sock = tmp_path / "control.sock"
+    first = StationProcess("--control-socket", str(sock), "--recordings", str(tmp_path / "rec"))
+    pid = first.client.get("/api/v1/status").json()["control_process"]["pid"]
+
+    def gcs_run(*extra):
+        return subprocess.run([sys.executable, "-m", "gcs.cli", "run", "--control-socket", str(sock),
+                               "--no-view", "--port", "0", "--recordings", str(tmp_path / "rec"), *extra],
+                              capture_output=True, text=True, timeout=60)
+    try:
+        out = gcs_run()
+        assert out.returncode == 2 and f"gcs run: the control process {pid} already has a server" in out.stderr
+        first.proc.send_signal(signal.SIGKILL)
+        first.proc.wait()
+        out = gcs_run("--rate", "50")
+        assert out.returncode == 2
+        assert f"gcs run: a control process (pid {pid}) already flies on {sock} with another configuration" \
+            in out.stderr
+        assert alive(pid)
+    finally:
+        first.stop()
+        os.kill(pid, signal.SIGTERM)  # the way to stop one that no server tells to
+    wait(lambda: not alive(pid), 10, "the control process's exit on SIGTERM")
+
+
+def test_the_death_of_the_control_process_raises_a_critical_alarm_at_once(tmp_path):
+    st = StationProcess("--recordings", str(tmp_path))
+    try:
+        c = st.client
+        pid = c.get("/api/v1/status").json()["control_process"]["pid"]
+        os.kill(pid, signal.SIGKILL)
+        s = wait(lambda: (lambda s: s if not s["control_process"]["up"] else None)(
+            c.get("/api/v1/status").json()), 10, "the server noticing")
+        alarm = next(a for a in s["alarms"] if a["code"] == "control_lost")
+        assert alarm["severity"] == "critical"
+        assert "control_lost" in [e["code"] for e in c.get("/api/v1/events").json()]
+        r = c.post("/api/v1/arm")
+        assert r.status_code == 503 and "control process" in r.json()["detail"]
+    finally:
+        st.stop()
