@@ -43,8 +43,11 @@ MCL_CURRENT, MCL_FUTURE = 1, 2
 
 
 def realtime(priority: int = FIFO_PRIORITY) -> dict:
-    """Ask for SCHED_FIFO and locked memory; say what was granted and, if not, why."""
+    """Ask for SCHED_FIFO and locked memory; say what was granted and, if not, why.
+    ``GCS_REALTIME=0`` in the environment asks for neither (the benchmark's comparison)."""
     out: dict = {"realtime": False, "scheduler": "SCHED_OTHER", "priority": 0, "memory_locked": False}
+    if os.environ.get("GCS_REALTIME") == "0":
+        return {**out, "why": "not asked for (GCS_REALTIME=0)"}
     why = []
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
