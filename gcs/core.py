@@ -1,13 +1,13 @@
 """The control tick: sensor sample in, thruster commands and one telemetry sample out.
 
 This is the station's decision-making in one place, free of I/O and of clocks, so that the live
-loop (:mod:`gcs.loop`), the offline reproduction of the paper (:mod:`gcs.reproduce`) and the
+loop (:mod:`gcs.loop`), the offline reproduction of the paper (:mod:`gcs.paper.reproduce`) and the
 tests run exactly the same code. A tick: estimate (depth rate filter, heading rate from the
 gyro), sample the references, run NLPD+ on the axes whose auto mode is on and take the pilot's
 input on the others, allocate to the thrusters, publish.
 
-Commands arriving from the API (modes, gains, set-points, trajectories, pilot input) are
-validated by the methods below before they change anything, and take effect on the next tick.
+The methods below are what the commands of :mod:`gcs.commands` call, on the loop's thread
+between ticks; each validates fully before it changes anything.
 """
 
 from __future__ import annotations

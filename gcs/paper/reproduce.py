@@ -2,13 +2,13 @@
 
 Scenario 1 is the nominal vehicle. Scenario 2 adds buoyancy and raises the yaw damping N_r by
 90 % (the paper's floats and plastic sheet). The paper's "+330 % buoyancy" (+29.7 N) cannot be
-squared with the 11 cm steady depth error it reports for Case 1 (PAPER.md item 6): a linear
+squared with the 11 cm steady depth error it reports for Case 1 (docs/paper.md §6): a linear
 k_p = 70 N/m holds 7.7 N with 11 cm of error. So scenario 2 uses the buoyancy implied by that
 result, and ``scenario2_literal`` uses +29.7 N, to show what the literal reading does.
 
 Each run flies the station's own control tick (:class:`gcs.core.StationCore`) against the
 simulator at the paper's 20 Hz, on a stepped clock, with the reference trajectories of
-PAPER.md item 10 (published here in :data:`DEPTH_MOVES` and :data:`YAW_MOVES`).
+docs/paper.md §10 (published here in :data:`DEPTH_MOVES` and :data:`YAW_MOVES`).
 """
 
 from __future__ import annotations
