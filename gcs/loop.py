@@ -119,37 +119,32 @@ class ControlLoop:
                 log.exception("telemetry subscriber failed")
         return tel
 
-    async def run(self, max_ticks: int | None = None) -> None:
-        """The loop as an asyncio task (the single-process station and the tests)."""
+    def _schedule(self, max_ticks: int | None):
+        """The deadlines to sleep until; resuming after each sleep runs that deadline's tick."""
         self._running = True
-        clock = self.clock
-        deadline = clock.now()
+        deadline = self.clock.now()
         n = 0
         while self._running and (max_ticks is None or n < max_ticks):
             deadline += self.wall_period_s
-            await clock.sleep_until(deadline)
+            yield deadline
             if not self._running:
-                break
+                return
             deadline = self._timed_tick(deadline)
             n += 1
 
+    async def run(self, max_ticks: int | None = None) -> None:
+        """The loop as an asyncio task (the single-process station and the tests)."""
+        for deadline in self._schedule(max_ticks):
+            await self.clock.sleep_until(deadline)
+
     def run_blocking(self, max_ticks: int | None = None, idle: Callable[[float], None] | None = None) -> None:
         """The loop as the whole of a thread (the control process): sleeps to each deadline on
-        the clock. ``idle(deadline)`` runs after each tick with the time left, for work that
+        the clock. ``idle(next_deadline)`` runs between a tick and the next sleep, for work that
         must never delay a tick (a bounded garbage collection, channel upkeep)."""
-        self._running = True
-        clock = self.clock
-        deadline = clock.now()
-        n = 0
-        while self._running and (max_ticks is None or n < max_ticks):
-            deadline += self.wall_period_s
-            clock.sleep_until_blocking(deadline)
-            if not self._running:
-                break
-            deadline = self._timed_tick(deadline)
-            n += 1
+        for deadline in self._schedule(max_ticks):
             if idle is not None:
-                idle(deadline + self.wall_period_s)
+                idle(deadline)
+            self.clock.sleep_until_blocking(deadline)
 
     def _timed_tick(self, deadline: float) -> float:
         """Tick once at ``deadline`` with the timing accounting; returns the deadline to keep."""
