@@ -12,6 +12,9 @@ services:
       GCS_TOKEN: ${GCS_TOKEN:-}
     volumes:
       - recordings:/root/.local/share
+    # the control process asks for SCHED_FIFO and locked memory; without these it runs
+    # normally and the status says "realtime": false
+    cap_add: [SYS_NICE, IPC_LOCK]
     restart: unless-stopped
     stop_grace_period: 5s
 
