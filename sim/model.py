@@ -14,12 +14,7 @@ import math
 
 import numpy as np
 
-from sim.vehicle import Vehicle
-
-
-def skew(a) -> np.ndarray:
-    """S(a) with S(a) b = a x b."""
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+from sim.vehicle import Vehicle, skew
 
 
 def rotation(phi: float, theta: float, psi: float) -> np.ndarray:

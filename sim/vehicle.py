@@ -77,7 +77,7 @@ class Vehicle:
         """M_RB about the body origin (Fossen 2011, eq 3.44), with r_g the centre of gravity."""
         m = self.mass_kg
         rg = np.asarray(self.cg_m)
-        s = _skew(rg)
+        s = skew(rg)
         M = np.zeros((6, 6))
         M[:3, :3] = m * np.eye(3)
         M[:3, 3:] = -m * s
@@ -130,7 +130,8 @@ def commands_from_forces(forces, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(f >= 0.0, f / hi, f / -lo)
 
 
-def _skew(a: np.ndarray) -> np.ndarray:
+def skew(a) -> np.ndarray:
+    """S(a) with S(a) b = a x b (the one definition; sim.model uses it too)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 

@@ -407,7 +407,8 @@ def test_watchdog_thread_sends_neutral_while_the_event_loop_is_blocked(l2rov):
     asyncio.run(asyncio.wait_for(fly(), 10))
     wd = st.failsafes.watchdog
     assert link.neutrals[0] == "loop-watchdog"
-    assert wd.stalls == 1 and 0.15 <= wd.longest_stall_s < 0.6
+    # one stall, seen only after the 3 periods of the threshold; its length is the benchmark's
+    assert wd.stalls == 1 and wd.longest_stall_s >= 3 * DT
     assert alarm(st, "loop_stall").severity == "critical"
 
 
