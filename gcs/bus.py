@@ -38,7 +38,10 @@ STATUS = "status"
 #: The control process attached or lost: dict ``{"up": bool, "why": str}``.
 LINK_STATE = "link_state"
 
-TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE)
+#: What the dashboards and the 3D view show: live telemetry, or a replayed dive (:class:`Shown`).
+SHOWN = "shown"
+
+TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE, SHOWN)
 SEVERITIES = ("info", "warning", "critical")
 
 
@@ -71,6 +74,17 @@ class AcceptedCommand:
     args: dict
     source: str  # "api", "websocket", "failsafe", "station"
     state: dict | None = None  # the control state right after it (gains, environment...)
+
+
+@dataclass(frozen=True)
+class Shown:
+    """One sample on show, encoded once for every dashboard: ``text`` is the websocket message,
+    ``data`` the sample for the 3D view; ``rewound`` says the position moved back (replay)."""
+
+    t: float
+    text: str
+    data: dict
+    rewound: bool = False
 
 
 Subscriber = Callable[[object], None]

@@ -8,7 +8,8 @@ and is published on the bus (:mod:`gcs.bus`), where each consumer subscribes:
 ====================  ==========================================================
 topic                 subscribers
 ====================  ==========================================================
-telemetry             websocket hub, 3D view (both only while live), recorder
+telemetry             recorder; while live, becomes ``shown``
+shown                 websocket hub, 3D view (live samples, or the replayed dive)
 command               recorder (commands, gains, disturbances channels)
 event                 event log (``events``), recorder
 alarm                 recorder
@@ -92,9 +93,10 @@ class Station:
         # --- the wiring: every subscriber of the bus, in one place -------------------------
         self.recording = attach_recording(self, config.recordings)
         self.replayer = self.recording.replayer
-        self.bus.subscribe(bus.TELEMETRY, self._publish_live)
+        self.bus.subscribe(bus.TELEMETRY, self._show_live)
+        self.bus.subscribe(bus.SHOWN, self._to_dashboards)
         if view is not None:
-            self.bus.subscribe(bus.TELEMETRY, lambda tel: self.replay is None and view.update(tel.to_dict()))
+            self.bus.subscribe(bus.SHOWN, lambda shown: view.update(shown.data))
         self.bus.subscribe(bus.EVENT, self._log_event)
         self.bus.subscribe(bus.LINK_STATE, self._control_link)
         self.recording.subscribe(self.bus)
@@ -178,10 +180,16 @@ class Station:
     def _log_event(e: bus.Event) -> None:
         (log.warning if e.severity != "info" else log.info)("event %s: %s", e.code, e.message)
 
-    def _publish_live(self, tel: TelemetrySample) -> None:
+    def _show_live(self, tel: TelemetrySample) -> None:
         if self.replay is not None:  # the dashboard is shown a recorded dive instead
             return
-        self.hub.publish(tel.t, json.dumps({"type": "telemetry", "data": tel.to_dict()}))
+        data = tel.to_dict()
+        self.bus.publish(bus.SHOWN, bus.Shown(tel.t, json.dumps({"type": "telemetry", "data": data}), data))
+
+    def _to_dashboards(self, shown: bus.Shown) -> None:
+        if shown.rewound:
+            self.hub.reset_decimation()
+        self.hub.publish(shown.t, shown.text)
 
     # --- commands ------------------------------------------------------------------------------
     async def command(self, command: cmd.Command, *, client_id: str | None = None, name: str | None = None,

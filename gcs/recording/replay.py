@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from gcs import bus
 from gcs.recording.reader import DiveReader, Sample
 from sim.errors import RangeError
 
@@ -288,17 +289,12 @@ class ReplayController:
         t = float(t) if isinstance(t, (int, float)) else 0.0
         aio = self._aio
         if aio is not None and not aio.is_closed():
-            aio.call_soon_threadsafe(self._publish, session, t, text, rewound)
-        view = self.station.view
-        if view is not None and self.session is session:
-            view.update(data)
+            aio.call_soon_threadsafe(self._publish, session, bus.Shown(t, text, data, rewound))
 
-    def _publish(self, session: ReplaySession, t: float, text: str, rewound: bool) -> None:
-        if self.session is not session:  # replaced, or back to live
-            return
-        if rewound:
-            self._reset_decimation()
-        self.station.hub.publish(t, text)
+    def _publish(self, session: ReplaySession, shown: bus.Shown) -> None:
+        """On the event loop: on the bus, unless the session was replaced or live is back."""
+        if self.session is session:
+            self.station.bus.publish(bus.SHOWN, shown)
 
     def _reset_decimation(self) -> None:
         self.station.hub.reset_decimation()
