@@ -59,7 +59,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--control-socket", metavar="PATH",
                      help="the control process's socket (default: one per --port in the user runtime dir)")
     run.add_argument("--orphan-timeout", type=float, default=30.0, metavar="S",
-                     help="a control process without a server, disarmed, exits after S seconds (30)")
+                     help="a control process left without any server for S seconds disarms and exits (30)")
     add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")

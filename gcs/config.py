@@ -42,7 +42,7 @@ class StationConfig:
     single_process: bool = False
     #: where the control process listens for its server (None: a path derived from the port)
     control_socket: Path | None = None
-    #: a control process left without a server, disarmed, exits after this long
+    #: a control process left without any server this long disarms and exits
     orphan_timeout_s: float = 30.0
 
     def __post_init__(self):

@@ -10,7 +10,8 @@ tick (frozen after start-up, collected in the time left after a tick).
 It serves one server at a time on a SEQPACKET socket. Between ticks it accepts a server,
 reads the commands that arrived (applied at the start of the next tick), and sends what the
 tick produced. If the server goes away, the flight goes on under the no-pilot failsafe, and a
-restarted server reattaches; left alone and disarmed for ``orphan_timeout_s``, it exits.
+restarted server reattaches; left without any server for ``orphan_timeout_s`` it disarms and
+exits.
 A ``Shutdown`` command, or SIGTERM, disarms, commands neutral and exits.
 """
 
@@ -163,9 +164,11 @@ class ControlProcess:
             self.channel.flush()
             if self.channel.closed:
                 self._server_gone("closed")
-        elif (self.orphan_since is not None and not f.core.armed
-              and now - self.orphan_since > self.orphan_timeout_s):
-            log.warning("no station server for %.0f s and disarmed: exiting", self.orphan_timeout_s)
+        elif self.orphan_since is not None and now - self.orphan_since > self.orphan_timeout_s:
+            # no station at all for that long: nobody can see or fly the vehicle; stop the
+            # thrusters (a disarmed vehicle rises on its own buoyancy) and go
+            log.warning("no station server for %.0f s: disarming and exiting", self.orphan_timeout_s)
+            f.apply_now(cmd.Disarm(), source="station")
             f.loop.stop()
         self._ticks += 1
         left = next_deadline - time.monotonic()

@@ -126,3 +126,20 @@ def test_the_death_of_the_control_process_raises_a_critical_alarm_at_once(tmp_pa
         assert r.status_code == 503 and "control process" in r.json()["detail"]
     finally:
         st.stop()
+
+
+def test_a_control_process_left_without_any_server_disarms_and_exits(tmp_path):
+    st = StationProcess("--recordings", str(tmp_path), "--orphan-timeout", "1")
+    c = st.client
+    c.post("/api/v1/arm")
+    pid = c.get("/api/v1/status").json()["control_process"]["pid"]
+    st.proc.send_signal(signal.SIGKILL)
+    st.proc.wait()
+    try:
+        time.sleep(0.3)
+        assert alive(pid), "it flies on for the orphan timeout"
+        wait(lambda: not alive(pid), 15, "the orphaned control process's exit")
+    finally:
+        st.stop()
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)

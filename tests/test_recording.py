@@ -190,7 +190,7 @@ def test_delete(station, folder):
 
 
 def test_kill_9_mid_dive_loses_at_most_half_a_second(tmp_path):
-    s = StationProcess("--recordings", str(tmp_path), time_scale=1.0)
+    s = StationProcess("--recordings", str(tmp_path), "--orphan-timeout", "2", time_scale=1.0)
     try:
         c = s.client
         c.post("/api/v1/arm")
