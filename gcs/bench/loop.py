@@ -6,6 +6,10 @@ from this process, and after a warm-up measures for a fixed time: each client ti
 telemetry message on receipt and subtracts the tick's ``wall_time`` (same machine, same clock),
 and the station's own status gives the loop's wake-up jitter, overruns and missed deadlines over
 the window.
+
+``--stress`` runs the loaded scenario of :mod:`gcs.bench.stress` instead: the control process
+with and without real-time scheduling, and the single-process station, under websocket
+clients, a browser, exports, replay and a busy loop per core.
 """
 
 from __future__ import annotations
@@ -79,6 +83,10 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> d
 
 
 def main(args) -> int:
+    if getattr(args, "stress", False):
+        from gcs.bench.stress import main as stress
+
+        return stress(args)
     seconds = 8.0 if args.quick else 30.0
     rows = [measure(rate, n, seconds) for rate in (20.0, 50.0) for n in (0, 20)]
     if getattr(args, "soak", 0):
