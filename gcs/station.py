@@ -197,7 +197,9 @@ class Station:
         """Check, then have the control loop apply ``command``; returns the control state after
         it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
         self.gate(command, client_id=client_id, name=name, via=via)
-        return await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        self._status_cache = None  # the dashboards' next status shows what the command did
+        return answer
 
     def send(self, command: cmd.Command, *, client_id: str, name: str, via: str = "websocket", reply=None) -> None:
         """Like :meth:`command` but without waiting (pilot input at the stick's rate)."""
