@@ -158,20 +158,11 @@ def test_the_route_on_a_bare_app(doc):
 
 @pytest.fixture(scope="module")
 def station_app():
-    """The station's own app (security middleware and all) with the schema route installed.
-    create_app mounts the dashboard's files at "/" last; the new route goes before that mount,
-    which is where the one line in create_app puts it."""
+    """The station's own app (security middleware and all), which installs the schema route."""
     from gcs.api.app import create_app
     from gcs.station import Station
 
-    app = create_app(Station(tokens=Tokens.create(PILOT, OBSERVER)))
-    if not any(getattr(r, "path", None) == "/api/v1/schema" for r in app.router.routes):
-        n = len(app.router.routes)
-        schema_api.install(app, station=app.state.station)
-        added = app.router.routes[n:]
-        del app.router.routes[n:]
-        app.router.routes[0:0] = added
-    return app
+    return create_app(Station(tokens=Tokens.create(PILOT, OBSERVER)))
 
 
 def test_the_route_in_the_station_app_needs_a_token_like_every_other(station_app, doc):
@@ -185,14 +176,6 @@ def test_the_route_in_the_station_app_needs_a_token_like_every_other(station_app
     assert "/api/v1/schema" in client.get("/openapi.json").json()["paths"]
 
 
-def _installed_by_create_app() -> bool:
-    from gcs.api import app as app_module
-
-    return hasattr(app_module, "install_schema_api")
-
-
-@pytest.mark.skipif(not _installed_by_create_app(),
-                    reason="create_app does not install gcs.api.schema yet (install_schema_api)")
 def test_a_real_station_serves_the_schema_and_takes_what_it_describes(doc):
     from gcs.bench.launch import StationProcess
 
