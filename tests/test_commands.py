@@ -69,7 +69,8 @@ def test_a_refused_command_changes_nothing_at_all(l2rov):
     st.flight.submit(cmd.SetSetpoint(depth_m=0.5, yaw_deg=400.0), "api", out.append)
     st.flight.submit(cmd.SetTrajectory(depth_m=[[0, 0.2], [5, 0.4]], yaw_deg=[[0, 0], [0, 5]]), "api", out.append)
     tick(st, clock)
-    assert [r[:4] for r in out] == [("error", "range", "yaw_deg", 400.0), ("error", "range", "yaw_deg", [[0, 0], [0, 5]])]
+    assert [r[:4] for r in out] == [("error", "range", "yaw_deg", 400.0),
+                                    ("error", "range", "yaw_deg", [[0, 0], [0, 5]])]
     assert st.flight.state()["setpoint"] == before["setpoint"]
     assert st.flight.state()["trajectory"]["depth_m"] is None
 

@@ -25,6 +25,7 @@ from gcs.recording.library import DiveBusy, InvalidId, UnknownDive
 from gcs.recording.replay import NotReplaying
 from sim.errors import RangeError
 
+
 class ReplayIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     recording: str = Field(description="dive id, as listed by GET /api/v1/recordings")

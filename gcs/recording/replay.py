@@ -1,11 +1,12 @@
 """Replay: a recorded dive shown in the dashboard and the 3D view in place of live telemetry.
 
 The live loop is not touched: it keeps ticking, controlling and recording. What changes is what
-the station *shows*: while a replay session is on show (``ReplayController.session``), the station stops handing live samples to
-the websocket hub and the 3D view, and a :class:`ReplaySession` hands them recorded ones instead,
-each marked ``"mode": "replay"`` in the websocket envelope and with a ``replay`` object (dive
-id, position, duration, playing, speed) inside ``data``. Commands are refused meanwhile
-(see :mod:`gcs.api.replay`), except disarm, which must always work.
+the station *shows*: while a replay session is on show (``ReplayController.session``), the
+station stops handing live samples to the websocket hub and the 3D view, and a
+:class:`ReplaySession` hands them recorded ones instead, each marked ``"mode": "replay"`` in the
+websocket envelope and with a ``replay`` object (dive id, position, duration, playing, speed)
+inside ``data``. Commands are refused meanwhile (the veto is in gcs.station.Station.gate),
+except disarm, which must always work.
 
 A session paces itself on a ``dive-replay`` thread: the position advances with the wall clock
 times the speed, and every recorded sample up to it is shown, so at 16x every sample still
