@@ -24,14 +24,11 @@ raises :class:`gcs.core.CommandError` (422) or :class:`CommandConflict` (409) to
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 from gcs.control.gains import AxisGains, GainSet, preset
 from sim.environment import AXES as ENV_AXES
 from sim.environment import Environment
-
-if TYPE_CHECKING:
-    from gcs.flight import Flight
 
 
 class CommandConflict(Exception):
@@ -45,7 +42,8 @@ class Command:
     in_replay: ClassVar[bool] = False
     recorded: ClassVar[bool] = True
 
-    def apply(self, f: Flight):  # pragma: no cover - every command overrides it
+    def apply(self, f):  # pragma: no cover - every command overrides it
+        """Change ``f`` (the :class:`gcs.flight.Flight`) or raise; may return a result."""
         raise NotImplementedError
 
     def args(self) -> dict:
