@@ -41,13 +41,29 @@ def readout_m(page) -> float:
     return float(re.match(r"\s*(-?[\d.]+)", page.locator("#depth-readout").inner_text()).group(1))
 
 
+def wait_until(predicate, what: str, timeout: float = 20.0, poll: float = 0.1) -> None:
+    """Poll until predicate() holds; not holding in ``timeout`` is a failure, not a measurement."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
+        time.sleep(poll)
+
+
+#: In the page: has a telemetry sample newer than ``seq0`` arrived?
+NEWER_SAMPLE = "(seq0) => window.gcs.store.latest && window.gcs.store.latest.seq > seq0"
+#: In the page: does the depth readout show ``[target, tol]`` metres, within the tolerance?
+READOUT_AT = """([target, tol]) => {
+  const m = /^\\s*(-?[\\d.]+)/.exec(document.getElementById("depth-readout").textContent);
+  return m !== null && Math.abs(Number(m[1]) - target) <= tol;
+}"""
+
+
 def test_page_loads_and_the_numbers_move(page):
     t0 = page.locator("#status-time").inner_text()
     expect(page.locator("#status-link")).to_have_attribute("data-ok", "true")
     expect(page.locator("#status-time")).not_to_have_text(t0, timeout=5000)
     seq0 = page.evaluate("window.gcs.store.latest.seq")
-    page.wait_for_timeout(300)
-    assert page.evaluate("window.gcs.store.latest.seq") > seq0
+    page.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # a newer sample is shown
 
 
 def test_auto_depth_settles_at_the_setpoint(page, station):
@@ -57,9 +73,7 @@ def test_auto_depth_settles_at_the_setpoint(page, station):
     page.locator("#auto-depth-toggle").check()
     page.locator("#setpoint-depth").fill("0.5")
     page.locator("#setpoint-depth-send").click()
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and abs(readout_m(page) - 0.5) > 0.005:
-        page.wait_for_timeout(200)
+    page.wait_for_function(READOUT_AT, arg=[0.5, 0.005], timeout=20000)
     # settled: a further 5 s of vehicle time later it is still there
     t_settled = station.client.get("/api/v1/telemetry").json()["t"]
     station.wait_for(lambda s: s["t"] > t_settled + 5.0)
@@ -74,10 +88,8 @@ def test_editing_a_gain_changes_the_station(page, station):
     field = page.locator("#gain-depth-b_p")
     field.fill("25")
     page.locator("#gain-depth-apply").click()
-    deadline = time.monotonic() + 5
-    while station.client.get("/api/v1/gains").json()["depth"]["b_p"] != 25.0:
-        assert time.monotonic() < deadline, "the new gain never reached the station"
-        time.sleep(0.1)
+    wait_until(lambda: station.client.get("/api/v1/gains").json()["depth"]["b_p"] == 25.0,
+               "the new gain reaching the station")
     # an invalid value is refused in the page, and the station keeps its gain
     page.locator("#gain-depth-mu_p").fill("1.5")
     page.locator("#gain-depth-apply").click()
@@ -124,8 +136,7 @@ def test_an_observer_sees_but_cannot_command(browser, station):
         expect(pg.locator("#auto-depth-toggle")).to_be_disabled()
         assert "token=" not in pg.url  # the token left the address bar
         seq0 = pg.evaluate("window.gcs.store.latest.seq")
-        pg.wait_for_timeout(300)
-        assert pg.evaluate("window.gcs.store.latest.seq") > seq0  # but the numbers move
+        pg.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # but the numbers move
     finally:
         ctx.close()
 

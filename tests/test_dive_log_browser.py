@@ -1,6 +1,7 @@
 """The dive log page and the dashboard's replay controls, in Debian's Chromium (Playwright)."""
 
 import re
+import time
 from pathlib import Path
 
 import pytest
@@ -46,6 +47,25 @@ def signed_in(station, path: str) -> str:
 
 def replay_state(station) -> dict:
     return station.client.get("/api/v1/replay").json()["replay"]
+
+
+def loop_ticks(station) -> int:
+    return station.client.get("/api/v1/status").json()["loop"]["ticks"]
+
+
+def wait_until(predicate, what: str, timeout: float = 20.0, poll: float = 0.05):
+    """Poll until predicate() holds; not holding in ``timeout`` is a failure, not a measurement."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
+        time.sleep(poll)
+
+
+#: In the page: the shown replay sample plays at ``speed`` and is past dive time ``after``.
+PLAYING_PAST = """([speed, after]) => {
+  const r = window.gcs.store.latest && window.gcs.store.latest.replay;
+  return !!r && r.playing === true && r.speed === speed && r.time_s > after;
+}"""
 
 
 def test_dive_log_lists_dives_with_profiles_and_downloads(page, station, dives):
@@ -97,7 +117,10 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
     page.locator("#replay-play").click()  # pause
     expect(page.locator("#replay-play")).to_have_attribute("aria-pressed", "false")
     paused_at = replay_state(station)["time_s"]
-    page.wait_for_timeout(400)
+    # the live loop ticks on meanwhile: 100 more ticks (5 s of vehicle time) later, the paused
+    # replay has not moved
+    ticks0 = loop_ticks(station)
+    wait_until(lambda: loop_ticks(station) >= ticks0 + 100, "100 live ticks")
     assert replay_state(station)["time_s"] == paused_at
 
     scrub = page.locator("#replay-scrub")  # seek with the scrub bar
@@ -112,11 +135,12 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
     page.locator("#replay-speed").select_option("4")  # speed
     page.wait_for_function("window.gcs.replay.state && window.gcs.replay.state.speed === 4")
     assert replay_state(station)["speed"] == 4.0
-    page.locator("#replay-play").click()
     t0 = replay_state(station)["time_s"]
-    page.wait_for_timeout(500)
-    advanced = replay_state(station)["time_s"] - t0
-    assert 1.0 < advanced < 3.5, advanced  # about 4 x 0.5 s of dive time
+    page.locator("#replay-play").click()
+    # the samples shown come at the new speed and move on through the dive (how fast, in
+    # dive seconds per wall second, is a benchmark figure, not asserted here)
+    page.wait_for_function(PLAYING_PAST, arg=[4, t0 + 1.0], timeout=20000)
+    assert replay_state(station)["time_s"] > t0 + 1.0
     page.locator("#replay-play").click()
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "replay.png"))

@@ -1,9 +1,16 @@
 """The recorder when the disk fills mid-dive: an alarm, a loop that never waits, and a file that
 the next start recovers up to the last flush. The recorder runs in-process here, its file
-writes going to a real file that starts refusing bytes (ENOSPC) past a size limit."""
+writes going to a real file that starts refusing bytes (ENOSPC) past a size limit.
+
+No test here times anything. The full-disk tests drive the writer's side themselves
+(``thread=False`` and :meth:`Recorder.pump` on a stepped clock), so what reaches the disk is the
+same on every run, and check that no file is opened or written while ``on_tick`` runs. The
+stuck-disk test holds the real writer thread inside a flush with an event, and shows that every
+tick is taken while it is held. How long ``on_tick`` takes is a benchmark figure
+(``gcs bench recording``), not a test's."""
 
 import errno
-import time
+import threading
 
 import pytest
 
@@ -14,19 +21,37 @@ from gcs.recording.writer import ALARM_FAILED, Recorder
 from tests.recording_files import read_dive, sample
 
 LIMIT = 60_000
+PERIOD_S = 0.05  # the samples' 20 Hz grid; also the stepped clock's step
+
+
+class FillingDisk:
+    """What the recorder opens for writing: real files that raise ENOSPC once LIMIT bytes were
+    written in all, as a full disk does. Counts the file work done while ``ticking`` is set."""
+
+    def __init__(self):
+        self.written = 0
+        self.writes = 0
+        self.ticking = False
+        self.io_during_tick = 0
+
+    def open(self, path, mode="r", *args, **kw):
+        self.io_during_tick += self.ticking
+        f = open(path, mode, *args, **kw)
+        return FillingFile(f, self) if "x" in mode else f
 
 
 class FillingFile:
-    """A real file that raises ENOSPC once LIMIT bytes were written, as a full disk does."""
-
-    def __init__(self, f):
+    def __init__(self, f, disk: FillingDisk):
         self._f = f
-        self.written = 0
+        self._disk = disk
 
     def write(self, data):
-        if self.written + len(data) > LIMIT:
+        disk = self._disk
+        disk.io_during_tick += disk.ticking
+        if disk.written + len(data) > LIMIT:
             raise OSError(errno.ENOSPC, "No space left on device")
-        self.written += len(data)
+        disk.written += len(data)
+        disk.writes += 1
         return self._f.write(data)
 
     def __getattr__(self, name):
@@ -35,40 +60,63 @@ class FillingFile:
 
 @pytest.fixture()
 def filling_disk(monkeypatch):
-    real_open = open
-
-    def fake_open(path, mode="r", *args, **kw):
-        f = real_open(path, mode, *args, **kw)
-        return FillingFile(f) if "x" in mode else f
-
-    monkeypatch.setattr(writer, "open", fake_open, raising=False)
+    disk = FillingDisk()
+    monkeypatch.setattr(writer, "open", disk.open, raising=False)
+    return disk
 
 
-def test_disk_full_mid_dive(tmp_path, filling_disk):
-    alarms = Alarms()
-    rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, alarms=alarms,
-                   flush_interval_s=0.05)
-    slowest = 0.0
+def tick(rec: Recorder, disk: FillingDisk, s) -> None:
+    """The loop's side: one on_tick, with the disk watching for file work during it."""
+    disk.ticking = True
+    try:
+        rec.on_tick(s)
+    finally:
+        disk.ticking = False
+
+
+def fill_the_disk(rec, disk, alarms, flushed=None) -> int:
+    """Arm and tick (writing each tick on the stepped clock) until the failure alarm is up;
+    returns the last tick's index."""
+    tick(rec, disk, sample(0, armed=False))
     i = 0
-    rec.on_tick(sample(i, armed=False))
     while ALARM_FAILED not in alarms:
         i += 1
         assert i < 20_000, "the disk never filled"
-        t0 = time.perf_counter()
-        rec.on_tick(sample(i))
-        slowest = max(slowest, time.perf_counter() - t0)
-        time.sleep(0.001)
+        tick(rec, disk, sample(i))
+        if flushed is not None:
+            flushed["tick"] = i
+        rec.pump(i * PERIOD_S)
+    return i
+
+
+def test_disk_full_mid_dive(tmp_path, filling_disk, monkeypatch):
+    disk = filling_disk
+    real_flush = writer.DiveFile.flush
+    flushed = {"tick": 0, "last": None, "failed": None}
+
+    def flush(self):
+        try:
+            real_flush(self)
+        except OSError:
+            flushed["failed"] = flushed["tick"]
+            raise
+        flushed["last"] = flushed["tick"]  # the ticks up to here are on the disk
+
+    monkeypatch.setattr(writer.DiveFile, "flush", flush)
+    alarms = Alarms()
+    rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, alarms=alarms,
+                   flush_interval_s=0.25, thread=False)
+    i = fill_the_disk(rec, disk, alarms, flushed)
+    taken = 0
     for _ in range(50):  # the loop keeps flying: ticks after the failure are taken as usual
         i += 1
-        t0 = time.perf_counter()
-        rec.on_tick(sample(i))
-        slowest = max(slowest, time.perf_counter() - t0)
-    rec.on_tick(sample(i + 1, armed=False))
+        tick(rec, disk, sample(i))
+        taken += rec.pump(i * PERIOD_S)
+    tick(rec, disk, sample(i + 1, armed=False))
     rec.close()
-    # on_tick never waits for the writer: it appends to a deque. It can still wait for the GIL
-    # while the writer thread runs Python (up to the 5 ms switch interval, more on a loaded
-    # machine), so the bound is loose; blocking on a file would take far longer.
-    assert slowest < 0.05, f"on_tick took {slowest * 1e3:.1f} ms"
+    # on_tick only queues: no file was opened or written while it ran, however full the disk
+    assert disk.writes > 0 and disk.io_during_tick == 0
+    assert taken == 50 and rec.dropped == 0 and rec.status()["queued"] == 0
     alarm = next(a for a in alarms.active() if a.code == ALARM_FAILED)
     assert "No space left on device" in alarm.message and rec.error == alarm.message
     # next start: the partial file is recovered, everything up to the last flush in it
@@ -77,52 +125,59 @@ def test_disk_full_mid_dive(tmp_path, filling_disk):
     assert lib.recover_all() == [path.stem]
     d = read_dive(path)
     tel = [m for _, _, m in d["messages"][schemas.TELEMETRY]]
-    assert len(tel) > 20 and [m["seq"] for m in tel] == list(range(1, len(tel) + 1))
+    assert flushed["last"] > 20, "the disk filled after some flushes"
+    assert [m["seq"] for m in tel] == list(range(1, len(tel) + 1))
+    # all that the last good flush wrote, and no more than the failing one held (its chunk
+    # may have reached the disk before the write that failed)
+    assert flushed["last"] <= len(tel) <= flushed["failed"]
     assert lib.list()[0]["recovered"] is True
 
 
 def test_the_failure_clears_when_recording_works_again(tmp_path, filling_disk, monkeypatch):
+    disk = filling_disk
     alarms = Alarms()
-    rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov"}, alarms=alarms, flush_interval_s=0.05)
-    rec.on_tick(sample(0, armed=False))
-    i = 0
-    while ALARM_FAILED not in alarms:
-        i += 1
-        assert i < 20_000
-        rec.on_tick(sample(i))
-        time.sleep(0.001)
-    rec.on_tick(sample(i + 1, armed=False))
+    rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov"}, alarms=alarms, flush_interval_s=0.05, thread=False)
+    i = fill_the_disk(rec, disk, alarms)
+    tick(rec, disk, sample(i + 1, armed=False))
+    rec.pump((i + 1) * PERIOD_S)
     monkeypatch.undo()  # space again
     for j in range(i + 2, i + 12):
         rec.on_tick(sample(j))
-        time.sleep(0.01)
+        rec.pump(j * PERIOD_S)
+    assert rec.error is None, "the next dive's file opened"
     rec.on_tick(sample(i + 13, armed=False))
+    assert ALARM_FAILED not in alarms
     rec.close()
     assert rec.error is None and rec.dives_written == 1
 
 
 def test_a_stuck_disk_never_holds_up_the_loop(tmp_path, monkeypatch):
-    """The writer stalls for a second on every flush (a slow or hung disk): ticks keep being
-    taken at once, wait in the queue, and all reach the file in the end."""
+    """The writer hangs in a flush (a slow or hung disk) until the test lets it go: ticks keep
+    being taken at once, wait in the queue, and all reach the file in the end."""
     real_flush = writer.DiveFile.flush
+    stuck, release = threading.Event(), threading.Event()
+    released = []  # per flush: True when the test let it go, False when its wait expired
 
-    def slow_flush(self):
-        time.sleep(1.0)
+    def hung_flush(self):
+        stuck.set()
+        released.append(release.wait(30.0))
         real_flush(self)
 
-    monkeypatch.setattr(writer.DiveFile, "flush", slow_flush)
+    monkeypatch.setattr(writer.DiveFile, "flush", hung_flush)
     rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov"}, flush_interval_s=0.05)
-    rec.on_tick(sample(0, armed=False))
-    slowest = 0.0
-    for i in range(1, 301):
-        t0 = time.perf_counter()
-        rec.on_tick(sample(i))
-        slowest = max(slowest, time.perf_counter() - t0)
-        time.sleep(0.002)
-    queued = rec.status()["queued"]
+    try:
+        rec.on_tick(sample(0, armed=False))
+        rec.on_tick(sample(1))  # the dive starts: the writer opens its file and hangs in the first flush
+        assert stuck.wait(30.0), "the writer never reached the disk"
+        for i in range(2, 301):
+            rec.on_tick(sample(i))
+        # all 300 ticks were taken while the writer was still held in that flush
+        assert released == [], "the ticks waited for the disk"
+        assert rec.status()["queued"] == 300
+    finally:
+        release.set()
     rec.on_tick(sample(301, armed=False))
-    rec.close(timeout=10)
-    assert slowest < 0.05, f"on_tick took {slowest * 1e3:.1f} ms"
-    assert queued > 50  # the writer was stuck while the ticks kept coming
+    rec.close(timeout=30)
+    assert released[0] is True
     (path,) = tmp_path.glob("*.mcap")
-    assert len(read_dive(path)["messages"][schemas.TELEMETRY]) == 300
+    assert [m["seq"] for _, _, m in read_dive(path)["messages"][schemas.TELEMETRY]] == list(range(1, 301))

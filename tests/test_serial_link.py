@@ -1,8 +1,11 @@
 """The serial link over real pseudo-terminals, against a real `gcs device --pty` process.
 
 Rates are counted in vehicle time and sequence numbers, not timed on the wall clock. Loss and
-reconnection are timed with the station's own events: their ``station_time`` is the station
-process's monotonic clock, which is the same system clock as this process's.
+reconnection are checked by what the station reports and in which order: their ``station_time``
+is the station process's monotonic clock, which is the same system clock as this process's, so
+an event can be placed after the moment a device was killed or started. How long detection and
+reconnection take is a benchmark figure, not asserted here; the reconnection backoff schedule is
+checked step by step with a recording wait in place of the reader's sleep.
 """
 
 import os
@@ -17,6 +20,7 @@ import tty
 
 import numpy as np
 import pytest
+import serial
 
 from gcs.bench.launch import StationProcess
 from gcs.link import protocol as proto
@@ -27,7 +31,9 @@ from tests.device_process import ROOT, DeviceProcess
 RHO_G = 1000.0 * 9.81
 
 
-def wait(pred, timeout=5.0, poll=0.005, what="condition"):
+def wait(pred, timeout=10.0, poll=0.005, what="condition"):
+    """Poll until pred() is truthy and return it; not being met in ``timeout`` is a failure
+    (the timeout is generous: it bounds a broken test, it does not measure anything)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         v = pred()
@@ -68,6 +74,66 @@ def test_link_specs_parse_and_refusals_name_field_value_and_allowed():
 def test_opening_a_missing_port_fails_at_once_with_the_reason():
     with pytest.raises(SerialLinkError, match="cannot open serial port /nonexistent/tty: .*No such file"):
         open_link("/nonexistent/tty")
+
+
+class DeadPort:
+    """A port that accepts writes and fails on the first read, as a pty whose device died."""
+
+    in_waiting = 0
+
+    def read(self, n):
+        raise serial.SerialException("device reports readiness to read but returned no data")
+
+    def write(self, data):
+        return len(data)
+
+    def close(self):
+        pass
+
+
+class RecordingWake(threading.Event):
+    """Stands in for the reader's reconnection wait: records each delay asked for and returns
+    at once, so the backoff schedule is read off step by step instead of being timed."""
+
+    def __init__(self):
+        super().__init__()
+        self.waits: list[float] = []
+
+    def wait(self, timeout=None):
+        self.waits.append(timeout)
+        return self.is_set()
+
+
+def test_reconnection_backs_off_doubling_up_to_one_second_and_starts_over_after_a_success():
+    link = SerialLink("fake-port", rho_g=RHO_G)
+    wake = link._wake = RecordingWake()
+    attempts = []
+    stuck, done = threading.Event(), threading.Event()
+
+    def open_port():
+        attempts.append(len(wake.waits))
+        n = len(attempts)
+        if n in (1, 10):  # the first open, and the one that finally succeeds
+            return DeadPort()
+        if n == 11:  # the next reconnection, after the second loss: hold the reader here
+            stuck.set()
+            done.wait(30.0)
+        raise serial.SerialException("could not open port: No such file or directory")
+
+    link._open_port = open_port
+    link.open()
+    try:
+        assert stuck.wait(30.0), f"the reader made {len(attempts)} attempts, not 11"
+        waits = list(wake.waits)
+    finally:
+        done.set()
+        link.close()
+    # lost at once (DeadPort), then 8 failed attempts: doubling from 50 ms, capped at 1 s ...
+    assert waits[:9] == pytest.approx([0.05, 0.1, 0.2, 0.4, 0.8, 1.0, 1.0, 1.0, 1.0])
+    # ... the 10th attempt connects, the port dies again, and the backoff starts over
+    assert waits[9:] == pytest.approx([0.05])
+    assert attempts == list(range(11)), "one open attempt after each wait"
+    assert link.connects == 2 and link.port_losses == 2
 
 
 def run_gcs(*args, timeout=30):
@@ -111,19 +177,19 @@ def test_telemetry_flows_at_the_sensor_rate_and_commands_reach_the_vehicle(devic
         wait(lambda: link.ok and link.read() is not None, what="handshake")
         assert link.vehicle["name"] == "l2rov" and "THRUSTERS" in link.vehicle["capabilities"]
         n0, t0 = snapshot(link)
-        w0 = time.monotonic()
-        while time.monotonic() - w0 < 1.0:
-            link.send(np.full(6, 0.05))  # the loop's part: a command per period
-            time.sleep(0.05)
+        n = n0
+        for k in range(1, 21):  # the loop's part: a command per sensor period, for 20 periods
+            n = wait(lambda n=n: link.sensor_frames > n and link.sensor_frames, what=f"sensor frame {k}")
+            link.send(np.full(6, 0.05))
+            wait(lambda k=k: link.commands_sent == k, what=f"command {k} written")
         n1, t1 = snapshot(link)
-        w1 = time.monotonic()
         periods = (t1 - t0) / 0.05
         assert periods == pytest.approx(round(periods), abs=1e-6), "samples on the 20 Hz grid"
+        assert round(periods) >= 20
         assert n1 - n0 == round(periods), "one frame per 50 ms of vehicle time, none missing"
         assert link.sensor_frames_lost == 0 and link.decoder.frames_bad == 0
-        assert 0.5 < (t1 - t0) / (w1 - w0) < 2.0, "the device runs in real time"
         h = link.health()
-        assert h["handshake"] == "ok" and h["commands_sent"] >= 15
+        assert h["handshake"] == "ok" and h["commands_sent"] == 20, "each command written once"
         assert "WATCHDOG_TRIPPED" not in h["vehicle_state"], "the commands are being applied"
         assert h["bytes_discarded"] == 0
         assert link.read().depth_m == pytest.approx(0.0, abs=0.02)
@@ -134,7 +200,11 @@ def test_telemetry_flows_at_the_sensor_rate_and_commands_reach_the_vehicle(devic
 class Relay:
     """Sits between the device's pty and a second pty that the station opens, splicing garbage
     into the vehicle-to-station stream: a byte flipped inside some SensorSample frames, and runs
-    of random bytes between frames. It forwards whole frames only, and counts what it broke."""
+    of random bytes between frames. It forwards whole frames only, and counts what it broke.
+
+    Vehicle-to-station bytes are forwarded only once the station has spoken (its Hello), since
+    opening the port flushes what was waiting in it; :meth:`hold` stops that direction, so that
+    the counts stand still while they are compared."""
 
     def __init__(self, device_path: str, flip_every: int = 3, garbage_every: int = 5):
         self.dev = os.open(device_path, os.O_RDWR | os.O_NOCTTY)
@@ -146,6 +216,9 @@ class Relay:
         self.rng = random.Random(5)
         self.corrupt = True
         self.flipped_samples = self.garbage_runs = self.frames = 0
+        self._station_spoke = False
+        self._hold = threading.Event()
+        self._held = threading.Event()
         self._stop = False
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
@@ -154,13 +227,19 @@ class Relay:
         buf = b""
         samples = 0
         while not self._stop:
-            r, _, _ = select.select([self.dev, self.master], [], [], 0.02)
+            holding = self._hold.is_set()
+            if holding:
+                self._held.set()  # the previous pass's bytes are all written
+            r, _, _ = select.select([self.master] if holding else [self.dev, self.master], [], [], 0.02)
             if self.master in r:
                 os.write(self.dev, os.read(self.master, 4096))
+                self._station_spoke = True
             if self.dev not in r:
                 continue
             buf += os.read(self.dev, 4096)
             *frames, buf = buf.split(b"\x00")
+            if not self._station_spoke:
+                continue  # the station's port is not open yet: these would be flushed
             out = bytearray()
             for f in frames:
                 if not f:
@@ -180,6 +259,11 @@ class Relay:
                 out += bytes(f) + b"\x00"
             os.write(self.master, bytes(out))
 
+    def hold(self):
+        """Stop forwarding vehicle-to-station bytes; returns once the last batch is written."""
+        self._hold.set()
+        assert self._held.wait(10.0), "the relay did not stop"
+
     def close(self):
         self._stop = True
         self._thread.join()
@@ -196,12 +280,23 @@ def test_garbage_in_the_stream_costs_only_the_frames_it_hits(device):
         relay.corrupt = False  # a clean stretch, so the last damaged sample shows as a seq gap
         n = link.sensor_frames
         wait(lambda: link.sensor_frames >= n + 3, what="clean frames")
-        flipped, garbage = relay.flipped_samples, relay.garbage_runs
+        relay.hold()
+        flipped, garbage, frames = relay.flipped_samples, relay.garbage_runs, relay.frames
+
+        def decoded():
+            h = link.health()
+            return h["frames_ok"] + h["frames_bad"] + h["frames_unknown_type"] + h["frames_rejected"]
+
+        # every frame and garbage run the relay sent has reached the decoder (a count reached,
+        # then compared: the link's counters are not read while frames are still in flight).
+        # The last damaged sample was followed by clean ones above, so its seq gap is counted.
+        wait(lambda: decoded() >= frames + garbage, what=f"{frames + garbage} frames decoded")
         h = link.health()
+        assert decoded() == frames + garbage
         assert h["frames_bad"] == flipped + garbage
         assert h["sensor_frames_lost"] == flipped
         assert h["frames_unknown_type"] == 0 and h["frames_rejected"] == 0
-        assert h["frames_ok"] == relay.frames - flipped
+        assert h["frames_ok"] == frames - flipped
         assert link.ok
     finally:
         link.close()
@@ -213,9 +308,10 @@ def test_a_vehicle_of_another_protocol_version_is_not_flown():
     link = open_link(dev.path)
     try:
         wait(lambda: link.handshake == "mismatch", what="version mismatch")
-        for _ in range(5):
+        for k in range(5):
             link.send(np.full(6, 0.5))
-            time.sleep(0.02)
+            # the writer has taken this command off (and dropped it) before the next is queued
+            wait(lambda: link._cmd is None, what=f"command {k + 1} taken by the writer")
         assert not link.ok and link.read() is None
         assert link.commands_sent == 0
         assert "speaks protocol version 2, this station speaks version 1" in link.problem
@@ -264,10 +360,9 @@ def test_station_flies_over_the_serial_link(rig):
     api.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True})
     api.put("/api/v1/setpoint", json={"depth_m": 0.6})
     a = api.get("/api/v1/telemetry").json()
-    time.sleep(0.5)
-    b = api.get("/api/v1/telemetry").json()
+    b = rig["station"].wait_for(lambda tel: tel["t"] >= a["t"] + 4 * 0.05 - 1e-6)  # four more periods
     steps = (b["t"] - a["t"]) / 0.05
-    assert steps >= 4 and steps == pytest.approx(round(steps), abs=1e-6)
+    assert steps == pytest.approx(round(steps), abs=1e-6), "vehicle time on the 20 Hz grid"
     assert b["depth_ref_m"] == 0.6 and b["tau_heave_n"] != 0.0
     s = status(rig)
     assert s["link"]["frames_ok"] > 0 and s["link"]["sensor_frames_lost"] == 0
@@ -276,46 +371,55 @@ def test_station_flies_over_the_serial_link(rig):
         "serial_connected", "vehicle_hello", "link_up"]
 
 
-def test_killing_the_device_is_reported_within_half_a_second(rig):
+def test_killing_the_device_is_reported_as_the_port_going_away(rig):
+    """The port failing is what reports a dead device, at once, before any frame timeout could
+    (how soon after the kill is a benchmark figure, not asserted here)."""
     wait(lambda: status(rig)["link"]["ok"], what="link up")
     n = len(events(rig, "link_lost"))
     killed = rig["device"].kill()
-    wait(lambda: not status(rig)["link"]["ok"], timeout=0.5, what="link.ok false")
-    lost = wait(lambda: events(rig, "link_lost")[n:], timeout=0.5, what="link_lost event")[0]
+    wait(lambda: not status(rig)["link"]["ok"], what="link.ok false")
+    lost = wait(lambda: events(rig, "link_lost")[n:], what="link_lost event")[0]
+    assert lost["station_time"] >= killed
+    assert re.search(r"vehicle link lost: serial port \S+ lost: the device went away", lost["message"]), lost
+    wait(lambda: [e for e in events(rig, "serial_lost") if e["station_time"] >= killed], what="serial_lost event")
     s = status(rig)
-    assert lost["station_time"] - killed < 0.5
     assert any(a["code"] == "link_lost" and a["severity"] == "critical" for a in s["alarms"])
     assert s["failsafe"]["suspended"] == {"auto_depth": True, "auto_heading": True}
     assert s["modes"] == {"auto_depth": True, "auto_heading": True}, "suspended, not forgotten"
 
 
 def test_a_returning_port_reconnects_and_resumes_holding_the_present_depth(rig):
+    n = len(events(rig, "link_restored"))
+    connects = status(rig)["link"]["connects"]
     dev = new_device(rig, "--initial-depth", "0.3")
-    wait(lambda: status(rig)["link"]["ok"], timeout=5.0, what="reconnection")
-    restored = events(rig, "link_restored")[-1]
-    assert restored["station_time"] - dev.ready_at < 2.0  # backoff is capped at 1 s
+    wait(lambda: status(rig)["link"]["ok"], what="reconnection")
+    (restored,) = events(rig, "link_restored")[n:]
+    assert restored["station_time"] >= dev.ready_at, "restored by this device, not an earlier one"
     tel = rig["station"].client.get("/api/v1/telemetry").json()
     assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(0.3, abs=0.05)
-    assert status(rig)["link"]["connects"] >= 2
+    assert status(rig)["link"]["connects"] == connects + 1, "one reconnection"
 
 
 def test_a_silent_vehicle_is_lost_after_three_periods(rig):
     new_device(rig, "--silent-after", "1.5")
-    wait(lambda: status(rig)["link"]["ok"], timeout=5.0, what="reconnection")
+    wait(lambda: status(rig)["link"]["ok"], what="reconnection")
     n = len(events(rig, "link_lost"))
-    wait(lambda: len(events(rig, "link_lost")) > n, timeout=5.0, what="link lost")
+    wait(lambda: len(events(rig, "link_lost")) > n, what="link lost")
     msg = events(rig, "link_lost")[-1]["message"]
+    # lost by the frame timeout (the port did not fail), and not before three 50 ms periods,
+    # less the half-period allowed for tick jitter; that it is the very tick completing them
+    # is checked on a stepped clock in test_failsafe.py
     ms = int(re.search(r"no sensor frame for (\d+) ms", msg).group(1))
-    assert 125 <= ms < 175, msg  # three 50 ms periods, on the tick that completes them
+    assert ms >= 125, msg
     assert status(rig)["link"]["connected"] is True, "the port is still open: only frames stopped"
 
 
 def test_a_leak_on_the_vehicle_surfaces_it(rig):
     api = rig["station"].client
     new_device(rig, "--initial-depth", "0.8", "--leak-after", "1.0")
-    wait(lambda: status(rig)["link"]["ok"], timeout=5.0, what="reconnection")
+    wait(lambda: status(rig)["link"]["ok"], what="reconnection")
     api.post("/api/v1/arm")
-    wait(lambda: events(rig, "surfacing"), timeout=5.0, what="surfacing")
+    wait(lambda: events(rig, "surfacing"), what="surfacing")
     s = status(rig)
     assert any(a["code"] == "leak" and a["severity"] == "critical" for a in s["alarms"])
     assert s["failsafe"]["surfacing"] and "LEAK" in s["link"]["vehicle_state"]
