@@ -21,13 +21,21 @@ def station():
     s.stop()
 
 
+def nobody_holds_control(station):
+    """The test's REST client lets go, and the pages of earlier tests are gone (a closed page's
+    websocket may take a moment to close on the station, and holds the lease until it does)."""
+    station.client.post("/api/v1/control/release")
+    wait_until(lambda: station.client.get("/api/v1/control").json()["holder"] is None,
+               "the earlier pages letting go of control")
+
+
 @pytest.fixture()
 def page(browser, station):
     ctx = browser.new_context(viewport={"width": 1500, "height": 950})
     pg = ctx.new_page()
     errors = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
-    station.client.post("/api/v1/control/release")  # the test's REST client lets go
+    nobody_holds_control(station)
     pg.goto(station.page_url("/"))
     expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
     # the page is the only pilot: it holds control, so its command controls are live
@@ -85,6 +93,8 @@ def test_auto_depth_settles_at_the_setpoint(page, station):
 
 
 def test_editing_a_gain_changes_the_station(page, station):
+    # the editor shows the station's gains once they are loaded: edit after that, not before
+    expect(page.locator("#gains-editor-depth")).to_have_attribute("data-loaded", "true", timeout=15000)
     field = page.locator("#gain-depth-b_p")
     field.fill("25")
     page.locator("#gain-depth-apply").click()
@@ -121,10 +131,14 @@ def test_the_3d_view_renders_a_canvas(page, station):
 
 
 def open_page(browser, url):
+    """A second (or third) dashboard. It asks for 4 samples per second of vehicle time: these
+    tests are about roles and the control lease, and two dashboards drawing 200 samples a
+    second each, with their 3D views, would make them tests of this 2-core machine's speed."""
     ctx = browser.new_context(viewport={"width": 1500, "height": 950})
     pg = ctx.new_page()
     pg.goto(url)
     expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+    pg.evaluate("window.gcs.socket.setRate(4)")
     return ctx, pg
 
 
@@ -142,11 +156,13 @@ def test_an_observer_sees_but_cannot_command(browser, station):
 
 
 def test_a_second_pilot_takes_control_and_the_first_is_told(browser, station):
-    station.client.post("/api/v1/control/release")
+    nobody_holds_control(station)
     ctx_a, a = open_page(browser, station.page_url("/"))
     ctx_b, b = open_page(browser, station.page_url("/"))
     try:
         expect(a.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
+        # b has its websocket's hello (its client id), and it is told someone else holds control
+        b.wait_for_function("() => window.gcs.auth.clientId !== null", timeout=15000)
         expect(b.locator("#control-holder")).to_have_attribute("data-you-hold", "false", timeout=5000)
         expect(b.locator("#arm-button")).to_be_disabled()
         b.locator("#take-control").click()

@@ -96,15 +96,16 @@ def test_pilot_input_flies_and_goes_neutral_when_it_stops(station):
             r = c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]})
             assert r.json()["you_hold"] is True
             for _ in range(10):
+                sent_at = time.time()
                 ws.send(json.dumps({"type": "input", "surge": 0.0, "sway": 0.0, "heave": 1.0, "yaw": 0.25}))
                 time.sleep(0.05)
             s = station.client.get("/api/v1/telemetry").json()
             assert s["tau_heave_n"] == pytest.approx(64.8)
             assert s["tau_yaw_nm"] == pytest.approx(0.25 * 8.64)
-            last_input = time.time()
-            # no more input: within 0.5 s (+ one tick) the manual axes are neutral
-            s = station.wait_for(lambda s: s["tau_heave_n"] == 0.0, timeout=3)
-            assert s["wall_time"] - last_input >= 0.45
+            # no more input: the manual axes go neutral, and not before the 0.5 s pilot timeout
+            # has run from when the loop applied the last input (which is after it was sent)
+            s = station.wait_for(lambda s: s["tau_heave_n"] == 0.0, timeout=5)
+            assert s["wall_time"] - sent_at >= 0.5 - 1e-3
             ws.send(json.dumps({"type": "input", "heave": 3.0}))
             err = None
             deadline = time.monotonic() + 10

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
 import math
 import secrets
 import time
@@ -25,6 +26,8 @@ from gcs.auth import LeaseConflict, RateLimiter, Role
 from gcs.commands import PilotInput
 from gcs.hub import Subscriber
 from sim.errors import RangeError
+
+log = logging.getLogger(__name__)
 
 STATUS_PERIOD_S = 1.0
 MESSAGE_RATE_HZ = 50.0
@@ -129,8 +132,13 @@ def install(app: FastAPI, station) -> None:
         try:
             await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "role": role.value,
                                                   "name": name, "control": station.control_state(cid)}))
-            tasks = [asyncio.create_task(sender()), asyncio.create_task(receiver())]
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            tasks = [asyncio.create_task(sender(), name="ws-sender"),
+                     asyncio.create_task(receiver(), name="ws-receiver")]
+            done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            for t in done:
+                exc = t.exception()
+                if exc is not None and not isinstance(exc, WebSocketDisconnect):
+                    log.warning("websocket %s (%s) ended: %s failed: %r", cid, name, t.get_name(), exc)
         finally:
             for t in tasks:
                 t.cancel()

@@ -42,6 +42,9 @@ export async function request(method, path, body) {
     init.headers["Content-Type"] = "application/json";
     init.body = JSON.stringify(body);
   }
+  // A command from a page that is still connecting waits (briefly) for its websocket's hello,
+  // so that it goes out as this dashboard's, not as an anonymous script's.
+  if (method !== "GET") await auth.whenIdentified();
   let res;
   try {
     res = await auth.fetch(BASE + path, init);

@@ -299,6 +299,23 @@ export class AuthState {
     return withToken(url, this.token);
   }
 
+  /**
+   * Resolves true once the websocket's hello has given this page its client id, or false after
+   * `timeoutMs` (a page without a websocket still commands, as a script would).
+   */
+  whenIdentified(timeoutMs = 3000) {
+    if (this.clientId || !this.token) return Promise.resolve(!!this.clientId);
+    return new Promise((resolve) => {
+      const timer = setTimeout(() => { off(); resolve(false); }, timeoutMs);
+      const off = this.on(() => {
+        if (!this.clientId) return;
+        clearTimeout(timer);
+        off();
+        resolve(true);
+      });
+    });
+  }
+
   /** The websocket's first message. */
   onHello(msg) {
     this.clientId = typeof msg?.client_id === "string" ? msg.client_id : null;

@@ -251,6 +251,7 @@ class AxisEditor {
   setApplied(g, { overwrite = false } = {}) {
     const wasDirty = this.isDirty();
     this.applied = { ...g };
+    this.root.dataset.loaded = "true"; // the station's gains are known (tests wait for it)
     if (overwrite || !wasDirty) this.setFields(g);
     else this._refresh();
   }

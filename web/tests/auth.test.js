@@ -212,3 +212,19 @@ test("SendBudget: never more than max messages in any second", () => {
   assert.equal(dropped, 0);
   assert.ok(MAX_MSGS_PER_S <= 25);
 });
+
+test("a command waits for the websocket's hello, then goes out as this dashboard's", async () => {
+  const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local: mem() });
+  const waiting = a.whenIdentified(1000);
+  assert.equal(a.clientId, null);
+  a.onHello({ type: "hello", client_id: "ws-late", role: "pilot", control: { holder: null, you_hold: false } });
+  assert.equal(await waiting, true);
+  assert.equal(a.headers()["X-GCS-Client"], "ws-late");
+  assert.equal(await a.whenIdentified(1000), true); // known: at once
+});
+
+test("without a hello in time a command still goes, as a script's would", async () => {
+  const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local: mem() });
+  assert.equal(await a.whenIdentified(20), false);
+  assert.equal(a.headers()["X-GCS-Client"], undefined);
+});
