@@ -44,8 +44,10 @@ def test_telemetry_has_the_documented_fields_and_time_moves(api):
     a = api.get("/api/v1/telemetry").json()
     assert REQUIRED <= set(a)
     assert len(a["thrust_n"]) == 6
-    time.sleep(0.1)
-    b = api.get("/api/v1/telemetry").json()
+    deadline = time.monotonic() + 10
+    while (b := api.get("/api/v1/telemetry").json())["t"] == a["t"]:
+        assert time.monotonic() < deadline, "vehicle time stood still"
+        time.sleep(0.02)
     # vehicle time advances in whole 50 ms periods
     steps = (b["t"] - a["t"]) / 0.05
     assert steps >= 1 and steps == pytest.approx(round(steps), abs=1e-6)

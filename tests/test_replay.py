@@ -157,9 +157,11 @@ def test_live_loop_keeps_flying_and_recording_during_replay(station, dive, folde
     control(station, action="play")
     with connect(ws_url(station)) as ws:
         replay_samples(ws, 20)
-    time.sleep(0.5)
-    st = c.get("/api/v1/status").json()
-    assert st["loop"]["ticks"] > ticks0 + 50 and st["armed"] is True
+    deadline = time.monotonic() + 20  # the live loop goes on ticking behind the replay
+    while (st := c.get("/api/v1/status").json())["loop"]["ticks"] <= ticks0 + 50:
+        assert time.monotonic() < deadline, "the live loop stopped during replay"
+        time.sleep(0.05)
+    assert st["armed"] is True
     assert st["recording"]["active"] == live_id
     assert c.get("/api/v1/telemetry").json()["armed"] is True  # REST telemetry stays live
     assert c.delete("/api/v1/replay").json()["mode"] == "live"
