@@ -50,7 +50,7 @@ def test_telemetry_has_the_documented_fields_and_time_moves(api):
         time.sleep(0.02)
     # vehicle time advances in whole 50 ms periods
     steps = (b["t"] - a["t"]) / 0.05
-    assert steps >= 1 and steps == pytest.approx(round(steps), abs=1e-6)
+    assert round(steps) >= 1 and steps == pytest.approx(round(steps), abs=1e-6)
 
 
 def test_arm_modes_and_partial_update(api):
