@@ -225,7 +225,7 @@ class ControlProcessPort(_Port):
                 self._kill()
         elif self.pid is not None:  # reattached: wait for it to go
             for _ in range(60):
-                if not _alive(self.pid):
+                if not pid_alive(self.pid):
                     break
                 await asyncio.sleep(0.05)
         self._detach()
@@ -311,11 +311,18 @@ class ControlProcessPort(_Port):
         return self._flight
 
 
-def _alive(pid: int) -> bool:
+def pid_alive(pid: int | None) -> bool:
+    """Is process ``pid`` running? (A zombie nobody reaped counts as gone.)"""
+    if not pid:
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[-1].split()[0] != "Z"
+    except OSError:
+        return True

@@ -147,7 +147,6 @@ def test_a_stalled_client_does_not_slow_the_others():
         with connect(ws_url(station)) as ws:
             before = station.client.get("/api/v1/status").json()
             samples = telemetry(ws, 2000, timeout=30)
-            status = station.client.get("/api/v1/status").json()
     finally:
         for s in stalled:
             s.close()

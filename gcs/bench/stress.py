@@ -53,6 +53,7 @@ from pathlib import Path
 import httpx
 
 from gcs.bench.launch import ROOT, StationProcess
+from gcs.control_port import pid_alive
 
 RATE_HZ = 50.0
 CLIENTS = 50
@@ -324,29 +325,13 @@ class Worker:
             self.proc.wait()
 
 
-def _alive(pid: int | None) -> bool:
-    if not pid:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    # a zombie that nobody reaped counts as gone
-    with contextlib.suppress(OSError):
-        if Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] == "Z":
-            return False
-    return True
-
-
 def _stop_station(station: StationProcess, control_pid: int | None) -> None:
     """Stop the server by its PID; then make sure its control process went too (by its PID)."""
     station.stop()
     deadline = time.monotonic() + 5.0
-    while _alive(control_pid) and time.monotonic() < deadline:
+    while pid_alive(control_pid) and time.monotonic() < deadline:
         time.sleep(0.1)
-    if _alive(control_pid):
+    if pid_alive(control_pid):
         print(f"  control process {control_pid} outlived its server: killed", file=sys.stderr)
         with contextlib.suppress(ProcessLookupError):
             os.kill(control_pid, signal.SIGKILL)
