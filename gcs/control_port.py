@@ -130,6 +130,13 @@ class InProcessControl(_Port):
         return self.flight.describe()
 
 
+#: The control process runs one thread that matters (plus the watchdog, both SCHED_FIFO):
+#: numerical libraries must not start worker threads of their own at normal priority, which a
+#: real-time tick would then wait for behind the ordinary load (their pools are made at import).
+SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+                   "NUMBA_NUM_THREADS": "1"}
+
+
 class ControlProcessPort(_Port):
     """The flight in a control process of its own, over a SEQPACKET socket."""
 
@@ -158,7 +165,8 @@ class ControlProcessPort(_Port):
         if sock is None:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "gcs.control_process", "--socket", str(self.path)],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True)
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, start_new_session=True,
+                env={**os.environ, **SINGLE_THREADED})
             # a fresh interpreter in a session of its own: a Ctrl-C meant for the server, or the
             # server's death, does not stop the vehicle's control; the server tells it to stop
             self.proc.stdin.write(json.dumps(self.config.flight_part()).encode())

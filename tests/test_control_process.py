@@ -46,6 +46,12 @@ def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
         if not s["realtime"]:
             assert "SCHED_FIFO refused" in cp["why"]
         assert os.sched_getscheduler(cp["pid"]) == (os.SCHED_FIFO if s["realtime"] else os.SCHED_OTHER)
+        # every thread of it has the same policy: no library worker thread left at normal
+        # priority for a real-time tick to wait on behind the ordinary load (numpy's BLAS pool
+        # was one); the threads are the loop and the watchdog
+        threads = sorted(int(t) for t in os.listdir(f"/proc/{cp['pid']}/task"))
+        assert len(threads) == 2, threads
+        assert {os.sched_getscheduler(t) for t in threads} == {os.sched_getscheduler(cp["pid"])}
     finally:
         st.stop()
     wait(lambda: not alive(cp["pid"]), 10, "the control process's exit after the server's")

@@ -16,7 +16,11 @@ auto-depth and auto-heading holding, and for the whole run:
 * a headless Chromium showing the dashboard (Playwright, a process of its own);
 * CSV exports of a long dive, one after the other (a process of its own);
 * replay of that dive opened, seeked to random times and closed, over and over (another);
-* one CPU-bound busy loop per core.
+* one CPU-bound busy loop per core;
+* beside it, rt-tests' ``cyclictest`` at the loop's priority and period: the wake-up latency
+  the machine itself gives a C thread under the same load, the floor the loop is judged
+  against (a kernel built without full preemption, or a hypervisor taking the CPU away, shows
+  up there first).
 
 The long dive is flown first by a short-lived station of its own at a high time scale (an hour
 of vehicle time in about 36 s of wall time at 10 Hz), and its file copied into each
@@ -274,8 +278,51 @@ def role_hog(cfg: dict) -> dict:
     return {"spins": spins}
 
 
+PROBE_HIST_US = 20000  # cyclictest's histogram range; beyond it a wake-up counts as an overflow
+
+
+def role_probe(cfg: dict) -> dict:
+    """The machine's own wake-up latency under the same load: rt-tests' ``cyclictest``, a C
+    thread at the control process's priority (SCHED_FIFO 10) and period, memory locked. What
+    it sees is the floor no user program can go below here (the kernel's preemption model, the
+    hypervisor); what the loop sees above it is the station's own."""
+    exe = shutil.which("cyclictest")
+    if exe is None:
+        return {"error": "cyclictest not installed (Debian: apt-get install rt-tests)"}
+    seconds = max(1, int(cfg["deadline"] - time.time()))
+    period_us = int(round(1e6 / RATE_HZ))
+    out = subprocess.run([exe, "-m", "-q", "-t", "1", "-p", str(cfg.get("priority", 10)), "-i", str(period_us),
+                          "-D", f"{seconds}s", "-h", str(PROBE_HIST_US)], capture_output=True, text=True)
+    hist: dict[int, int] = {}
+    res: dict = {"seconds": seconds}
+    for line in out.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[0].isdigit() and parts[1].isdigit():
+            if int(parts[1]):
+                hist[int(parts[0])] = int(parts[1])
+        elif line.startswith("# Max Latencies:"):
+            res["max_ms"] = int(parts[-1]) / 1e3
+        elif line.startswith("# Histogram Overflows:"):
+            res["overflows"] = int(parts[-1])
+    n = sum(hist.values()) + res.get("overflows", 0)
+    if out.returncode != 0 or not n:
+        return {"error": f"cyclictest exit {out.returncode}: {out.stderr.strip()[-200:]}"}
+
+    def pct(q: float) -> float:
+        k, acc = q / 100.0 * n, 0
+        for us in sorted(hist):
+            acc += hist[us]
+            if acc >= k:
+                return us / 1e3
+        return PROBE_HIST_US / 1e3
+
+    res.update(samples=n, p50_ms=pct(50), p99_ms=pct(99), over_1ms=sum(c for us, c in hist.items() if us > 1000)
+               + res.get("overflows", 0))
+    return res
+
+
 ROLES = {"clients": role_clients, "browser": role_browser, "exports": role_exports,
-         "replay": role_replay, "hog": role_hog}
+         "replay": role_replay, "hog": role_hog, "probe": role_probe}
 
 
 def _role_main(argv: list[str]) -> int:
@@ -440,6 +487,7 @@ def run_config(conf: dict, dive: dict, seconds: float, work: Path) -> dict:
         workers.append(Worker("replay", {**base, "seed": 7}, work, f"{tag}-replay"))
         for i in range(os.cpu_count() or 1):
             workers.append(Worker("hog", {"deadline": deadline}, work, f"{tag}-hog{i}"))
+        workers.append(Worker("probe", {"deadline": deadline}, work, f"{tag}-probe"))
         # the counters just before the load starts
         before = _status(c)["loop"]
         t_start = time.time()
@@ -517,7 +565,7 @@ def _f(v, spec: str) -> str:
 def table(rows: list[dict], dive: dict) -> str:
     head = (f"{'configuration':<22} {'realtime':>8} {'sched':>11} {'mlock':>5} {'ticks':>6} {'expect':>6} "
             f"{'missed':>6} {'overrun':>7} {'jit p50':>8} {'jit p99':>8} {'p99 w10s':>8} {'jit max':>8} "
-            f"{'tick p99':>8}")
+            f"{'tick p99':>8} {'os p99':>7} {'os max':>7}")
     lines = [f"loop under stress: {RATE_HZ:g} Hz, 3D view and recording on, armed holding depth and heading; "
              f"{CLIENTS} websocket clients, headless Chromium on the dashboard, CSV exports of a "
              f"{dive['duration_s'] / 60:.0f} min dive ({dive['size_bytes'] / 1e6:.1f} MB), replay open/seek, "
@@ -532,10 +580,12 @@ def table(rows: list[dict], dive: dict) -> str:
             f"{r['config']:<22} {str(r['realtime']).lower():>8} {sched:>11} {mlock:>5} "
             f"{r['ticks']:>6d} {r['expected_ticks']:>6d} {r['missed_deadlines']:>6d} {r['overruns']:>7d} "
             f"{r['jitter_p50_ms']:>8.3f} {r['jitter_p99_ms']:>8.3f} {r['jitter_p99_worst_10s_ms']:>8.3f} "
-            f"{r['jitter_max_ms']:>8.3f} {r['tick_p99_ms']:>8.3f}")
+            f"{r['jitter_max_ms']:>8.3f} {r['tick_p99_ms']:>8.3f} "
+            f"{_f((r.get('probe') or {}).get('p99_ms'), '>7.3f')} {_f((r.get('probe') or {}).get('max_ms'), '>7.3f')}")
     lines.append(f"jit p50/p99: the last {min(4000, max((r.get('window_ticks') or 0) for r in rows))} ticks; "
                  "p99 w10s: the worst p99 of the 10 s windows polled; jit max: since the station started; "
-                 "ticks, missed, overrun: during the load")
+                 "ticks, missed, overrun: during the load; os p99/max: cyclictest beside it, same priority "
+                 "and period, same load (the machine's own floor)")
     load = [f"{'configuration':<22} {'ws live':>8} {'ws replay':>9} {'ws lat p99':>10} {'ws err':>6} {'dropped':>8} "
             f"{'csv':>4} {'csv MB':>6} {'csv s':>6} {'replays':>7} {'seeks':>6} {'seek max':>8} {'page seq':>8} "
             f"{'pg err':>6} {'alarms'}"]
@@ -553,7 +603,7 @@ def table(rows: list[dict], dive: dict) -> str:
             f"{_f(rp.get('seek_ms_max'), '>8.0f')} {_f(seq, '>8d')} "
             f"{_f((br.get('page_errors') or 0) + (br.get('console_errors') or 0) if br else None, '>6d')} "
             f"{','.join(r.get('alarms') or []) or '-'}")
-        for k in ("clients", "exports", "replay", "browser"):
+        for k in ("clients", "exports", "replay", "browser", "probe"):
             if (r.get(k) or {}).get("error"):
                 load.append(f"  {k}: {r[k]['error']}")
     return "\n".join(lines + ["", "the load, as the load processes saw it:"] + load)
