@@ -109,6 +109,40 @@ def test_editing_a_gain_changes_the_station(page, station):
     expect(page.locator("#gains-preset-case2")).to_have_attribute("aria-pressed", "true")
 
 
+def test_a_gain_typed_before_the_station_answers_is_kept(browser, station):
+    """The editor can be typed into before GET /gains has answered (a slow link): the answer
+    fills the other fields and leaves the typed one as typed, not yet applied."""
+    nobody_holds_control(station)
+    ctx = browser.new_context(viewport={"width": 1500, "height": 950})
+    pg = ctx.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    held, released = [], []
+    # hold back every GET /gains (the first load and the editor's 5 s poll) until released
+    pg.route("**/api/v1/gains", lambda route: route.continue_() if released else held.append(route))
+    try:
+        pg.goto(station.page_url("/"))
+        field = pg.locator("#gain-depth-b_p")
+        expect(field).to_be_editable(timeout=15000)
+        while not held:  # the page's first GET /gains, held back
+            pg.wait_for_timeout(50)
+        expect(pg.locator("#gains-editor-depth")).not_to_have_attribute("data-loaded", "true")
+        field.fill("33")
+        released.append(True)
+        for route in held:
+            route.continue_()
+        expect(pg.locator("#gains-editor-depth")).to_have_attribute("data-loaded", "true", timeout=30000)
+        station_gains = station.client.get("/api/v1/gains").json()["depth"]
+        expect(field).to_have_value("33")
+        # the fields not typed in show the station's values
+        assert float(pg.locator("#gain-depth-mu_p").input_value()) == station_gains["mu_p"]
+        assert float(pg.locator("#gain-depth-b_d").input_value()) == station_gains["b_d"]
+        assert station_gains["b_p"] != 33.0  # typed, not applied
+    finally:
+        ctx.close()
+    assert errors == [], f"page errors: {errors}"
+
+
 def test_keyboard_input_is_live_then_stale(page):
     page.locator("body").click(position={"x": 5, "y": 5})
     page.keyboard.down("KeyW")

@@ -96,6 +96,7 @@ class AxisEditor {
     this.axis = axis;
     this.cfg = AXES[axis];
     this.applied = null;
+    this.typed = new Set(); // fields the pilot changed before the station's gains arrived
     this.onApplied = onApplied;
     this.specs = null; // the schema's fields of this axis: ranges, units, descriptions
     this.scales = {};
@@ -184,6 +185,7 @@ class AxisEditor {
     this.sliders[f] = slider;
     this.errors[f] = err;
     input.addEventListener("input", () => {
+      if (this.applied === null) this.typed.add(f);
       delete this.serverErrors[f];
       const v = parseNum(input.value);
       if (Number.isFinite(v)) slider.value = toSlider(this.scales[f], v);
@@ -191,6 +193,7 @@ class AxisEditor {
     });
     slider.addEventListener("input", () => {
       if (!this.scales[f]) return;
+      if (this.applied === null) this.typed.add(f);
       delete this.serverErrors[f];
       input.value = fmtValue(fromSlider(this.scales[f], slider.value));
       this._refresh();
@@ -202,6 +205,7 @@ class AxisEditor {
       const inf = el("input", { type: "checkbox", id: `${id}-inf`, "aria-label": `${this.axis} ${f} infinite` });
       this.infs[f] = inf;
       inf.addEventListener("change", () => {
+        if (this.applied === null) this.typed.add(f);
         delete this.serverErrors[f];
         if (inf.checked) {
           const v = parseNum(input.value);
@@ -250,9 +254,23 @@ class AxisEditor {
 
   setApplied(g, { overwrite = false } = {}) {
     const wasDirty = this.isDirty();
+    const typed = overwrite ? new Set() : this.typed; // edits made before the first load
+    this.typed = new Set();
     this.applied = { ...g };
     this.root.dataset.loaded = "true"; // the station's gains are known (tests wait for it)
-    if (overwrite || !wasDirty) this.setFields(g);
+    if (typed.size) {
+      // the station's values everywhere except where the pilot already typed: those stay,
+      // and the editor shows them as not yet applied
+      const kept = [...typed].map((f) => [f, this.inputs[f].value, this.infs[f]?.checked]);
+      this.setFields(g);
+      for (const [f, text, inf] of kept) {
+        this.inputs[f].value = text;
+        if (this.infs[f]) this.infs[f].checked = inf;
+        const v = parseNum(text);
+        if (Number.isFinite(v)) this.sliders[f].value = toSlider(this.scales[f], v);
+      }
+      this._refresh();
+    } else if (overwrite || !wasDirty) this.setFields(g);
     else this._refresh();
   }
 
