@@ -80,6 +80,8 @@ class Station:
         self.lease = ControlLease(clock=self.clock.now)
         self.lease.listeners.append(self._control_changed)
         self.ws_clients: dict = {}
+        #: called first when the station stops (e.g. the tuning jobs' worker processes)
+        self.on_stop: list = []
         if port is None:
             flight = build_flight(config.flight_part(), self.clock, self.flight_output, link=link,
                                   vehicle=self.vehicle)
@@ -137,6 +139,8 @@ class Station:
     async def stop(self) -> None:
         """Neutral thrust first, then stop the loop and the viewers."""
         await self.port.stop()
+        for fn in self.on_stop:
+            fn()
         log.info("neutral thrust commanded; stopping")
         await self.replayer.stop()
         await asyncio.to_thread(self.recording.close)
