@@ -447,6 +447,7 @@ class GuidedSession:
     async def _settle(self) -> None:
         t0 = await self._setpoint(self.cfg.setpoint)
         await self._watch(t0, self.cfg.settle_s, safety=False)
+        self.state = "ready"
         self.message = "holding the set-point: accept the proposal to run the first experiment"
 
     def accept(self, value=None) -> None:
