@@ -20,7 +20,8 @@ import numpy as np
 from gcs.control.allocation import Allocator
 from gcs.control.estimator import DepthRateFilter, yaw_rate
 from gcs.control.gains import PAPER_CASE2, GainSet
-from gcs.control.laws import nlpd_plus
+from gcs.control.kernels import NG, integrate_axes, pack_gains, tick_law
+from gcs.control.laws import model_vector
 from gcs.control.reference import MinJerkTrajectory, RefSample, Setpoint
 from gcs.telemetry import TelemetrySample
 from gcs.units import deg, to_deg
@@ -74,6 +75,7 @@ class StationCore:
         self.model = VehicleModel(vehicle, coriolis=coriolis)
         self.allocator = Allocator(vehicle)
         self.depth_filter = DepthRateFilter(depth_filter_alpha)
+        self._G = np.zeros(NG)
         self.gains = gains
         self.max_depth_m = vehicle.max_depth_m if max_depth_m is None else max_depth_m
         if not (math.isfinite(self.max_depth_m) and 0.0 < self.max_depth_m <= vehicle.max_depth_m):
@@ -94,7 +96,10 @@ class StationCore:
         self.seq = 0
         self._z = 0.0
         self._yaw = 0.0
-        self._t_int: float | None = None
+        self._t_int = np.array([math.nan])  # time of the last integration
+        self._Q = model_vector(self.model)
+        self._ref = np.zeros(6)
+        self._err = np.zeros(2)
         self.last: TelemetrySample | None = None
 
     # --- commands ------------------------------------------------------------------------
@@ -137,6 +142,15 @@ class StationCore:
         """New gains apply from the next tick. The integral term is kept as a force, so a
         change of k_i does not make it jump."""
         self.gains = gains
+
+    @property
+    def gains(self) -> GainSet:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: GainSet) -> None:
+        pack_gains(gains, self._G)  # the compiled law's form of them
+        self._gains = gains
 
     def check_depth(self, field: str, v) -> float:
         return _finite(field, v, 0.0, self.max_depth_m, " m")
@@ -223,9 +237,6 @@ class StationCore:
             zr = RefSample(min(max(zr.pos, 0.0), self.max_depth_m), 0.0, 0.0)
         yr = self.yaw_ref.sample(s.t)
 
-        eta = np.array([0.0, 0.0, z, s.roll, s.pitch, s.yaw])
-        cc = math.cos(s.pitch) * math.cos(s.roll)
-        nu = np.array([0.0, 0.0, w_z / cc, s.p, s.q, s.r])
         pilot = self.pilot if self.pilot.fresh(now) else PilotInput()
         if pilot.heave > 0.0 and z >= self.max_depth_m:  # no manual descent past the maximum
             pilot = PilotInput(pilot.surge, pilot.sway, 0.0, pilot.yaw, pilot.received)
@@ -234,29 +245,13 @@ class StationCore:
             [pilot.surge * amax[0], pilot.sway * amax[1], pilot.heave * amax[2],
              0.0, 0.0, pilot.yaw * amax[5]]
         )
-        e_z = z - zr.pos
-        e_yaw = wrap_pi(s.yaw - yr.pos)
-        auto = (self.auto_depth, self.auto_heading)
-        if self.armed and any(auto):
-            gains = [None] * 6
-            eta_d = eta.copy()
-            eta_d_dot = np.zeros(6)
-            eta_d_ddot = np.zeros(6)
-            e_dot = np.zeros(6)
-            if self.auto_depth:
-                gains[Z] = self.gains.depth
-                eta_d[Z], eta_d_dot[Z], eta_d_ddot[Z] = zr.pos, zr.vel, zr.acc
-                e_dot[Z] = w_z - zr.vel
-            if self.auto_heading:
-                gains[YAW] = self.gains.yaw
-                eta_d[YAW], eta_d_dot[YAW], eta_d_ddot[YAW] = yr.pos, yr.vel, yr.acc
-                e_dot[YAW] = psi_dot - yr.vel
-            law = nlpd_plus(self.model, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains,
-                            extra=self.integral)
-            if self.auto_depth:
-                tau[Z] = law[Z]
-            if self.auto_heading:
-                tau[YAW] = law[YAW]
+        ref = self._ref
+        ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = zr.pos, zr.vel, zr.acc, yr.pos, yr.vel, yr.acc
+        # the compiled law (gcs.control.kernels), the same the batch runs call
+        tick_law(self._Q, self._G, z, w_z, s.roll, s.pitch, s.yaw, s.p, s.q, s.r, psi_dot, ref,
+                 self.armed and self.auto_depth, self.armed and self.auto_heading, self.integral, tau,
+                 self._err)
+        e_z, e_yaw = float(self._err[0]), float(self._err[1])
         if self.surfacing:
             tau[Z] = -self.surface_thrust * amax[Z] if z > SURFACED_M else 0.0
         if not self.armed:
@@ -300,18 +295,5 @@ class StationCore:
     def _integrate(self, t: float, e_z: float, e_yaw: float, tau_wanted, tau_applied) -> None:
         """Integral action with anti-windup: clamp to i_limit, and stop integrating along an
         axis whose wrench the thrusters could not deliver (conditional integration)."""
-        dt = 0.0 if self._t_int is None else t - self._t_int
-        self._t_int = t
-        if dt <= 0.0:
-            return
-        for j, on, g, e in ((Z, self.auto_depth and not self.surfacing, self.gains.depth, e_z),
-                            (YAW, self.auto_heading, self.gains.yaw, e_yaw)):
-            if not on or g.k_i <= 0.0:
-                self.integral[j] = 0.0
-                continue
-            short = abs(tau_wanted[j] - tau_applied[j]) > 1e-9
-            step = g.k_i * e * dt
-            # when saturated, only let the integral unwind (toward less effort)
-            if short and step * self.integral[j] > 0.0:
-                continue
-            self.integral[j] = min(g.i_limit, max(-g.i_limit, self.integral[j] + step))
+        integrate_axes(self.integral, self._t_int, t, self.auto_depth and not self.surfacing,
+                       self.auto_heading, self._G, e_z, e_yaw, tau_wanted, tau_applied)

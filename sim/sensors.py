@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from sim.vehicle import Sensors
 
@@ -36,9 +37,11 @@ class SensorSample:
     internal_temp_c: float = 25.0
 
 
+@njit(cache=True)
 def wrap_pi(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    w = math.fmod(a + math.pi, 2.0 * math.pi)
+    """Wrap an angle to (-pi, pi]. Compiled, so the station's tick and the batch runs
+    (gcs.tuning.batch) call this one definition."""
+    w = np.fmod(a + math.pi, 2.0 * math.pi)  # exact, like math.fmod (which numba lacks)
     if w <= 0.0:
         w += 2.0 * math.pi
     return w - math.pi
@@ -59,34 +62,76 @@ class SensorModel:
         self.rho_g = rho * g
         self.noise = noise
         self.rng = np.random.default_rng(seed)
+        self.vector = sensor_vector(spec, self.rho_g, noise)
+        self._out = np.zeros(NREAD)
 
     def read(self, t: float, x: np.ndarray) -> SensorSample:
-        s = self.spec
-        z, phi, theta, psi = float(x[2]), float(x[3]), float(x[4]), float(x[5])
-        p, q, r = float(x[9]), float(x[10]), float(x[11])
-        pressure = ATMOSPHERE_PA + self.rho_g * max(z, 0.0)
-        if self.noise:
-            n = self.rng.standard_normal(7)
-            pressure += n[0] * s.depth_noise_m * self.rho_g
-            res = s.pressure_resolution_pa
-            pressure = round(pressure / res) * res
-            att = math.radians(s.attitude_noise_deg)
-            gyro = math.radians(s.gyro_noise_dps)
-            phi += n[1] * att
-            theta += n[2] * att
-            psi += n[3] * att
-            p += n[4] * gyro
-            q += n[5] * gyro
-            r += n[6] * gyro
-        depth = (pressure - ATMOSPHERE_PA) / self.rho_g
+        n = self.rng.standard_normal(7) if self.noise else _NO_NOISE
+        out = self._out
+        sense(x, n, self.vector, out)
         return SensorSample(
             t=t,
-            pressure_pa=pressure,
-            depth_m=depth,
-            roll=wrap_pi(phi),
-            pitch=theta,
-            yaw=wrap_pi(psi),
-            p=p,
-            q=q,
-            r=r,
+            pressure_pa=float(out[0]),
+            depth_m=float(out[1]),
+            roll=float(out[2]),
+            pitch=float(out[3]),
+            yaw=float(out[4]),
+            p=float(out[5]),
+            q=float(out[6]),
+            r=float(out[7]),
         )
+
+
+_NO_NOISE = np.zeros(7)
+# Layout of a sensor vector (SensorModel.vector): what `sense` needs of the spec.
+S_RHO_G, S_DEPTH_NOISE, S_RESOLUTION, S_ATTITUDE_RAD, S_GYRO_RAD, S_NOISE = range(6)
+NS = 6
+NREAD = 8  # pressure, depth, roll, pitch, yaw, p, q, r
+
+
+def sensor_vector(spec: Sensors, rho_g: float, noise: bool) -> np.ndarray:
+    S = np.zeros(NS)
+    S[S_RHO_G] = rho_g
+    S[S_DEPTH_NOISE] = spec.depth_noise_m
+    S[S_RESOLUTION] = spec.pressure_resolution_pa
+    S[S_ATTITUDE_RAD] = math.radians(spec.attitude_noise_deg)
+    S[S_GYRO_RAD] = math.radians(spec.gyro_noise_dps)
+    S[S_NOISE] = 1.0 if noise else 0.0
+    return S
+
+
+@njit(cache=True)
+def sense(x, n, S, out):
+    """One reading of the true state ``x`` with the seven standard normal draws ``n`` (depth,
+    roll, pitch, yaw, p, q, r): the arithmetic of every simulated sensor sample, compiled, for
+    :meth:`SensorModel.read` and the batch runs alike. ``out`` gets (pressure, depth, roll,
+    pitch, yaw, p, q, r)."""
+    rho_g = S[S_RHO_G]
+    z = x[2]
+    phi = x[3]
+    theta = x[4]
+    psi = x[5]
+    p = x[9]
+    q = x[10]
+    r = x[11]
+    pressure = ATMOSPHERE_PA + rho_g * max(z, 0.0)
+    if S[S_NOISE] != 0.0:
+        pressure += n[0] * S[S_DEPTH_NOISE] * rho_g
+        res = S[S_RESOLUTION]
+        pressure = round(pressure / res) * res
+        att = S[S_ATTITUDE_RAD]
+        gyro = S[S_GYRO_RAD]
+        phi += n[1] * att
+        theta += n[2] * att
+        psi += n[3] * att
+        p += n[4] * gyro
+        q += n[5] * gyro
+        r += n[6] * gyro
+    out[0] = pressure
+    out[1] = (pressure - ATMOSPHERE_PA) / rho_g
+    out[2] = wrap_pi(phi)
+    out[3] = theta
+    out[4] = wrap_pi(psi)
+    out[5] = p
+    out[6] = q
+    out[7] = r

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from numba import njit, vectorize
 
 VEHICLE_DIR = Path(__file__).parent / "vehicles"
 
@@ -115,19 +116,34 @@ class Vehicle:
         return replace(self, **changes)
 
 
-def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The thrusters' map from normalised commands in [-1, 1] to steady thrust: linear on each
+@njit(cache=True)
+def command_to_force(c: float, lo: float, hi: float) -> float:
+    """The thrusters' map from a normalised command in [-1, 1] to steady thrust: linear on each
     side (the BTD150's near-linear force/voltage curve of the paper's Figure 6; docs/paper.md
-    §11), up to ``hi`` forward and down to ``lo`` in reverse (``Vehicle.thruster_limits``). Works
-    on (6,) or (N, 6) arrays; the simulator, the batch and the station all use this one map."""
-    c = np.clip(np.asarray(commands, dtype=float), -1.0, 1.0)
-    return np.where(c >= 0.0, c * hi, -c * lo)
+    §11), up to ``hi`` forward and down to ``lo`` in reverse (``Vehicle.thruster_limits``)."""
+    c = min(max(c, -1.0), 1.0)
+    return c * hi if c >= 0.0 else -c * lo
+
+
+@njit(cache=True)
+def force_to_command(f: float, lo: float, hi: float) -> float:
+    """The inverse of :func:`command_to_force`, for a force already within the limits."""
+    return f / hi if f >= 0.0 else f / -lo
+
+
+_forces = vectorize(["float64(float64, float64, float64)"], cache=True)(command_to_force.py_func)
+_commands = vectorize(["float64(float64, float64, float64)"], cache=True)(force_to_command.py_func)
+
+
+def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`command_to_force` over (6,) or (N, 6) arrays; the simulator, the batch and the
+    station all use this one map."""
+    return _forces(np.asarray(commands, dtype=float), lo, hi)
 
 
 def commands_from_forces(forces, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`forces_from_commands`, for forces already within the limits."""
-    f = np.asarray(forces, dtype=float)
-    return np.where(f >= 0.0, f / hi, f / -lo)
+    """:func:`force_to_command` over arrays."""
+    return _commands(np.asarray(forces, dtype=float), lo, hi)
 
 
 def skew(a) -> np.ndarray:

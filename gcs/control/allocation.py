@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.vehicle import Vehicle, commands_from_forces
+from gcs.control.kernels import allocate, pack_allocation
+from sim.vehicle import Vehicle
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,9 +38,11 @@ class Allocator:
             self.axis_max = np.min(np.where(col > 1e-12, lim / col, np.inf), axis=0)
         self.axis_max[~np.isfinite(self.axis_max)] = 0.0
 
+        self.vector = pack_allocation(self.T, self.T_inv, self.lo, self.hi)
+
     def allocate(self, tau) -> Allocation:
-        f = self.T_inv @ np.asarray(tau, dtype=float)
-        sat = (f < self.lo) | (f > self.hi)
-        f = np.clip(f, self.lo, self.hi)
-        return Allocation(forces=f, commands=commands_from_forces(f, self.lo, self.hi),
-                          tau_applied=self.T @ f, saturated=sat)
+        """The compiled :func:`gcs.control.kernels.allocate`, which the batch runs use too."""
+        f, c, a = np.empty(6), np.empty(6), np.empty(6)
+        sat = np.empty(6, dtype=bool)
+        allocate(self.vector, np.ascontiguousarray(tau, dtype=float), f, c, a, sat)
+        return Allocation(forces=f, commands=c, tau_applied=a, saturated=sat)

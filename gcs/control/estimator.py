@@ -14,39 +14,72 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+from numba import njit
+
 from sim.sensors import SensorSample
 
 ATTITUDE_FIELDS = ("roll", "pitch", "yaw", "p", "q", "r")
 
 
+# Layout of a depth filter's state (DepthRateFilter.state): filtered depth, rate, time of the
+# last reading, 1.0 once started.
+F_Z, F_W, F_T, F_ON = range(4)
+NF = 4
+
+
+@njit(cache=True)
+def filter_update(F, alpha: float, beta: float, t: float, z_meas: float):
+    """Feed one depth reading at time t to the filter state F; return (depth, depth rate).
+    Compiled: the station's tick and the batch runs call this one definition."""
+    if F[F_ON] == 0.0:
+        F[F_Z] = z_meas
+        F[F_W] = 0.0
+        F[F_T] = t
+        F[F_ON] = 1.0
+        return F[F_Z], F[F_W]
+    dt = t - F[F_T]
+    if dt <= 0.0:
+        return F[F_Z], F[F_W]
+    F[F_T] = t
+    zp = F[F_Z] + F[F_W] * dt
+    r = z_meas - zp
+    F[F_Z] = zp + alpha * r
+    F[F_W] = F[F_W] + beta / dt * r
+    return F[F_Z], F[F_W]
+
+
+def filter_gains(alpha: float) -> tuple[float, float]:
+    """(alpha, beta) with Benedict-Bordner's beta = alpha^2 / (2 - alpha)."""
+    if not 0.0 < alpha <= 1.0:
+        raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
+    return alpha, alpha * alpha / (2.0 - alpha)
+
+
 class DepthRateFilter:
     def __init__(self, alpha: float = 0.5):
-        if not 0.0 < alpha <= 1.0:
-            raise ValueError(f"alpha = {alpha} is outside the allowed range (0, 1]")
-        self.alpha = alpha
-        self.beta = alpha * alpha / (2.0 - alpha)
-        self.z: float | None = None
-        self.w = 0.0
-        self.t = 0.0
+        self.alpha, self.beta = filter_gains(alpha)
+        self.state = np.zeros(NF)
+
+    @property
+    def z(self) -> float | None:
+        return float(self.state[F_Z]) if self.state[F_ON] else None
+
+    @property
+    def w(self) -> float:
+        return float(self.state[F_W])
+
+    @property
+    def t(self) -> float:
+        return float(self.state[F_T])
 
     def reset(self) -> None:
-        self.z = None
-        self.w = 0.0
+        """Start again from the next reading (after a gap in the sensor stream)."""
+        self.state[:] = 0.0
 
     def update(self, t: float, z_meas: float) -> tuple[float, float]:
         """Feed one depth reading at time t; return the filtered (depth, depth rate)."""
-        if self.z is None:
-            self.z, self.w, self.t = z_meas, 0.0, t
-            return self.z, self.w
-        dt = t - self.t
-        if dt <= 0.0:
-            return self.z, self.w
-        self.t = t
-        zp = self.z + self.w * dt
-        r = z_meas - zp
-        self.z = zp + self.alpha * r
-        self.w = self.w + self.beta / dt * r
-        return self.z, self.w
+        return filter_update(self.state, self.alpha, self.beta, t, z_meas)
 
 
 class HeldReadings:
@@ -80,7 +113,9 @@ class HeldReadings:
         return dataclasses.replace(s, **subst) if subst else s
 
 
+@njit(cache=True)
 def yaw_rate(roll: float, pitch: float, q: float, r: float) -> float:
-    """psi' = (sin(phi) q + cos(phi) r) / cos(theta), the last row of J(eta) nu."""
+    """psi' = (sin(phi) q + cos(phi) r) / cos(theta), the last row of J(eta) nu (compiled, one
+    definition for the tick and the batch)."""
     return (math.sin(roll) * q + math.cos(roll) * r) / math.cos(pitch)
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from gcs.control.gains import AxisGains
+from gcs.control.kernels import axis_vector, nlpd_plus_kernel, pack_model
 from gcs.control.saturation import nl_term
 from sim.model import VehicleModel, jacobian
 from sim.sensors import wrap_pi
@@ -48,17 +49,29 @@ def nlpd(model: VehicleModel, eta, e, e_dot, gains) -> np.ndarray:
     return model.restoring(eta) - jacobian(eta).T @ feedback(e, e_dot, gains)
 
 
+def model_vector(model: VehicleModel) -> np.ndarray:
+    """The model packed for the compiled law, once per model."""
+    Q = getattr(model, "_law_vector", None)
+    if Q is None:
+        Q = model._law_vector = pack_model(model)
+    return Q
+
+
 def nlpd_plus(
     model: VehicleModel, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains, extra=None
 ) -> np.ndarray:
     """Eq 58 as corrected (docs/paper.md §2): tracking with model feed-forward. ``extra`` is an
     earth-frame term subtracted with the feedback (the integral action, docs/paper.md §12).
-    Returns the body wrench tau."""
-    M_eta, C_eta, D_eta, g_eta, J = model.earth_frame(eta, nu)
-    e = tracking_error(eta, eta_d)
-    fb = feedback(e, e_dot, gains)
-    if extra is not None:
-        fb = fb + extra
-    eta_d_dot = np.asarray(eta_d_dot, dtype=float)
-    tau_eta = M_eta @ np.asarray(eta_d_ddot, dtype=float) + (C_eta + D_eta) @ eta_d_dot + g_eta - fb
-    return J.T @ tau_eta
+    Returns the body wrench tau. The arithmetic is the compiled
+    :func:`gcs.control.kernels.nlpd_plus_kernel`, which the station's tick and the batch runs use."""
+    G6 = np.zeros((6, 6))
+    has = np.zeros(6, dtype=bool)
+    for j, g in enumerate(gains):
+        if g is not None:
+            has[j] = True
+            G6[j] = axis_vector(g)[:6]
+    f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+    tau = np.empty(6)
+    nlpd_plus_kernel(model_vector(model), f(eta), f(nu), f(eta_d), f(eta_d_dot), f(eta_d_ddot), f(e_dot),
+                     G6, has, np.zeros(6) if extra is None else f(extra), tau)
+    return tau

@@ -15,25 +15,31 @@ def window(t, t1: float, t2: float) -> np.ndarray:
     return (t >= t1 - eps) & (t <= t2 + eps)
 
 
-def rmse(err) -> float:
+def _out(x):
+    return float(x) if np.ndim(x) == 0 else x
+
+
+def rmse(err, axis: int = -1):
+    """Root mean square along ``axis`` (the time axis: one value per run for a batch)."""
     e = np.asarray(err, dtype=float)
-    return float(np.sqrt(np.mean(e * e)))
+    return _out(np.sqrt(np.mean(e * e, axis=axis)))
 
 
-def int_samples(t, tau, t1: float = 2.0, t2: float = 30.0) -> float:
+def int_samples(t, tau, t1: float = 2.0, t2: float = 30.0, axis: int = -1):
     """Sum of |tau| over the samples with t1 <= t <= t2 (the paper's INT)."""
     m = window(t, t1, t2)
-    return float(np.sum(np.abs(np.asarray(tau, dtype=float)[m])))
+    return _out(np.sum(np.abs(np.compress(m, np.asarray(tau, dtype=float), axis=axis)), axis=axis))
 
 
-def int_time(t, tau, t1: float = 2.0, t2: float = 30.0) -> float:
+def int_time(t, tau, t1: float = 2.0, t2: float = 30.0, axis: int = -1):
     """Trapezoidal time integral of |tau| over [t1, t2] (eq 67 taken literally)."""
     m = window(t, t1, t2)
-    return float(np.trapezoid(np.abs(np.asarray(tau, dtype=float)[m]), np.asarray(t)[m]))
+    tau = np.compress(m, np.asarray(tau, dtype=float), axis=axis)
+    return _out(np.trapezoid(np.abs(tau), np.asarray(t)[m], axis=axis))
 
 
-def istse(t, err) -> float:
-    """Integral of t^2 e(t)^2 dt, the criterion used to tune Case 1."""
+def istse(t, err, axis: int = -1):
+    """Integral of t^2 e(t)^2 dt, the criterion used to tune Case 1 (Visioli 2001)."""
     t = np.asarray(t, dtype=float)
     e = np.asarray(err, dtype=float)
-    return float(np.trapezoid(t * t * e * e, t))
+    return _out(np.trapezoid(t * t * e * e, t, axis=axis))

@@ -13,6 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 
 @dataclass(frozen=True, slots=True)
 class RefSample:
@@ -52,6 +55,9 @@ class MinJerkTrajectory:
                 )
         self.points = pts
         self.t0 = float(t0)
+        self._t = np.array([p[0] for p in pts])
+        self._v = np.array([p[1] for p in pts])
+        self._out = np.zeros(3)
 
     @property
     def duration(self) -> float:
@@ -61,25 +67,37 @@ class MinJerkTrajectory:
         return t - self.t0 >= self.points[-1][0]
 
     def sample(self, t: float) -> RefSample:
-        tau = t - self.t0
-        pts = self.points
-        if tau <= pts[0][0]:
-            return RefSample(pts[0][1], 0.0, 0.0)
-        if tau >= pts[-1][0]:
-            return RefSample(pts[-1][1], 0.0, 0.0)
-        # segments are few (a handful of waypoints): a linear scan is cheapest
-        for i in range(1, len(pts)):
-            if tau <= pts[i][0]:
-                ta, va = pts[i - 1]
-                tb, vb = pts[i]
-                T = tb - ta
-                x = (tau - ta) / T
-                dv = vb - va
-                s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
-                ds = 30.0 * x * x * (1.0 - x) * (1.0 - x)
-                dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
-                return RefSample(va + dv * s, dv * ds / T, dv * dds / (T * T))
-        raise AssertionError("unreachable")
+        out = self._out
+        minjerk_sample(self._t, self._v, len(self.points), t - self.t0, out)
+        return RefSample(float(out[0]), float(out[1]), float(out[2]))
+
+
+@njit(cache=True)
+def minjerk_sample(ts, vs, n: int, tau: float, out):
+    """Position, velocity and acceleration at ``tau`` (time since the start) of the minimum-jerk
+    path through the first ``n`` waypoints ``(ts[i], vs[i])``, into ``out[0:3]``. Compiled: the
+    station's references and the batch runs call this one definition."""
+    if tau <= ts[0]:
+        out[0], out[1], out[2] = vs[0], 0.0, 0.0
+        return
+    if tau >= ts[n - 1]:
+        out[0], out[1], out[2] = vs[n - 1], 0.0, 0.0
+        return
+    # segments are few (a handful of waypoints): a linear scan is cheapest
+    for i in range(1, n):
+        if tau <= ts[i]:
+            ta = ts[i - 1]
+            va = vs[i - 1]
+            T = ts[i] - ta
+            x = (tau - ta) / T
+            dv = vs[i] - va
+            s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+            ds = 30.0 * x * x * (1.0 - x) * (1.0 - x)
+            dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+            out[0] = va + dv * s
+            out[1] = dv * ds / T
+            out[2] = dv * dds / (T * T)
+            return
 
 
 def moves(segments, hold_until: float | None = None):

@@ -11,7 +11,10 @@ the linear case: the whole line is the linear region, and the slope b d^(mu - 1)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, vectorize
 
 
 def _linear_slope(b, d, mu):
@@ -22,17 +25,25 @@ def _linear_slope(b, d, mu):
     return np.where(finite, b * np.power(safe_d, np.asarray(mu, dtype=float) - 1.0), b)
 
 
+@njit(cache=True)
+def u_term(h: float, b: float, d: float, mu: float) -> float:
+    """u(h; b, d, mu) of eq 36 for one value: the definition the control law (compiled, in
+    :mod:`gcs.control.kernels`) and :func:`nl_term` both use."""
+    a = abs(h)
+    if a > d:
+        return b * a**mu * (1.0 if h > 0.0 else -1.0)
+    if math.isinf(d):
+        return b * h
+    return b * d ** (mu - 1.0) * h
+
+
+_u_ufunc = vectorize(["float64(float64, float64, float64, float64)"], cache=True)(u_term.py_func)
+
+
 def nl_term(h, b, d, mu):
     """u(h; b, d, mu) of eq 36, elementwise over numpy arrays (scalars give a float)."""
-    h = np.asarray(h, dtype=float)
-    outside = np.abs(h) > d
-    abs_h = np.where(outside, np.abs(h), 1.0)
-    out = np.where(
-        outside,
-        b * np.power(abs_h, mu) * np.sign(h),
-        _linear_slope(b, d, mu) * h,
-    )
-    return float(out) if out.ndim == 0 else out
+    out = _u_ufunc(np.asarray(h, dtype=float), b, d, mu)
+    return float(out) if np.ndim(out) == 0 else out
 
 
 def nl_gain(h, b, d, mu):

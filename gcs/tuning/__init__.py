@@ -52,7 +52,7 @@ Tune result::
      "elapsed_s": float}
 """
 
-from gcs.tuning.spec import StudySpec, SpecError, TuneSpec, load_gains
+from gcs.tuning.spec import SpecError, StudySpec, TuneSpec, load_gains
 
 
 def run_study(spec: StudySpec, progress=None, cancel=None) -> dict:
