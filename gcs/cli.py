@@ -60,6 +60,8 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="the control process's socket (default: one per --port in the user runtime dir)")
     run.add_argument("--orphan-timeout", type=float, default=30.0, metavar="S",
                      help="a control process left without any server for S seconds disarms and exits (30)")
+    run.add_argument("--gains", metavar="FILE", help="start with these gains (a preset name or a gain file, "
+                                                     "e.g. from gcs tune --out)")
     add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
@@ -83,10 +85,14 @@ def _build_parser() -> argparse.ArgumentParser:
                                                   "(needs the 'paper' extra: matplotlib)")
     r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
 
+    from gcs.tuning.cli import add_parsers as add_tuning_parsers
+
+    add_tuning_parsers(sub)  # gcs study, gcs tune
+
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
-                        "recording: dive recorder cost, open and seek time")
+                        "recording: dive recorder cost, open and seek time; tune: batch closed-loop runs")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
@@ -117,7 +123,16 @@ def config_from_run_args(args):
         recordings=Path(args.recordings) if args.recordings else default_folder(),
         single_process=args.single_process,
         control_socket=Path(args.control_socket) if args.control_socket else None,
-        orphan_timeout_s=args.orphan_timeout)
+        orphan_timeout_s=args.orphan_timeout, gains=_gains_arg(args.gains))
+
+
+def _gains_arg(ref):
+    """The --gains of `gcs run` as GainSet JSON (it crosses to the control process)."""
+    if ref is None:
+        return None
+    from gcs.control.gains import load_gains
+
+    return load_gains(ref).to_json()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,6 +163,10 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.paper.reproduce import main as reproduce_main
 
         return reproduce_main(args)
+    if args.command in ("study", "tune"):
+        from gcs.tuning.cli import main as tuning_main
+
+        return tuning_main(args)
     if args.command == "bench":
         from gcs.bench import main as bench_main
 

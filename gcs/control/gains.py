@@ -8,8 +8,10 @@ in SI units on errors in m, m/s, rad, rad/s; ``d = inf`` (``None`` in JSON) is t
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 from gcs.units import deg
 from sim.errors import RangeError
@@ -100,3 +102,34 @@ def preset(name: str) -> GainSet:
     except KeyError:
         raise RangeError("name", name, ", ".join(PRESETS),
                          f"name = {name!r} is not a preset; allowed: {', '.join(PRESETS)}") from None
+
+
+def load_gains(ref) -> GainSet:
+    """A preset name, a gain file (JSON ``{"depth": {...}, "yaw": {...}}``, as ``gcs tune``
+    writes it), or that content as a dict."""
+    if isinstance(ref, GainSet):
+        return ref
+    if isinstance(ref, str) and ref in PRESETS:
+        return PRESETS[ref]
+    if isinstance(ref, str):
+        path = Path(ref)
+        if not path.is_file():
+            raise RangeError("gains", ref, f"{', '.join(PRESETS)} or a gain file",
+                            f"gains = {ref!r} is neither a preset ({', '.join(PRESETS)}) nor a file")
+        try:
+            ref = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise RangeError("gains", str(path), "a JSON gain file", f"gains: {path}: {exc}") from None
+    if not isinstance(ref, dict) or not all(isinstance(ref.get(a), dict) for a in ("depth", "yaw")):
+        raise RangeError("gains", ref, '{"depth": {...}, "yaw": {...}}',
+                        'gains must name a preset or hold {"depth": {b_p, ...}, "yaw": {b_p, ...}}')
+    axes = {}
+    for a in ("depth", "yaw"):
+        try:
+            axes[a] = AxisGains.from_json({k: v for k, v in ref[a].items()})
+        except RangeError as exc:
+            raise RangeError(f"gains.{a}.{exc.field}", exc.value, exc.allowed) from None
+        except TypeError as exc:
+            raise RangeError(f"gains.{a}", ref[a], "b_p, d_p, mu_p, b_d, d_d, mu_d[, k_i, i_limit]",
+                            f"gains.{a}: {exc}") from None
+    return GainSet(**axes)

@@ -52,21 +52,31 @@ Tune result::
      "elapsed_s": float}
 """
 
-from gcs.tuning.spec import SpecError, StudySpec, TuneSpec, load_gains
+_SPEC_NAMES = ("SpecError", "StudySpec", "TuneSpec")
 
 
-def run_study(spec: StudySpec, progress=None, cancel=None) -> dict:
+def __getattr__(name):
+    """The specs load on first use, so importing ``gcs.tuning.cli`` for the command line's
+    parser costs nothing."""
+    if name in _SPEC_NAMES:
+        from gcs.tuning import spec
+
+        return getattr(spec, name)
+    raise AttributeError(f"module 'gcs.tuning' has no attribute {name!r}")
+
+
+def run_study(spec, progress=None, cancel=None) -> dict:
     """Fly ``spec.gains`` over ``spec.n_vehicles`` Monte-Carlo vehicles (see the module doc)."""
     from gcs.tuning.study import run_study as _run
 
     return _run(spec, progress=progress, cancel=cancel)
 
 
-def run_tune(spec: TuneSpec, progress=None, cancel=None) -> dict:
+def run_tune(spec, progress=None, cancel=None) -> dict:
     """Search gains with Optuna on batches of closed-loop runs (see the module doc)."""
     from gcs.tuning.tune import run_tune as _run
 
     return _run(spec, progress=progress, cancel=cancel)
 
 
-__all__ = ["SpecError", "StudySpec", "TuneSpec", "load_gains", "run_study", "run_tune"]
+__all__ = ["SpecError", "StudySpec", "TuneSpec", "run_study", "run_tune"]

@@ -52,10 +52,11 @@ class Executor:
         futures = self.client.map(fn, tasks, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         try:
-            for f in as_completed(futures):
-                if cancel is not None and cancel.is_set():
-                    return
-                yield index[f.key], f.result()
+            with self.client.as_current():
+                for f in as_completed(futures):
+                    if cancel is not None and cancel.is_set():
+                        return
+                    yield index[f.key], f.result()
         finally:
             self.client.cancel(futures)
 

@@ -8,12 +8,10 @@ content); the spec holds the resolved objects.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
-from gcs.control.gains import PRESETS, AxisGains, GainSet
+from gcs.control.gains import PRESETS, GainSet, load_gains
 from gcs.tuning.scenario import Scenario, load_scenario
 from gcs.tuning.uncertainty import Uncertainty, load_uncertainty
 from sim.errors import RangeError
@@ -58,37 +56,6 @@ def _choice(name: str, v, allowed) -> str:
     if v not in allowed:
         raise SpecError(name, v, ", ".join(allowed))
     return v
-
-
-def load_gains(ref) -> GainSet:
-    """A preset name, a gain file (JSON ``{"depth": {...}, "yaw": {...}}``, as ``gcs tune``
-    writes it), or that content as a dict."""
-    if isinstance(ref, GainSet):
-        return ref
-    if isinstance(ref, str) and ref in PRESETS:
-        return PRESETS[ref]
-    if isinstance(ref, str):
-        path = Path(ref)
-        if not path.is_file():
-            raise SpecError("gains", ref, f"{', '.join(PRESETS)} or a gain file",
-                            f"gains = {ref!r} is neither a preset ({', '.join(PRESETS)}) nor a file")
-        try:
-            ref = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise SpecError("gains", str(path), "a JSON gain file", f"gains: {path}: {exc}") from None
-    if not isinstance(ref, dict) or not all(isinstance(ref.get(a), dict) for a in AXES):
-        raise SpecError("gains", ref, '{"depth": {...}, "yaw": {...}}',
-                        'gains must name a preset or hold {"depth": {b_p, ...}, "yaw": {b_p, ...}}')
-    axes = {}
-    for a in AXES:
-        try:
-            axes[a] = AxisGains.from_json({k: v for k, v in ref[a].items()})
-        except RangeError as exc:
-            raise SpecError(f"gains.{a}.{exc.field}", exc.value, exc.allowed) from None
-        except TypeError as exc:
-            raise SpecError(f"gains.{a}", ref[a], "b_p, d_p, mu_p, b_d, d_d, mu_d[, k_i, i_limit]",
-                            f"gains.{a}: {exc}") from None
-    return GainSet(**axes)
 
 
 def _common(d: dict, known: set[str], kind: str) -> dict:

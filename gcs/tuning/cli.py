@@ -1,0 +1,54 @@
+"""The `gcs study` and `gcs tune` command lines (registered by :mod:`gcs.cli` in one place)."""
+
+from __future__ import annotations
+
+import argparse
+
+from gcs.control.gains import PRESETS
+
+BUILTIN = ("paper1", "paper2", "paper2-literal")  # gcs.tuning.scenario.BUILTIN, named without importing it
+
+
+def _common(p: argparse.ArgumentParser, uncertainty: str, n: int) -> None:
+    p.add_argument("--scenario", default="paper1",
+                   help=f"{', '.join(BUILTIN)} or a scenario file (.toml/.json; docs/tuning.md)")
+    p.add_argument("--uncertainty", default=uncertainty,
+                   help="default (the shipped file), none (the nominal vehicle) or an uncertainty file")
+    p.add_argument("-n", "--vehicles", dest="n", type=int, default=n, help=f"Monte-Carlo vehicles (default {n})")
+    p.add_argument("--seed", type=int, default=1, help="draws the vehicles and their sensor noise (default 1)")
+    p.add_argument("--chunk", type=int, default=256, help="runs per batch sent to a core or a worker (256)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the batches on this Dask cluster")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plots", metavar="DIR", help="write PNG figures (needs matplotlib, the 'paper' extra)")
+
+
+def add_parsers(sub) -> None:
+    s = sub.add_parser("study", help="Monte-Carlo robustness study of a gain set")
+    s.add_argument("--gains", default="paper-case2", help=f"{', '.join(PRESETS)} or a gain file (JSON)")
+    s.add_argument("--spec", help="pass criteria, e.g. depth.rmse=0.01,yaw.ss_err=0.05 (each metric <= bound)")
+    _common(s, "default", 100)
+
+    t = sub.add_parser("tune", help="find gains minimising ISTSE (Optuna), optionally robust or two-objective")
+    t.add_argument("--axes", default="depth", help="depth, yaw or depth,yaw")
+    t.add_argument("--law", default="case2", choices=["case1", "case2"],
+                   help="case1: linear PD+ (k_p, k_d); case2: NLPD+ (b, d, mu of P and D)")
+    t.add_argument("--trials", type=int, default=200, help="candidates evaluated (200)")
+    t.add_argument("--batch", type=int, default=20, help="candidates per batch: the CMA-ES population (20)")
+    t.add_argument("--sampler", default="cmaes", choices=["cmaes", "tpe"], help="one objective (two: NSGA-II)")
+    t.add_argument("--objectives", default="istse", choices=["istse", "istse,int"],
+                   help="istse, or istse,int for the Pareto front against the paper's INT")
+    t.add_argument("--robust", default="mean", choices=["mean", "quantile"], help="aggregate over the vehicles")
+    t.add_argument("--quantile", type=float, default=0.9, help="with --robust quantile (0.9)")
+    t.add_argument("--sat-budget", type=float, metavar="S", help="at most S seconds saturated per tuned axis")
+    t.add_argument("--range", action="append", metavar="AXIS.GAIN=LO:HI", help="narrow a gain's search range")
+    t.add_argument("--base", help="gain set for what is not tuned (default: the law's paper preset)")
+    t.add_argument("--out", metavar="FILE", help="write the best gains as a gain file (gcs run --gains FILE)")
+    _common(t, "none", 1)
+
+
+def main(args) -> int:
+    if args.command == "study":
+        from gcs.tuning.study import main as run
+    else:
+        from gcs.tuning.tune import main as run
+    return run(args)
