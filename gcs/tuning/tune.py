@@ -146,7 +146,8 @@ def run_tune(spec: TuneSpec, progress=None, cancel=None) -> dict:
             trials, cands = [], []
             for _ in range(min(spec.batch, spec.n_trials - len(history))):
                 tr = study.ask()
-                params = {k: tr.suggest_float(k, lo, hi, log=k.split(".")[1] in LOG_PARAMS) for k, (lo, hi) in box.items()}
+                params = {k: tr.suggest_float(k, lo, hi, log=k.split(".")[1] in LOG_PARAMS)
+                          for k, (lo, hi) in box.items()}
                 try:
                     cands.append(candidate_gains(spec, params))
                 except GainError:  # cannot happen inside the box; kept as the API's own check
@@ -211,8 +212,9 @@ def _fmt(v) -> str:
 
 def format_tune(result: dict) -> str:
     s = result["spec"]
+    robust = s["robust"] if s["robust"] == "mean" else f"quantile {s['quantile']}"
     lines = [f"tune: {', '.join(s['axes'])}, {s['law']}, scenario {s['scenario']['name']}, "
-             f"{s['n_vehicles']} vehicle(s), {s['robust']}{'' if s['robust'] == 'mean' else ' q=' + str(s['quantile'])}, "
+             f"{s['n_vehicles']} vehicle(s), {robust}, "
              f"{result['evaluations']} candidates in {result['elapsed_s']:.1f} s"]
     if result["best"] is None:
         lines.append("no feasible candidate")
