@@ -58,7 +58,7 @@ class PresetBodyIn(BaseModel):
 
 class SimulateIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    scenario: str = "paper1"
+    scenario: str | dict = Field("paper1", description="a built-in scenario or a scenario's content")
     gains: dict[str, PresetBodyIn] = Field(..., max_length=8,
                                            description="named gain sets: {'candidate': {'depth': {...}}}; "
                                                        "an axis left out is the one in force")

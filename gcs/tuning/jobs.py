@@ -85,6 +85,17 @@ def _simulate(scenario, gains: dict[str, dict]) -> dict:
     return out
 
 
+def json_safe(v):
+    """NaN and infinities as null (JSON has neither; a browser's JSON.parse refuses them)."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
+    return v
+
+
 @dataclass
 class Job:
     id: int
@@ -123,7 +134,7 @@ class Job:
                "spec": self.spec}
         if result:
             out["result"] = self.result
-        return out
+        return json_safe(out)
 
 
 class Busy(Exception):
@@ -261,7 +272,7 @@ class JobManager:
     async def simulate(self, scenario, gains: dict[str, dict]) -> dict:
         """Each named gain set's response on ``scenario`` (nominal vehicle), in a worker."""
         pool = self._ensure_pool()
-        return await asyncio.wrap_future(pool.submit(_simulate, scenario, gains))
+        return json_safe(await asyncio.wrap_future(pool.submit(_simulate, scenario, gains)))
 
     def close(self) -> None:
         if self._cancel is not None:

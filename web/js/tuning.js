@@ -1,0 +1,403 @@
+// The Tuning tab: start a `gcs tune` / `gcs study` job on the station (POST /api/v1/tuning/jobs),
+// follow it (websocket {"type": "tuning", "job"}), and read its result: the convergence curve,
+// the Pareto front, the best candidates' metrics beside the gains in force, a candidate's
+// simulated response over theirs, "apply to the station" (PUT /api/v1/gains/{axis}: the gain
+// editor's validation and control lease, with what changes shown first) and "save as preset".
+// The guided Case 2 assistant is js/guided.js. Loaded by index.html after main.js (window.gcs).
+//
+// Hooks: tab-tuning, panel-tuning; tuning-kind, tuning-axis, tuning-law, tuning-scenario,
+// tuning-uncertainty, tuning-objective, tuning-trials, tuning-vehicles, tuning-seed, tuning-gains;
+// tuning-start, tuning-cancel, tuning-progress (value = done/total), tuning-status (data-state =
+// the job's state, data-job = its id), tuning-error; tuning-convergence, tuning-front (uPlot,
+// data-points = points drawn); tuning-candidates (rows [testid] tuning-candidate-i with
+// data-objective; radio tuning-pick-i; row "current" first); tuning-response (data-series);
+// tuning-apply, tuning-diff (rows with class "changed"), tuning-apply-confirm,
+// tuning-apply-cancel; tuning-preset-name, tuning-save-preset; tuning-user-presets,
+// tuning-apply-preset; tuning-message. window.gcs.tuning is this panel.
+
+import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
+import { request } from "./api.js";
+import { $, el, flash } from "./dom.js";
+import { GuidedPanel } from "./guided.js";
+
+const FIELDS = ["b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d"];
+const METRICS = [["istse", "ISTSE", 4], ["rmse", "RMSE", 4], ["int", "INT", 0], ["max_abs_err", "max |e|", 3], ["time_saturated_s", "t sat (s)", 2]];
+const TOP = 5;
+
+export const tuningApi = {
+  start: (spec) => request("POST", "/tuning/jobs", spec),
+  job: (id) => request("GET", `/tuning/jobs/${id}`),
+  jobs: () => request("GET", "/tuning/jobs"),
+  cancel: (id) => request("DELETE", `/tuning/jobs/${id}`),
+  simulate: (scenario, gains) => request("POST", "/tuning/simulate", { scenario, gains }),
+  userPresets: () => request("GET", "/gains/user-presets"),
+  savePreset: (name, g) => request("PUT", `/gains/user-presets/${encodeURIComponent(name)}`, g),
+  applyPreset: (name) => request("POST", `/gains/user-presets/${encodeURIComponent(name)}/apply`),
+  gains: () => request("GET", "/gains"),
+  setGains: (axis, g) => request("PUT", `/gains/${axis}`, g),
+};
+
+/** The form as a job spec (the fields of gcs.tuning's TuneSpec / StudySpec). */
+export function specFromForm(f) {
+  const axes = f.axis.split(",");
+  if (f.kind === "study") {
+    return { kind: "study", gains: f.gains, scenario: f.scenario, uncertainty: f.uncertainty,
+      n_vehicles: f.vehicles, seed: f.seed };
+  }
+  const spec = { kind: "tune", axes, law: f.law, scenario: f.scenario, uncertainty: f.uncertainty,
+    n_trials: f.trials, n_vehicles: f.vehicles, seed: f.seed };
+  if (f.objective === "pareto") spec.objectives = ["istse", "int"];
+  if (f.objective === "istse-q90") Object.assign(spec, { robust: "quantile", quantile: 0.9 });
+  return spec;
+}
+
+/** A history entry's gains: its params ("depth.b_p": v) over the job's base gain set. */
+export function candidateGains(base, params) {
+  const g = { depth: { ...base.depth }, yaw: { ...base.yaw } };
+  for (const [k, v] of Object.entries(params ?? {})) {
+    const [axis, field] = k.split(".");
+    if (g[axis]) g[axis][field] = v;
+  }
+  return g;
+}
+
+/** The best distinct feasible candidates of a tune result, best first. */
+export function topCandidates(result, n = TOP) {
+  const seen = new Set();
+  const rows = (result.history ?? []).filter((h) => h.feasible && Number.isFinite(h.objective))
+    .sort((a, b) => a.objective - b.objective);
+  const out = [];
+  for (const h of rows) {
+    const key = JSON.stringify(h.params);
+    if (seen.has(key)) continue;
+    seen.add(key);
+    out.push({ trial: h.trial, objective: h.objective, values: h.values, gains: candidateGains(result.spec.base, h.params) });
+    if (out.length >= n) break;
+  }
+  return out;
+}
+
+/** Rows of the gain diff for the axes tuned: [{axis, field, from, to, changed}]. */
+export function gainDiff(current, candidate, axes) {
+  const rows = [];
+  for (const axis of axes) {
+    for (const f of FIELDS) {
+      const from = current?.[axis]?.[f] ?? null;
+      const to = candidate?.[axis]?.[f] ?? null;
+      const changed = from === null || to === null ? from !== to : Math.abs(from - to) > 1e-12 * Math.max(1, Math.abs(from));
+      rows.push({ axis, field: f, from, to, changed });
+    }
+  }
+  return rows;
+}
+
+const num = (v, d = 4) => (v === null || v === undefined ? "∞" : Number.isFinite(v) ? (Math.abs(v) >= 1e4 ? v.toFixed(0) : Number(v.toPrecision(d)).toString()) : "—");
+
+function fmtEta(s) {
+  if (s === null || s === undefined) return "ETA —";
+  if (s < 60) return `ETA ${s.toFixed(0)} s`;
+  return `ETA ${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
+}
+
+function plot(node, series, { xLabel, yLabel, points = false, height = 150 } = {}) {
+  const opts = {
+    width: Math.max(200, node.clientWidth || 300), height,
+    scales: { x: { time: false } },
+    axes: [{ label: xLabel, size: 30, stroke: "#8aa0b4", grid: { stroke: "#1d2b3a" } },
+      { label: yLabel, size: 56, stroke: "#8aa0b4", grid: { stroke: "#1d2b3a" } }],
+    series: [{}, ...series.map((s) => ({ label: s.label, stroke: s.stroke, width: 1.5, dash: s.dash,
+      points: { show: points, size: 5, fill: s.stroke } }))],
+    legend: { show: true },
+    cursor: { drag: { x: false, y: false } },
+  };
+  node.replaceChildren();
+  const u = new uPlot(opts, [[], ...series.map(() => [])], node);
+  new ResizeObserver(() => { if (node.clientWidth > 0) u.setSize({ width: node.clientWidth, height }); }).observe(node);
+  return u;
+}
+
+export class TuningPanel {
+  constructor() {
+    this.job = null;
+    this.result = null;
+    this.candidates = [];
+    this.current = null;
+    this.picked = 0;
+    this.responses = null;
+    this.convergence = plot($("tuning-convergence"), [{ label: "best", stroke: "#4cc3ff" }], { xLabel: "evaluations", yLabel: "objective" });
+    this.front = plot($("tuning-front"), [{ label: "front", stroke: "#ffb347" }], { xLabel: "ISTSE", yLabel: "INT", points: true });
+    this.response = plot($("tuning-response"), [
+      { label: "reference", stroke: "#8aa0b4", dash: [4, 4] },
+      { label: "in force", stroke: "#e06c75" },
+      { label: "candidate", stroke: "#4cc3ff" }], { xLabel: "t (s)", yLabel: "", height: 170 });
+    $("tuning-start").addEventListener("click", () => this.start());
+    $("tuning-cancel").addEventListener("click", () => this.cancel());
+    $("tuning-apply").addEventListener("click", () => this.showDiff());
+    $("tuning-apply-cancel").addEventListener("click", () => { $("tuning-diff").hidden = true; });
+    $("tuning-apply-confirm").addEventListener("click", () => this.apply());
+    $("tuning-save-preset").addEventListener("click", () => this.savePreset());
+    $("tuning-apply-preset").addEventListener("click", () => this.applyUserPreset());
+    $("tuning-kind").addEventListener("change", () => this._formState());
+    this._formState();
+    this.guided = new GuidedPanel();
+  }
+
+  _form() {
+    const v = (id) => $(id).value;
+    return { kind: v("tuning-kind"), axis: v("tuning-axis"), law: v("tuning-law"), scenario: v("tuning-scenario"),
+      uncertainty: v("tuning-uncertainty"), objective: v("tuning-objective"), trials: Number(v("tuning-trials")),
+      vehicles: Number(v("tuning-vehicles")), seed: Number(v("tuning-seed")), gains: v("tuning-gains") };
+  }
+
+  _formState() {
+    const study = $("tuning-kind").value === "study";
+    for (const id of ["tuning-law", "tuning-objective", "tuning-trials", "tuning-axis"]) $(id).disabled = study;
+    $("tuning-gains").disabled = !study;
+  }
+
+  async load() {
+    this.refreshPresets();
+    this.guided.load();
+    try {
+      const jobs = await tuningApi.jobs();
+      if (jobs.length) this.onJob(await tuningApi.job(jobs[0].id));
+    } catch { /* none yet */ }
+  }
+
+  async start() {
+    const f = this._form();
+    const spec = specFromForm(f);
+    if (spec.kind === "study" && f.gains === "current") spec.gains = await tuningApi.gains();
+    $("tuning-error").textContent = "";
+    try {
+      this.onJob(await tuningApi.start(spec));
+    } catch (e) {
+      $("tuning-error").textContent = e.message;
+    }
+  }
+
+  async cancel() {
+    if (!this.job) return;
+    try { this.onJob(await tuningApi.cancel(this.job.id)); } catch (e) { $("tuning-error").textContent = e.message; }
+  }
+
+  /** A job's state from the websocket or a GET: progress, ETA, convergence; the result once ended. */
+  onJob(job) {
+    const fresh = !this.job || this.job.id !== job.id;
+    this.job = job;
+    const active = ["queued", "running", "cancelling"].includes(job.state);
+    const bar = $("tuning-progress");
+    bar.max = Math.max(1, job.total);
+    bar.value = job.done;
+    const st = $("tuning-status");
+    st.dataset.state = job.state;
+    st.dataset.job = String(job.id);
+    const best = job.best?.objective;
+    st.textContent = `${job.kind} #${job.id} ${job.state}: ${job.done}/${job.total || "?"}` +
+      (Number.isFinite(best) ? `, best ${num(best)}` : "") + (active ? `, ${fmtEta(job.eta_s)}` : "") +
+      (job.error ? ` (${job.error})` : "");
+    $("tuning-start").disabled = active;
+    $("tuning-cancel").disabled = !active;
+    const conv = job.convergence ?? [];
+    this.convergence.setData([conv.map((p) => p[0]), conv.map((p) => p[1])]);
+    $("tuning-convergence").dataset.points = String(conv.length);
+    if (fresh && active) this._clearResult();
+    if (!active && !job.result && (fresh || !this.result || this.result.id !== job.id)) {
+      tuningApi.job(job.id).then((j) => j.result && this.onResult(j), () => {});
+    } else if (job.result && (!this.result || this.result.id !== job.id)) {
+      this.onResult(job);
+    }
+  }
+
+  _clearResult() {
+    this.result = null;
+    this.candidates = [];
+    $("tuning-candidates").tBodies[0].replaceChildren();
+    $("tuning-candidates").tHead.replaceChildren();
+    this.front.setData([[], []]);
+    this.response.setData([[], [], [], []]);
+    $("tuning-apply").disabled = $("tuning-save-preset").disabled = true;
+  }
+
+  async onResult(job) {
+    const res = job.result;
+    this.result = { id: job.id, ...res };
+    if (res.kind === "tune") {
+      const front = [...(res.front ?? [])].sort((a, b) => a.istse - b.istse);
+      this.front.setData([front.map((p) => p.istse), front.map((p) => p.int)]);
+      $("tuning-front").dataset.points = String(front.length);
+      if (res.convergence?.length) {
+        this.convergence.setData([res.convergence.map((p) => p[0]), res.convergence.map((p) => p[1])]);
+        $("tuning-convergence").dataset.points = String(res.convergence.length);
+      }
+      this.candidates = topCandidates(res);
+      await this._evaluate();
+    } else {
+      this._studyTable(res);
+    }
+  }
+
+  /** The candidates and the gains in force flown on the job's scenario (nominal vehicle). */
+  async _evaluate() {
+    const res = this.result;
+    try {
+      this.current = await tuningApi.gains();
+      const sets = { current: {} };
+      this.candidates.forEach((c, i) => { sets[`c${i}`] = c.gains; });
+      const sc = res.spec.scenario;
+      this.responses = await tuningApi.simulate(["paper1", "paper2", "paper2-literal"].includes(sc.name) ? sc.name : sc, sets);
+    } catch (e) {
+      $("tuning-error").textContent = `candidates not simulated: ${e.message}`;
+      this.responses = null;
+    }
+    this._candidateTable();
+    this.pick(0);
+  }
+
+  _candidateTable() {
+    const axes = this.result.spec.axes;
+    const head = el("tr", {}, el("th", { text: "" }), el("th", { text: "gains" }), el("th", { text: "objective" }),
+      ...axes.flatMap((a) => METRICS.map(([, label]) => el("th", { text: `${a} ${label}` }))));
+    $("tuning-candidates").tHead.replaceChildren(head);
+    const metricCells = (key) => axes.flatMap((a) => METRICS.map(([m, , d]) => {
+      const v = this.responses?.[key]?.metrics?.[a]?.[m];
+      return el("td", { class: "mono", text: v === undefined ? "—" : num(v, d || 4) });
+    }));
+    const rows = [el("tr", { class: "current", "data-testid": "tuning-candidate-current" }, el("td", { text: "" }),
+      el("td", { text: "in force" }), el("td", { text: "" }), ...metricCells("current"))];
+    this.candidates.forEach((c, i) => {
+      const radio = el("input", { type: "radio", name: "tuning-pick", id: `tuning-pick-${i}`, checked: i === 0 });
+      radio.addEventListener("change", () => this.pick(i));
+      const desc = axes.map((a) => `${a}: ${FIELDS.map((f) => `${f}=${num(c.gains[a][f], 3)}`).join(" ")}`).join("; ");
+      rows.push(el("tr", { "data-testid": `tuning-candidate-${i}`, "data-objective": String(c.objective) },
+        el("td", {}, radio), el("td", { class: "small", text: `#${c.trial} ${desc}` }),
+        el("td", { class: "mono", text: num(c.objective) }), ...metricCells(`c${i}`)));
+    });
+    $("tuning-candidates").tBodies[0].replaceChildren(...rows);
+  }
+
+  _studyTable(res) {
+    const head = el("tr", {}, el("th", { text: "metric" }), ...["mean", "p5", "p50", "p95", "worst"].map((s) => el("th", { text: s })));
+    $("tuning-candidates").tHead.replaceChildren(head);
+    const rows = [];
+    for (const [axis, ms] of Object.entries(res.metrics ?? {})) {
+      for (const [m, st] of Object.entries(ms)) {
+        rows.push(el("tr", { "data-testid": `tuning-study-${axis}-${m}` }, el("td", { text: `${axis} ${m}` }),
+          ...["mean", "p5", "p50", "p95", "worst"].map((s) => el("td", { class: "mono", text: num(st[s]) }))));
+      }
+    }
+    const frac = res.pass?.fraction;
+    if (frac !== null && frac !== undefined) rows.push(el("tr", {}, el("td", { text: "meeting the spec" }), el("td", { text: `${(100 * frac).toFixed(1)} %` })));
+    $("tuning-candidates").tBodies[0].replaceChildren(...rows);
+    flash($("tuning-message"), `study of ${res.runs} runs done`, "ok", 4000);
+  }
+
+  /** Show candidate i's simulated response over the gains in force (first tuned axis). */
+  pick(i) {
+    this.picked = i;
+    const c = this.candidates[i];
+    $("tuning-apply").disabled = $("tuning-save-preset").disabled = !c;
+    if (!c || !this.responses) return;
+    const axis = this.result.spec.axes[0];
+    const cur = this.responses.current?.envelope;
+    const cand = this.responses[`c${i}`]?.envelope;
+    if (!cur || !cand) return;
+    this.response.setData([cand.t, cand[axis].ref, cur[axis].p50, cand[axis].p50]);
+    $("tuning-response").dataset.series = "3";
+    $("tuning-response").dataset.candidate = String(i);
+    $("tuning-response-caption").textContent = `Simulated ${axis} (${axis === "depth" ? "m" : "°"}): candidate #${c.trial} over the gains in force`;
+  }
+
+  async showDiff() {
+    const c = this.candidates[this.picked];
+    if (!c) return;
+    try { this.current = await tuningApi.gains(); } catch { /* keep the last known */ }
+    const rows = gainDiff(this.current, c.gains, this.result.spec.axes);
+    $("tuning-diff-table").tBodies[0].replaceChildren(...rows.map((r) => el("tr", { class: r.changed ? "changed" : "" },
+      el("td", { text: `${r.axis} ${r.field}` }), el("td", { class: "mono", text: num(r.from, 6) }), el("td", { class: "mono", text: num(r.to, 6) }))));
+    $("tuning-diff").hidden = false;
+  }
+
+  /** The candidate's tuned axes through PUT /api/v1/gains/{axis}, as the gain editor sends them. */
+  async apply() {
+    const c = this.candidates[this.picked];
+    if (!c) return;
+    try {
+      for (const axis of this.result.spec.axes) {
+        await tuningApi.setGains(axis, { ...(this.current?.[axis] ?? {}), ...c.gains[axis] });
+      }
+      $("tuning-diff").hidden = true;
+      flash($("tuning-message"), `candidate #${c.trial} applied to ${this.result.spec.axes.join(" and ")}`, "ok", 5000);
+      window.gcs?.gains?.poll();
+    } catch (e) {
+      flash($("tuning-message"), `not applied: ${e.message}`, "err", 0);
+    }
+  }
+
+  async savePreset() {
+    const c = this.candidates[this.picked];
+    const name = $("tuning-preset-name").value.trim();
+    if (!c) return;
+    const body = Object.fromEntries(this.result.spec.axes.map((a) => [a, c.gains[a]]));
+    try {
+      await tuningApi.savePreset(name, body);
+      flash($("tuning-message"), `saved as preset ${name}`, "ok", 4000);
+      await this.refreshPresets(name);
+    } catch (e) {
+      flash($("tuning-message"), `not saved: ${e.message}`, "err", 0);
+    }
+  }
+
+  async refreshPresets(select) {
+    try {
+      const all = await tuningApi.userPresets();
+      const sel = $("tuning-user-presets");
+      sel.replaceChildren(...Object.keys(all).sort().map((n) => el("option", { value: n, text: n })));
+      if (select) sel.value = select;
+    } catch { /* not signed in yet */ }
+  }
+
+  async applyUserPreset() {
+    const name = $("tuning-user-presets").value;
+    if (!name) return;
+    try {
+      await tuningApi.applyPreset(name);
+      flash($("tuning-message"), `preset ${name} applied`, "ok", 4000);
+      window.gcs?.gains?.poll();
+    } catch (e) {
+      flash($("tuning-message"), `preset not applied: ${e.message}`, "err", 0);
+    }
+  }
+}
+
+// ---- the tab and the websocket ----------------------------------------------------------------
+
+const TABS = ["gains", "trajectory", "disturbance", "tuning"];
+
+function showTuning(on) {
+  if (on) {
+    for (const t of TABS) {
+      $(`tab-${t}`)?.setAttribute("aria-selected", String(t === "tuning"));
+      const p = $(`panel-${t}`);
+      if (p) p.hidden = t !== "tuning";
+    }
+  } else {
+    $("tab-tuning").setAttribute("aria-selected", "false");
+    $("panel-tuning").hidden = true;
+  }
+}
+
+const panel = new TuningPanel();
+$("tab-tuning").addEventListener("click", () => showTuning(true));
+for (const t of TABS.slice(0, 3)) $(`tab-${t}`)?.addEventListener("click", () => showTuning(false));
+const gcs = window.gcs;
+if (gcs) {
+  gcs.tuning = panel;
+  gcs.socket.on("message", (m) => {
+    if (m?.type !== "tuning") return;
+    if (m.job) panel.onJob(m.job);
+    if (m.guided) panel.guided.onSession(m.guided);
+  });
+  gcs.socket.on("state", ({ state }) => { if (state === "open") panel.load(); });
+}
+panel.load();
