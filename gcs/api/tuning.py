@@ -23,7 +23,7 @@ from gcs import commands as cmd
 from gcs.api.control import caller_identity
 from gcs.api.schemas import GainsIn
 from gcs.control.gains import AxisGains
-from gcs.tuning.guided import AXIS_MODE, GuidedConfig, GuidedSession, setpoint_now
+from gcs.tuning.guided import ACTIVE, AXIS_MODE, GuidedConfig, GuidedSession, setpoint_now
 from gcs.tuning.jobs import KINDS, Busy, JobManager
 from gcs.tuning.presets import UserPresets
 from gcs.tuning.scenario import BUILTIN as SCENARIOS
@@ -89,7 +89,7 @@ def install(app: FastAPI, station) -> None:
     async def start_guided(request: Request, body: GuidedIn):
         """Start the Case 2 assistant on one axis around a safe set-point (armed, its auto mode on)."""
         s = station.guided
-        if s is not None and s.state in ("ready", "settling", "running"):
+        if s is not None and s.state in ACTIVE:
             raise HTTPException(409, f"a guided session on {s.cfg.axis} is running: finish or abort it first")
         state = station.state()
         mode = AXIS_MODE[body.axis]

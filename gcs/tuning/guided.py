@@ -45,6 +45,8 @@ AXIS_MODE = {"depth": "auto_depth", "yaw": "auto_heading"}
 #: "No derivative action": the smallest b_d used (the API refuses 0; docs/tuning.md).
 B_D_OFF = 1e-3
 PHASES = ("raise_b_p", "raise_b_d", "mu_p", "done")
+#: The states of a session that has not ended.
+ACTIVE = ("settling", "ready", "running", "finishing")
 #: What each phase varies.
 PHASE_FIELD = {"raise_b_p": "b_p", "raise_b_d": "b_d", "mu_p": "mu_p", "done": None}
 
@@ -353,7 +355,7 @@ class GuidedSession:
     who: dict
     before: dict  # the gains in force when the session started (both axes, JSON)
     steps: list[Step] = field(default_factory=list)
-    state: str = "ready"  # ready | settling | running | finished | aborted | failed
+    state: str = "ready"  # settling | ready | running | finishing | finished | aborted | failed
     message: str = ""
     live: dict | None = None  # the running experiment's progress
     _task: asyncio.Task | None = None
@@ -362,7 +364,7 @@ class GuidedSession:
 
     # --- what the page shows ----------------------------------------------------------------
     def to_json(self) -> dict:
-        active = self.state in ("ready", "settling", "running")
+        active = self.state in ACTIVE
         prop = propose(self.cfg, self.steps) if active else None
         return {"axis": self.cfg.axis, "state": self.state, "message": self.message,
                 "config": self.cfg.to_json(), "before": self.before[self.cfg.axis],
@@ -457,6 +459,7 @@ class GuidedSession:
         if value is not None:
             p = with_value(p, value)
         if p.phase == "done":
+            self.state = "finishing"
             self._task = asyncio.create_task(self._run(self._finish(p.gains, "finished: the proposed gains kept")))
             return
         self.state = "running"
@@ -529,6 +532,7 @@ class GuidedSession:
         """End, keeping the gains in force now."""
         self._ended("finish")
         self._busy()
+        self.state = "finishing"
         self._task = asyncio.create_task(self._run(self._finish(self._gains_after(self.steps), "finished")))
 
     async def _finish(self, g: AxisGains, why: str) -> None:

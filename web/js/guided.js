@@ -45,7 +45,7 @@ export class GuidedPanel {
   }
 
   async _refresh() {
-    if (this.session && ["settling", "running"].includes(this.session.state)) await this.load();
+    if (this.session && ["settling", "running", "finishing"].includes(this.session.state)) await this.load();
   }
 
   async start() {
@@ -83,7 +83,7 @@ export class GuidedPanel {
     const valueFocused = document.activeElement === $("guided-value");
     const prevProposal = JSON.stringify(this.session?.proposal ?? null);
     this.session = s;
-    const active = ["ready", "settling", "running"].includes(s.state);
+    const active = ["ready", "settling", "running", "finishing"].includes(s.state);
     const st = $("guided-state");
     st.dataset.state = s.state;
     st.textContent = `${s.axis}: ${s.state}`;
