@@ -50,7 +50,27 @@ async def _clients(url: str, n: int, warmup: float, seconds: float) -> list[floa
     return latencies
 
 
-def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> dict:
+#: The tuning job of the "tuning job" row: a Case 2 depth tune far longer than the window
+#: (cancelled after it), over 16 Monte-Carlo vehicles as the issue's tune benchmark.
+TUNING_JOB = {"kind": "tune", "axes": ["depth"], "law": "case2", "scenario": "paper1", "n_trials": 100_000,
+              "n_vehicles": 16, "uncertainty": "default", "batch": 20, "seed": 1}
+
+
+def _start_job(station, spec: dict, timeout: float = 300.0) -> int:
+    """Post a tuning job and return once its worker has evaluated a first batch (so the window
+    measures the job computing, not its worker starting)."""
+    r = station.client.post("/api/v1/tuning/jobs", json=spec)
+    r.raise_for_status()
+    job_id = r.json()["id"]
+    deadline = time.monotonic() + timeout
+    while station.client.get(f"/api/v1/tuning/jobs/{job_id}").json()["done"] == 0:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"tuning job {job_id} evaluated nothing in {timeout:g} s")
+        time.sleep(0.5)
+    return job_id
+
+
+def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job: dict | None = None) -> dict:
     recordings = tempfile.mkdtemp(prefix="gcs-bench-")
     try:
         station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True)
@@ -58,10 +78,15 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> d
         shutil.rmtree(recordings, ignore_errors=True)
         raise
     try:
+        job_id = _start_job(station, job) if job else None
         lat = asyncio.run(_clients(station.ws_url("pilot"), clients, warmup, seconds))
         # the loop's own view of the window: jitter percentiles over the last ticks
         window = int(seconds * rate)
         status = station.client.get("/api/v1/status", params={"window_ticks": min(window, 4000)}).json()["loop"]
+        evaluations = None
+        if job_id is not None:
+            evaluations = station.client.get(f"/api/v1/tuning/jobs/{job_id}").json()["done"]
+            station.client.delete(f"/api/v1/tuning/jobs/{job_id}")
     finally:
         station.stop()
         station.log_path.unlink(missing_ok=True)
@@ -79,6 +104,8 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0) -> d
         "latency_p50_ms": float(np.percentile(lat_ms, 50)) if lat_ms.size else float("nan"),
         "latency_p99_ms": float(np.percentile(lat_ms, 99)) if lat_ms.size else float("nan"),
         "messages": int(lat_ms.size),
+        "job": "tune" if job else "-",
+        "job_evaluations": evaluations,
     }
 
 
@@ -89,12 +116,18 @@ def main(args) -> int:
         return stress(args)
     seconds = 8.0 if args.quick else 30.0
     rows = [measure(rate, n, seconds) for rate in (20.0, 50.0) for n in (0, 20)]
+    # the loop at 20 Hz while a tuning job computes in the station's low-priority worker
+    rows.insert(1, measure(20.0, 0, seconds, job=TUNING_JOB))
     if getattr(args, "soak", 0):
         rows.append(measure(20.0, 1, float(args.soak)))
     print(f"{'rate':>6} {'clients':>7} {'jit p50':>8} {'jit p99':>8} {'jit max':>8} {'overrun':>7} "
-          f"{'missed':>6} {'lat p50':>8} {'lat p99':>8} {'ticks':>7}   (ms; 3D view on)")
+          f"{'missed':>6} {'lat p50':>8} {'lat p99':>8} {'ticks':>7} {'job':>5}   (ms; 3D view on)")
     for r in rows:
         print(f"{r['rate_hz']:>6.0f} {r['clients']:>7d} {r['jitter_p50_ms']:>8.3f} {r['jitter_p99_ms']:>8.3f} "
               f"{r['jitter_max_ms']:>8.3f} {r['overruns']:>7d} {r['missed_deadlines']:>6d} "
-              f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d}")
+              f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d} {r['job']:>5}")
+    for r in rows:
+        if r["job_evaluations"] is not None:
+            print(f"  job: a Case 2 depth tune over 16 Monte-Carlo vehicles in the station's worker (nice "
+                  f"+10), {r['job_evaluations']} candidates evaluated by the end of the window")
     return 0
