@@ -1,7 +1,7 @@
 """The paper's Case 2 tuning heuristic, as a step-by-step assistant on the live vehicle.
 
 The paper obtains its Table 4 gains by a procedure a pilot can follow in the water
-(docs/tuning.md): choose d_p (the linear region); with b_d ≈ 0 and μ_p = 0 raise b_p until the
+(docs/tuning-station.md): choose d_p (the linear region); with b_d ≈ 0 and μ_p = 0 raise b_p until the
 closed loop oscillates; choose d_d > d_p with μ_d = 0; raise b_d until the oscillations die down;
 finally adjust μ_p < μ_d. Each step here is one experiment around a safe set-point: the
 proposed gains are applied to one axis, the set-point steps by a small amount, and the error is
@@ -42,7 +42,7 @@ AXES = ("depth", "yaw")
 AXIS_FIELDS = {"depth": ("depth_m", "depth_ref_m", "depth_err_m"), "yaw": ("yaw_deg", "yaw_ref_deg", "yaw_err_deg")}
 #: The mode that must be engaged for the axis's loop to be closed.
 AXIS_MODE = {"depth": "auto_depth", "yaw": "auto_heading"}
-#: "No derivative action": the smallest b_d used (the API refuses 0; docs/tuning.md).
+#: "No derivative action": the smallest b_d used (the API refuses 0; docs/tuning-station.md).
 B_D_OFF = 1e-3
 PHASES = ("raise_b_p", "raise_b_d", "mu_p", "done")
 #: The states of a session that has not ended.
