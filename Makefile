@@ -10,7 +10,7 @@ setup: $(VENV)/.installed web/node_modules/.installed
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test,paper]'
+	$(BIN)/pip install -q -e '.[test,paper,tuning]'
 	touch $@
 
 web/node_modules/.installed: web/package.json web/package-lock.json
@@ -32,6 +32,7 @@ bench: setup
 	$(BIN)/gcs bench sim
 	$(BIN)/gcs bench loop
 	$(BIN)/gcs bench recording
+	$(BIN)/gcs bench tune
 
 lint: setup
 	$(BIN)/ruff check .
