@@ -101,6 +101,8 @@ def _build_parser() -> argparse.ArgumentParser:
                         "control process with and without real-time scheduling, and in-process")
     b.add_argument("--duration", type=float, default=600.0, metavar="S",
                    help="loop --stress: seconds per configuration (default 600)")
+    b.add_argument("--dask", type=int, default=0, metavar="N",
+                   help="tune: also time an N-run study on a 2-worker local Dask cluster against in-process")
     return p
 
 
