@@ -61,6 +61,31 @@ def _finite(field: str, v, lo: float, hi: float, unit: str = "") -> float:
     return float(v)
 
 
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the tick's kernels once per process, when the first
+    core is built, so that the loop's first tick does not pay for it."""
+    global _warm
+    if _warm:
+        return
+    from gcs.control.estimator import filter_update
+    from gcs.control.kernels import NA, NQ, allocate
+
+    z6 = np.zeros(6)
+    Q = np.zeros(NQ)
+    tick_law(Q, np.ones(NG), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, z6.copy(), True, True, z6.copy(),
+             z6.copy(), np.zeros(2))
+    A = np.ones(NA)
+    allocate(A, z6, z6.copy(), z6.copy(), z6.copy(), np.zeros(6, dtype=bool))
+    integrate_axes(z6.copy(), np.array([math.nan]), 0.0, True, True, np.zeros(NG), 0.0, 0.0, z6, z6)
+    filter_update(np.zeros(4), 0.5, 1.0 / 6.0, 0.0, 0.0)
+    yaw_rate(0.0, 0.0, 0.0, 0.0)
+    MinJerkTrajectory([(0.0, 0.0), (1.0, 1.0)]).sample(0.5)
+    _warm = True
+
+
 class StationCore:
     def __init__(
         self,
@@ -71,6 +96,7 @@ class StationCore:
         max_depth_m: float | None = None,
         depth_filter_alpha: float = 0.5,
     ):
+        warm_up()
         self.vehicle = vehicle
         self.model = VehicleModel(vehicle, coriolis=coriolis)
         self.allocator = Allocator(vehicle)

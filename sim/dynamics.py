@@ -278,3 +278,7 @@ def warm_up() -> None:
     P[P_FLOOR] = math.inf
     E = default_environment()
     rk4_steps(x, np.zeros(6), P, E, 0.001, 1)
+    from sim.sensors import NREAD, NS, sense
+
+    S = np.ones(NS)
+    sense(x, np.zeros(7), S, np.zeros(NREAD))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
 VEHICLE_DIR = Path(__file__).parent / "vehicles"
 
@@ -131,19 +131,31 @@ def force_to_command(f: float, lo: float, hi: float) -> float:
     return f / hi if f >= 0.0 else f / -lo
 
 
-_forces = vectorize(["float64(float64, float64, float64)"], cache=True)(command_to_force.py_func)
-_commands = vectorize(["float64(float64, float64, float64)"], cache=True)(force_to_command.py_func)
+@njit(cache=True)
+def _map(x, lo, hi, inverse, out):
+    for i in range(x.size):
+        out[i] = force_to_command(x[i], lo[i], hi[i]) if inverse else command_to_force(x[i], lo[i], hi[i])
+
+
+def _elementwise(x, lo, hi, inverse: bool) -> np.ndarray:
+    x, lo, hi = (np.array(a, dtype=float).ravel()
+                 for a in np.broadcast_arrays(np.asarray(x, dtype=float), lo, hi))
+    out = np.empty_like(x)
+    _map(x, lo, hi, inverse, out)
+    return out
 
 
 def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """:func:`command_to_force` over (6,) or (N, 6) arrays; the simulator, the batch and the
     station all use this one map."""
-    return _forces(np.asarray(commands, dtype=float), lo, hi)
+    shape = np.broadcast_shapes(np.shape(commands), np.shape(lo))
+    return _elementwise(commands, lo, hi, False).reshape(shape)
 
 
 def commands_from_forces(forces, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """:func:`force_to_command` over arrays."""
-    return _commands(np.asarray(forces, dtype=float), lo, hi)
+    shape = np.broadcast_shapes(np.shape(forces), np.shape(lo))
+    return _elementwise(forces, lo, hi, True).reshape(shape)
 
 
 def skew(a) -> np.ndarray:

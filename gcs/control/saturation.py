@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
 
 def _linear_slope(b, d, mu):
@@ -37,13 +37,19 @@ def u_term(h: float, b: float, d: float, mu: float) -> float:
     return b * d ** (mu - 1.0) * h
 
 
-_u_ufunc = vectorize(["float64(float64, float64, float64, float64)"], cache=True)(u_term.py_func)
+@njit(cache=True)
+def _u_each(h, b, d, mu, out):
+    for i in range(h.size):
+        out[i] = u_term(h[i], b[i], d[i], mu[i])
 
 
 def nl_term(h, b, d, mu):
     """u(h; b, d, mu) of eq 36, elementwise over numpy arrays (scalars give a float)."""
-    out = _u_ufunc(np.asarray(h, dtype=float), b, d, mu)
-    return float(out) if np.ndim(out) == 0 else out
+    arrs = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (h, b, d, mu)))
+    flat = [np.array(a, dtype=float).ravel() for a in arrs]  # copies: broadcast views are read-only
+    out = np.empty_like(flat[0])
+    _u_each(*flat, out)
+    return float(out[0]) if arrs[0].ndim == 0 else out.reshape(arrs[0].shape)
 
 
 def nl_gain(h, b, d, mu):

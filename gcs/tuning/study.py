@@ -117,7 +117,7 @@ def spec_from_args(args) -> StudySpec:
 
 
 def main(args) -> int:
-    from gcs.tuning.plots import figure_writer_or_none
+    from gcs.paper.tuning_plots import figure_writer_or_none
 
     try:
         spec = spec_from_args(args)

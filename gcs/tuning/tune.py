@@ -261,7 +261,7 @@ def spec_from_args(args) -> TuneSpec:
 
 
 def main(args) -> int:
-    from gcs.tuning.plots import figure_writer_or_none
+    from gcs.paper.tuning_plots import figure_writer_or_none
 
     try:
         spec = spec_from_args(args)

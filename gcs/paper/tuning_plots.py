@@ -1,4 +1,5 @@
-"""PNG figures of `gcs study --plots DIR` and `gcs tune --plots DIR`.
+"""PNG figures of `gcs study --plots DIR` and `gcs tune --plots DIR` (here because only this
+package may import matplotlib, the optional `paper` extra).
 
 Study: a histogram of each criterion per axis over the Monte-Carlo vehicles, and the envelope
 (5-95 % band, median, min-max) of the depth and yaw trajectories against the reference. Tune:
