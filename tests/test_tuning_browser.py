@@ -2,6 +2,7 @@
 gains and a saved preset, and the guided Case 2 assistant driven to its end on the simulator."""
 
 import time
+from pathlib import Path
 
 import pytest
 from playwright.sync_api import expect
@@ -9,6 +10,7 @@ from playwright.sync_api import expect
 from gcs.bench.launch import StationProcess
 
 pytestmark = pytest.mark.browser
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 
 @pytest.fixture(scope="module")
@@ -120,4 +122,4 @@ def test_the_guided_assistant_driven_to_its_end(page, station):
     final = c.get("/api/v1/gains").json()["depth"]
     session = c.get("/api/v1/tuning/guided").json()
     assert session["state"] == "finished" and final["mu_p"] < final["mu_d"]
-    page.screenshot(path=str(__import__("pathlib").Path(__file__).resolve().parents[1] / "artifacts" / "tuning-guided.png"))
+    page.screenshot(path=str(ARTIFACTS / "tuning-guided.png"))

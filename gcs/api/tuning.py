@@ -14,6 +14,7 @@ assistant and applying a preset command the vehicle, so they need the control le
 
 from __future__ import annotations
 
+import importlib.util
 from typing import Literal
 
 from fastapi import APIRouter, FastAPI, HTTPException, Request
@@ -170,7 +171,8 @@ def install(app: FastAPI, station) -> None:
         return j
 
     @r.post("/tuning/jobs", status_code=202,
-            responses={409: {"description": "a job is already running"}})
+            responses={409: {"description": "a job is already running"},
+                       503: {"description": "the tuning extra (Optuna) is not installed"}})
     async def post_job(body: dict):
         """``{"kind": "tune" | "study", ...spec}`` (the fields of ``gcs tune`` / ``gcs study``,
         module doc of gcs.tuning); 202 with the job's id, progress at GET .../{id}."""
@@ -237,6 +239,8 @@ def checked_spec(station, body: dict) -> tuple[str, dict]:
     if kind not in KINDS:
         raise RangeError("kind", kind, ", ".join(KINDS))
     spec = {k: v for k, v in body.items() if k != "kind"}
+    if kind == "tune" and importlib.util.find_spec("optuna") is None:
+        raise HTTPException(503, "tuning needs Optuna, which is not installed: pip install 'l2rov-gcs[tuning]'")
     user = station.user_presets.all()
     for f, names in _NAMED.items():
         if f not in spec:
