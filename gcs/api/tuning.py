@@ -28,6 +28,7 @@ from gcs.tuning.guided import ACTIVE, AXIS_MODE, GuidedConfig, GuidedSession, se
 from gcs.tuning.jobs import KINDS, Busy, JobManager
 from gcs.tuning.presets import UserPresets
 from gcs.tuning.scenario import BUILTIN as SCENARIOS
+from gcs.tuning.scenario import load_scenario
 from sim.errors import RangeError
 
 
@@ -203,6 +204,7 @@ def install(app: FastAPI, station) -> None:
         """Each named gain set flown once on the scenario (nominal vehicle): metrics and the
         trajectory against the reference, for comparing a candidate with the gains in force."""
         scenario = api_value("scenario", body.scenario, SCENARIOS)
+        load_scenario(scenario)  # a bad scenario is refused here, with its field
         full = {}
         now = station.state()["gains"]
         for name, g in body.gains.items():

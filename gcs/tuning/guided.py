@@ -172,6 +172,8 @@ class GuidedConfig:
             raise RangeError("b_p_max", self.b_p_max, f"(b_p_start = {self.b_p_start:g}, inf)")
         if not 0.0 < self.mu_d <= 1.0:
             raise RangeError("mu_d", self.mu_d, "(0, 1]")
+        if self.axis == "yaw" and not -360.0 <= self.setpoint <= 360.0 - self.step:
+            raise RangeError("setpoint", self.setpoint, f"[-360, {360.0 - self.step:g}] deg")
         if self.axis == "depth":
             # the step goes down from the set-point, and an overshoot of two steps stays legal
             hi = (max_depth_m if max_depth_m is not None else math.inf) - 3.0 * self.step
