@@ -281,3 +281,29 @@ def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station):
     factor = mine.metrics()["istse_z"] / paper.metrics()["istse_z"]
     print(f"guided depth gains {final}: ISTSE factor against Table 4 on scenario 1 = {factor:.3f}")
     assert factor <= GUIDED_ISTSE_FACTOR
+
+
+def test_guided_stops_and_restores_the_gains_when_its_pilots_dashboard_closes(station):
+    c = station.client
+    hold_depth(station)
+    before = c.get("/api/v1/gains").json()
+    c.post("/api/v1/control/release")
+
+    async def from_a_dashboard():
+        async with websockets.connect(station.ws_url("pilot", name="tuner")) as ws:
+            cid = json.loads(await ws.recv())["client_id"]
+            headers = {"Authorization": f"Bearer {station.token}", "X-GCS-Client": cid}
+            async with httpx.AsyncClient(base_url=station.url, headers=headers) as a:
+                r = await a.post("/api/v1/tuning/guided", json={"axis": "depth", "setpoint": 0.5, "observe_s": 60.0})
+                assert r.status_code == 201, r.text
+                while (await a.get("/api/v1/tuning/guided")).json()["state"] != "ready":
+                    await asyncio.sleep(0.1)
+                await a.post("/api/v1/tuning/guided/action", json={"action": "accept", "value": 30.0})
+                while (await a.get("/api/v1/gains")).json()["depth"]["b_p"] != 30.0:
+                    await asyncio.sleep(0.1)
+
+    asyncio.run(from_a_dashboard())  # the dashboard closes mid-experiment
+    g = wait_until(lambda: (s := guided(station))["state"] == "failed" and s, "the session stopping")
+    assert "dashboard" in g["message"] and "last safe" in g["message"]
+    assert c.get("/api/v1/gains").json() == before
+    assert c.get("/api/v1/control").json()["holder"] is None  # the closed dashboard holds nothing

@@ -31,6 +31,7 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from gcs import commands as cmd
+from gcs.auth import LeaseConflict
 from gcs.control import metrics
 from gcs.control.gains import PAPER_CASE2, AxisGains
 from sim.errors import RangeError
@@ -387,7 +388,14 @@ class GuidedSession:
         if self._samples is not None:
             self._samples.put_nowait(tel)
 
+    def _check_pilot(self) -> None:
+        """The session is its pilot's: when the dashboard that started it closes, it stops (and a
+        closed dashboard must not be handed the lease again by this session's commands)."""
+        if self.who.get("via") == "websocket" and self.who["client_id"] not in self.station.ws_clients:
+            raise GuidedError("the pilot's dashboard that started the session has closed")
+
     async def _command(self, c: cmd.Command) -> dict:
+        self._check_pilot()
         _, state = await self.station.command(c, **self.who)
         return state
 
@@ -416,6 +424,7 @@ class GuidedSession:
                     tel = await asyncio.wait_for(q.get(), timeout=5.0)
                 except TimeoutError:
                     raise GuidedError("no telemetry for 5 s: the experiment stopped") from None
+                self._check_pilot()
                 if tel.t < t_from:
                     continue
                 if not tel.armed or not getattr(tel, mode):
@@ -554,10 +563,22 @@ class GuidedSession:
             log.warning("guided tuning stopped: %r", exc)
             self.state = "failed"
             self.message = f"stopped: {exc}"
+            if not isinstance(exc, LeaseConflict):  # nobody else has taken over: no gains left
+                await self._restore_safe()  # from an experiment in force (they may oscillate)
             self.station.record_event("guided_tuning", f"{self.cfg.axis}: {self.message}", "warning")
         finally:
             self.live = None
             self.publish()
+
+    async def _restore_safe(self) -> None:
+        """After a failure: the last gains flown safely, as the station's own command (like a
+        failsafe's: the pilot who started the session may be gone)."""
+        g = self._gains_after(self.steps)
+        try:
+            await self.station.command(cmd.SetGains(**{self.cfg.axis: g}))
+            self.message += f"; {self.cfg.axis} gains back to the last safe ones"
+        except Exception as exc:  # noqa: BLE001 - told to the pilot
+            self.message += f"; the gains could not be restored: {exc}"
 
     def _record(self, s: Step) -> None:
         o = s.oscillation
