@@ -19,10 +19,9 @@ import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
 import { request } from "./api.js";
 import { $, el, flash } from "./dom.js";
 import { GuidedPanel } from "./guided.js";
+import { FIELDS, gainDiff, specFromForm, topCandidates } from "./tuning_model.js";
 
-const FIELDS = ["b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d"];
 const METRICS = [["istse", "ISTSE", 4], ["rmse", "RMSE", 4], ["int", "INT", 0], ["max_abs_err", "max |e|", 3], ["time_saturated_s", "t sat (s)", 2]];
-const TOP = 5;
 
 export const tuningApi = {
   start: (spec) => request("POST", "/tuning/jobs", spec),
@@ -36,60 +35,6 @@ export const tuningApi = {
   gains: () => request("GET", "/gains"),
   setGains: (axis, g) => request("PUT", `/gains/${axis}`, g),
 };
-
-/** The form as a job spec (the fields of gcs.tuning's TuneSpec / StudySpec). */
-export function specFromForm(f) {
-  const axes = f.axis.split(",");
-  if (f.kind === "study") {
-    return { kind: "study", gains: f.gains, scenario: f.scenario, uncertainty: f.uncertainty,
-      n_vehicles: f.vehicles, seed: f.seed };
-  }
-  const spec = { kind: "tune", axes, law: f.law, scenario: f.scenario, uncertainty: f.uncertainty,
-    n_trials: f.trials, n_vehicles: f.vehicles, seed: f.seed };
-  if (f.objective === "pareto") spec.objectives = ["istse", "int"];
-  if (f.objective === "istse-q90") Object.assign(spec, { robust: "quantile", quantile: 0.9 });
-  return spec;
-}
-
-/** A history entry's gains: its params ("depth.b_p": v) over the job's base gain set. */
-export function candidateGains(base, params) {
-  const g = { depth: { ...base.depth }, yaw: { ...base.yaw } };
-  for (const [k, v] of Object.entries(params ?? {})) {
-    const [axis, field] = k.split(".");
-    if (g[axis]) g[axis][field] = v;
-  }
-  return g;
-}
-
-/** The best distinct feasible candidates of a tune result, best first. */
-export function topCandidates(result, n = TOP) {
-  const seen = new Set();
-  const rows = (result.history ?? []).filter((h) => h.feasible && Number.isFinite(h.objective))
-    .sort((a, b) => a.objective - b.objective);
-  const out = [];
-  for (const h of rows) {
-    const key = JSON.stringify(h.params);
-    if (seen.has(key)) continue;
-    seen.add(key);
-    out.push({ trial: h.trial, objective: h.objective, values: h.values, gains: candidateGains(result.spec.base, h.params) });
-    if (out.length >= n) break;
-  }
-  return out;
-}
-
-/** Rows of the gain diff for the axes tuned: [{axis, field, from, to, changed}]. */
-export function gainDiff(current, candidate, axes) {
-  const rows = [];
-  for (const axis of axes) {
-    for (const f of FIELDS) {
-      const from = current?.[axis]?.[f] ?? null;
-      const to = candidate?.[axis]?.[f] ?? null;
-      const changed = from === null || to === null ? from !== to : Math.abs(from - to) > 1e-12 * Math.max(1, Math.abs(from));
-      rows.push({ axis, field: f, from, to, changed });
-    }
-  }
-  return rows;
-}
 
 const num = (v, d = 4) => (v === null || v === undefined ? "∞" : Number.isFinite(v) ? (Math.abs(v) >= 1e4 ? v.toFixed(0) : Number(v.toPrecision(d)).toString()) : "—");
 
