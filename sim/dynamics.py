@@ -91,28 +91,27 @@ def default_environment() -> np.ndarray:
     return E
 
 
+@njit(cache=True)
+def euler_trig(x):
+    """cos and sin of the Euler angles x[3:6] (phi, theta, psi), in that order."""
+    return math.cos(x[3]), math.sin(x[3]), math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
+
+
+@njit(cache=True)
+def rotation_terms(cf, sf, ct, st, cp, sp):
+    """R_zyx (body to NED, eq 2) from the cosines and sines of phi, theta, psi: its nine entries
+    row by row. The plant here and the control law (gcs.control.kernels) both use it."""
+    return (cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st,
+            sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf,
+            -st, ct * sf, ct * cf)
+
+
 @njit(cache=True, fastmath=False)
 def derivative(x, u, P, E, dx):
     """dx/dt for one vehicle; u is the thrusters' commanded forces (or tau if P_DIRECT)."""
-    phi = x[3]
-    th = x[4]
-    psi = x[5]
-    cf = math.cos(phi)
-    sf = math.sin(phi)
-    ct = math.cos(th)
-    st = math.sin(th)
-    cp = math.cos(psi)
-    sp = math.sin(psi)
+    cf, sf, ct, st, cp, sp = euler_trig(x)
     # R (body -> NED)
-    r00 = cp * ct
-    r01 = -sp * cf + cp * st * sf
-    r02 = sp * sf + cp * cf * st
-    r10 = sp * ct
-    r11 = cp * cf + sf * st * sp
-    r12 = -cp * sf + st * sp * cf
-    r20 = -st
-    r21 = ct * sf
-    r22 = ct * cf
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_terms(cf, sf, ct, st, cp, sp)
     u_ = x[6]
     v_ = x[7]
     w_ = x[8]

@@ -25,6 +25,7 @@ from numba import njit
 
 from gcs.control.gains import AxisGains, GainSet
 from gcs.control.saturation import u_term
+from sim.dynamics import euler_trig, rotation_terms
 from sim.model import VehicleModel
 from sim.sensors import wrap_pi
 
@@ -97,26 +98,13 @@ def pack_gains(gains: GainSet, out: np.ndarray | None = None) -> np.ndarray:
 def nlpd_plus_kernel(Q, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, G6, has, extra, tau):
     """Eq 58 (corrected) in 6 DOF; ``G6[j]`` the (b_p, d_p, mu_p, b_d, d_d, mu_d) of DOF j where
     ``has[j]``; ``extra`` is subtracted with the feedback. Writes the body wrench into ``tau``."""
-    phi = eta[3]
-    th = eta[4]
-    psi = eta[5]
-    cf = math.cos(phi)
-    sf = math.sin(phi)
-    ct = math.cos(th)
-    st = math.sin(th)
-    cp = math.cos(psi)
-    sp = math.sin(psi)
+    cf, sf, ct, st, cp, sp = euler_trig(eta)
     tt = st / ct
+    rt = rotation_terms(cf, sf, ct, st, cp, sp)
     R = np.empty((3, 3))
-    R[0, 0] = cp * ct
-    R[0, 1] = -sp * cf + cp * st * sf
-    R[0, 2] = sp * sf + cp * cf * st
-    R[1, 0] = sp * ct
-    R[1, 1] = cp * cf + sf * st * sp
-    R[1, 2] = -cp * sf + st * sp * cf
-    R[2, 0] = -st
-    R[2, 1] = ct * sf
-    R[2, 2] = ct * cf
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = rt[3 * i + j]
     Te = np.empty((3, 3))  # Euler-rate matrix T(phi, theta)
     Te[0, 0] = 1.0
     Te[0, 1] = sf * tt
@@ -254,22 +242,17 @@ def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto
     ed = np.zeros(6)
     has = np.zeros(6, dtype=np.bool_)
     G6 = np.zeros((6, 6))
-    if auto_z:
-        has[Z] = True
-        eta_d[Z] = ref[0]
-        vd[Z] = ref[1]
-        ad[Z] = ref[2]
-        ed[Z] = w_z - ref[1]
+    for a in range(2):
+        if not (auto_z if a == 0 else auto_yaw):
+            continue
+        j = Z if a == 0 else YAW
+        has[j] = True
+        eta_d[j] = ref[3 * a]
+        vd[j] = ref[3 * a + 1]
+        ad[j] = ref[3 * a + 2]
+        ed[j] = (w_z if a == 0 else psi_dot) - ref[3 * a + 1]
         for k in range(6):
-            G6[Z, k] = G[k]
-    if auto_yaw:
-        has[YAW] = True
-        eta_d[YAW] = ref[3]
-        vd[YAW] = ref[4]
-        ad[YAW] = ref[5]
-        ed[YAW] = psi_dot - ref[4]
-        for k in range(6):
-            G6[YAW, k] = G[NG_AXIS + k]
+            G6[j, k] = G[a * NG_AXIS + k]
     law = np.empty(6)
     nlpd_plus_kernel(Q, eta, nu, eta_d, vd, ad, ed, G6, has, integral, law)
     if auto_z:

@@ -52,3 +52,31 @@ def main(args) -> int:
     else:
         from gcs.tuning.tune import main as run
     return run(args)
+
+
+def run_command(args, kind: str, build, run, fmt, after=None, ok=None) -> int:
+    """The common shape of `gcs study` and `gcs tune`: the spec from the options (exit 2 naming
+    the field, value and range), the figure writer checked before any run, then the run, its
+    figures, and JSON or the table. Exit 1 when ``ok(result)`` says the run found nothing."""
+    import json
+    import sys
+
+    from gcs.paper.tuning_plots import figure_writer_or_none
+
+    try:
+        spec = build(args)
+    except ValueError as exc:
+        print(f"gcs {kind}: {exc}", file=sys.stderr)
+        return 2
+    plots = None
+    if args.plots:
+        plots = figure_writer_or_none(kind)
+        if plots is None:
+            return 2
+    result = run(spec)
+    notes = after(result) if after is not None else []
+    if plots is not None:
+        plots(result, args.plots)
+        notes.append(f"figures written to {args.plots}")
+    print(json.dumps(result) if args.json else "\n".join([fmt(result), *notes]))
+    return 0 if ok is None or ok(result) else 1

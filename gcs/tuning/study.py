@@ -9,8 +9,6 @@ case are reported per axis, with the fraction of vehicles meeting a specificatio
 
 from __future__ import annotations
 
-import json
-import sys
 import time
 
 import numpy as np
@@ -117,25 +115,6 @@ def spec_from_args(args) -> StudySpec:
 
 
 def main(args) -> int:
-    from gcs.paper.tuning_plots import figure_writer_or_none
+    from gcs.tuning.cli import run_command
 
-    try:
-        spec = spec_from_args(args)
-    except ValueError as exc:
-        print(f"gcs study: {exc}", file=sys.stderr)
-        return 2
-    plots = None
-    if args.plots:
-        plots = figure_writer_or_none("study")
-        if plots is None:
-            return 2
-    result = run_study(spec, traces=bool(args.plots) or True)
-    if plots is not None:
-        plots(result, args.plots)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(format_study(result))
-        if args.plots:
-            print(f"figures written to {args.plots}")
-    return 0
+    return run_command(args, "study", spec_from_args, run_study, format_study)

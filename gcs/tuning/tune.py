@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -261,29 +260,15 @@ def spec_from_args(args) -> TuneSpec:
 
 
 def main(args) -> int:
-    from gcs.paper.tuning_plots import figure_writer_or_none
+    from gcs.tuning.cli import run_command
 
-    try:
-        spec = spec_from_args(args)
-    except ValueError as exc:
-        print(f"gcs tune: {exc}", file=sys.stderr)
-        return 2
-    plots = None
-    if args.plots:
-        plots = figure_writer_or_none("tune")
-        if plots is None:
-            return 2
-    result = run_tune(spec)
-    if result["best"] is not None and args.out:
-        Path(args.out).write_text(json.dumps(gain_file(result), indent=2) + "\n")
-    if plots is not None:
-        plots(result, args.plots)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(format_tune(result))
-        if args.out and result["best"] is not None:
-            print(f"gains written to {args.out} (gcs run --gains {args.out})")
-        if args.plots:
-            print(f"figures written to {args.plots}")
-    return 0 if result["best"] is not None else 1
+    def write_gains(result: dict) -> list[str]:
+        if result["best"] is None:
+            return []
+        if args.out:
+            Path(args.out).write_text(json.dumps(gain_file(result), indent=2) + "\n")
+            return [f"gains written to {args.out} (gcs run --gains {args.out})"]
+        return []
+
+    return run_command(args, "tune", spec_from_args, run_tune, format_tune, write_gains,
+                       ok=lambda result: result["best"] is not None)
