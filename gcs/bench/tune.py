@@ -57,9 +57,9 @@ def bench_tune(quick: bool) -> dict:
     trials = 100 if quick else 500
     spec = TuneSpec.from_json({"axes": ["depth"], "law": "case2", "scenario": "paper1", "n_trials": trials,
                                "batch": 20, "n_vehicles": 16, "uncertainty": "default", "seed": 1})
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = run_tune(spec)
-    return {"trials": trials, "vehicles": 16, "s": time.perf_counter() - t0,
+    return {"trials": trials, "vehicles": 16, "s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
             "best": r["best"]["values"][0], "paper_case2": r["reference_objective"]["paper-case2"]}
 
 
@@ -86,6 +86,7 @@ def main(args) -> int:
     t = bench_tune(quick)
     print(f"gcs tune depth, Case 2, {t['trials']} x {t['vehicles']} vehicles {t['s']:>10.1f} s"
           f"   (ISTSE {t['best']:.4g}; Table 4: {t['paper_case2']:.4g})")
+    print(f"  CPU time of that run                 {t['cpu_s']:>12.1f} s (/ {os.cpu_count()} cores on an idle machine)")
     if getattr(args, "dask", 0):
         d = bench_dask(args.dask)
         print(f"study of {d['runs']} runs: in-process {d['local_s']:.2f} s, 2-worker Dask {d['dask_s']:.2f} s"
