@@ -44,7 +44,8 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--port", type=int, default=8000)
     run.add_argument("--viser-port", type=int, default=8080, help="3D view port (viser moves to the next free one)")
     run.add_argument("--vehicle", default="l2rov", help="preset name (l2rov, bluerov2) or a vehicle file")
-    run.add_argument("--link", default="sim", help="sim (default) or serial:PATH[?baud=N], e.g. serial:/dev/ttyUSB0")
+    run.add_argument("--link", default="sim", help="sim (default), serial:PATH[?baud=N] (e.g. serial:/dev/ttyUSB0), or "
+                          "mavlink:URL for ArduSub (e.g. mavlink:udpin:0.0.0.0:14550; README)")
     run.add_argument("--rate", type=float, default=20.0, help="control rate, Hz, 10-100 (default 20)")
     run.add_argument("--time-scale", type=float, default=1.0, help="simulated world speed (simulator only)")
     run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
@@ -62,7 +63,8 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="a control process left without any server for S seconds disarms and exits (30)")
     add_failsafe_arguments(run)
 
-    d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
+    d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty, "
+                                      "or as a virtual ArduSub vehicle over MAVLink (--mavlink)")
     from gcs.vboard.cli import add_arguments as add_device_arguments
 
     add_device_arguments(d)

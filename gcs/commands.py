@@ -35,6 +35,21 @@ class CommandConflict(Exception):
     """A command that cannot apply in the station's present state (HTTP 409)."""
 
 
+WAITING = object()
+
+
+@dataclass
+class Deferred:
+    """The answer of a command that another party must confirm (a vehicle's COMMAND_ACK).
+
+    ``apply`` returns it instead of a result; the flight calls ``poll()`` at the start of each
+    tick until it returns something other than :data:`WAITING` (the result: the command took
+    effect) or raises (the refusal), and only then answers the sender and records the command.
+    """
+
+    poll: object  # Callable[[], object]
+
+
 @dataclass(frozen=True)
 class Command:
     name: ClassVar[str] = "command"
@@ -56,6 +71,10 @@ class Arm(Command):
     name: ClassVar[str] = "arm"
 
     def apply(self, f):
+        from gcs.link import ArmingLink
+
+        if isinstance(f.link, ArmingLink):  # the vehicle arms itself: it must say yes first
+            return f.link.arming(f, arm=True)
         f.core.arm()
 
 
@@ -65,7 +84,11 @@ class Disarm(Command):
     in_replay: ClassVar[bool] = True
 
     def apply(self, f):
-        f.core.disarm()
+        from gcs.link import ArmingLink
+
+        f.core.disarm()  # neutral from this tick, whatever the vehicle answers
+        if isinstance(f.link, ArmingLink):
+            return f.link.arming(f, arm=False)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from sim.errors import RangeError
 @dataclass(frozen=True)
 class StationConfig:
     vehicle: str = "l2rov"  # preset name or vehicle file
-    link: str = "sim"  # "sim" or "serial:PATH[?baud=N]"
+    link: str = "sim"  # "sim", "serial:PATH[?baud=N]" or "mavlink:URL"
     rate_hz: float = 20.0
     time_scale: float = 1.0
     seed: int = 0
@@ -81,6 +81,12 @@ def open_link(spec: str, vehicle, *, rate_hz: float, seed: int, initial_depth_m:
     from gcs.link.serial_link import parse_link_spec
 
     parsed = parse_link_spec(spec)
+    if parsed.kind == "mavlink":
+        from gcs.link.mavlink.link import MavlinkLink
+
+        link = MavlinkLink(parsed.mavlink, vehicle, rate_hz=rate_hz)
+        link.open()
+        return link
     if parsed.kind == "serial":
         from gcs.link.serial_link import SerialLink
 
@@ -100,6 +106,9 @@ def build_flight(part: dict, clock, out, *, link=None, vehicle=None):
     from sim.vehicle import load_vehicle
 
     vehicle = vehicle or load_vehicle(part["vehicle"])
+    if part["link"].startswith("mavlink:"):
+        # the station asks a MAVLink vehicle for its samples at the control rate
+        vehicle = vehicle.with_changes(sensors=dataclasses.replace(vehicle.sensors, rate_hz=part["rate_hz"]))
     failsafe = FailsafeConfig(**part["failsafe"])
     if link is None:
         link = open_link(part["link"], vehicle, rate_hz=part["rate_hz"], seed=part["seed"],

@@ -26,12 +26,12 @@ from collections.abc import Callable
 
 from gcs import bus
 from gcs.alarms import Alarms
-from gcs.commands import Command, CommandConflict
+from gcs.commands import WAITING, Command, CommandConflict, Deferred
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.reference import MinJerkTrajectory
 from gcs.core import StationCore
 from gcs.failsafe import FailsafeConfig, FlightFailsafes
-from gcs.link import VehicleLink
+from gcs.link import ArmingLink, PacedLink, VehicleLink
 from gcs.loop import ControlLoop
 from gcs.telemetry import TelemetrySample
 from gcs.units import to_deg
@@ -57,6 +57,14 @@ def refusal(exc: Exception) -> Reply:
     raise exc
 
 
+def _refusal_of(command: Command, exc: Exception) -> Reply:
+    try:
+        return refusal(exc)
+    except Exception:
+        log.exception("command %s failed", command.name)
+        return ("error", "internal", None, None, None, f"{command.name} failed: {exc}")
+
+
 class Flight:
     def __init__(self, vehicle: Vehicle, link: VehicleLink, clock, *, rate_hz: float = 20.0,
                  time_scale: float = 1.0, gains: GainSet = PAPER_CASE2,
@@ -79,11 +87,17 @@ class Flight:
         self.loop.subscribe(lambda tel: self.out(bus.TELEMETRY, tel))
         #: (command, source, reply function or None), appended from any thread
         self.inbox: deque[tuple[Command, str, ReplyFn | None]] = deque()
+        #: commands waiting for the vehicle's confirmation (gcs.commands.Deferred)
+        self.deferred: list[tuple[Command, str, Deferred, ReplyFn | None, float]] = []
         #: set by the server (PilotPresence): someone holds the control lease
         self.pilot_connected = False
         #: what the control process obtained from the OS (gcs.control_process.realtime)
         self.realtime: dict = {"realtime": False, "why": "runs in the server process"}
         self._saturated_since: float | None = None
+        if isinstance(link, PacedLink):
+            self.loop.pace = link.last_arrival
+        if isinstance(link, ArmingLink):
+            link.attach(self)
 
     # --- commands ------------------------------------------------------------------------
     def submit(self, command: Command, source: str = "api", reply: ReplyFn | None = None) -> None:
@@ -91,30 +105,53 @@ class Flight:
         self.inbox.append((command, source, reply))
 
     def apply_pending(self) -> None:
+        if self.deferred:
+            self._poll_deferred()
         while self.inbox:
             command, source, reply = self.inbox.popleft()
             try:
-                result = self.apply_now(command, source)
+                result = self.apply_now(command, source, reply)
             except Exception as exc:
-                try:
-                    r = refusal(exc)
-                except Exception:
-                    log.exception("command %s failed", command.name)
-                    r = ("error", "internal", None, None, None, f"{command.name} failed: {exc}")
+                r = _refusal_of(command, exc)
             else:
+                if isinstance(result, Deferred):
+                    continue  # answered when the vehicle has
                 r = ("ok", result, self.state())
             if reply is not None:
                 reply(r)
 
-    def apply_now(self, command: Command, source: str):
+    def apply_now(self, command: Command, source: str, reply: ReplyFn | None = None):
         """Apply one command at once (the loop's defined point: between ticks, or inside the
         guard for the failsafes' own) and publish it if it took effect."""
         t = self.core.t
         result = command.apply(self)
+        if isinstance(result, Deferred):
+            self.deferred.append((command, source, result, reply, t))
+            return result
+        self._publish(command, source, t)
+        return result
+
+    def _publish(self, command: Command, source: str, t: float) -> None:
         if command.recorded:
             state = self.state() if command.name in ("set_gains", "apply_preset", "set_environment") else None
             self.out(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), source, state))
-        return result
+
+    def _poll_deferred(self) -> None:
+        waiting = []
+        for command, source, d, reply, t in self.deferred:
+            try:
+                result = d.poll()
+            except Exception as exc:
+                r = _refusal_of(command, exc)
+            else:
+                if result is WAITING:
+                    waiting.append((command, source, d, reply, t))
+                    continue
+                self._publish(command, source, t)
+                r = ("ok", result, self.state())
+            if reply is not None:
+                reply(r)
+        self.deferred = waiting
 
     # --- events ----------------------------------------------------------------------------
     def record_event(self, code: str, message: str, severity: str = "info") -> None:

@@ -30,6 +30,10 @@ from sim.sensors import SensorSample
 log = logging.getLogger(__name__)
 
 RATE_RANGE_HZ = (10.0, 100.0)
+#: with a paced link, ticks sit this long after the vehicle's samples arrive
+PACE_MARGIN_S = 0.0015
+#: and the grid moves by at most this fraction of a period per tick (no burst, no missed tick)
+PACE_SLEW = 0.1
 
 
 class LoopStats:
@@ -91,6 +95,9 @@ class ControlLoop:
         #: optional ``before_tick()``: the commands that arrived since the last tick are applied
         #: here, the one point where the controller's state changes (gcs.flight)
         self.before_tick: Callable[[], None] | None = None
+        #: optional ``pace() -> arrival time or None`` (gcs.link.PacedLink): the grid is slewed
+        #: so each tick falls PACE_MARGIN_S after the vehicle's newest sample arrived
+        self.pace: Callable[[], float | None] | None = None
 
     def subscribe(self, fn: Callable[[TelemetrySample], None]) -> None:
         self.subscribers.append(fn)
@@ -126,6 +133,8 @@ class ControlLoop:
         n = 0
         while self._running and (max_ticks is None or n < max_ticks):
             deadline += self.wall_period_s
+            if self.pace is not None:
+                deadline += self._pace_shift(deadline)
             yield deadline
             if not self._running:
                 return
@@ -145,6 +154,20 @@ class ControlLoop:
             if idle is not None:
                 idle(deadline)
             self.clock.sleep_until_blocking(deadline)
+
+    def _pace_shift(self, deadline: float) -> float:
+        """How far to move the next deadline toward PACE_MARGIN_S after an expected arrival.
+
+        Samples arrive every period on the vehicle's clock; the offset of the deadline from the
+        nearest expected arrival (plus the margin) is wrapped to half a period each side and
+        corrected by at most PACE_SLEW of a period per tick, so the grid locks onto the vehicle
+        in a few ticks and follows its clock's drift without a jump."""
+        arrival = self.pace()
+        if arrival is None:
+            return 0.0
+        p = self.wall_period_s
+        off = math.remainder(deadline - (arrival + PACE_MARGIN_S), p)
+        return -max(-PACE_SLEW * p, min(PACE_SLEW * p, off))
 
     def _timed_tick(self, deadline: float) -> float:
         """Tick once at ``deadline`` with the timing accounting; returns the deadline to keep."""

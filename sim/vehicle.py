@@ -44,6 +44,17 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class ArduSubFrame:
+    """How an ArduSub autopilot knows this vehicle (the ``[ardusub]`` table of its file): the
+    ``FRAME_CONFIG`` value whose motor layout matches the thrusters listed, and which thruster
+    is ArduSub's motor 1, 2, ... (``motors``, thruster names in motor order)."""
+
+    frame_config: int
+    motors: tuple[str, ...]
+    firmware: str = ""
+
+
+@dataclass(frozen=True)
 class Vehicle:
     """All parameters of one vehicle. Build with :func:`load_vehicle`."""
 
@@ -64,6 +75,8 @@ class Vehicle:
     waterline_band_m: float
     sensors: Sensors
     thrusters: tuple[Thruster, ...]
+    #: set for a vehicle flown through an ArduSub autopilot (``--link mavlink:...``)
+    ardusub: ArduSubFrame | None = None
 
     @property
     def weight_n(self) -> float:
@@ -160,6 +173,16 @@ def _vec(data: dict, key: str, n: int, where: str) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
+def _ardusub(t: dict | None, thrusters, where: str) -> ArduSubFrame | None:
+    if t is None:
+        return None
+    names = [th.name for th in thrusters]
+    motors = tuple(t["motors"])
+    if sorted(motors) != sorted(names):
+        raise ValueError(f"{where}: ardusub.motors = {list(motors)!r} must name each thruster once: {names}")
+    return ArduSubFrame(frame_config=int(t["frame_config"]), motors=motors, firmware=str(t.get("firmware", "")))
+
+
 def _from_dict(d: dict, where: str) -> Vehicle:
     thrusters = tuple(
         Thruster(
@@ -191,6 +214,7 @@ def _from_dict(d: dict, where: str) -> Vehicle:
         waterline_band_m=float(d["waterline_band_m"]),
         sensors=Sensors(**{k: float(x) for k, x in d["sensors"].items()}),
         thrusters=thrusters,
+        ardusub=_ardusub(d.get("ardusub"), thrusters, where),
     )
     if len(thrusters) != 6:
         raise ValueError(f"{where}: {len(thrusters)} thrusters; this station drives exactly 6")

@@ -2,7 +2,9 @@
 
 :class:`VehicleLink` is the one shape the loop, the failsafes and the status rely on, so none of
 them probes a link with ``hasattr``. A link that also drives a simulated world
-(:class:`SimulatedLink`) accepts run-time disturbances.
+(:class:`SimulatedLink`) accepts run-time disturbances. A link to a vehicle that arms itself
+and must agree to it (:class:`ArmingLink`, MAVLink) answers arm and disarm later, and one whose
+vehicle sends samples on its own clock (:class:`PacedLink`) lets the loop tick just after them.
 """
 
 from __future__ import annotations
@@ -49,3 +51,18 @@ class SimulatedLink(VehicleLink, Protocol):
 
     def set_environment(self, env: Environment) -> None:
         """Perturb the simulated world (extra buoyancy, damping, current)."""
+
+
+@runtime_checkable
+class ArmingLink(VehicleLink, Protocol):
+    def attach(self, flight) -> None:
+        """Called once by the flight: the link may then submit what the vehicle reports."""
+
+    def arming(self, flight, *, arm: bool):
+        """Ask the vehicle to arm or disarm; a :class:`gcs.commands.Deferred` answered by it."""
+
+
+@runtime_checkable
+class PacedLink(VehicleLink, Protocol):
+    def last_arrival(self) -> float | None:
+        """Station-clock time the newest sample arrived (None before the first)."""

@@ -36,7 +36,7 @@ from sim.sensors import ATMOSPHERE_PA, SensorSample
 
 log = logging.getLogger(__name__)
 
-LINK_FORMS = "sim, serial:PATH[?baud=N]"
+LINK_FORMS = "sim, serial:PATH[?baud=N], mavlink:URL"
 SERIAL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
                 1000000, 1500000, 2000000)
 HELLO_RETRY_S = 0.5
@@ -49,9 +49,10 @@ BACKOFF_S = (0.05, 1.0)  # first retry delay, cap; doubled on each failed attemp
 class LinkSpec:
     """A parsed ``--link`` value."""
 
-    kind: str  # "sim" or "serial"
+    kind: str  # "sim", "serial" or "mavlink"
     path: str | None = None
     baud: int = proto.DEFAULT_BAUD
+    mavlink: object = None  # gcs.link.mavlink.MavlinkUrl
 
 
 def parse_link_spec(spec: str) -> LinkSpec:
@@ -59,6 +60,10 @@ def parse_link_spec(spec: str) -> LinkSpec:
     if spec == "sim":
         return LinkSpec("sim")
     scheme, sep, rest = spec.partition(":")
+    if scheme == "mavlink":
+        from gcs.link.mavlink.url import parse_mavlink_url
+
+        return LinkSpec("mavlink", mavlink=parse_mavlink_url(spec))
     if not sep or scheme != "serial":
         raise RangeError("link", spec, LINK_FORMS, f"link = {spec!r} is not a known link; allowed: {LINK_FORMS}")
     path, _, query = rest.partition("?")

@@ -26,10 +26,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     where.add_argument("--pty", action="store_true",
                        help="create a pseudo-terminal; its path is the first line of stdout")
     where.add_argument("--port", help="serve a real serial port, e.g. /dev/ttyUSB0")
+    where.add_argument("--mavlink", metavar="ENDPOINT",
+                       help="a virtual ArduSub vehicle (bluerov2) speaking MAVLink on tcp:HOST:PORT, "
+                            "udpout:HOST:PORT or udpin:HOST:PORT (see gcs/ardusub)")
     p.add_argument("--symlink", metavar="PATH",
                    help="with --pty: also make PATH a symlink to it (a stable path across restarts)")
     p.add_argument("--baud", type=int, default=proto.DEFAULT_BAUD, help="line rate, also the pty's pacing (115200)")
-    p.add_argument("--vehicle", default="l2rov", help="preset name or vehicle file")
+    p.add_argument("--vehicle", default=None, help="preset name or vehicle file (l2rov; bluerov2 with --mavlink)")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
     p.add_argument("--initial-depth", type=float, default=0.0, help="start depth, m")
     p.add_argument("--rate", type=float, default=None, help="sensor rate, Hz (default: the vehicle's)")
@@ -42,6 +45,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     f.add_argument("--silent-after", type=float, metavar="S", help="the board stops sending (port stays open)")
     f.add_argument("--protocol-version", type=int, default=proto.PROTOCOL_VERSION,
                    help="play a board of another protocol version")
+    m = p.add_argument_group("--mavlink (virtual ArduSub)")
+    m.add_argument("--sysid", type=int, default=1, help="the vehicle's MAVLink system id (1)")
+    m.add_argument("--prearm-failure", metavar="TEXT", help="refuse to arm, saying 'PreArm: TEXT'")
+    m.add_argument("--no-message-interval", action="store_true",
+                   help="answer MAV_CMD_SET_MESSAGE_INTERVAL as unsupported (older firmware)")
 
 
 def _symlink(target: str, link: str) -> None:
@@ -54,8 +62,12 @@ def main(args: argparse.Namespace) -> int:
     def log(msg: str) -> None:
         print(f"gcs device: {msg}", file=sys.stderr, flush=True)
 
+    if args.mavlink:
+        from gcs.ardusub.cli import main as ardusub_main
+
+        return ardusub_main(args)
     try:
-        vehicle = load_vehicle(args.vehicle)
+        vehicle = load_vehicle(args.vehicle or "l2rov")
         if args.baud <= 0:
             raise ValueError(f"baud = {args.baud} must be a positive integer")
         faults = Faults(leak_after_s=args.leak_after, depth_fails_after_s=args.depth_fails_after,

@@ -1,0 +1,56 @@
+"""``gcs device --mavlink ENDPOINT``: the virtual ArduSub vehicle as a process.
+
+Prints the endpoint's address as its first line of stdout, serves until SIGINT or SIGTERM, then
+prints one JSON line summarising what it received (the benchmark reads it).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import threading
+
+from gcs.ardusub.endpoint import open_endpoint, serve
+from gcs.ardusub.vehicle import VirtualArduSub
+from sim.vehicle import load_vehicle
+
+
+def main(args) -> int:
+    def log(msg: str) -> None:
+        print(f"gcs device: {msg}", file=sys.stderr, flush=True)
+
+    try:
+        vehicle = load_vehicle(args.vehicle or "bluerov2")
+        vv = VirtualArduSub(vehicle, seed=args.seed, initial_depth_m=args.initial_depth, sysid=args.sysid,
+                            prearm_failure=args.prearm_failure, message_interval=not args.no_message_interval,
+                            log=log)
+        endpoint = open_endpoint(args.mavlink)
+    except ValueError as exc:
+        print(f"gcs device: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"gcs device: cannot open {args.mavlink}: {exc}", file=sys.stderr)
+        return 1
+    from gcs.control_process import realtime
+    from sim.dynamics import warm_up
+
+    warm_up()
+    # the vehicle has hardware of its own: below the station's loop, above everything else
+    rt = realtime(priority=5)
+    if not rt["realtime"]:
+        log(f"not real-time: {rt.get('why')}")
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.set())
+    host, port = endpoint.address[:2]
+    print(f"{args.mavlink.split(':')[0]}:{host}:{port}", flush=True)
+    log(f"virtual ArduSub {vehicle.name} (system {args.sysid}, frame {vehicle.ardusub.frame_config}) on "
+        f"{args.mavlink}")
+    try:
+        serve(endpoint, vv, stop)
+    finally:
+        endpoint.close()
+        print(json.dumps(vv.summary()), flush=True)
+        log("stopped")
+    return 0

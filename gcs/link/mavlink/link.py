@@ -1,0 +1,678 @@
+"""The vehicle link over MAVLink (pymavlink): the station as the ground station of an ArduSub sub.
+
+``gcs run --link mavlink:URL`` flies an ArduSub vehicle through this class. As with the serial
+link, the control loop never touches the socket: ``read()`` and ``send()`` only touch memory.
+
+* The reader thread owns the connection: it parses every datagram or byte with pymavlink's
+  parser (robust parsing: garbage and truncated packets become parser errors and cost only
+  themselves), keeps the vehicle's HEARTBEAT, ATTITUDE, SCALED_PRESSURE2, SYS_STATUS, VFR_HUD
+  and GLOBAL_POSITION_INT, sends the station's HEARTBEAT at 1 Hz, asks for the streams, reads
+  the parameters and the firmware version once per connection, and reopens a TCP or serial
+  connection that failed, with backoff.
+* The writer thread sends what is queued: the newest MANUAL_CONTROL replaces one not yet
+  written (only the newest matters), other messages keep their order.
+
+Depth comes from SCALED_PRESSURE2 (the Bar30 on a BlueROV2), turned into metres with the
+station's water density and a surface pressure taken while the vehicle is disarmed (the mean of
+the last second of readings, frozen at arming): that is the raw measurement, with no estimator
+of the autopilot between the sensor and NLPD+'s derivative term, and the same computation as
+the serial link's (:func:`gcs.link.samples.depth_from_pressure`). GLOBAL_POSITION_INT's depth
+(the autopilot's estimate, what QGroundControl shows) is the fallback when no SCALED_PRESSURE2
+arrives, and is shown in the status next to it.
+
+The wrench goes out as MANUAL_CONTROL (:func:`gcs.link.mavlink.ardusub.manual_control`): the
+loop's thruster commands are turned back into the wrench they apply, T f (the allocation's
+``tau_applied``), normalised by the vehicle file's axis maxima.
+
+Link health: ``ok`` is False while no HEARTBEAT came from the vehicle for
+:data:`HEARTBEAT_LOST_S`; the failsafe monitor adds the 3-period ATTITUDE timeout (the vehicle's
+sensor rate on this link is the control rate, which the station asks for).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import select
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from gcs.link.mavlink import ardusub
+from gcs.link.mavlink.ardusub import mav, mavutil
+from gcs.link.mavlink.url import MavlinkUrl
+from gcs.link.samples import depth_from_pressure
+from sim.sensors import SensorSample
+from sim.vehicle import Vehicle, forces_from_commands
+
+log = logging.getLogger(__name__)
+
+HEARTBEAT_S = 1.0
+HEARTBEAT_LOST_S = 3.0
+COMMAND_TIMEOUT_S = 1.0  # no COMMAND_ACK this long: sent again
+COMMAND_TRIES = 3
+ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
+PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones
+SURFACE_WINDOW_S = 1.0
+STREAMS_SETTLE_S = 1.0
+BACKOFF_S = (0.05, 1.0)
+LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
+#: the reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
+#: above the loop, so a sample is parsed before the tick that flies on it)
+IO_PRIORITY = 11
+WATCHED_PARAMS = ("FRAME_CONFIG", "FS_GCS_ENABLE", "FS_PILOT_INPUT", "FS_PILOT_TIMEOUT", "SYSID_MYGCS")
+
+
+class MavlinkLinkError(RuntimeError):
+    """The connection could not be opened at start-up."""
+
+
+@dataclass
+class ArmRequest:
+    """One arm or disarm sent to the vehicle, answered by its COMMAND_ACK (or the timeout)."""
+
+    arm: bool
+    sent_at: float
+    result: int | None = None  # MAV_RESULT_*
+    why: str = ""  # what the vehicle said about it (STATUSTEXT)
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    def answer(self) -> str:
+        if self.result is None:
+            return "no COMMAND_ACK"
+        name = mav.enums["MAV_RESULT"][self.result].name if self.result in mav.enums["MAV_RESULT"] else str(self.result)
+        return name + (f": {self.why}" if self.why else "")
+
+
+class MavlinkLink:
+    kind = "mavlink"
+    simulated = False
+
+    def __init__(self, url: MavlinkUrl, vehicle: Vehicle, *, rate_hz: float,
+                 clock=time.monotonic):
+        self.url = url
+        self.vehicle = vehicle
+        self.rate_hz = rate_hz
+        self.rho_g = vehicle.water_density_kgm3 * vehicle.gravity_mps2
+        self.T = vehicle.thruster_matrix()
+        self.lo, self.hi = vehicle.thruster_limits()
+        from gcs.control.allocation import Allocator
+
+        self.axis_max = Allocator(vehicle).axis_max
+        self.clock = clock
+        self.notes: deque[tuple[str, str, str]] = deque(maxlen=200)
+        #: set by the flight: ``report(command)`` submits what the vehicle reports (its disarming)
+        self.report = None
+        self._conn = None
+        self._lock = threading.Condition()
+        self._out: list = []
+        self._manual: tuple | None = None  # (x, y, z, r, sample arrival time or None)
+        self._closing = False
+        self._wake = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self.problem: str | None = "not opened"
+        # the vehicle
+        self.target: int | None = None
+        self.target_component = 1
+        self.autopilot: int | None = None
+        self.vehicle_armed = False
+        self.mode: str | None = None
+        self.custom_mode: int | None = None
+        self.system_status: int | None = None
+        self.firmware: str | None = None
+        self.params: dict[str, float] = {}
+        self.param_count: int | None = None
+        self._param_seen: set[int] = set()
+        self._param_last = -math.inf
+        self._param_state = "none"  # none | reading | done
+        self.others: dict[int, int] = {}  # other system ids seen -> messages ignored
+        self._hb_rx = -math.inf
+        self.heartbeats = 0
+        # streams
+        self.stream_method: str | None = None
+        self.stream_acks: dict[str, str] = {}
+        self._stream_todo: list[tuple[int, float]] = []
+        self.streams_ready_at: float | None = None
+        self._pending_cmd: tuple | None = None  # (command id, params, sent_at, tries)
+        self._cmd_queue: deque = deque()
+        # samples
+        self._att = None
+        self._att_rx = -math.inf
+        self.attitude_msgs = 0
+        self._pressure_pa = math.nan
+        self._water_temp = math.nan
+        self._pressure_rx = -math.inf
+        self._surface: deque[tuple[float, float]] = deque()
+        self.surface_pressure_pa: float | None = None
+        self._gpi_depth = math.nan
+        self._hud_depth = math.nan
+        self._battery_v = math.nan
+        self._latest: SensorSample | None = None
+        self._latest_rx: float | None = None
+        self.depth_source: str | None = None
+        # arming
+        self.arm_request: ArmRequest | None = None
+        self._texts_since: list[str] = []
+        # counters
+        self.manual_sent = 0
+        self.manual_invalid = 0
+        self.connects = 0
+        self.losses = 0
+        self._latency: deque[float] = deque(maxlen=LATENCY_KEEP)
+        self.stale_periods = 0  # MANUAL_CONTROL sent from a sample already used
+        self._last_used_rx: float | None = None
+        self._read_rx: float | None = None
+        self.io_realtime = False
+
+    # --- the link interface ------------------------------------------------------------------
+    @property
+    def ok(self) -> bool:
+        return (self._conn is not None and self.target is not None
+                and self.clock() - self._hb_rx < HEARTBEAT_LOST_S)
+
+    def read(self) -> SensorSample | None:
+        """The newest sample (ATTITUDE with the newest depth); never waits."""
+        if not self.ok:
+            return None
+        with self._lock:
+            self._read_rx = self._latest_rx
+            return self._latest
+
+    def last_arrival(self) -> float | None:
+        """When (station clock) the newest ATTITUDE arrived: the loop ticks just after it."""
+        return None if self._latest_rx is None else self._latest_rx
+
+    def send(self, commands) -> None:
+        """The wrench the loop's thruster commands apply, as the next MANUAL_CONTROL."""
+        c = np.asarray(commands, dtype=float)
+        if c.shape != (6,) or not np.all(np.isfinite(c)):
+            self.manual_invalid += 1
+            c = np.zeros(6)
+        tau = self.T @ forces_from_commands(c, self.lo, self.hi)
+        x, y, z, r = ardusub.manual_control(tau, self.axis_max)
+        with self._lock:
+            self._manual = (x, y, z, r, self._read_rx)
+            self._lock.notify()
+
+    def neutral(self) -> None:
+        with self._lock:
+            self._manual = (*ardusub.NEUTRAL, None)
+            self._lock.notify()
+
+    # --- arming and modes (called on the loop's thread; they only queue) ---------------------
+    def attach(self, flight) -> None:
+        """What the vehicle reports that changes the station's state goes in as commands."""
+        self.report = lambda command: flight.submit(command, "vehicle")
+
+    def arming(self, flight, *, arm: bool):
+        """Arm or disarm the vehicle; answered by its COMMAND_ACK. On an accepted arm the
+        station arms too; a refusal is a CommandConflict (409) with the vehicle's answer."""
+        from gcs.commands import WAITING, CommandConflict, Deferred
+
+        if self.target is None:
+            raise CommandConflict(f"no vehicle on {self.url} yet: nothing to {'arm' if arm else 'disarm'}")
+        req = self.request_arming(arm)
+
+        def poll():
+            if not req.done:
+                if self.clock() - req.sent_at <= ARM_TIMEOUT_S:
+                    return WAITING
+                req.result, req.why = mav.MAV_RESULT_FAILED, f"no COMMAND_ACK within {ARM_TIMEOUT_S:g} s"
+            if req.result != mav.MAV_RESULT_ACCEPTED:
+                what = "arm" if arm else "disarm"
+                raise CommandConflict(f"the vehicle refused to {what}: {req.answer()}"
+                                      + ("" if arm else "; the station sends neutral"))
+            if arm:
+                flight.core.arm()
+            return None
+
+        return Deferred(poll)
+
+    def request_arming(self, arm: bool) -> ArmRequest:
+        """Send MAV_CMD_COMPONENT_ARM_DISARM; the request is answered by the COMMAND_ACK."""
+        req = ArmRequest(arm, self.clock())
+        self.arm_request = req
+        self._texts_since = []
+        self._command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0)
+        return req
+
+    def request_mode(self, name: str) -> None:
+        """SET_MODE with ArduSub's custom mode number (the HEARTBEAT then shows the mode)."""
+        num = ardusub.MODE_NUMBERS[name]
+        if self.target is None:
+            return
+        self._queue(mav.MAVLink_set_mode_message(self.target, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, num))
+
+    # --- life cycle --------------------------------------------------------------------------
+    def open(self) -> None:
+        try:
+            self._conn = self._connect()
+        except (OSError, ValueError) as exc:
+            raise MavlinkLinkError(f"cannot open MAVLink connection {self.url}: {exc}") from None
+        self.connects += 1
+        self.problem = "waiting for the vehicle's HEARTBEAT"
+        self.notes.append(("mavlink_open", "info", f"MAVLink connection {self.url} open"))
+        for target, name in ((self._reader, "mavlink-reader"), (self._writer, "mavlink-writer")):
+            t = threading.Thread(target=self._realtime_thread, args=(target,), name=name, daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def close(self) -> None:
+        """Neutral and disarm are written before the connection closes (station exit, SIGTERM)."""
+        if self.target is not None:
+            self.neutral()
+            self._queue(self._command_msg(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0.0))
+        with self._lock:
+            self._closing = True
+            self._lock.notify_all()
+        self._wake.set()
+        for t in self._threads:
+            t.join(timeout=1.0)
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            try:
+                conn.close()
+            except OSError:
+                pass
+
+    def _realtime_thread(self, target) -> None:
+        if os.environ.get("GCS_REALTIME") != "0":
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(IO_PRIORITY))
+                self.io_realtime = True
+            except (OSError, AttributeError):
+                pass
+        target()
+
+    def _connect(self):
+        u = self.url
+        kw = dict(source_system=ardusub.GCS_SYSTEM, source_component=ardusub.GCS_COMPONENT,
+                  dialect="ardupilotmega", robust_parsing=True)
+        if u.scheme == "serial":
+            return mavutil.mavlink_connection(u.path, baud=u.baud, **kw)
+        if u.scheme == "tcp":
+            return mavutil.mavlink_connection(u.device, retries=0, **kw)
+        return mavutil.mavlink_connection(u.device, **kw)
+
+    # --- sending -----------------------------------------------------------------------------
+    def _queue(self, msg) -> None:
+        with self._lock:
+            self._out.append(msg)
+            self._lock.notify()
+
+    def _command_msg(self, command: int, *params: float):
+        p = list(params) + [0.0] * (7 - len(params))
+        return mav.MAVLink_command_long_message(self.target or 0, self.target_component, command, 0, *p)
+
+    def _command(self, command: int, *params: float) -> None:
+        """A COMMAND_LONG that expects a COMMAND_ACK: one in flight at a time, sent again after
+        COMMAND_TIMEOUT_S up to COMMAND_TRIES times."""
+        self._cmd_queue.append((command, params))
+
+    def _writer(self) -> None:
+        while True:
+            with self._lock:
+                while not (self._closing or self._out or self._manual is not None):
+                    self._lock.wait()
+                out, self._out = self._out, []
+                manual, self._manual = self._manual, None
+                closing = self._closing
+            conn = self._conn
+            if conn is not None:
+                try:
+                    if manual is not None and self.target is not None:
+                        conn.mav.send(mav.MAVLink_manual_control_message(self.target, *manual[:4], 0))
+                        self.manual_sent += 1
+                        self._account(manual[4])
+                    for m in out:
+                        conn.mav.send(m)
+                except OSError as exc:
+                    self._fail(f"MAVLink write failed: {exc}")
+            if closing:
+                return
+
+    def _account(self, rx: float | None) -> None:
+        """Latency of one MANUAL_CONTROL: from its ATTITUDE's arrival to now (it has left).
+        Counted once the streams run at the control rate (STREAMS_SETTLE_S after their setup)."""
+        if rx is None or self.streams_ready_at is None or rx < self.streams_ready_at + STREAMS_SETTLE_S:
+            return
+        if rx == self._last_used_rx:
+            self.stale_periods += 1
+            return
+        self._last_used_rx = rx
+        self._latency.append(self.clock() - rx)
+
+    # --- the reader --------------------------------------------------------------------------
+    def _fail(self, why: str) -> None:
+        if self.url.scheme in ("udpin", "udpout"):
+            return  # a UDP socket has no connection to lose: the heartbeat timeout says it
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            self.losses += 1
+            self.problem = why
+            self.notes.append(("mavlink_lost", "critical", why))
+            try:
+                conn.close()
+            except OSError:
+                pass
+
+    def _recv(self, conn) -> bytes:
+        fd = conn.port.fileno() if hasattr(conn.port, "fileno") else conn.fd
+        r, _, _ = select.select([fd], [], [], 0.01)
+        if not r:
+            return b""
+        if self.url.scheme == "tcp":
+            try:
+                data = conn.port.recv(65536)
+            except (BlockingIOError, InterruptedError):
+                return b""
+            if not data:
+                raise ConnectionError("closed by the vehicle")
+            return data
+        return conn.recv(65536) or b""
+
+    def _reader(self) -> None:
+        backoff = BACKOFF_S[0]
+        next_hb = 0.0
+        while not self._closing:
+            conn = self._conn
+            if conn is None:
+                if self._wake.wait(backoff):
+                    return
+                try:
+                    self._conn = self._connect()
+                except (OSError, ValueError):
+                    backoff = min(2.0 * backoff, BACKOFF_S[1])
+                    continue
+                backoff = BACKOFF_S[0]
+                self.connects += 1
+                self.target = None
+                self.notes.append(("mavlink_open", "info", f"MAVLink connection {self.url} open again"))
+                continue
+            try:
+                data = self._recv(conn)
+            except (OSError, ConnectionError, ValueError) as exc:
+                self._fail(f"MAVLink connection {self.url} lost: {exc}")
+                continue
+            if data:
+                for m in conn.mav.parse_buffer(data) or ():
+                    if m.get_type() != "BAD_DATA":
+                        conn.post_message(m)  # pymavlink's per-system sequence-loss count
+                    self._handle(m)
+            now = self.clock()
+            if now >= next_hb:
+                next_hb = now + HEARTBEAT_S
+                self._queue(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
+                                                          0, 0, mav.MAV_STATE_ACTIVE, 3))
+                self._check_heartbeat(now)
+            self._upkeep(now)
+
+    def _check_heartbeat(self, now: float) -> None:
+        if self.target is not None and now - self._hb_rx >= HEARTBEAT_LOST_S and self.problem is None:
+            self.problem = f"no HEARTBEAT from system {self.target} for {now - self._hb_rx:.1f} s"
+            self.notes.append(("mavlink_heartbeat_lost", "critical", self.problem))
+
+    def _upkeep(self, now: float) -> None:
+        """Commands waiting for their ACK, the stream requests, the parameter download."""
+        if self.target is None:
+            return
+        p = self._pending_cmd
+        if p is not None and now - p[2] > COMMAND_TIMEOUT_S:
+            command, params, _, tries = p
+            if tries >= COMMAND_TRIES:
+                self._pending_cmd = None
+                self._on_ack(command, None)
+            else:
+                self._pending_cmd = (command, params, now, tries + 1)
+                self._queue(self._command_msg(command, *params))
+        if self._pending_cmd is None and self._cmd_queue:
+            command, params = self._cmd_queue.popleft()
+            self._pending_cmd = (command, params, now, 1)
+            self._queue(self._command_msg(command, *params))
+        if self._param_state == "reading" and now - self._param_last > PARAM_QUIET_S:
+            missing = [] if self.param_count is None else sorted(set(range(self.param_count)) - self._param_seen)
+            if not missing and self.param_count is not None:
+                self._param_state = "done"
+                self._params_done()
+            else:
+                self._param_last = now
+                if self.param_count is None:
+                    self._queue(mav.MAVLink_param_request_list_message(self.target, self.target_component))
+                for i in missing[:20]:
+                    self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
+                                                                       b"", i))
+
+    # --- what the vehicle says ---------------------------------------------------------------
+    def _handle(self, m) -> None:
+        kind = m.get_type()
+        if kind == "BAD_DATA":
+            return  # counted by the parser (total_receive_errors)
+        src = m.get_srcSystem()
+        if self.target is None:
+            if kind == "HEARTBEAT" and m.type == mav.MAV_TYPE_SUBMARINE:
+                self._on_vehicle(m)
+            elif kind == "HEARTBEAT" and m.type != mav.MAV_TYPE_GCS:
+                self._other(src, m)  # something that is not a submarine
+            return
+        if src != self.target:
+            self._other(src, m)
+            return
+        now = self.clock()
+        if kind == "ATTITUDE":
+            self._on_attitude(m, now)
+        elif kind == "SCALED_PRESSURE2":
+            self._pressure_pa = m.press_abs * 100.0
+            self._water_temp = m.temperature / 100.0
+            self._pressure_rx = now
+            if not self.vehicle_armed:
+                self._surface.append((now, self._pressure_pa))
+                while self._surface and now - self._surface[0][0] > SURFACE_WINDOW_S:
+                    self._surface.popleft()
+                self.surface_pressure_pa = sum(p for _, p in self._surface) / len(self._surface)
+        elif kind == "HEARTBEAT":
+            if m.get_srcComponent() == self.target_component:
+                self._on_heartbeat(m, now)
+        elif kind == "GLOBAL_POSITION_INT":
+            self._gpi_depth = -m.relative_alt / 1000.0
+        elif kind == "VFR_HUD":
+            self._hud_depth = -m.alt
+        elif kind == "SYS_STATUS":
+            self._battery_v = m.voltage_battery / 1000.0 if m.voltage_battery != 0xFFFF else math.nan
+        elif kind == "COMMAND_ACK":
+            self._on_command_ack(m)
+        elif kind == "PARAM_VALUE":
+            self._on_param(m, now)
+        elif kind == "STATUSTEXT":
+            text = m.text.rstrip("\x00") if isinstance(m.text, str) else m.text.decode(errors="replace")
+            self._texts_since.append(text)
+            self.notes.append(("vehicle_text", ardusub.severity_of(m.severity), f"vehicle: {text}"))
+        elif kind == "AUTOPILOT_VERSION":
+            self.firmware = ardusub.firmware_version(m.flight_sw_version)
+
+    def _other(self, src: int, m) -> None:
+        if src == ardusub.GCS_SYSTEM and m.get_type() == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS:
+            return  # another ground station's heartbeat (ours, echoed by a router): not a vehicle
+        if src not in self.others:
+            self.notes.append(("mavlink_other_system", "warning",
+                               f"system id {src} on the link ignored ({m.get_type()}); flying system "
+                               f"{self.target}" if self.target is not None else
+                               f"system id {src} on the link ignored ({m.get_type()}): not a submarine"))
+        self.others[src] = self.others.get(src, 0) + 1
+
+    def _on_vehicle(self, m) -> None:
+        self.target = m.get_srcSystem()
+        self.target_component = m.get_srcComponent()
+        self.autopilot = m.autopilot
+        self.notes.append(("vehicle_heartbeat", "info",
+                           f"vehicle system {self.target} (submarine, autopilot "
+                           f"{mav.enums['MAV_AUTOPILOT'][m.autopilot].name}) on {self.url}"))
+        self._on_heartbeat(m, self.clock())
+        self._start_session()
+
+    def _start_session(self) -> None:
+        """What is asked once per vehicle session: streams, firmware version, parameters."""
+        self._stream_todo = list(ardusub.streams(self.rate_hz).items())
+        self.stream_method = "SET_MESSAGE_INTERVAL"
+        self.stream_acks = {}
+        self.streams_ready_at = None
+        self._cmd_queue.clear()
+        self._pending_cmd = None
+        for msg_id, hz in self._stream_todo:
+            self._command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz)
+        self._command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
+        self.params, self._param_seen, self.param_count = {}, set(), None
+        self._param_state, self._param_last = "reading", self.clock()
+        self._queue(mav.MAVLink_param_request_list_message(self.target, self.target_component))
+
+    def _on_heartbeat(self, m, now: float) -> None:
+        was_lost = now - self._hb_rx >= HEARTBEAT_LOST_S and self.heartbeats > 0
+        self._hb_rx = now
+        self.heartbeats += 1
+        if was_lost:
+            self.notes.append(("mavlink_heartbeat_back", "info", f"HEARTBEAT from system {self.target} again"))
+        self.problem = None
+        armed = bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+        mode = ardusub.MODES.get(m.custom_mode, str(m.custom_mode))
+        if mode != self.mode and self.mode is not None:
+            self.notes.append(("vehicle_mode", "info", f"vehicle mode {self.mode} -> {mode}"))
+        self.mode, self.custom_mode, self.system_status = mode, m.custom_mode, m.system_status
+        if armed != self.vehicle_armed:
+            self.vehicle_armed = armed
+            self.notes.append(("vehicle_armed" if armed else "vehicle_disarmed", "info" if armed else "warning",
+                               f"vehicle reports {'armed' if armed else 'disarmed'}"))
+            if not armed and self.report is not None:
+                from gcs.link.mavlink.commands import VehicleDisarmed
+
+                self.report(VehicleDisarmed())
+        if was_lost:
+            self._start_session()  # the vehicle may have rebooted: ask again
+
+    def _on_attitude(self, m, now: float) -> None:
+        self.attitude_msgs += 1
+        depth = math.nan
+        source = None
+        if now - self._pressure_rx < HEARTBEAT_LOST_S and self.surface_pressure_pa is not None:
+            depth = depth_from_pressure(self._pressure_pa, rho_g=self.rho_g,
+                                        surface_pressure_pa=self.surface_pressure_pa)
+            source = "SCALED_PRESSURE2"
+        elif math.isfinite(self._gpi_depth):
+            depth, source = self._gpi_depth, "GLOBAL_POSITION_INT"
+        if source != self.depth_source and source is not None:
+            self.notes.append(("depth_source", "info" if source == "SCALED_PRESSURE2" else "warning",
+                               f"depth from {source}"))
+            self.depth_source = source
+        s = SensorSample(t=m.time_boot_ms / 1000.0, pressure_pa=self._pressure_pa, depth_m=depth,
+                         roll=m.roll, pitch=m.pitch, yaw=m.yaw, p=m.rollspeed, q=m.pitchspeed,
+                         r=m.yawspeed, water_temp_c=self._water_temp, battery_v=self._battery_v,
+                         internal_pressure_pa=math.nan, internal_temp_c=math.nan)
+        with self._lock:
+            self._latest, self._latest_rx = s, now
+
+    def _on_command_ack(self, m) -> None:
+        p = self._pending_cmd
+        if p is not None and m.command == p[0]:
+            self._pending_cmd = None
+            self._on_ack(m.command, m.result)
+        elif m.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            self._on_ack(m.command, m.result)
+
+    def _on_ack(self, command: int, result: int | None) -> None:
+        """A COMMAND_ACK (or None: none came after COMMAND_TRIES sends)."""
+        if command == mav.MAV_CMD_SET_MESSAGE_INTERVAL:
+            msg_id, _ = self._stream_todo.pop(0) if self._stream_todo else (None, None)
+            name = mav.mavlink_map[msg_id].msgname if msg_id in mav.mavlink_map else str(msg_id)
+            self.stream_acks[name] = "no answer" if result is None else mav.enums["MAV_RESULT"][result].name
+            if result != mav.MAV_RESULT_ACCEPTED and self.stream_method == "SET_MESSAGE_INTERVAL":
+                self._fallback_streams(name, result)
+            elif not self._stream_todo:
+                self.streams_ready_at = self.clock()
+        elif command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
+            req = self.arm_request
+            if req is not None and not req.done:
+                req.why = "; ".join(self._texts_since)
+                req.result = mav.MAV_RESULT_FAILED if result is None else result
+
+    def _fallback_streams(self, name: str, result: int | None) -> None:
+        """The firmware ignores or refuses SET_MESSAGE_INTERVAL: REQUEST_DATA_STREAM instead."""
+        self.stream_method = "REQUEST_DATA_STREAM"
+        self.streams_ready_at = self.clock()
+        self._cmd_queue = deque(c for c in self._cmd_queue if c[0] != mav.MAV_CMD_SET_MESSAGE_INTERVAL)
+        self._stream_todo = []
+        self.notes.append(("mavlink_streams", "warning",
+                           f"SET_MESSAGE_INTERVAL for {name}: "
+                           f"{'no answer' if result is None else mav.enums['MAV_RESULT'][result].name}; "
+                           "asking with REQUEST_DATA_STREAM"))
+        for stream, hz in ardusub.data_streams(self.rate_hz).items():
+            self._queue(mav.MAVLink_request_data_stream_message(self.target, self.target_component,
+                                                                stream, max(1, round(hz)), 1))
+
+    def _on_param(self, m, now: float) -> None:
+        name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
+        self.params[name] = float(m.param_value)
+        self.param_count = m.param_count
+        if 0 <= m.param_index < m.param_count:
+            self._param_seen.add(m.param_index)
+        self._param_last = now
+        if self._param_state == "reading" and len(self._param_seen) >= m.param_count:
+            self._param_state = "done"
+            self._params_done()
+
+    def _params_done(self) -> None:
+        frame = self.params.get("FRAME_CONFIG")
+        self.notes.append(("vehicle_params", "info", f"{len(self.params)} vehicle parameters read"))
+        want = self.vehicle.ardusub.frame_config if self.vehicle.ardusub else None
+        if frame is not None and want is not None and int(frame) != want:
+            self.notes.append(("frame_mismatch", "critical",
+                               f"vehicle FRAME_CONFIG = {int(frame)} ({ardusub.FRAMES.get(int(frame), '?')}) but "
+                               f"vehicle file {self.vehicle.name} is frame {want} ({ardusub.FRAMES.get(want, '?')}): "
+                               "the MANUAL_CONTROL scaling assumes the file's thrusters"))
+
+    # --- views -------------------------------------------------------------------------------
+    def latency(self) -> dict:
+        a = np.fromiter(self._latency, float, len(self._latency)) * 1e3
+        pct = (lambda q: round(float(np.percentile(a, q)), 3)) if a.size else (lambda q: None)
+        return {"n": int(a.size), "p50_ms": pct(50), "p99_ms": pct(99),
+                "max_ms": round(float(a.max()), 3) if a.size else None}
+
+    def health(self) -> dict:
+        conn = self._conn
+        parser = conn.mav if conn is not None else None
+        now = self.clock()
+        frame = self.params.get("FRAME_CONFIG")
+        return {
+            "url": str(self.url),
+            "connected": conn is not None,
+            "problem": self.problem,
+            "system_id": self.target,
+            "autopilot": None if self.autopilot is None else mav.enums["MAV_AUTOPILOT"][self.autopilot].name,
+            "firmware": self.firmware,
+            "frame": None if frame is None else ardusub.FRAMES.get(int(frame), str(int(frame))),
+            "mode": self.mode,
+            "vehicle_armed": self.vehicle_armed,
+            "params": {"received": len(self.params), "count": self.param_count, "state": self._param_state,
+                       **{k: self.params[k] for k in WATCHED_PARAMS if k in self.params}},
+            "streams": {"method": self.stream_method, "acks": dict(self.stream_acks)},
+            "depth_source": self.depth_source,
+            "surface_pressure_pa": self.surface_pressure_pa,
+            "autopilot_depth_m": None if not math.isfinite(self._gpi_depth) else self._gpi_depth,
+            "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
+            "attitude_msgs": self.attitude_msgs,
+            "manual_control_sent": self.manual_sent,
+            "stale_periods": self.stale_periods,
+            "latency": self.latency(),
+            "other_systems": {str(k): v for k, v in self.others.items()},
+            "parser": None if parser is None else {
+                "packets": parser.total_packets_received, "bytes": parser.total_bytes_received,
+                "errors": parser.total_receive_errors},
+            "seq_lost": 0 if conn is None else conn.mav_loss,
+            "connects": self.connects,
+            "losses": self.losses,
+            "io_realtime": self.io_realtime,
+        }
