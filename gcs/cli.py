@@ -86,9 +86,10 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
 
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "mavlink"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
-                        "recording: dive recorder cost, open and seek time")
+                        "recording: dive recorder cost, open and seek time; "
+                        "mavlink: ATTITUDE-to-MANUAL_CONTROL latency against the virtual ArduSub")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
@@ -96,7 +97,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="loop: the loaded run (websocket clients, browser, exports, replay, CPU hogs), "
                         "control process with and without real-time scheduling, and in-process")
     b.add_argument("--duration", type=float, default=600.0, metavar="S",
-                   help="loop --stress: seconds per configuration (default 600)")
+                   help="loop --stress: seconds per configuration (default 600); mavlink: measured "
+                        "seconds (default 300 there)")
     return p
 
 

@@ -100,6 +100,10 @@ class SetModes(Command):
     auto_heading: bool | None = None
 
     def apply(self, f):
+        from gcs.link import ModeLink
+
+        if self.auto_depth and isinstance(f.link, ModeLink) and (why := f.link.depth_held_by_vehicle()):
+            raise CommandConflict(why)
         f.core.set_modes(auto_depth=self.auto_depth, auto_heading=self.auto_heading)
 
 

@@ -24,7 +24,7 @@ def main(args) -> int:
         vehicle = load_vehicle(args.vehicle or "bluerov2")
         vv = VirtualArduSub(vehicle, seed=args.seed, initial_depth_m=args.initial_depth, sysid=args.sysid,
                             prearm_failure=args.prearm_failure, message_interval=not args.no_message_interval,
-                            log=log)
+                            log=log, silent_after_s=args.silent_after, garbage_every_s=args.garbage_every)
         endpoint = open_endpoint(args.mavlink)
     except ValueError as exc:
         print(f"gcs device: {exc}", file=sys.stderr)

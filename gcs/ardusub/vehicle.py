@@ -64,6 +64,7 @@ class Received:
     manual: list[tuple[float, tuple[int, int, int, int]]] = field(default_factory=list)
     arm_commands: list[tuple[float, bool, int]] = field(default_factory=list)  # (t, arm, result)
     gaps: int = 0  # MANUAL_CONTROL arriving more than 1.5 periods after the previous one
+    gap_times: list[float] = field(default_factory=list)
     garbage: int = 0
 
 
@@ -72,7 +73,8 @@ class VirtualArduSub:
 
     def __init__(self, vehicle: Vehicle, *, seed: int = 0, initial_depth_m: float = 0.0, sysid: int = 1,
                  prearm_failure: str | None = None, message_interval: bool = True, log=None,
-                 keep_manual: int = 100_000):
+                 keep_manual: int = 100_000, silent_after_s: float | None = None,
+                 garbage_every_s: float | None = None):
         if vehicle.ardusub is None:
             raise ValueError(f"vehicle = {vehicle.name!r} has no [ardusub] table: not an ArduSub frame")
         if not 1 <= sysid <= 254:
@@ -86,6 +88,11 @@ class VirtualArduSub:
         self.params = default_params(self.frame.frame_config, sysid)
         self.param_names = list(self.params)
         self.prearm_failure = prearm_failure
+        self.silent_after_s = silent_after_s
+        self.garbage_every_s = garbage_every_s
+        self._garbage_due = garbage_every_s or 0.0
+        self.garbage_sent = 0
+        self._rng = np.random.default_rng(seed + 1)
         self.message_interval = message_interval
         self.log = log or (lambda msg: None)
         self.keep_manual = keep_manual
@@ -157,6 +164,7 @@ class VirtualArduSub:
         if self.last_manual_t > -math.inf and self.manual_period_s is not None:
             if self.t - self.last_manual_t > 1.5 * self.manual_period_s:
                 self.received.gaps += 1
+                self.received.gap_times.append(round(self.t, 3))
         self.last_manual_t = self.t
         self.inputs = ardusub.axis_inputs(m.x, m.y, m.z, m.r)
         if len(self.received.manual) < self.keep_manual:
@@ -363,9 +371,24 @@ class VirtualArduSub:
         self.sim.neutral()
         return self._text(mav.MAV_SEVERITY_CRITICAL, "Disarming motors (failsafe)") + self._heartbeat()
 
+    def garbage(self) -> bytes:
+        """Fault injection: random bytes, then a packet cut short, then a packet with a bad CRC."""
+        self.garbage_sent += 3
+        att = self._message(mav.MAVLINK_MSG_ID_ATTITUDE)
+        bad_crc = att[:-2] + bytes([att[-2] ^ 0xFF, att[-1]])
+        return self._rng.integers(0, 256, 40, dtype=np.uint8).tobytes() + att[: len(att) // 2] + bad_crc
+
     def advance(self, t: float) -> bytes:
         """Integrate to vehicle time ``t``; the messages that fell due on the way."""
+        if self.silent_after_s is not None and t >= self.silent_after_s:
+            self.sim.step(self.mix(), max(0.0, t - self.t))
+            self.t = max(self.t, t)
+            return b""  # fault injection: the vehicle stops talking (it keeps running)
         out = [] if self._booted else [self.boot()]
+        junk = b""
+        if self.garbage_every_s and t >= self._garbage_due:
+            self._garbage_due = t + self.garbage_every_s
+            junk = self.garbage()
         while self.t < t - 1e-12:
             nxt = min([t, self.t + MAX_PHYSICS_STEP_S] + [d for d in self.due.values() if d > self.t])
             self.dt_last = nxt - self.t
@@ -380,11 +403,22 @@ class VirtualArduSub:
                     self.due[msg_id] = due if due > self.t else self.t + interval
             if mav.MAVLINK_MSG_ID_ATTITUDE in self.intervals:
                 self.manual_period_s = self.intervals[mav.MAVLINK_MSG_ID_ATTITUDE]
+        out.append(junk)  # after this instant's messages: they are not what the garbage costs
         return b"".join(out)
 
     def summary(self) -> dict:
         r = self.received
         return {"t": round(self.t, 3), "armed": self.armed, "mode": ardusub.MODES.get(self.mode),
                 "depth_m": round(self.depth(), 4), "received": dict(r.counts), "garbage": r.garbage,
-                "manual_control_gaps": r.gaps, "arm_commands": len(r.arm_commands)}
+                "manual_control_gaps": r.gaps, "gap_times": r.gap_times[-1000:],
+                "arm_commands": [[round(t, 3), a, res] for t, a, res in r.arm_commands],
+                "last_manual": list(r.manual[-1][1]) if r.manual else None,
+                "manual_after_last_disarm": self._after_disarm(), "garbage_sent": self.garbage_sent}
+
+    def _after_disarm(self):
+        """The MANUAL_CONTROL inputs received since the last disarm command (stop: neutral)."""
+        disarms = [t for t, arm, res in self.received.arm_commands if not arm]
+        if not disarms:
+            return None
+        return sorted({m for t, m in self.received.manual if t >= disarms[-1] - 0.1})
 

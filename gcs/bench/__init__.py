@@ -6,7 +6,9 @@ imported only when asked for:
 
 * ``sim`` (:mod:`gcs.bench.sim`): simulator steps per second and the paper's reproduction time;
 * ``loop`` (:mod:`gcs.bench.loop`): the live station loop's jitter and telemetry latency;
-* ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times.
+* ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times;
+* ``mavlink`` (:mod:`gcs.bench.mavlink`): ATTITUDE-in to MANUAL_CONTROL-out latency against the
+  virtual ArduSub over loopback UDP.
 
 :mod:`gcs.bench.launch` starts a real station on free ports, for the loop benchmark and the tests.
 """
@@ -15,7 +17,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording")
+BENCHMARKS = ("sim", "loop", "recording", "mavlink")
 
 
 def main(args) -> int:
@@ -26,6 +28,8 @@ def main(args) -> int:
         from gcs.bench.loop import main as run
     elif args.what == "recording":
         from gcs.bench.recording import main as run
+    elif args.what == "mavlink":
+        from gcs.bench.mavlink import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2

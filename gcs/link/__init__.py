@@ -66,3 +66,9 @@ class ArmingLink(VehicleLink, Protocol):
 class PacedLink(VehicleLink, Protocol):
     def last_arrival(self) -> float | None:
         """Station-clock time the newest sample arrived (None before the first)."""
+
+
+@runtime_checkable
+class ModeLink(VehicleLink, Protocol):
+    def depth_held_by_vehicle(self) -> str | None:
+        """Why the station's auto-depth may not engage (the vehicle holds depth itself), or None."""

@@ -42,7 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     f.add_argument("--leak-after", type=float, metavar="S", help="the leak sensor goes wet")
     f.add_argument("--depth-fails-after", type=float, metavar="S", help="pressure and depth become NaN")
     f.add_argument("--battery-sag", type=float, default=0.0, metavar="V_PER_S", help="battery voltage drop rate")
-    f.add_argument("--silent-after", type=float, metavar="S", help="the board stops sending (port stays open)")
+    f.add_argument("--silent-after", type=float, metavar="S",
+                   help="the board (or virtual ArduSub) stops sending (port stays open)")
     f.add_argument("--protocol-version", type=int, default=proto.PROTOCOL_VERSION,
                    help="play a board of another protocol version")
     m = p.add_argument_group("--mavlink (virtual ArduSub)")
@@ -50,6 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     m.add_argument("--prearm-failure", metavar="TEXT", help="refuse to arm, saying 'PreArm: TEXT'")
     m.add_argument("--no-message-interval", action="store_true",
                    help="answer MAV_CMD_SET_MESSAGE_INTERVAL as unsupported (older firmware)")
+    m.add_argument("--garbage-every", type=float, metavar="S",
+                   help="every S seconds send random bytes, a truncated packet and one with a bad CRC")
 
 
 def _symlink(target: str, link: str) -> None:

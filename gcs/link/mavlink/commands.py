@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from gcs.commands import CommandConflict
-from gcs.commands import Command
+from gcs.commands import Command, CommandConflict
 from gcs.core import CommandError
 from gcs.link.mavlink import ardusub
 

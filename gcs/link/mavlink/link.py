@@ -243,6 +243,12 @@ class MavlinkLink:
         self._command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0)
         return req
 
+    def depth_held_by_vehicle(self) -> str | None:
+        if self.mode in ("ALT_HOLD", "SURFACE"):
+            return (f"the vehicle is in {self.mode}: its own autopilot holds depth; "
+                    "set the vehicle mode to MANUAL (PUT /api/v1/vehicle/mode) to use the station's auto-depth")
+        return None
+
     def request_mode(self, name: str) -> None:
         """SET_MODE with ArduSub's custom mode number (the HEARTBEAT then shows the mode)."""
         num = ardusub.MODE_NUMBERS[name]

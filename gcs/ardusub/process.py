@@ -1,0 +1,42 @@
+"""``gcs device --mavlink`` as a subprocess: what the tests and ``gcs bench mavlink`` start.
+
+Stopping it (SIGINT, as a user's Ctrl-C) makes it print the JSON summary of what it received,
+which :meth:`ArduSubProcess.stop` returns.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+from gcs.bench.launch import ROOT
+
+
+class ArduSubProcess:
+    def __init__(self, endpoint: str, *args: str, timeout: float = 30.0):
+        cmd = [sys.executable, "-m", "gcs.cli", "device", "--mavlink", endpoint, *args]
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline().strip()
+        if not line:
+            self.proc.wait(timeout=timeout)
+            raise RuntimeError(f"gcs device --mavlink {endpoint} did not start: {self.proc.stderr.read()}")
+        self.address = line  # scheme:host:port actually bound
+        self.port = int(line.rsplit(":", 1)[1])
+        self.summary: dict | None = None
+        self.log = ""
+
+    def stop(self, timeout: float = 10.0) -> dict:
+        """SIGINT, wait, and return the device's summary of what it received."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            out, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, err = self.proc.communicate()
+        self.log = err
+        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+        self.summary = json.loads(lines[-1]) if lines else None
+        return self.summary
