@@ -378,6 +378,16 @@ class VirtualArduSub:
         bad_crc = att[:-2] + bytes([att[-2] ^ 0xFF, att[-1]])
         return self._rng.integers(0, 256, 40, dtype=np.uint8).tobytes() + att[: len(att) // 2] + bad_crc
 
+    def _emit_due(self, out: list) -> None:
+        for msg_id, interval in list(self.intervals.items()):
+            if self.due.get(msg_id, 0.0) <= self.t + 1e-9:
+                out.append(self._message(msg_id))
+                # on a grid of the interval, as ArduSub's scheduler keeps its streams
+                due = self.due.get(msg_id, 0.0) + interval
+                self.due[msg_id] = due if due > self.t else self.t + interval
+        if mav.MAVLINK_MSG_ID_ATTITUDE in self.intervals:
+            self.manual_period_s = self.intervals[mav.MAVLINK_MSG_ID_ATTITUDE]
+
     def advance(self, t: float) -> bytes:
         """Integrate to vehicle time ``t``; the messages that fell due on the way."""
         if self.silent_after_s is not None and t >= self.silent_after_s:
@@ -389,20 +399,14 @@ class VirtualArduSub:
         if self.garbage_every_s and t >= self._garbage_due:
             self._garbage_due = t + self.garbage_every_s
             junk = self.garbage()
+        self._emit_due(out)  # what fell due at this very instant (an interval just set)
         while self.t < t - 1e-12:
             nxt = min([t, self.t + MAX_PHYSICS_STEP_S] + [d for d in self.due.values() if d > self.t])
             self.dt_last = nxt - self.t
             self.sim.step(self.mix(), self.dt_last)
             self.t = nxt
             out.append(self._failsafes())
-            for msg_id, interval in list(self.intervals.items()):
-                if self.due.get(msg_id, 0.0) <= self.t + 1e-9:
-                    out.append(self._message(msg_id))
-                    # on a grid of the interval, as ArduSub's scheduler keeps its streams
-                    due = self.due.get(msg_id, 0.0) + interval
-                    self.due[msg_id] = due if due > self.t else self.t + interval
-            if mav.MAVLINK_MSG_ID_ATTITUDE in self.intervals:
-                self.manual_period_s = self.intervals[mav.MAVLINK_MSG_ID_ATTITUDE]
+            self._emit_due(out)
         out.append(junk)  # after this instant's messages: they are not what the garbage costs
         return b"".join(out)
 

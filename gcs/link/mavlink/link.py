@@ -240,7 +240,8 @@ class MavlinkLink:
         req = ArmRequest(arm, self.clock())
         self.arm_request = req
         self._texts_since = []
-        self._command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0)
+        # at once, not behind the session's other commands; its own timeout (ARM_TIMEOUT_S)
+        self._queue(self._command_msg(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0))
         return req
 
     def depth_held_by_vehicle(self) -> str | None:

@@ -1,0 +1,503 @@
+"""The MAVLink link and the virtual ArduSub on stepped clocks: no sockets, exact times.
+
+The station's link is fed pymavlink-encoded messages through its own handler; the virtual
+vehicle is driven on vehicle time. The values asserted are worked out by hand from the vehicle
+file (axis maxima, thruster geometry) and ArduSub's conventions.
+"""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from gcs.ardusub import VirtualArduSub
+from gcs.clock import SteppedClock
+from gcs.commands import WAITING, Arm, CommandConflict, Disarm, SetModes
+from gcs.config import build_flight
+from gcs.control.allocation import Allocator
+from gcs.flight import Flight
+from gcs.link.mavlink import ardusub, parse_mavlink_url
+from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.commands import VehicleDisarmed
+from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, MavlinkLink
+from gcs.link.mavlink.url import MavlinkUrl
+from gcs.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
+from sim.errors import RangeError
+from sim.vehicle import load_vehicle
+
+GCS = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+
+
+@pytest.fixture(scope="module")
+def rov():
+    return load_vehicle("bluerov2")
+
+
+def decode(data: bytes, src=1):
+    p = mav.MAVLink(None)
+    p.robust_parsing = True
+    return [m for m in (p.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+
+
+class Vehicle:
+    """Messages as a vehicle of system ``sysid`` sends them, decoded as the link receives them."""
+
+    def __init__(self, sysid=1):
+        self.enc = mav.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.dec = mav.MAVLink(None)
+
+    def __call__(self, msg):
+        (m,) = self.dec.parse_buffer(msg.pack(self.enc))
+        return m
+
+    def heartbeat(self, armed=False, mode=19, kind=mav.MAV_TYPE_SUBMARINE):
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+        return self(mav.MAVLink_heartbeat_message(kind, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, 3, 3))
+
+    def ack(self, command, result):
+        return self(mav.MAVLink_command_ack_message(command, result))
+
+
+class Rig:
+    def __init__(self, rov, rate_hz=50.0):
+        self.clock = SteppedClock(100.0)
+        self.link = MavlinkLink(parse_mavlink_url("mavlink:udpin:127.0.0.1:14550"), rov, rate_hz=rate_hz,
+                                clock=self.clock.now)
+        # stands for the connection: the handlers never touch its socket
+        self.link._conn = SimpleNamespace(mav=mav.MAVLink(None), mav_loss=0)
+        self.v = Vehicle()
+
+    def feed(self, m):
+        self.link._handle(m)
+
+    def sent(self):
+        out, self.link._out = self.link._out, []
+        return out
+
+    def connect(self):
+        self.feed(self.v.heartbeat())
+        self.link._upkeep(self.clock.now())
+
+
+# --- URLs ------------------------------------------------------------------------------------
+
+
+def test_urls_parse_to_pymavlink_devices_and_refusals_name_field_value_and_allowed():
+    assert parse_mavlink_url("mavlink:udpin:0.0.0.0:14550") == MavlinkUrl("udpin", "0.0.0.0", 14550)
+    assert parse_mavlink_url("mavlink:udpout:192.168.2.2:14550").device == "udpout:192.168.2.2:14550"
+    assert parse_mavlink_url("mavlink:tcp:localhost:5760").device == "tcp:localhost:5760"
+    s = parse_mavlink_url("mavlink:serial:/dev/ttyACM0?baud=57600")
+    assert (s.scheme, s.path, s.baud, s.device) == ("serial", "/dev/ttyACM0", 57600, "/dev/ttyACM0")
+    for spec, field in [("mavlink:udp:1.2.3.4:5", "link"), ("mavlink:tcp:1.2.3.4:70000", "link.port"),
+                        ("mavlink:tcp:5760", "link"), ("mavlink:serial:/dev/x?baud=12", "baud"),
+                        ("mavlink:udpin:no host!:1", "link.host"), ("mavlink:serial:?baud=9600", "link")]:
+        with pytest.raises(RangeError) as e:
+            parse_mavlink_url(spec)
+        assert e.value.field == field, spec
+        assert "allowed" in str(e.value)
+
+
+# --- the wrench as MANUAL_CONTROL --------------------------------------------------------------
+
+
+def test_axis_maxima_of_the_bluerov2_file(rov):
+    # four 30 N horizontals at 45 degrees: 4 * 30 * cos 45 = 84.85 N in surge and sway; two 30 N
+    # verticals: 60 N heave; yaw: each horizontal's moment arm |x d_y - y d_x| = (0.156 + 0.111)
+    # * 0.7071 = 0.1888 m, times 4 * 30 N = 22.66 N m
+    m = Allocator(rov).axis_max
+    assert m[[0, 1, 2, 5]] == pytest.approx([120 * 0.70710678, 120 * 0.70710678, 60.0, 120 * 0.267 * 0.70710678])
+
+
+def test_manual_control_is_the_wrench_over_the_axis_maxima_on_ardusubs_scales(rov):
+    m = Allocator(rov).axis_max
+    tau = np.array([0.5 * m[0], -0.25 * m[1], -0.5 * m[2], 0.0, 0.0, 0.5 * m[5]])
+    # surge half forward 500, sway a quarter left -250, heave half *up* (negative z down) is
+    # z = 500 + 250, yaw half clockwise 500
+    assert ardusub.manual_control(tau, m) == (500, -250, 750, 500)
+    assert ardusub.manual_control(np.zeros(6), m) == ardusub.NEUTRAL == (0, 0, 500, 0)
+    assert ardusub.manual_control(10 * tau, m) == (1000, -1000, 1000, 1000)  # clipped, per axis
+    assert ardusub.axis_inputs(500, -250, 750, 500) == pytest.approx([0.5, -0.25, -0.5, 0.5])
+
+
+def test_the_link_sends_the_wrench_the_loops_commands_apply(rov):
+    r = Rig(rov)
+    m = Allocator(rov).axis_max
+    tau = np.array([0.2 * m[0], 0.0, 0.3 * m[2], 0.0, 0.0, -0.1 * m[5]])
+    r.link.send(Allocator(rov).allocate(tau).commands)
+    assert r.link._manual[:4] == (200, 0, 350, -100)
+    r.link.send(np.full(6, math.nan))  # never a NaN on the wire: neutral
+    assert r.link._manual[:4] == (0, 0, 500, 0) and r.link.manual_invalid == 1
+
+
+# --- connecting: the vehicle, its streams, its parameters ---------------------------------------
+
+
+def test_the_first_submarine_heartbeat_picks_the_vehicle_and_others_are_ignored_and_reported(rov):
+    r = Rig(rov)
+    r.feed(Vehicle(9).heartbeat(kind=mav.MAV_TYPE_QUADROTOR))  # not a submarine
+    assert r.link.target is None and r.link.others == {9: 1}
+    r.connect()
+    assert r.link.target == 1 and r.link.ok
+    other = Vehicle(2)
+    r.feed(other.heartbeat())
+    r.feed(other(mav.MAVLink_attitude_message(1000, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0)))
+    assert r.link.target == 1 and r.link.others == {9: 1, 2: 2}
+    assert r.link._latest is None, "another vehicle's ATTITUDE is not ours"
+    codes = [n[0] for n in r.link.notes]
+    assert codes.count("mavlink_other_system") == 2  # once per system id
+
+
+def test_streams_are_asked_one_command_at_a_time_then_by_request_data_stream_when_refused(rov):
+    r = Rig(rov, rate_hz=50.0)
+    r.connect()
+    first = [m for m in r.sent() if m.get_type() == "COMMAND_LONG"]
+    assert [(m.command, m.param1, m.param2) for m in first] == [
+        (mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, 20_000.0)]  # 50 Hz
+    r.feed(r.v.ack(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_ACCEPTED))
+    r.link._upkeep(r.clock.now())
+    (second,) = [m for m in r.sent() if m.get_type() == "COMMAND_LONG"]
+    assert (second.param1, second.param2) == (mav.MAVLINK_MSG_ID_SCALED_PRESSURE2, 20_000.0)
+    r.feed(r.v.ack(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_UNSUPPORTED))
+    requests = [m for m in r.sent() if m.get_type() == "REQUEST_DATA_STREAM"]
+    assert {(m.req_stream_id, m.req_message_rate, m.start_stop) for m in requests} == {
+        (mav.MAV_DATA_STREAM_EXTRA1, 50, 1), (mav.MAV_DATA_STREAM_RAW_SENSORS, 50, 1),
+        (mav.MAV_DATA_STREAM_EXTENDED_STATUS, 2, 1), (mav.MAV_DATA_STREAM_EXTRA2, 5, 1),
+        (mav.MAV_DATA_STREAM_POSITION, 5, 1)}
+    h = r.link.health()["streams"]
+    assert h == {"method": "REQUEST_DATA_STREAM",
+                 "acks": {"ATTITUDE": "MAV_RESULT_ACCEPTED", "SCALED_PRESSURE2": "MAV_RESULT_UNSUPPORTED"}}
+
+
+def test_an_unanswered_command_is_sent_three_times_then_given_up(rov):
+    r = Rig(rov)
+    r.connect()
+    r.sent()
+    for _ in range(2):
+        r.clock.advance(1.001)
+        r.link._upkeep(r.clock.now())
+        (again,) = [m for m in r.sent() if m.get_type() == "COMMAND_LONG"]
+        assert again.param1 == mav.MAVLINK_MSG_ID_ATTITUDE
+    r.clock.advance(1.001)
+    r.link._upkeep(r.clock.now())
+    assert r.link.stream_acks == {"ATTITUDE": "no answer"} and r.link.stream_method == "REQUEST_DATA_STREAM"
+
+
+def test_parameters_are_read_once_and_missing_ones_asked_by_index(rov):
+    r = Rig(rov)
+    r.connect()
+    assert any(m.get_type() == "PARAM_REQUEST_LIST" for m in r.sent())
+    for i, (name, value) in enumerate([("FRAME_CONFIG", 1.0), ("FS_GCS_ENABLE", 1.0), ("FS_PILOT_INPUT", 2.0)]):
+        if i == 1:
+            continue  # lost on the way
+        r.feed(r.v(mav.MAVLink_param_value_message(name.encode(), value, mav.MAV_PARAM_TYPE_REAL32, 3, i)))
+    r.clock.advance(1.01)
+    r.link._upkeep(r.clock.now())
+    (ask,) = [m for m in r.sent() if m.get_type() == "PARAM_REQUEST_READ"]
+    assert ask.param_index == 1
+    r.feed(r.v(mav.MAVLink_param_value_message(b"FS_GCS_ENABLE", 1.0, mav.MAV_PARAM_TYPE_REAL32, 3, 1)))
+    p = r.link.health()["params"]
+    assert p == {"received": 3, "count": 3, "state": "done", "FRAME_CONFIG": 1.0, "FS_GCS_ENABLE": 1.0,
+                 "FS_PILOT_INPUT": 2.0}
+    assert r.link.health()["frame"] == "Vectored"
+
+
+def test_a_frame_other_than_the_vehicle_files_is_a_critical_event(rov):
+    r = Rig(rov)
+    r.connect()
+    r.feed(r.v(mav.MAVLink_param_value_message(b"FRAME_CONFIG", 2.0, mav.MAV_PARAM_TYPE_REAL32, 1, 0)))
+    (note,) = [n for n in r.link.notes if n[0] == "frame_mismatch"]
+    assert note[1] == "critical" and "FRAME_CONFIG = 2 (Vectored 6DOF)" in note[2]
+
+
+# --- samples ----------------------------------------------------------------------------------
+
+
+def test_depth_is_the_pressure_over_rho_g_from_a_surface_pressure_taken_while_disarmed(rov):
+    r = Rig(rov)
+    r.connect()
+    for hpa in (1013.0, 1013.5):  # the surface, disarmed: mean 1013.25 hPa
+        r.feed(r.v(mav.MAVLink_scaled_pressure2_message(0, hpa, 0.0, 1850)))
+        r.clock.advance(0.1)
+    r.feed(r.v.heartbeat(armed=True))
+    r.feed(r.v(mav.MAVLink_scaled_pressure2_message(0, 1062.3, 0.0, 1790)))  # armed: not the surface
+    r.feed(r.v(mav.MAVLink_attitude_message(12_340, 0.1, -0.2, 1.5, 0.01, 0.02, 0.03)))
+    s = r.link.read()
+    assert r.link.surface_pressure_pa == pytest.approx(101_325.0)
+    assert s.depth_m == pytest.approx((106_230.0 - 101_325.0) / (1000.0 * 9.81))  # 0.5000 m
+    assert (s.t, s.roll, s.pitch, s.yaw, s.p, s.q, s.r) == pytest.approx((12.34, 0.1, -0.2, 1.5, 0.01, 0.02, 0.03))
+    assert s.water_temp_c == pytest.approx(17.9)
+    assert r.link.depth_source == "SCALED_PRESSURE2"
+
+
+def test_without_scaled_pressure2_the_depth_is_global_position_ints(rov):
+    r = Rig(rov)
+    r.connect()
+    r.feed(r.v(mav.MAVLink_global_position_int_message(0, 0, 0, -420, -420, 0, 0, 0, 0)))
+    r.feed(r.v(mav.MAVLink_attitude_message(1000, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
+    assert r.link.read().depth_m == pytest.approx(0.42) and r.link.depth_source == "GLOBAL_POSITION_INT"
+    assert [n for n in r.link.notes if n[0] == "depth_source"][-1][1] == "warning"
+
+
+def test_no_heartbeat_for_three_seconds_is_the_link_down(rov):
+    r = Rig(rov)
+    r.connect()
+    r.clock.advance(HEARTBEAT_LOST_S - 0.001)
+    assert r.link.ok
+    r.clock.advance(0.001)
+    assert not r.link.ok and r.link.read() is None
+    r.link._check_heartbeat(r.clock.now())
+    assert r.link.problem == "no HEARTBEAT from system 1 for 3.0 s"
+    r.feed(r.v.heartbeat())
+    assert r.link.ok and r.link.problem is None
+
+
+def test_the_failsafe_timeout_on_this_link_is_three_control_periods(rov):
+    part = {"vehicle": "bluerov2", "link": "mavlink:udpin:127.0.0.1:14550", "rate_hz": 50.0, "time_scale": 1.0,
+            "seed": 0, "initial_depth_m": 0.0, "failsafe": {}, "orphan_timeout_s": 30.0}
+    r = Rig(rov)
+    f = build_flight(part, SteppedClock(), None, link=r.link)
+    assert f.failsafes.monitor.link_timeout_s == pytest.approx(3 * 0.02)
+
+
+# --- arming through the vehicle ------------------------------------------------------------------
+
+
+def flight_of(r):
+    out = []
+    f = Flight(r.link.vehicle, r.link, r.clock, rate_hz=50.0, out=lambda topic, p: out.append((topic, p)))
+    return f, out
+
+
+def test_arming_waits_for_the_vehicles_ack_and_a_refusal_says_what_it_answered(rov):
+    r = Rig(rov)
+    r.connect()
+    f, out = flight_of(r)
+    replies = []
+    r.feed(r.v.ack(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_UNSUPPORTED))  # streams settled
+    r.sent()
+    f.submit(Arm(), "api", replies.append)
+    f.apply_pending()
+    r.link._upkeep(r.clock.now())
+    arm = [m for m in r.sent() if m.get_type() == "COMMAND_LONG"]
+    assert (mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 1) in [(m.command, m.param1, m.target_system) for m in arm]
+    assert replies == [] and not f.core.armed
+    r.feed(r.v(mav.MAVLink_statustext_message(mav.MAV_SEVERITY_CRITICAL, b"PreArm: Leak detected")))
+    r.feed(r.v.ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_DENIED))
+    f.apply_pending()
+    assert replies == [("error", "conflict", None, None, None,
+                        "the vehicle refused to arm: MAV_RESULT_DENIED: PreArm: Leak detected")]
+    assert not f.core.armed
+    assert not [p for t, p in out if t == "command"], "a refused arm is not recorded as done"
+
+
+def test_an_accepted_arm_arms_the_station_and_is_recorded_once(rov):
+    r = Rig(rov)
+    r.connect()
+    f, out = flight_of(r)
+    replies = []
+    f.submit(Arm(), "api", replies.append)
+    f.apply_pending()
+    r.link._upkeep(r.clock.now())
+    r.feed(r.v.ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_ACCEPTED))
+    f.apply_pending()
+    assert replies[0][0] == "ok" and f.core.armed
+    assert [p.name for t, p in out if t == "command"] == ["arm"]
+
+
+def test_an_arm_without_answer_is_refused_after_the_timeout(rov):
+    r = Rig(rov)
+    r.connect()
+    f, _ = flight_of(r)
+    (d,) = [f.link.arming(f, arm=True)]
+    r.clock.advance(ARM_TIMEOUT_S)
+    assert d.poll() is WAITING
+    r.clock.advance(0.001)
+    with pytest.raises(CommandConflict, match="no COMMAND_ACK within 2 s"):
+        d.poll()
+
+
+def test_disarm_goes_neutral_at_once_and_the_vehicle_disarming_itself_disarms_the_station(rov):
+    r = Rig(rov)
+    r.connect()
+    f, out = flight_of(r)
+    f.core.arm()
+    f.submit(Disarm(), "api", None)
+    f.apply_pending()
+    assert not f.core.armed, "neutral from this tick, before the vehicle answers"
+    f.core.arm()
+    r.feed(r.v.heartbeat(armed=True))
+    r.feed(r.v.heartbeat(armed=False))  # the vehicle's own failsafe, or another ground station
+    assert isinstance(f.inbox[-1][0], VehicleDisarmed) and f.inbox[-1][1] == "vehicle"
+    f.apply_pending()
+    assert not f.core.armed
+    assert [p.code for t, p in out if t == "event"] == ["vehicle_disarmed_itself"]
+
+
+def test_auto_depth_is_refused_while_the_vehicle_holds_depth_itself(rov):
+    r = Rig(rov)
+    r.connect()
+    f, _ = flight_of(r)
+    r.feed(r.v.heartbeat(mode=ardusub.MODE_NUMBERS["ALT_HOLD"]))
+    with pytest.raises(CommandConflict, match="the vehicle is in ALT_HOLD"):
+        SetModes(auto_depth=True).apply(f)
+    SetModes(auto_heading=True).apply(f)
+    assert f.core.auto_heading and not f.core.auto_depth
+
+
+# --- the loop locks onto the vehicle's samples --------------------------------------------------
+
+
+def test_the_loop_grid_slews_to_just_after_the_samples_and_follows_them():
+    period = 0.02
+    arrivals = {"t": 0.0071}  # samples at 7.1 ms + k * 20 ms
+
+    class Link:
+        def read(self):
+            return None
+
+        def send(self, c):
+            pass
+
+    clock = SteppedClock(0.0)
+    loop = ControlLoop(None, Link(), clock, rate_hz=50.0)
+    loop.pace = lambda: arrivals["t"]
+    ticks = []
+    gen = loop._schedule(40)
+    loop._timed_tick = lambda deadline: (ticks.append(deadline), deadline)[1]
+    for deadline in gen:
+        clock.t = deadline
+    shifts = np.diff(ticks) - period
+    assert np.all(np.abs(shifts) <= PACE_SLEW * period + 1e-12), "never more than the slew per tick"
+    target = arrivals["t"] + PACE_MARGIN_S
+    assert math.remainder(ticks[-1] - target, period) == pytest.approx(0.0, abs=1e-9)
+    # the first deadline (20 ms) is 8.6 ms before the nearest target (28.6 ms): each deadline
+    # moves 2 ms (the slew) later, the first one included, so the fifth tick sits on the target
+    off0 = math.remainder(period - target, period)
+    n = math.ceil(abs(off0) / (PACE_SLEW * period))
+    assert n == 5
+    assert ticks[:5] == pytest.approx([0.022, 0.044, 0.066, 0.088, 0.1086])
+    assert all(abs(math.remainder(t - target, period)) < 1e-9 for t in ticks[n - 1:])
+
+
+# --- the virtual ArduSub on vehicle time ---------------------------------------------------------
+
+
+def command(c, *params):
+    p = list(params) + [0.0] * (7 - len(params))
+    return mav.MAVLink_command_long_message(1, 1, c, 0, *p).pack(GCS)
+
+
+@pytest.fixture()
+def sub(rov):
+    return VirtualArduSub(rov, initial_depth_m=0.5)
+
+
+def test_it_boots_as_an_ardupilot_submarine_in_manual(sub):
+    msgs = decode(sub.advance(0.001))
+    hb = msgs[0]
+    assert (hb.get_type(), hb.type, hb.autopilot, hb.custom_mode) == (
+        "HEARTBEAT", mav.MAV_TYPE_SUBMARINE, mav.MAV_AUTOPILOT_ARDUPILOTMEGA, 19)
+    assert [m.text for m in msgs if m.get_type() == "STATUSTEXT"] == ["ArduSub V4.1.2 (virtual)", "Frame: VECTORED"]
+
+
+def test_message_intervals_put_attitude_on_their_grid(sub):
+    sub.advance(0.5)
+    ack = decode(sub.receive(command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 20_000)))
+    assert [(m.command, m.result) for m in ack] == [(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_ACCEPTED)]
+    msgs = decode(sub.advance(1.5))
+    times = [m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE"]
+    assert times == list(range(500, 1501, 20))
+
+
+def test_depth_is_sent_as_ardusub_does_in_three_messages(sub):
+    sub._set_interval(mav.MAVLINK_MSG_ID_VFR_HUD, 100_000)
+    msgs = decode(sub.advance(0.2))
+    p2 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE2"][-1]
+    hud = [m for m in msgs if m.get_type() == "VFR_HUD"][-1]
+    gpi = [m for m in msgs if m.get_type() == "GLOBAL_POSITION_INT"][-1]
+    depth = (p2.press_abs * 100.0 - 101_325.0) / (1000.0 * 9.81)
+    assert depth == pytest.approx(0.5, abs=0.01)
+    assert hud.alt == pytest.approx(-depth, abs=0.01) and gpi.relative_alt == pytest.approx(-depth * 1000, abs=10)
+
+
+def test_arming_is_acknowledged_or_refused_with_a_prearm_text(rov):
+    sub = VirtualArduSub(rov, prearm_failure="Leak detected")
+    msgs = decode(sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)))
+    assert [m.get_type() for m in msgs] == ["STATUSTEXT", "COMMAND_ACK"]
+    assert msgs[0].text == "PreArm: Leak detected" and msgs[1].result == mav.MAV_RESULT_DENIED
+    assert not sub.armed
+    ok = VirtualArduSub(rov)
+    msgs = decode(ok.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)))
+    assert msgs[1].result == mav.MAV_RESULT_ACCEPTED and ok.armed
+    assert msgs[2].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_the_vectored_mixer_by_hand(sub):
+    sub.armed = True
+    sub.inputs = ardusub.axis_inputs(1000, 0, 500, 0)  # full surge: all four horizontals forward
+    assert sub.mix() == pytest.approx([1, 1, 1, 1, 0, 0])
+    sub.inputs = ardusub.axis_inputs(0, 1000, 500, 0)  # full sway right
+    assert sub.mix() == pytest.approx([-1, 1, 1, -1, 0, 0])
+    sub.inputs = ardusub.axis_inputs(1000, 1000, 500, 0)  # both: 60 N on T2, T3, scaled by 2
+    assert sub.mix() == pytest.approx([0, 1, 1, 0, 0, 0])
+    sub.inputs = ardusub.axis_inputs(0, 0, 250, 0)  # half down: the two verticals at +0.5
+    assert sub.mix() == pytest.approx([0, 0, 0, 0, 0.5, 0.5])
+    sub.armed = False
+    assert sub.mix() == pytest.approx(np.zeros(6))
+
+
+def test_pilot_input_failsafe_disarms_after_fs_pilot_timeout(sub):
+    sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    sub.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(GCS))
+    sub.receive(mav.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0).pack(GCS))
+    sub.advance(2.99)
+    assert sub.armed
+    texts = [m.text for m in decode(sub.advance(3.02)) if m.get_type() == "STATUSTEXT"]
+    assert texts == ["Lost manual control", "Disarming motors (failsafe)"] and not sub.armed
+
+
+def test_gcs_failsafe_action_follows_fs_gcs_enable(rov):
+    sub = VirtualArduSub(rov, initial_depth_m=0.5)
+    sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_GCS_ENABLE", 3.0, 9).pack(GCS))
+    sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_INPUT", 0.0, 9).pack(GCS))
+    sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    sub.advance(4.99)
+    assert ardusub.MODES[sub.mode] == "MANUAL"
+    texts = [m.text for m in decode(sub.advance(5.02)) if m.get_type() == "STATUSTEXT"]
+    assert texts == ["Lost GCS heartbeat"] and ardusub.MODES[sub.mode] == "ALT_HOLD" and sub.armed
+
+
+def test_parameters_list_read_and_set(sub):
+    msgs = decode(sub.receive(mav.MAVLink_param_request_list_message(1, 1).pack(GCS)))
+    assert [m.param_index for m in msgs] == list(range(len(sub.params)))
+    assert {m.param_id: m.param_value for m in msgs}["FRAME_CONFIG"] == 1.0
+    (m,) = decode(sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_TIMEOUT", 1.5, 9).pack(GCS)))
+    assert (m.param_id, m.param_value) == ("FS_PILOT_TIMEOUT", 1.5)
+    (m,) = decode(sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"", 2).pack(GCS)))
+    assert m.param_index == 2
+
+
+def test_set_mode_uses_ardusubs_custom_mode_numbers(sub):
+    msgs = decode(sub.receive(mav.MAVLink_set_mode_message(1, 1, 2).pack(GCS)))
+    assert (msgs[0].command, msgs[0].result) == (mav.MAVLINK_MSG_ID_SET_MODE, mav.MAV_RESULT_ACCEPTED)
+    assert msgs[1].custom_mode == 2 and sub.hold_depth == pytest.approx(0.5)
+    assert decode(sub.receive(mav.MAVLink_set_mode_message(1, 1, 4).pack(GCS)))[0].result == mav.MAV_RESULT_DENIED
+
+
+def test_messages_for_another_system_are_not_obeyed(sub):
+    assert sub.receive(mav.MAVLink_command_long_message(2, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0).pack(GCS)) == b""
+    assert not sub.armed
+
+
+def test_garbage_costs_only_itself_to_pymavlinks_parser(sub):
+    sub._set_interval(mav.MAVLINK_MSG_ID_ATTITUDE, 20_000)
+    p = mav.MAVLink(None)
+    p.robust_parsing = True
+    good = [m for m in p.parse_buffer(sub.advance(0.1)) if m.get_type() == "ATTITUDE"]
+    junk = sub.garbage()
+    after = sub.advance(0.2)
+    msgs = p.parse_buffer(junk + after) or []
+    assert p.total_receive_errors > 0
+    atts = [m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE"]
+    assert good and atts[-3:] == [160, 180, 200], "the stream carries on after the garbage"
