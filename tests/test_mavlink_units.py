@@ -470,6 +470,8 @@ def test_gcs_failsafe_action_follows_fs_gcs_enable(rov):
 
 def test_parameters_list_read_and_set(sub):
     msgs = decode(sub.receive(mav.MAVLink_param_request_list_message(1, 1).pack(GCS)))
+    assert [m.text for m in msgs[:2]] == ["ArduSub V4.1.2 (virtual)", "Frame: VECTORED"]  # the banner
+    msgs = msgs[2:]
     assert [m.param_index for m in msgs] == list(range(len(sub.params)))
     assert {m.param_id: m.param_value for m in msgs}["FRAME_CONFIG"] == 1.0
     (m,) = decode(sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_TIMEOUT", 1.5, 9).pack(GCS)))

@@ -12,7 +12,7 @@ VFR_HUD and GLOBAL_POSITION_INT carrying the depth as ArduSub does (negative alt
 with a 4S battery; STATUSTEXT at boot and on refusals; COMMAND_ACK for every COMMAND_LONG;
 arming and disarming with pre-arm refusals; SET_MODE and MAV_CMD_DO_SET_MODE (MANUAL, STABILIZE,
 ALT_HOLD, SURFACE); MANUAL_CONTROL through the vectored frame's mixer; the parameter protocol
-(list, read, set); message intervals (MAV_CMD_SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM);
+(list, read, set; the banner texts on a list request); message intervals (MAV_CMD_SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM);
 MAV_CMD_REQUEST_MESSAGE for AUTOPILOT_VERSION; the GCS-heartbeat and pilot-input failsafes
 (FS_GCS_ENABLE, FS_PILOT_INPUT, FS_PILOT_TIMEOUT). What it does not: its EKF, the
 STABILIZE/ALT_HOLD controllers beyond a plain PD on roll/pitch and depth, missions, GUIDED,
@@ -119,6 +119,8 @@ class VirtualArduSub:
                            f"Frame: {ardusub.FRAMES.get(self.frame.frame_config, '?').upper()}"]
         self._booted = False
         self._armed_at = 0.0
+        #: vehicle time of the first message from a ground station (fault timers count from it)
+        self.first_contact_t = math.inf
         self.dt_last = 0.0
 
     # --- encoding ----------------------------------------------------------------------------
@@ -144,6 +146,7 @@ class VirtualArduSub:
                 self.received.garbage += 1
                 continue
             self.received.counts[kind] = self.received.counts.get(kind, 0) + 1
+            self.first_contact_t = min(self.first_contact_t, self.t)
             target = getattr(m, "target_system", 0)
             if target not in (0, self.sysid):
                 continue
@@ -249,7 +252,9 @@ class VirtualArduSub:
                                                            mav.MAV_PARAM_TYPE_REAL32, len(self.param_names), i))
 
     def _on_param_request_list(self, m) -> bytes:
-        return b"".join(self._param_value(n) for n in self.param_names)
+        # ArduPilot sends its banner (version, frame) when a ground station asks for the list
+        banner = b"".join(self._text(mav.MAV_SEVERITY_INFO, t) for t in self.boot_texts)
+        return banner + b"".join(self._param_value(n) for n in self.param_names)
 
     def _on_param_request_read(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
@@ -390,7 +395,7 @@ class VirtualArduSub:
 
     def advance(self, t: float) -> bytes:
         """Integrate to vehicle time ``t``; the messages that fell due on the way."""
-        if self.silent_after_s is not None and t >= self.silent_after_s:
+        if self.silent_after_s is not None and t >= self.first_contact_t + self.silent_after_s:
             self.sim.step(self.mix(), max(0.0, t - self.t))
             self.t = max(self.t, t)
             return b""  # fault injection: the vehicle stops talking (it keeps running)

@@ -43,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     f.add_argument("--depth-fails-after", type=float, metavar="S", help="pressure and depth become NaN")
     f.add_argument("--battery-sag", type=float, default=0.0, metavar="V_PER_S", help="battery voltage drop rate")
     f.add_argument("--silent-after", type=float, metavar="S",
-                   help="the board (or virtual ArduSub) stops sending (port stays open)")
+                   help="the board stops sending (port stays open); --mavlink: S after the first "
+                        "message from a ground station")
     f.add_argument("--protocol-version", type=int, default=proto.PROTOCOL_VERSION,
                    help="play a board of another protocol version")
     m = p.add_argument_group("--mavlink (virtual ArduSub)")

@@ -562,7 +562,6 @@ class MavlinkLink:
             self._start_session()  # the vehicle may have rebooted: ask again
 
     def _on_attitude(self, m, now: float) -> None:
-        self.attitude_msgs += 1
         depth = math.nan
         source = None
         if now - self._pressure_rx < HEARTBEAT_LOST_S and self.surface_pressure_pa is not None:
@@ -581,6 +580,7 @@ class MavlinkLink:
                          internal_pressure_pa=math.nan, internal_temp_c=math.nan)
         with self._lock:
             self._latest, self._latest_rx = s, now
+            self.attitude_msgs += 1
 
     def _on_command_ack(self, m) -> None:
         p = self._pending_cmd
@@ -653,6 +653,8 @@ class MavlinkLink:
         parser = conn.mav if conn is not None else None
         now = self.clock()
         frame = self.params.get("FRAME_CONFIG")
+        with self._lock:
+            n_att, latest = self.attitude_msgs, self._latest
         return {
             "url": str(self.url),
             "connected": conn is not None,
@@ -670,7 +672,8 @@ class MavlinkLink:
             "surface_pressure_pa": self.surface_pressure_pa,
             "autopilot_depth_m": None if not math.isfinite(self._gpi_depth) else self._gpi_depth,
             "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
-            "attitude_msgs": self.attitude_msgs,
+            "attitude_msgs": n_att,
+            "attitude_t": None if latest is None else latest.t,
             "manual_control_sent": self.manual_sent,
             "stale_periods": self.stale_periods,
             "latency": self.latency(),
