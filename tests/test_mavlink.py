@@ -21,21 +21,11 @@ from gcs.core import StationCore
 from gcs.link.mavlink.ardusub import mav
 from sim.simulator import Simulator
 from sim.vehicle import load_vehicle
+from tests.test_serial_link import wait
 
 RATE = 50.0
 PERIOD = 1.0 / RATE
 TRANSPORTS = ["tcp", "udp"]
-
-
-def wait(pred, timeout=20.0, poll=0.02, what="condition"):
-    """Poll until pred() is truthy and return it; the timeout bounds a broken test only."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        v = pred()
-        if v:
-            return v
-        time.sleep(poll)
-    raise AssertionError(f"{what} not met in {timeout} s")
 
 
 class Rig:
@@ -279,3 +269,32 @@ def test_gcs_run_says_why_a_tcp_vehicle_cannot_be_reached():
     assert p.returncode == 2
     assert f"cannot open MAVLink connection tcp:127.0.0.1:{port}: " in p.stderr and "refused" in p.stderr
 
+
+
+@pytest.mark.browser
+def test_the_dashboard_shows_the_ardusub_and_offers_its_depth_hold_as_a_labelled_choice(browser):
+    from playwright.sync_api import expect
+
+    r = Rig("udp")
+    try:
+        r.up()
+        ctx = browser.new_context(viewport={"width": 1500, "height": 950})
+        pg = ctx.new_page()
+        errors = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.goto(r.station.page_url("/"))
+        expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+        expect(pg.locator("#status-mavlink")).to_be_visible(timeout=10000)
+        expect(pg.locator("#mavlink-facts")).to_have_text(
+            "ArduSub 4.1.2-official · Vectored · MANUAL · vehicle disarmed", timeout=10000)
+        labels = pg.locator("#mavlink-mode option").all_inner_texts()
+        assert labels == ["MANUAL: the station flies (NLPD+ topside)", "ALT_HOLD: the vehicle's own depth hold",
+                          "STABILIZE: the vehicle levels itself"]
+        expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
+        pg.locator("#mavlink-mode").select_option("ALT_HOLD")
+        wait(lambda: r.link()["mode"] == "ALT_HOLD", what="the vehicle in ALT_HOLD")
+        expect(pg.locator("#mavlink-facts")).to_contain_text("· ALT_HOLD ·", timeout=10000)
+        ctx.close()
+        assert errors == []
+    finally:
+        r.stop()

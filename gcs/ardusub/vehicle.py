@@ -12,7 +12,8 @@ VFR_HUD and GLOBAL_POSITION_INT carrying the depth as ArduSub does (negative alt
 with a 4S battery; STATUSTEXT at boot and on refusals; COMMAND_ACK for every COMMAND_LONG;
 arming and disarming with pre-arm refusals; SET_MODE and MAV_CMD_DO_SET_MODE (MANUAL, STABILIZE,
 ALT_HOLD, SURFACE); MANUAL_CONTROL through the vectored frame's mixer; the parameter protocol
-(list, read, set; the banner texts on a list request); message intervals (MAV_CMD_SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM);
+(list, read, set; the banner texts on a list request); message intervals
+(MAV_CMD_SET_MESSAGE_INTERVAL and REQUEST_DATA_STREAM);
 MAV_CMD_REQUEST_MESSAGE for AUTOPILOT_VERSION; the GCS-heartbeat and pilot-input failsafes
 (FS_GCS_ENABLE, FS_PILOT_INPUT, FS_PILOT_TIMEOUT). What it does not: its EKF, the
 STABILIZE/ALT_HOLD controllers beyond a plain PD on roll/pitch and depth, missions, GUIDED,

@@ -30,6 +30,7 @@ import numpy as np
 import serial
 
 from gcs.link import protocol as proto
+from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
 from gcs.link.samples import from_wire
 from sim.errors import RangeError
 from sim.sensors import ATMOSPHERE_PA, SensorSample
@@ -42,7 +43,6 @@ SERIAL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 57600
 HELLO_RETRY_S = 0.5
 READ_TIMEOUT_S = 0.01
 WRITE_TIMEOUT_S = 0.05
-BACKOFF_S = (0.05, 1.0)  # first retry delay, cap; doubled on each failed attempt
 
 
 @dataclass(frozen=True)
@@ -188,12 +188,7 @@ class SerialLink:
 
     def close(self) -> None:
         """Write what is queued (the station queues neutral first), then stop and close."""
-        with self._lock:
-            self._closing = True
-            self._lock.notify_all()
-        self._wake.set()
-        for t in self._threads:
-            t.join(timeout=1.0)
+        stop_threads(self)
         self._detach(None)
 
     def _open_port(self) -> serial.SerialBase:
@@ -253,15 +248,12 @@ class SerialLink:
         while not self._closing:
             port = self._port
             if port is None:
-                if self._wake.wait(backoff):
+                port, backoff, closing = reopen(self._wake, backoff, self._open_port,
+                                                (serial.SerialException, OSError, ValueError))
+                if closing:
                     break
-                try:
-                    port = self._open_port()
-                except (serial.SerialException, OSError, ValueError):
-                    backoff = min(2.0 * backoff, BACKOFF_S[1])
-                    continue
-                backoff = BACKOFF_S[0]
-                self._attach(port)
+                if port is not None:
+                    self._attach(port)
                 continue
             try:
                 if self._write_error is not None:

@@ -16,6 +16,7 @@ import { DisturbancePanel } from "./disturbance.js";
 import { StatusBar } from "./status_bar.js";
 import { FlightControls } from "./flight.js";
 import { Viewer } from "./viewer.js";
+import { MavlinkVehicle } from "./vehicle_mavlink.js";
 
 const STALE_MS = 1000;
 const HIDDEN_RATE_HZ = 2;
@@ -23,6 +24,7 @@ const HIDDEN_RATE_HZ = 2;
 const store = new TelemetryStore();
 const socket = new StationSocket();
 const statusBar = new StatusBar();
+const mavlinkVehicle = new MavlinkVehicle();
 const viewer = new Viewer();
 const gains = new GainsPanel();
 const trajectory = new TrajectoryPanel();
@@ -47,6 +49,7 @@ function applyStatus(st) {
   if (!st || typeof st !== "object") return;
   status = st;
   statusBar.render(st);
+  mavlinkVehicle.render(st);
   flight.setArmed(!!st.armed);
   flight.setModes(st.modes);
   const maxD = Number(st.max_depth_m);

@@ -45,6 +45,7 @@ import numpy as np
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav, mavutil
 from gcs.link.mavlink.url import MavlinkUrl
+from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
 from gcs.link.samples import depth_from_pressure
 from sim.sensors import SensorSample
 from sim.vehicle import Vehicle, forces_from_commands
@@ -59,7 +60,6 @@ ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
 PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones
 SURFACE_WINDOW_S = 1.0
 STREAMS_SETTLE_S = 1.0
-BACKOFF_S = (0.05, 1.0)
 LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
 #: the reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
 #: above the loop, so a sample is parsed before the tick that flies on it)
@@ -276,12 +276,7 @@ class MavlinkLink:
         if self.target is not None:
             self.neutral()
             self._queue(self._command_msg(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0.0))
-        with self._lock:
-            self._closing = True
-            self._lock.notify_all()
-        self._wake.set()
-        for t in self._threads:
-            t.join(timeout=1.0)
+        stop_threads(self)
         conn, self._conn = self._conn, None
         if conn is not None:
             try:
@@ -391,14 +386,12 @@ class MavlinkLink:
         while not self._closing:
             conn = self._conn
             if conn is None:
-                if self._wake.wait(backoff):
+                conn, backoff, closing = reopen(self._wake, backoff, self._connect, (OSError, ValueError))
+                if closing:
                     return
-                try:
-                    self._conn = self._connect()
-                except (OSError, ValueError):
-                    backoff = min(2.0 * backoff, BACKOFF_S[1])
+                if conn is None:
                     continue
-                backoff = BACKOFF_S[0]
+                self._conn = conn
                 self.connects += 1
                 self.target = None
                 self.notes.append(("mavlink_open", "info", f"MAVLink connection {self.url} open again"))
