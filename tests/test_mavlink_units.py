@@ -334,6 +334,18 @@ def test_disarm_goes_neutral_at_once_and_the_vehicle_disarming_itself_disarms_th
     assert [p.code for t, p in out if t == "event"] == ["vehicle_disarmed_itself"]
 
 
+def test_without_a_vehicle_arm_is_refused_and_disarm_never_is(rov):
+    r = Rig(rov)
+    f, _ = flight_of(r)
+    replies = []
+    f.submit(Arm(), "api", replies.append)
+    f.submit(Disarm(), "api", replies.append)
+    f.apply_pending()
+    assert replies[0] == ("error", "conflict", None, None, None,
+                          "no vehicle on udpin:127.0.0.1:14550 yet: nothing to arm")
+    assert replies[1][0] == "ok" and not f.core.armed
+
+
 def test_auto_depth_is_refused_while_the_vehicle_holds_depth_itself(rov):
     r = Rig(rov)
     r.connect()

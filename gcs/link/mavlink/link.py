@@ -217,7 +217,9 @@ class MavlinkLink:
         from gcs.commands import WAITING, CommandConflict, Deferred
 
         if self.target is None:
-            raise CommandConflict(f"no vehicle on {self.url} yet: nothing to {'arm' if arm else 'disarm'}")
+            if not arm:
+                return None  # nothing to tell; the station is disarmed already (never refused)
+            raise CommandConflict(f"no vehicle on {self.url} yet: nothing to arm")
         req = self.request_arming(arm)
 
         def poll():
