@@ -218,10 +218,14 @@ class Hold(Command):
     heading: bool = False
 
     def apply(self, f):
+        from gcs.link import ModeLink
+
         core = f.core
         if core.trajectory_active():
             core.cancel_trajectory()
-        core.set_modes(auto_depth=True if self.depth else None,
+        # a vehicle holding depth itself (ArduSub's ALT_HOLD) already does what is asked
+        depth = self.depth and not (isinstance(f.link, ModeLink) and f.link.depth_held_by_vehicle())
+        core.set_modes(auto_depth=True if depth else None,
                        auto_heading=True if self.heading else None)
 
 

@@ -13,7 +13,7 @@ import pytest
 
 from gcs.ardusub import VirtualArduSub
 from gcs.clock import SteppedClock
-from gcs.commands import WAITING, Arm, CommandConflict, Disarm, SetModes
+from gcs.commands import WAITING, Arm, CommandConflict, Disarm, Hold, SetModes
 from gcs.config import build_flight
 from gcs.control.allocation import Allocator
 from gcs.flight import Flight
@@ -354,6 +354,8 @@ def test_auto_depth_is_refused_while_the_vehicle_holds_depth_itself(rov):
     with pytest.raises(CommandConflict, match="the vehicle is in ALT_HOLD"):
         SetModes(auto_depth=True).apply(f)
     SetModes(auto_heading=True).apply(f)
+    assert f.core.auto_heading and not f.core.auto_depth
+    Hold(depth=True, heading=True).apply(f)  # the no-pilot failsafe: the vehicle holds depth already
     assert f.core.auto_heading and not f.core.auto_depth
 
 
