@@ -239,6 +239,21 @@ def test_without_scaled_pressure2_the_depth_is_global_position_ints(rov):
     assert [n for n in r.link.notes if n[0] == "depth_source"][-1][1] == "warning"
 
 
+@pytest.mark.parametrize("scheme, second_kept", [("udpin", True), ("tcp", False)])
+def test_over_udp_a_datagram_left_unfinished_costs_only_itself(rov, scheme, second_kept):
+    link = MavlinkLink(parse_mavlink_url(f"mavlink:{scheme}:127.0.0.1:5760"), rov, rate_hz=50.0)
+    conn = SimpleNamespace(mav=mav.MAVLink(None))
+    conn.mav.robust_parsing = True
+    v = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    att = [mav.MAVLink_attitude_message(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(v) for t in (20, 40)]
+    false_start = bytes([mav.PROTOCOL_MARKER_V2, 200, 0, 0, 7])  # claims a 200-byte payload
+    first = link._parse(conn, att[0] + false_start)
+    second = link._parse(conn, att[1])
+    assert [m.time_boot_ms for m in first] == [20]
+    assert ([m.time_boot_ms for m in second if m.get_type() == "ATTITUDE"] == [40]) is second_kept
+    assert link.datagrams_cut == (1 if scheme == "udpin" else 0)
+
+
 def test_no_heartbeat_for_three_seconds_is_the_link_down(rov):
     r = Rig(rov)
     r.connect()

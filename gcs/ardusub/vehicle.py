@@ -378,11 +378,16 @@ class VirtualArduSub:
         return self._text(mav.MAV_SEVERITY_CRITICAL, "Disarming motors (failsafe)") + self._heartbeat()
 
     def garbage(self) -> bytes:
-        """Fault injection: random bytes, then a packet cut short, then a packet with a bad CRC."""
+        """Fault injection: line noise (random bytes that are not a MAVLink start marker), a
+        packet with a bad CRC, then a packet cut short. (A random start marker in the noise would
+        make any stream parser wait for the length it claims, up to 263 bytes: on UDP the station
+        drops that at the datagram's end, on a stream it costs what follows; see docs/mavlink.md.)"""
         self.garbage_sent += 3
         att = self._message(mav.MAVLINK_MSG_ID_ATTITUDE)
         bad_crc = att[:-2] + bytes([att[-2] ^ 0xFF, att[-1]])
-        return self._rng.integers(0, 256, 40, dtype=np.uint8).tobytes() + att[: len(att) // 2] + bad_crc
+        noise = self._rng.integers(0, 256, 40, dtype=np.uint8)
+        noise[(noise == mav.PROTOCOL_MARKER_V1) | (noise == mav.PROTOCOL_MARKER_V2)] = 0x55
+        return noise.tobytes() + bad_crc + att[: len(att) // 2]
 
     def _emit_due(self, out: list) -> None:
         for msg_id, interval in list(self.intervals.items()):

@@ -170,6 +170,7 @@ class MavlinkLink:
         self._last_used_rx: float | None = None
         self._read_rx: float | None = None
         self.io_realtime = False
+        self.datagrams_cut = 0  # UDP datagrams that ended inside a packet
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -382,6 +383,20 @@ class MavlinkLink:
             return data
         return conn.recv(65536) or b""
 
+    def _parse(self, conn, data: bytes) -> list:
+        """The messages in ``data``. Over UDP a datagram holds whole packets (MAVLink never
+        splits one across datagrams), so the parser starts each datagram afresh: what one leaves
+        unfinished (a truncated packet, a false start in garbage) is counted as an error and
+        dropped, instead of swallowing the start of the next datagram."""
+        p = conn.mav
+        udp = self.url.scheme in ("udpin", "udpout")
+        msgs = p.parse_buffer(data) or []
+        if udp and p.buf_len() > 0:
+            p.buf, p.buf_index, p.expected_length = bytearray(), 0, mav.HEADER_LEN_V1 + 2
+            p.total_receive_errors += 1
+            self.datagrams_cut += 1
+        return msgs
+
     def _reader(self) -> None:
         backoff = BACKOFF_S[0]
         next_hb = 0.0
@@ -404,7 +419,7 @@ class MavlinkLink:
                 self._fail(f"MAVLink connection {self.url} lost: {exc}")
                 continue
             if data:
-                for m in conn.mav.parse_buffer(data) or ():
+                for m in self._parse(conn, data):
                     if m.get_type() != "BAD_DATA":
                         conn.post_message(m)  # pymavlink's per-system sequence-loss count
                     self._handle(m)
@@ -677,6 +692,7 @@ class MavlinkLink:
                 "packets": parser.total_packets_received, "bytes": parser.total_bytes_received,
                 "errors": parser.total_receive_errors},
             "seq_lost": 0 if conn is None else conn.mav_loss,
+            "datagrams_cut": self.datagrams_cut,
             "connects": self.connects,
             "losses": self.losses,
             "io_realtime": self.io_realtime,
