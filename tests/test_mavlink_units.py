@@ -349,6 +349,14 @@ def test_disarm_goes_neutral_at_once_and_the_vehicle_disarming_itself_disarms_th
     assert [p.code for t, p in out if t == "event"] == ["vehicle_disarmed_itself"]
 
 
+def test_a_refused_mode_change_is_an_event(rov):
+    r = Rig(rov)
+    r.connect()
+    r.feed(r.v.ack(mav.MAVLINK_MSG_ID_SET_MODE, mav.MAV_RESULT_DENIED))
+    assert r.link.notes[-1] == ("vehicle_mode_refused", "warning",
+                                "the vehicle refused the mode change: MAV_RESULT_DENIED")
+
+
 def test_without_a_vehicle_arm_is_refused_and_disarm_never_is(rov):
     r = Rig(rov)
     f, _ = flight_of(r)

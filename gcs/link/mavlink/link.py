@@ -599,6 +599,9 @@ class MavlinkLink:
             self._on_ack(m.command, m.result)
         elif m.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
             self._on_ack(m.command, m.result)
+        elif m.command in (mav.MAVLINK_MSG_ID_SET_MODE, mav.MAV_CMD_DO_SET_MODE) and m.result:
+            self.notes.append(("vehicle_mode_refused", "warning",
+                               f"the vehicle refused the mode change: {mav.enums['MAV_RESULT'][m.result].name}"))
 
     def _on_ack(self, command: int, result: int | None) -> None:
         """A COMMAND_ACK (or None: none came after COMMAND_TRIES sends)."""
