@@ -44,7 +44,8 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--port", type=int, default=8000)
     run.add_argument("--viser-port", type=int, default=8080, help="3D view port (viser moves to the next free one)")
     run.add_argument("--vehicle", default="l2rov", help="preset name (l2rov, bluerov2) or a vehicle file")
-    run.add_argument("--link", default="sim", help="sim (default) or serial:PATH[?baud=N], e.g. serial:/dev/ttyUSB0")
+    run.add_argument("--link", default="sim", help="sim (default), serial:PATH[?baud=N] (e.g. serial:/dev/ttyUSB0), or "
+                          "mavlink:URL for ArduSub (e.g. mavlink:udpin:0.0.0.0:14550; README)")
     run.add_argument("--rate", type=float, default=20.0, help="control rate, Hz, 10-100 (default 20)")
     run.add_argument("--time-scale", type=float, default=1.0, help="simulated world speed (simulator only)")
     run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
@@ -64,7 +65,8 @@ def _build_parser() -> argparse.ArgumentParser:
                                                      "e.g. from gcs tune --out)")
     add_failsafe_arguments(run)
 
-    d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
+    d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty, "
+                                      "or as a virtual ArduSub vehicle over MAVLink (--mavlink)")
     from gcs.vboard.cli import add_arguments as add_device_arguments
 
     add_device_arguments(d)
@@ -90,9 +92,10 @@ def _build_parser() -> argparse.ArgumentParser:
     add_tuning_parsers(sub)  # gcs study, gcs tune
 
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune", "mavlink"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
-                        "recording: dive recorder cost, open and seek time; tune: batch closed-loop runs")
+                        "recording: dive recorder cost, open and seek time; tune: batch closed-loop runs; "
+                        "mavlink: ATTITUDE-to-MANUAL_CONTROL latency against the virtual ArduSub")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
@@ -100,7 +103,8 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="loop: the loaded run (websocket clients, browser, exports, replay, CPU hogs), "
                         "control process with and without real-time scheduling, and in-process")
     b.add_argument("--duration", type=float, default=600.0, metavar="S",
-                   help="loop --stress: seconds per configuration (default 600)")
+                   help="loop --stress: seconds per configuration (default 600); mavlink: measured "
+                        "seconds (default 300 there)")
     b.add_argument("--dask", type=int, default=0, metavar="N",
                    help="tune: also time an N-run study on a 2-worker local Dask cluster against in-process")
     return p

@@ -32,6 +32,7 @@ from gcs.api.schema import install as install_schema_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.api.security import SecurityMiddleware
 from gcs.api.tuning import install as install_tuning_api
+from gcs.api.vehicle import install as install_vehicle_api
 from gcs.api.ws import install as install_websocket
 from gcs.control.gains import PRESETS, AxisGains, preset
 from gcs.control_port import CommandRefused
@@ -191,6 +192,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
     install_tuning_api(app, station)  # /api/v1/tuning, /api/v1/gains/user-presets (gcs/api/tuning.py)
+    install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/api/vehicle.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

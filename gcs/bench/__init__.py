@@ -8,6 +8,8 @@ imported only when asked for:
 * ``loop`` (:mod:`gcs.bench.loop`): the live station loop's jitter and telemetry latency;
 * ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times;
 * ``tune`` (:mod:`gcs.bench.tune`): closed-loop batch throughput and the time of a tuning run.
+* ``mavlink`` (:mod:`gcs.bench.mavlink`): ATTITUDE-in to MANUAL_CONTROL-out latency against the
+  virtual ArduSub over loopback UDP.
 
 :mod:`gcs.bench.launch` starts a real station on free ports, for the loop benchmark and the tests.
 """
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording", "tune")
+BENCHMARKS = ("sim", "loop", "recording", "tune", "mavlink")
 
 
 def main(args) -> int:
@@ -29,6 +31,8 @@ def main(args) -> int:
         from gcs.bench.recording import main as run
     elif args.what == "tune":
         from gcs.bench.tune import main as run
+    elif args.what == "mavlink":
+        from gcs.bench.mavlink import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2
