@@ -99,8 +99,24 @@ class StationCore:
 
     # --- commands ------------------------------------------------------------------------
     def arm(self) -> None:
+        """Arming never surprises: the references become the depth and heading measured now
+        (what engaging a mode does), so an engaged auto mode holds where the vehicle is, a
+        trajectory or a target set before is not resumed, and the thrusters start from what
+        holding there takes. Arming an armed vehicle changes nothing."""
+        if self.armed:
+            return
         self.armed = True
         self.integral[:] = 0.0
+        self.hold_present()
+
+    def hold_present(self) -> None:
+        """Both references to the present measured depth (within the limits) and heading."""
+        self.depth_ref = Setpoint(self.depth_now())
+        self.yaw_ref = Setpoint(self._yaw)
+
+    def depth_now(self) -> float:
+        """The measured depth of the last tick, within [0, max depth]: what a hold holds."""
+        return min(max(self._z, 0.0), self.max_depth_m)
 
     def disarm(self) -> None:
         self.armed = False
@@ -125,7 +141,7 @@ class StationCore:
         if auto_depth is not None and auto_depth != self.auto_depth:
             self.auto_depth = bool(auto_depth)
             if self.auto_depth:
-                self.depth_ref = Setpoint(min(max(self._z, 0.0), self.max_depth_m))
+                self.depth_ref = Setpoint(self.depth_now())
                 self.integral[Z] = 0.0
         if auto_heading is not None and auto_heading != self.auto_heading:
             self.auto_heading = bool(auto_heading)
@@ -213,7 +229,7 @@ class StationCore:
         if self._rehold:
             self._rehold = False
             if self.auto_depth:
-                self.depth_ref = Setpoint(min(max(z, 0.0), self.max_depth_m))
+                self.depth_ref = Setpoint(self.depth_now())
                 self.integral[Z] = 0.0
             if self.auto_heading:
                 self.yaw_ref = Setpoint(s.yaw)

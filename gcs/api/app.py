@@ -150,8 +150,8 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
 
     @app.put("/api/v1/setpoint")
     async def put_setpoint(request: Request, body: SetpointIn):
-        await command(request, cmd.SetSetpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg))
-        return {"depth_m": body.depth_m, "yaw_deg": body.yaw_deg}
+        # the references in force after the command (both axes), what a GET then reads
+        return (await command(request, cmd.SetSetpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg)))["setpoint"]
 
     @app.post("/api/v1/trajectory")
     async def post_trajectory(request: Request, body: TrajectoryIn):

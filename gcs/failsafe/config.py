@@ -44,6 +44,12 @@ class FailsafeConfig:
         "--pilot-lost-action", "", "what to do when the pilot is gone", PILOT_LOST_ACTIONS))
     sensor_stale_periods: int = field(default=3, metadata=_opt(
         "--sensor-stale-periods", "periods", "depth/attitude stale after this many periods without a reading"))
+    sensor_frozen_s: float = field(default=1.0, metadata=_opt(
+        "--sensor-frozen-after", "s",
+        "a depth or heading reading repeated exactly this long while the thrusters push is frozen"))
+    sensor_frozen_push: float = field(default=0.05, metadata=_opt(
+        "--sensor-frozen-push", "",
+        "the net push that must move the vehicle, fraction of the axis maximum, for a repeat to count"))
     battery_min_v: float = field(default=42.0, metadata=_opt(
         "--battery-min", "V", "battery voltage below which the battery action is taken"))
     battery_action: str = field(default="warn", metadata=_opt(
@@ -76,6 +82,8 @@ class FailsafeConfig:
                                    ("internal_pressure_max_pa", 50_000.0, 1_000_000.0, " Pa"),
                                    ("internal_temp_max_c", 0.0, 150.0, " degC"),
                                    ("threshold_hold_s", 0.0, 60.0, " s"),
+                                   ("sensor_frozen_s", 0.1, 60.0, " s"),
+                                   ("sensor_frozen_push", 0.01, 1.0, ""),
                                    ("surface_thrust", 0.0, 1.0, "")):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \

@@ -42,6 +42,9 @@ class Vitals:
     pilot_connected: bool
     link_ok: bool = True
     link_problem: str | None = None
+    #: the net push of the last tick on the heave and yaw axes, as fractions of each axis's
+    #: maximum: thrust less what holds the vehicle at rest (its net buoyancy on heave)
+    push: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -114,6 +117,9 @@ class FailsafeMonitor:
         self._attitude_at: float | None = None
         self.depth_stale = False
         self.attitude_stale = False
+        #: per axis ("depth", "heading"): [last reading, since when it repeats while pushed]
+        self._repeat: dict[str, list] = {"depth": [None, None], "heading": [None, None]}
+        self.frozen: dict[str, bool] = {"depth": False, "heading": False}
         self._leak = False
         self._too_deep = False
         hold = config.threshold_hold_s
@@ -179,6 +185,7 @@ class FailsafeMonitor:
         """The failsafes that look at the vehicle's readings, in the order they are checked."""
         core_sample = self._held.fill(s)
         self._sensors(now, s, v, d)
+        self._frozen(now, s, v, d)
         self._leak_failsafe(s, v, d)
         self._thresholds(now, s, v, d)
         self._max_depth(s, d)
@@ -204,6 +211,43 @@ class FailsafeMonitor:
             d.act(HEADING_OFF)
             d.events.append(Event("auto_heading_off", "warning",
                                   "auto-heading disengaged: attitude sensor stale"))
+
+    def _frozen(self, now: float, s: SensorSample, v: Vitals, d: Decision) -> None:
+        """A reading that repeats bit for bit while a net push must be moving the vehicle is a
+        stuck sensor (or a firmware resending its last value): the auto mode flying on it is
+        disengaged, as for a stale one, and the critical alarm ``sensor_frozen`` names it.
+        Noise makes a live sensor's readings differ; at rest on target the net push is zero, so
+        a quiet sensor holding a steady vehicle is not called frozen."""
+        c = self.config
+        for axis, value, push, mode, off in (("depth", s.depth_m, v.push[0], v.auto_depth, DEPTH_OFF),
+                                             ("heading", s.yaw, v.push[1], v.auto_heading, HEADING_OFF)):
+            if not self._fresh:
+                continue
+            rep = self._repeat[axis]
+            repeat = math.isfinite(value) and value == rep[0]
+            if not repeat:
+                rep[1] = None
+            elif rep[1] is None and v.armed and abs(push) >= c.sensor_frozen_push:
+                rep[1] = now  # the second identical reading under a push starts the clock
+            rep[0] = value
+            frozen = rep[1] is not None and now - rep[1] >= c.sensor_frozen_s - self._tol
+            if frozen and not self.frozen[axis]:
+                d.events.append(Event("sensor_frozen", "critical",
+                                      f"{axis} reading frozen at {self._show(axis, value)} for "
+                                      f"{c.sensor_frozen_s:g} s while the thrusters push"
+                                      + (f": auto-{axis} disengaged" if mode else "")))
+            elif self.frozen[axis] and not frozen:
+                d.events.append(Event(f"{axis}_unfrozen", "info", f"{axis} readings change again"))
+            self.frozen[axis] = frozen
+            if frozen and mode:
+                d.act(off)
+        on = [a for a, f in self.frozen.items() if f]
+        d.alarms["sensor_frozen"] = (bool(on), "critical",
+                                     f"{' and '.join(on)} sensor frozen: its reading no longer changes")
+
+    @staticmethod
+    def _show(axis: str, value: float) -> str:
+        return f"{value:.3f} m" if axis == "depth" else f"{math.degrees(value) % 360:05.1f} deg"
 
     def _leak_failsafe(self, s: SensorSample, v: Vitals, d: Decision) -> None:
         """Leak: surface at once, whatever the pilot was doing."""
@@ -317,6 +361,7 @@ class FailsafeMonitor:
             "suspended": dict(self.suspended),
             "depth_stale": self.depth_stale,
             "attitude_stale": self.attitude_stale,
+            "frozen": dict(self.frozen),
             "pilot_seen": self.pilot_seen,
             "pilot_lost": self.pilot_lost,
             "pilot_input_stale": self.pilot_stale,

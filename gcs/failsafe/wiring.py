@@ -63,7 +63,7 @@ class FlightFailsafes:
             f.record_event(code, message, severity)
         v = Vitals(armed=core.armed, auto_depth=core.auto_depth, auto_heading=core.auto_heading,
                    surfacing=core.surfacing, pilot=core.pilot, pilot_connected=f.pilot_connected,
-                   link_ok=bool(link.ok), link_problem=link.problem)
+                   link_ok=bool(link.ok), link_problem=link.problem, push=self.push())
         d = self.monitor.update(now, sample, v)
         for a in d.actions:
             f.apply_now(ACTIONS[a], source="failsafe")
@@ -80,6 +80,17 @@ class FlightFailsafes:
         f.alarms.set("loop_stall", now - self._stall_logged_at < self.STALL_ALARM_S,
                      "control loop stalled: the watchdog commanded neutral", "critical")
         return d.sample
+
+    def push(self) -> tuple[float, float]:
+        """The last tick's net push on heave and yaw, fractions of each axis's maximum: the
+        thrust less the net buoyancy that holding a depth takes (z is down, buoyancy up)."""
+        core, tel = self.flight.core, self.flight.core.last
+        if tel is None:
+            return (0.0, 0.0)
+        amax = core.allocator.axis_max
+        heave = (tel.tau_heave_n - self.flight.vehicle.net_buoyancy_n) / amax[2] if amax[2] else 0.0
+        yaw = tel.tau_yaw_nm / amax[5] if amax[5] else 0.0
+        return (float(heave), float(yaw))
 
     def status(self, now: float) -> dict:
         return {**self.monitor.state(now), "surfacing": self.flight.core.surfacing,

@@ -135,7 +135,9 @@ class DiveLibrary:
                "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None}
         if row["active"]:
             live = self.recorder.live_summary() or {}
-            row.update(complete=False, duration_s=live.get("duration_s"), max_depth_m=live.get("max_depth_m"))
+            meta = self.recorder.live_meta()
+            row.update(complete=False, duration_s=live.get("duration_s"), max_depth_m=live.get("max_depth_m"),
+                       start=meta.get("start"), vehicle=meta.get("vehicle"))
             return row
         try:
             f = self._facts(p)
@@ -150,7 +152,8 @@ class DiveLibrary:
 
     def list(self) -> list[dict]:
         rows = [self.entry(p) for p in self._files()]
-        rows.sort(key=lambda r: (r["start"] or "", r["id"]), reverse=True)
+        # newest first; the dive being recorded is the newest of all
+        rows.sort(key=lambda r: (r["active"], r["start"] or "", r["id"]), reverse=True)
         return rows
 
     def details(self, rid: str) -> dict:

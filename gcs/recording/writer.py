@@ -133,6 +133,8 @@ class _Dive:
         self.last_t = t0
         self.seq = 0
         self.summary = SummaryBuilder()
+        #: the dive's metadata (start, vehicle...), for the dive list while it is recorded
+        self.meta: dict = {}
 
     def log_ns(self, t: float, telemetry: bool) -> int:
         ns = self.anchor_ns + int(round((t - self.t0) * 1e9))
@@ -234,6 +236,11 @@ class Recorder:
         """Summary of the dive being recorded so far (None when no dive is being recorded)."""
         d = self._live
         return None if d is None else d.summary.snapshot().result()
+
+    def live_meta(self) -> dict:
+        """Metadata of the dive being recorded (start, vehicle...), {} when none is."""
+        d = self._live
+        return {} if d is None else dict(d.meta)
 
     def close(self, timeout: float = 3.0) -> None:
         """End the dive in progress (if any), write everything and stop the thread."""
@@ -373,6 +380,7 @@ class Recorder:
             self.error = f"cannot record the dive in {self.folder}: {exc.strerror or exc}"
             log.error("recorder: %s", self.error)
         d = _Dive(file, t0, wall0)
+        d.meta = {"id": self.active_id, **meta}
         self._live = d
         if gains is not None:
             self._write(d, schemas.GAINS, {"t": t0, "source": "dive start", **gains}, wall0)

@@ -38,6 +38,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     f = p.add_argument_group("fault injection (vehicle time, s)")
     f.add_argument("--leak-after", type=float, metavar="S", help="the leak sensor goes wet")
     f.add_argument("--depth-fails-after", type=float, metavar="S", help="pressure and depth become NaN")
+    f.add_argument("--depth-freezes-after", type=float, metavar="S",
+                   help="pressure and depth repeat their reading of that moment (a stuck sensor)")
+    f.add_argument("--heading-freezes-after", type=float, metavar="S",
+                   help="the heading repeats its reading of that moment")
     f.add_argument("--battery-sag", type=float, default=0.0, metavar="V_PER_S", help="battery voltage drop rate")
     f.add_argument("--silent-after", type=float, metavar="S", help="the board stops sending (port stays open)")
     f.add_argument("--protocol-version", type=int, default=proto.PROTOCOL_VERSION,
@@ -59,7 +63,9 @@ def main(args: argparse.Namespace) -> int:
         if args.baud <= 0:
             raise ValueError(f"baud = {args.baud} must be a positive integer")
         faults = Faults(leak_after_s=args.leak_after, depth_fails_after_s=args.depth_fails_after,
-                        battery_sag_vps=args.battery_sag, silent_after_s=args.silent_after)
+                        battery_sag_vps=args.battery_sag, silent_after_s=args.silent_after,
+                        depth_freezes_after_s=args.depth_freezes_after,
+                        heading_freezes_after_s=args.heading_freezes_after)
         vv = VirtualVehicle(vehicle, seed=args.seed, initial_depth_m=args.initial_depth, faults=faults,
                             sensor_rate_hz=args.rate, name=args.name or vehicle.name,
                             protocol_version=args.protocol_version, pressure_only=args.pressure_only,
