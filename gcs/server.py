@@ -33,14 +33,7 @@ log = logging.getLogger("gcs")
 def make_view(vehicle, host: str, port: int):
     from gcs.view3d import VehicleView, ViewGeometry
 
-    geometry = ViewGeometry(
-        hull_size_m=vehicle.hull_size_m,
-        thruster_positions_m=tuple(t.position_m for t in vehicle.thrusters),
-        thruster_directions=tuple(t.direction for t in vehicle.thrusters),
-        thruster_limits_n=tuple(t.max_forward_n for t in vehicle.thrusters),
-        floor_depth_m=DEFAULT_FLOOR_M,
-    )
-    return VehicleView(geometry, host=host, port=port)
+    return VehicleView(ViewGeometry.from_vehicle(vehicle, DEFAULT_FLOOR_M), host=host, port=port)
 
 
 def build_station(config: StationConfig, tokens) -> Station:

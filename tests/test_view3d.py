@@ -226,7 +226,7 @@ def _free_port() -> int:
 
 @pytest.fixture
 def view() -> Iterator[VehicleView]:
-    v = VehicleView(L2ROV, port=_free_port(), rate_hz=50.0, trail_length=5)
+    v = VehicleView(L2ROV, port=_free_port(), rate_hz=30.0, trail_length=5)
     try:
         yield v
     finally:
@@ -367,8 +367,8 @@ def test_pushes_no_faster_than_rate(view, monkeypatch):
         time.sleep(0.001)
     assert len(starts) >= 5
     gaps = np.diff(starts)
-    # rate_hz=50 in the fixture: starts are at least 20 ms apart (small clock slack).
-    assert gaps.min() >= 0.020 - 0.002, gaps
+    # rate_hz=30 in the fixture: starts are at least 33 ms apart (small clock slack).
+    assert gaps.min() >= 1 / 30 - 0.002, gaps
 
 
 def test_garbage_fields_fall_back_to_defaults(view):

@@ -30,6 +30,26 @@ class ViewGeometry:
     floor_depth_m: float | None = 1.2
     #: Pool extent north x east (m), centred on the NED origin.
     pool_size_m: tuple[float, float] = (3.0, 2.0)
+    #: Fraction of the hull height taken by the buoyancy block on top of the frame.
+    buoyancy_fraction: float = 0.25
+
+    @classmethod
+    def from_vehicle(cls, vehicle, floor_depth_m: float | None) -> ViewGeometry:
+        """The view of a vehicle file (:class:`sim.vehicle.Vehicle`): its hull box as the frame,
+        each thruster at its position along its axis, drawn to its forward limit."""
+        return cls(
+            hull_size_m=tuple(vehicle.hull_size_m),
+            thruster_positions_m=tuple(tuple(t.position_m) for t in vehicle.thrusters),
+            thruster_directions=tuple(tuple(t.direction) for t in vehicle.thrusters),
+            thruster_limits_n=tuple(t.max_forward_n for t in vehicle.thrusters),
+            floor_depth_m=floor_depth_m,
+        )
+
+    def buoyancy_block(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(size, centre) of the buoyancy block, body frame: the top of the hull (z is down)."""
+        length, width, height = self.hull_size_m
+        h = height * self.buoyancy_fraction
+        return (length, width, h), (0.0, 0.0, -0.5 * height + 0.5 * h)
 
     def __post_init__(self) -> None:
         """Reject inconsistent geometry at construction, not as a broken scene later."""
@@ -42,6 +62,8 @@ class ViewGeometry:
             )
         if len(self.hull_size_m) != 3 or any(not s > 0 for s in self.hull_size_m):
             raise ValueError(f"hull_size_m must be three positive lengths, got {self.hull_size_m}")
+        if not 0.0 < self.buoyancy_fraction < 1.0:
+            raise ValueError(f"buoyancy_fraction must be in (0, 1), got {self.buoyancy_fraction}")
         for limit in self.thruster_limits_n:
             if not limit > 0:
                 raise ValueError(f"thruster limits must be positive, got {self.thruster_limits_n}")

@@ -29,13 +29,26 @@ EFFORT_POSITIVE_RGB: tuple[int, int, int] = (220, 60, 40)
 EFFORT_NEGATIVE_RGB: tuple[int, int, int] = (40, 110, 230)
 
 _HULL_RGB = (250, 200, 40)
+_BUOYANCY_RGB = (235, 120, 30)
 _GHOST_RGB = (120, 230, 140)
+_SCALE_RGB = (150, 170, 190)
+#: Thrust arrow colours: within the thruster's range, and at its limit (saturated).
+ARROW_RGB: tuple[int, int, int] = (34, 211, 238)
+ARROW_SATURATED_RGB: tuple[int, int, int] = (255, 40, 40)
+#: The trail covers this much vehicle time.
+TRAIL_S = 30.0
+#: A jump forward in time longer than this (a replay seek) starts the trail afresh.
+TRAIL_GAP_S = 2.0
+#: Depth scale tick spacing (m).
+SCALE_STEP_M = 0.25
 _TRAIL_RGB = (255, 140, 0)
 _WATER_RGB = (60, 140, 220)
 _THRUSTER_RADIUS_M = 0.035
 _THRUSTER_LENGTH_M = 0.08
-#: Length of a thrust-vector line at effort 1; long enough to poke out of the hull.
+#: Length of a thrust arrow at effort 1; long enough to poke out of the hull.
 _THRUST_VECTOR_M = 0.3
+#: A thruster within this fraction of its limit counts as saturated (the allocator clips to it).
+SATURATION_TOL = 1e-6
 
 
 def effort_color(effort: float) -> tuple[int, int, int]:
@@ -94,7 +107,10 @@ class Scene:
         self.server = server
         self.geometry = geometry
         self._trail_min_step = float(trail_min_step_m)
-        self._trail: deque[tuple[float, float, float]] = deque(maxlen=int(trail_length))
+        #: (vehicle time, viser position) of the last TRAIL_S, at most trail_length points
+        self._trail: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=int(trail_length))
+        self._followed: tuple[float, float, float] | None = None
+        self.follow = None  # the "follow vehicle" checkbox, added by the view with its GUI
         self._build()
 
     def _build(self) -> None:
@@ -144,9 +160,15 @@ class Scene:
         # The vehicle: a frame carrying the hull and thrusters as children, so one pose update
         # moves them all.
         self.vehicle = scene.add_frame("/vehicle", axes_length=0.25, axes_radius=0.01)
-        # Translucent because the thrusters sit inside the frame's envelope.
+        # The frame as its outline, so the thrusters inside it stay visible; the buoyancy
+        # block as a solid slab on top (z up in viser: the body's -z).
         self.hull = scene.add_box(
-            "/vehicle/hull", color=_HULL_RGB, dimensions=g.hull_size_m, opacity=0.3
+            "/vehicle/hull", color=_HULL_RGB, dimensions=g.hull_size_m, wireframe=True
+        )
+        block_size, block_centre = g.buoyancy_block()
+        self.buoyancy = scene.add_box(
+            "/vehicle/buoyancy", color=_BUOYANCY_RGB, dimensions=block_size,
+            position=ned_vec(block_centre), opacity=0.85,
         )
         thrusters = []
         self._thruster_pos_v: list[tuple[float, float, float]] = []
@@ -171,14 +193,16 @@ class Scene:
         start = np.asarray(self._thruster_pos_v, dtype=np.float32).reshape(n, 3)
         self._vec_start = start
         self._vec_dir = np.asarray(self._thruster_dir_v, dtype=np.float32).reshape(n, 3)
-        # Thrust vectors: a line per thruster, length proportional to signed effort, so the
-        # sign is visible as direction as well as colour. Zero length draws nothing.
-        self.thrust_vectors = scene.add_line_segments(
+        # Thrust arrows: one per thruster from its position along its axis, length
+        # proportional to its signed force, red when the thruster is at its limit. Zero
+        # length draws nothing.
+        self.thrust_vectors = scene.add_arrows(
             "/vehicle/thrust_vectors",
-            points=np.stack([start, start], axis=1) if n else np.zeros((1, 2, 3)),
-            colors=np.full((max(n, 1), 2, 3), EFFORT_ZERO_RGB, dtype=np.uint8),
-            thickness=0.012,
+            points=np.stack([start, start], axis=1) if n else np.zeros((1, 2, 3), np.float32),
+            colors=np.full((max(n, 1), 3), ARROW_RGB, dtype=np.uint8),
+            shaft_radius=0.008, head_radius=0.022, head_length=0.05,
         )
+        self.saturated = np.zeros(n, dtype=bool)
 
         # Ghost: where the controllers are asked to put the vehicle (depth and heading).
         self.ghost = scene.add_frame("/ghost", show_axes=False)
@@ -186,9 +210,15 @@ class Scene:
             "/ghost/hull",
             color=_GHOST_RGB,
             dimensions=g.hull_size_m,
-            wireframe=True,
-            opacity=0.5,
+            opacity=0.22,
         )
+        self.ghost_nose = scene.add_arrows(
+            "/ghost/heading",
+            points=np.array([[[0.0, 0.0, 0.0], [0.5 * g.hull_size_m[0] + 0.15, 0.0, 0.0]]], np.float32),
+            colors=np.array([_GHOST_RGB], dtype=np.uint8),
+            shaft_radius=0.006, head_radius=0.02, head_length=0.05,
+        )
+        self._build_depth_scale(hx, hy)
 
         # The trail starts hidden with one degenerate segment: viser needs an (N, 2, 3) array
         # and there is no path to draw until two positions are known.
@@ -198,6 +228,24 @@ class Scene:
             colors=_TRAIL_RGB,
             thickness=0.01,
             visible=False,
+        )
+
+    def _build_depth_scale(self, hx: float, hy: float) -> None:
+        """A vertical scale at the pool's north-west corner, from the surface to the floor (or
+        2 m), a tick and a label every SCALE_STEP_M."""
+        bottom = self.geometry.floor_depth_m or 2.0
+        ticks = np.arange(0.0, bottom + 1e-9, SCALE_STEP_M)
+        x, y = hx, hy  # north edge, west side (viser +y is west)
+        segs = [[[x, y, 0.0], [x, y, -bottom]]]
+        segs += [[[x, y, -d], [x, y - 0.06, -d]] for d in ticks]
+        self.depth_scale = self.server.scene.add_line_segments(
+            "/pool/depth_scale", points=np.asarray(segs, dtype=np.float32), colors=_SCALE_RGB,
+            thickness=2.0,
+        )
+        self.depth_labels = tuple(
+            self.server.scene.add_label(f"/pool/depth_scale/{i}", f"{d:.2f} m",
+                                        position=(x, y + 0.02, -d), anchor="center-left")
+            for i, d in enumerate(ticks)
         )
 
     def render(self, sample: dict) -> None:
@@ -229,11 +277,10 @@ class Scene:
             thrust[i] = f if math.isfinite(f) else 0.0
         effort = np.clip(thrust / self._limits, -1.0, 1.0)
         colors = [effort_color(e) for e in effort]
+        self.saturated = np.abs(thrust) >= self._limits * (1.0 - SATURATION_TOL)
+        arrow_rgb = np.where(self.saturated[:, None], ARROW_SATURATED_RGB, ARROW_RGB).astype(np.uint8)
 
-        trail_changed = False
-        if not self._trail or math.dist(self._trail[-1], pos) >= self._trail_min_step:
-            self._trail.append(pos)
-            trail_changed = len(self._trail) >= 2
+        trail_changed = self._extend_trail(sample, pos)
 
         # One atomic group, so a browser never shows the hull moved but thrusters stale.
         with self.server.atomic():
@@ -245,10 +292,43 @@ class Scene:
                 handle.color = rgb
             if n:
                 end = self._vec_start + self._vec_dir * (effort[:, None] * _THRUST_VECTOR_M)
-                self.thrust_vectors.points = np.stack([self._vec_start, end], axis=1)
-                seg_colors = np.asarray(colors, dtype=np.uint8)[:, None, :]
-                self.thrust_vectors.colors = np.repeat(seg_colors, 2, axis=1)
+                self.thrust_vectors.points = np.stack([self._vec_start, end], axis=1).astype(np.float32)
+                self.thrust_vectors.colors = arrow_rgb
             if trail_changed:
-                pts = np.asarray(self._trail, dtype=np.float32)
-                self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
-                self.trail.visible = True
+                pts = np.asarray([p for _, p in self._trail], dtype=np.float32)
+                if len(pts) >= 2:
+                    self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+                self.trail.visible = len(pts) >= 2
+        if self.follow is not None and self.follow.value:
+            self._follow(pos)
+
+    def _extend_trail(self, sample: dict, pos) -> bool:
+        """Add ``pos`` to the trail of the last TRAIL_S of vehicle time; a step back in time
+        or a jump forward (a replay rewound or sought, live again after replay) starts it
+        afresh. Returns whether the trail changed."""
+        t = sample_float(sample, "t", math.nan) if "t" in sample else math.nan
+        changed = False
+        if self._trail and math.isfinite(t) and math.isfinite(self._trail[-1][0]) and (
+                t < self._trail[-1][0] or t - self._trail[-1][0] > TRAIL_GAP_S):
+            self._trail.clear()
+            changed = True
+        if not self._trail or math.dist(self._trail[-1][1], pos) >= self._trail_min_step:
+            self._trail.append((t, pos))
+            changed = True
+        if math.isfinite(t):
+            while self._trail and math.isfinite(self._trail[0][0]) and self._trail[0][0] < t - TRAIL_S:
+                self._trail.popleft()
+                changed = True
+        return changed
+
+    def _follow(self, pos) -> None:
+        """Follow camera: every browser's camera moves with the vehicle, keeping the angle and
+        distance the pilot chose, and looks at it."""
+        last = self._followed
+        self._followed = pos
+        delta = np.zeros(3) if last is None else np.subtract(pos, last)
+        for client in self.server.get_clients().values():
+            cam = client.camera
+            with client.atomic():
+                cam.position = tuple(np.asarray(cam.position, dtype=float) + delta)
+                cam.look_at = pos

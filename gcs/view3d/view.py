@@ -27,6 +27,10 @@ from gcs.view3d.geometry import ViewGeometry
 from gcs.view3d.scene import Scene
 from gcs.view3d.thread import Pusher
 
+#: The scene is written at most this often: a browser draws at 30-60 Hz, and every write is a
+#: websocket message to every viewer.
+MAX_RATE_HZ = 30.0
+
 
 class VehicleView:
     """A viser server showing the vehicle, its reference pose, its thrusters and its trail.
@@ -54,11 +58,11 @@ class VehicleView:
         port: int = 8080,
         rate_hz: float = 20.0,
         *,
-        trail_length: int = 400,
+        trail_length: int = 2000,
         trail_min_step_m: float = 0.005,
     ) -> None:
-        if not rate_hz > 0:
-            raise ValueError(f"rate_hz must be positive, got {rate_hz}")
+        if not 0 < rate_hz <= MAX_RATE_HZ:
+            raise ValueError(f"rate_hz must be in (0, {MAX_RATE_HZ:g}], got {rate_hz}")
         if trail_length < 2:
             raise ValueError(f"trail_length must be at least 2, got {trail_length}")
         if not 0 <= port <= 65535:
@@ -84,6 +88,9 @@ class VehicleView:
             self.server.gui.main_panel.minimize()
             self.scene = Scene(self.server, geometry, trail_length=trail_length,
                                trail_min_step_m=trail_min_step_m)
+            self.scene.follow = self.server.gui.add_checkbox(
+                "Follow vehicle", initial_value=True,
+                hint="the camera moves with the vehicle, keeping its angle and distance")
         except BaseException:
             self.server.stop()
             raise
@@ -91,6 +98,7 @@ class VehicleView:
         self.water, self.floor, self.vehicle, self.hull = s.water, s.floor, s.vehicle, s.hull
         self.thrusters, self.thrust_vectors = s.thrusters, s.thrust_vectors
         self.ghost, self.ghost_hull, self.trail = s.ghost, s.ghost_hull, s.trail
+        self.buoyancy, self.depth_scale, self.follow = s.buoyancy, s.depth_scale, s.follow
 
         self._closed = False
         self.pusher = Pusher(self.scene.render, self.rate_hz)
