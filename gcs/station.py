@@ -29,6 +29,7 @@ import time
 
 from gcs import bus
 from gcs import commands as cmd
+from gcs.alarm_log import AlarmLog
 from gcs.alarms import Alarms
 from gcs.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.clock import WallClock
@@ -99,6 +100,8 @@ class Station:
             self.bus.subscribe(bus.SHOWN, lambda shown: view.update(shown.data))
         self.bus.subscribe(bus.EVENT, self._log_event)
         self.bus.subscribe(bus.LINK_STATE, self._control_link)
+        self.alarm_log = AlarmLog()  # the alarm panel: stays until acknowledged (gcs/alarm_log.py)
+        self.bus.subscribe(bus.ALARM, self.alarm_log.on_alarm)
         self.recording.subscribe(self.bus)
 
     # --- the single-process station's parts (tests, --single-process) ------------------------
@@ -280,6 +283,7 @@ class Station:
             "control": {"holder": self.control_state()["holder"]},
             "control_process": {**process, **self.port.describe()},
             "alarms": [a.to_json() for a in self.alarms.active()],
+            "alarm_panel": self.alarm_log.panel(),
             "vehicle": self.vehicle.name,
             "viser_port": self.view.port if self.view is not None else None,
             "clients": len(self.hub.subscribers),

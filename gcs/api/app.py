@@ -18,6 +18,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 
 from gcs import commands as cmd
+from gcs.api.alarms import install as install_alarm_api
 from gcs.api.control import caller_identity
 from gcs.api.control import install as install_control_api
 from gcs.api.errors import (
@@ -189,6 +190,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_websocket(app, station)  # /api/v1/ws (gcs/api/ws.py)
     install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
+    install_alarm_api(app, station)  # /api/v1/alarms (gcs/api/alarms.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():
