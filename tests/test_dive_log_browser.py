@@ -106,8 +106,11 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
     expect(banner).to_be_visible()
     expect(page.locator("body")).to_have_class(REPLAY_MODE)
     expect(page.locator("#replay-title")).to_have_text(long_id)
-    # commands visibly disabled: the panels are inert and the station refuses anyway
-    assert page.locator(".col-right").get_attribute("inert") is not None
+    # commands visibly disabled: the panels are inert and the station refuses anyway; the
+    # alarm panel stays live
+    for panel in (".col-right .flight", ".col-right .tools"):
+        assert page.locator(panel).get_attribute("inert") is not None
+    assert page.locator("#alarm-panel").get_attribute("inert") is None
     expect(page.locator(".replay-cmd-overlay")).to_be_visible()
     assert station.client.post("/api/v1/arm").status_code == 409
 
@@ -149,5 +152,5 @@ def test_replay_controls_play_pause_seek_speed(page, station, dives):
     expect(banner).to_be_hidden()
     expect(page.locator("body")).not_to_have_class(REPLAY_MODE)
     assert station.client.get("/api/v1/replay").json()["mode"] == "live"
-    assert page.locator(".col-right").get_attribute("inert") is None
+    assert page.locator(".col-right .flight").get_attribute("inert") is None
     page.wait_for_function("window.gcs.store.latest && !window.gcs.store.latest.replay")

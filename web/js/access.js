@@ -19,8 +19,9 @@ export const COMMAND_IDS = [
   "traj-send", "traj-cancel",
   "dist-apply", "dist-clear", "dist-preset-float", "dist-preset-sheet",
 ];
-/** Commands refused to observers only (replay needs no lease): the replay transport. */
-export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit"];
+/** Commands refused to observers only: DISARM (a pilot without control takes it to disarm),
+ *  acknowledging alarms (no lease needed), the replay transport (no lease needed). */
+export const OBSERVER_LOCKED_IDS = ["disarm-button", "alarm-ack-all", "alarm-sound", "replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit"];
 /** Click-to-command instruments (SVG: the tooltip goes on their parent). */
 const COMMAND_SURFACES = ["depth-gauge", "compass"];
 

@@ -4,6 +4,7 @@
 
 import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
 import { el } from "./dom.js";
+import { fmtHeading, fmtQty, fmtTimeTicks } from "./format.js";
 
 const C = {
   meas: "#e8edf3",
@@ -141,7 +142,7 @@ export class Charts {
         ticks: { stroke: C.grid, width: 1, size: 4 },
         size: 22,
         font: "10px system-ui, sans-serif",
-        values: (u, splits) => splits.map(fmtTime),
+        values: (u, splits) => fmtTimeTicks(splits),
       },
     ];
     for (const [k, a] of def.axes.entries()) {
@@ -156,7 +157,8 @@ export class Charts {
         ticks: { stroke: C.grid, width: 1, size: 3 },
         size: 46,
         font: "10px system-ui, sans-serif",
-        values: (u, splits) => splits.map((v) => trimNum(def.wrap ? wrap180(v) : v)),
+        // headings in the one heading format (000-359°); other axes as plain numbers
+        values: (u, splits) => splits.map((v) => (def.wrap ? fmtHeading(v) : trimNum(v))),
         label: a.unit,
         labelSize: 12,
         labelFont: "10px system-ui, sans-serif",
@@ -209,9 +211,9 @@ export class Charts {
     const i = idx === null || idx === undefined ? n - 1 : idx;
     chart.def.series.forEach((s, k) => {
       const v = i >= 0 && i < n ? d[k + 1][i] : null;
-      const unit = chart.def.compact ? "" : ` ${s.unit}`;
-      const shown = chart.def.wrap?.[k] && v !== null && v !== undefined ? wrap180(v) : v;
-      chart.chips[k].textContent = shown === null || shown === undefined ? "—" : `${shown.toFixed(s.digits)}${unit}`;
+      const heading = chart.def.wrap?.[k];
+      chart.chips[k].textContent = v === null || v === undefined ? "—"
+        : heading ? fmtHeading(v) : fmtQty(v, chart.def.compact ? 0 : s.digits, s.unit);
     });
   }
 
@@ -274,19 +276,6 @@ function unwrapAngles(data, wrapFlags) {
       prevOut = col[i];
     }
   });
-}
-
-/** Vehicle time axis labels: "42s" under a minute, then "m:ss" (and "h:mm:ss"). */
-function fmtTime(v) {
-  if (v === null || !Number.isFinite(v)) return "";
-  const neg = v < 0 ? "-" : "";
-  const a = Math.abs(v);
-  if (a < 60) return `${neg}${+a.toFixed(1)}s`;
-  const h = Math.floor(a / 3600);
-  const m = Math.floor((a % 3600) / 60);
-  const sec = Math.floor(a % 60);
-  const ss = String(sec).padStart(2, "0");
-  return h ? `${neg}${h}:${String(m).padStart(2, "0")}:${ss}` : `${neg}${m}:${ss}`;
 }
 
 function trimNum(v) {

@@ -4,7 +4,8 @@
 
 import { request } from "./api.js";
 import { auth } from "./auth.js";
-import { $, el, fmt } from "./dom.js";
+import { $, el, toast } from "./dom.js";
+import { fmtQty } from "./format.js";
 
 const POLL_MS = 3000;
 const PROFILE_POINTS = 160;
@@ -74,7 +75,68 @@ function drawProfile(canvas, prof) {
 }
 
 function stat(label, value, title) {
-  return el("div", { class: "dive-stat", title }, el("span", { class: "dive-stat-label", text: label }), el("span", { class: "mono", text: value }));
+  return el("div", { class: "dive-stat", title, dataset: { stat: label } }, el("span", { class: "dive-stat-label", text: label }), el("span", { class: "mono dive-stat-value", text: value }));
+}
+
+/** Every card lists the same statistics in the same order, so the columns line up from card
+ *  to card; the ones read from the dive's details show "—" until they arrive. */
+const DETAIL_STATS = [
+  ["Mean depth", null], ["RMSE depth", "while auto depth was on"], ["RMSE yaw", "while auto heading was on"],
+  ["INT z", "sum of |τ_z| over the auto-depth samples (the paper's INT)"],
+  ["INT ψ", "sum of |τ_ψ| over the auto-heading samples (the paper's INT)"], ["Alarms", null], ["Vehicle", null],
+];
+
+function setStat(node, label, value, title) {
+  const box = node.querySelector(`.dive-stat[data-stat="${label}"]`);
+  if (!box) return;
+  box.querySelector(".dive-stat-value").textContent = value;
+  if (title !== undefined) box.title = title;
+}
+
+/** The live vehicle's armed state and DISARM, on this page too: disarming must be one action
+ *  away whatever the pilot is looking at. If a dashboard elsewhere holds control, DISARM takes
+ *  control first (stopping the thrusters wins over the lease). */
+class LiveDisarm {
+  constructor() {
+    this.pill = $("status-armed");
+    this.button = $("disarm-button");
+    this.button.addEventListener("click", () => this.disarm());
+    window.addEventListener("keydown", (e) => {
+      if (e.code === "Space" && !e.repeat && this.armed && !(e.target instanceof HTMLInputElement)) {
+        e.preventDefault();
+        this.disarm();
+      }
+    });
+    this.armed = false;
+    this.poll();
+    setInterval(() => this.poll(), 1000);
+  }
+
+  show(armed) {
+    this.armed = armed;
+    this.pill.dataset.armed = String(armed);
+    this.pill.textContent = armed ? "ARMED" : "DISARMED";
+    this.button.hidden = !armed;
+  }
+
+  async poll() {
+    try { this.show(!!(await request("GET", "/status")).armed); } catch { /* the list says so */ }
+  }
+
+  async disarm() {
+    try {
+      try {
+        this.show(!!(await request("POST", "/disarm")).armed);
+      } catch (e) {
+        if (e.status !== 409) throw e;
+        await request("POST", "/control/take", { name: "dive log" });
+        this.show(!!(await request("POST", "/disarm")).armed);
+      }
+      toast("Disarmed", "ok", 2500);
+    } catch (e) {
+      toast(`DISARM refused: ${e.message}`, "err", 8000);
+    }
+  }
 }
 
 class DiveLog {
@@ -157,8 +219,8 @@ class DiveLog {
         canvas,
         el("div", { class: "dive-stats" },
           stat("Duration", duration(d.duration_s)),
-          stat("Max depth", `${fmt(d.max_depth_m, 2)} m`),
-          el("div", { class: "dive-more" }),
+          stat("Max depth", fmtQty(d.max_depth_m, 2, "m")),
+          ...DETAIL_STATS.map(([label, title]) => stat(label, "—", title ?? undefined)),
           stat("Size", bytes(d.size_bytes))),
         el("div", { class: "dive-actions" },
           el("button", { class: "btn btn-sm btn-primary", "data-testid": `dive-replay-${id}`, disabled: !usable, title: "Show this dive in the dashboard and the 3D view", onclick: () => this.replay(id) }, "Replay"),
@@ -175,19 +237,18 @@ class DiveLog {
       drawProfile(node.querySelector("canvas"), prof);
       const s = info.summary;
       if (!s) return;
-      const more = node.querySelector(".dive-more");
       const rm = s.rmse ?? {};
       const int = s.int ?? {};
       const alarms = s.alarms ?? [];
-      more.replaceWith(el("div", { class: "dive-more" },
-        stat("Mean depth", `${fmt(s.mean_depth_m, 2)} m`),
-        stat("RMSE depth", rm.depth_m == null ? "—" : `${fmt(rm.depth_m, 3)} m`, "while auto depth was on"),
-        stat("RMSE yaw", rm.yaw_deg == null ? "—" : `${fmt(rm.yaw_deg, 2)}°`, "while auto heading was on"),
-        stat("INT z / ψ", `${int.depth ? fmt(int.depth.samples, 0) : "—"} / ${int.yaw ? fmt(int.yaw.samples, 1) : "—"}`, "sum of |τ| over the auto samples (the paper's INT)"),
-        stat("Alarms", String(alarms.length), alarms.map((a) => `${a.code}: ${a.message}`).join("\n") || "none"),
-        stat("Vehicle", info.metadata?.vehicle ?? d.vehicle ?? "—")));
+      setStat(node, "Mean depth", fmtQty(s.mean_depth_m, 2, "m"));
+      setStat(node, "RMSE depth", rm.depth_m == null ? "—" : fmtQty(rm.depth_m, 3, "m"));
+      setStat(node, "RMSE yaw", rm.yaw_deg == null ? "—" : fmtQty(rm.yaw_deg, 2, "°"));
+      setStat(node, "INT z", int.depth ? fmtQty(int.depth.samples, 0, "N") : "—");
+      setStat(node, "INT ψ", int.yaw ? fmtQty(int.yaw.samples, 1, "N·m") : "—");
+      setStat(node, "Alarms", String(alarms.length), alarms.map((a) => `${a.code}: ${a.message}`).join("\n") || "none");
+      setStat(node, "Vehicle", info.metadata?.vehicle ?? d.vehicle ?? "—");
     } catch (e) {
-      node.querySelector(".dive-more").textContent = e.message;
+      setStat(node, "Vehicle", "—", e.message);
     }
   }
 
@@ -219,3 +280,4 @@ class DiveLog {
 }
 
 window.diveLog = new DiveLog();
+window.liveDisarm = new LiveDisarm();

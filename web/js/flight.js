@@ -1,7 +1,19 @@
 // Flight controls: arm/disarm with confirmation, auto-depth / auto-heading, typed setpoints.
 
 import { api, ApiError } from "./api.js";
-import { $, fmt, flash, parseNum, wrap180 } from "./dom.js";
+import { $, flash, parseNum } from "./dom.js";
+import { fmtHeading, fmtQty } from "./format.js";
+
+/** What arming will do, in the pilot's words, from the live modes and the present state. */
+export function armPlan(modes, tel) {
+  const depth = Math.max(0, Number(tel?.depth_m));
+  const heading = Number(tel?.yaw_deg);
+  const d = modes?.auto_depth, h = modes?.auto_heading;
+  if (!d && !h) return { text: "Manual, thrusters neutral: they respond to pilot input only.", depth: null, heading: null };
+  const holds = [d ? fmtQty(depth, 2, "m") : null, h ? fmtHeading(heading) : null].filter(Boolean).join(" and ");
+  const manual = !d ? " Depth stays manual." : !h ? " Heading stays manual." : "";
+  return { text: `Holds ${holds}, where the vehicle is now.${manual}`, depth: d ? depth : null, heading: h ? heading : null };
+}
 
 export class FlightControls {
   /** @param {(st:object)=>void} onStatus receives the status returned by arm/disarm */
@@ -15,7 +27,8 @@ export class FlightControls {
     this.armBtn = $("arm-button");
     this.dialog = $("arm-dialog");
 
-    this.armBtn.addEventListener("click", () => this.openArmDialog());
+    // Disarming is one action (no dialog); arming asks first, saying what will happen.
+    this.armBtn.addEventListener("click", () => (this.armed ? this._doArm(false) : this.openArmDialog()));
     this.dialog.addEventListener("close", () => {
       if (this.dialog.returnValue === "confirm") this._doArm(this._dialogWantsArm);
     });
@@ -50,16 +63,35 @@ export class FlightControls {
     const arming = !this.armed;
     this._dialogWantsArm = arming;
     $("arm-dialog-title").textContent = arming ? "Arm thrusters?" : "Disarm thrusters?";
-    $("arm-dialog-text").textContent = arming
-      ? "The thrusters will respond to pilot input and to the automatic depth and heading loops. Check the vehicle is clear."
+    $("arm-dialog-text").textContent = arming ? "Reading the vehicle's state…"
       : "All thrusters stop. The vehicle will drift with its net buoyancy.";
+    $("arm-dialog-note").hidden = !arming;
     const ok = $("arm-confirm");
     ok.textContent = arming ? "Arm" : "Disarm";
     ok.className = arming ? "btn btn-warn" : "btn btn-danger";
     this.dialog.returnValue = "";
     this.dialog.showModal();
+    if (arming) this._showPlan();
     // Enter should never arm by accident, but should disarm at once.
     (arming ? $("arm-cancel") : ok).focus();
+  }
+
+  /** Fill the dialog with the plan from the live vehicle (REST: never a replayed sample), and
+   *  keep it current while the dialog is open. */
+  async _showPlan() {
+    const text = $("arm-dialog-text");
+    while (this.dialog.open && !this.armed) {
+      try {
+        const [st, tel] = await Promise.all([api.status(), api.telemetry()]);
+        const plan = armPlan(st.modes, tel);
+        text.textContent = plan.text;
+        text.dataset.depthM = plan.depth === null ? "" : String(plan.depth);
+        text.dataset.headingDeg = plan.heading === null ? "" : String(plan.heading);
+      } catch (e) {
+        text.textContent = `The station does not answer (${e.message}).`;
+      }
+      await new Promise((r) => setTimeout(r, 300));
+    }
   }
 
   async _doArm(arm) {
@@ -107,15 +139,15 @@ export class FlightControls {
   }
 
   updateTargets(s) {
-    $("auto-depth-target").textContent = `→ ${fmt(s.depth_ref_m, 2)} m`;
-    $("auto-heading-target").textContent = `→ ${fmt(s.yaw_ref_deg, 1)}°`;
+    $("auto-depth-target").textContent = `→ ${fmtQty(s.depth_ref_m, 2, "m")}`;
+    $("auto-heading-target").textContent = `→ ${fmtHeading(s.yaw_ref_deg)}`;
   }
 
   async setSetpoint(sp) {
     try {
       await api.setSetpoint(sp);
       const isDepth = "depth_m" in sp;
-      const what = isDepth ? `depth ${sp.depth_m.toFixed(2)} m` : `heading ${wrap180(sp.yaw_deg).toFixed(1)}°`;
+      const what = isDepth ? `depth ${fmtQty(sp.depth_m, 2, "m")}` : `heading ${fmtHeading(sp.yaw_deg)}`;
       const off = isDepth ? !this.modes.auto_depth : !this.modes.auto_heading;
       flash(this.err, `target ${what}${off ? ` (auto ${isDepth ? "depth" : "heading"} is off)` : ""}`, "ok", 3000);
       if ("depth_m" in sp) $("setpoint-depth").value = String(+sp.depth_m.toFixed(3));

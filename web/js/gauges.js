@@ -1,6 +1,7 @@
 // The pilot's instruments, drawn in SVG: vertical depth gauge, heading compass, attitude indicator.
 
-import { svg, wrap180, wrap360, clamp } from "./dom.js";
+import { svg, wrap180, clamp } from "./dom.js";
+import { fmtHeading } from "./format.js";
 
 const NICE_RANGES = [0.5, 1, 1.5, 2, 3, 5, 10, 20, 30, 50, 100, 200, 300, 500, 1000, 2000, 5000, 10000];
 
@@ -168,7 +169,7 @@ export class DepthGauge {
     this.hoverG.setAttribute("visibility", "visible");
     this.hoverG.setAttribute("transform", `translate(0 ${this._y(d)})`);
     const digits = this.range <= 2 ? 2 : this.range <= 20 ? 1 : 0;
-    this.hoverG.querySelector("text").textContent = d.toFixed(digits);
+    this.hoverG.querySelector("text").textContent = `${d.toFixed(digits)} m`;
   }
 
   update(depth, target) {
@@ -307,7 +308,7 @@ export class Compass {
       return;
     }
     this.card.setAttribute("transform", `rotate(${-heading} ${cx} ${cy})`);
-    this.readout.textContent = `${wrap360(heading).toFixed(0).padStart(3, "0")}°`;
+    this.readout.textContent = fmtHeading(heading);
     if (Number.isFinite(target)) {
       this.bug.setAttribute("visibility", "visible");
       this.bug.setAttribute("transform", `rotate(${target} ${cx} ${cy})`);

@@ -3,7 +3,8 @@
 import { api } from "./api.js";
 import { auth, errorFor } from "./auth.js";
 import { AccessUi } from "./access.js";
-import { $, fmt, toast as showToast, wrap360 } from "./dom.js";
+import { $, fmt, toast as showToast } from "./dom.js";
+import { fmtHeading } from "./format.js";
 import { StationSocket } from "./socket.js";
 import { TelemetryStore } from "./telemetry.js";
 import { Charts } from "./charts.js";
@@ -72,8 +73,10 @@ function applyStatus(st) {
 
 let instrumentsDirty = false;
 function onSample(s) {
-  flight.setArmed(!!s.armed);
-  statusBar.setArmed(!!s.armed);
+  if (!s.replay) { // a replayed sample's armed state is the recording's (js/safety.js shows it)
+    flight.setArmed(!!s.armed);
+    statusBar.setArmed(!!s.armed);
+  }
   if (!instrumentsDirty) {
     instrumentsDirty = true;
     requestAnimationFrame(drawInstruments);
@@ -88,7 +91,7 @@ function drawInstruments() {
   compass.update(s.yaw_deg, s.yaw_ref_deg, s.yaw_rate_dps);
   attitude.update(s.roll_deg, s.pitch_deg);
   $("depth-readout").textContent = `${fmt(s.depth_m, 3)} m`;
-  $("heading-readout").textContent = `${fmt(s.yaw_deg, 1)}° (${fmt(wrap360(s.yaw_deg), 0)})`;
+  $("heading-readout").textContent = fmtHeading(s.yaw_deg);
   $("attitude-readout").textContent = `roll ${fmt(s.roll_deg, 1)}°  pitch ${fmt(s.pitch_deg, 1)}°`;
   statusBar.setTime(s.t);
   flight.updateTargets(s);
@@ -163,8 +166,11 @@ socket.on("state", ({ state, attempt, retryAt, login }) => {
 $("ws-banner").addEventListener("click", () => socket.retryNow());
 
 setInterval(() => {
-  const stale = socket.state === "open" ? store.age() > STALE_MS : !!store.latest;
-  statusBar.setStale(stale);
+  // a paused replay sends no samples, and nothing is stale: say "paused"
+  const rp = window.gcs.replay;
+  const paused = !!rp?.active && !rp.state?.playing && socket.state === "open";
+  const stale = !paused && (socket.state === "open" ? store.age() > STALE_MS : !!store.latest);
+  statusBar.setStale(stale, paused);
   document.body.classList.toggle("stale", stale);
 }, 250);
 

@@ -6,7 +6,8 @@
 // show those samples exactly as they show live ones. This module:
 //   * shows the banner (transport: play/pause, step, scrub bar, speed; back to live),
 //   * makes the command panels inert (the station refuses commands with 409 anyway) and keeps
-//     the pilot's keys from being sent,
+//     the pilot's keys from being sent; the alarm panel and the status bar's DISARM stay live
+//     (disarm is the one command allowed during replay; js/safety.js),
 //   * keeps live and recorded samples from mixing in the chart history: on a mode switch or a
 //     seek the history is cleared, and a sample of the other mode is dropped.
 //
@@ -22,7 +23,7 @@ import { $, el } from "./dom.js";
 const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
 const SEEK_THROTTLE_MS = 150;
 const EXIT_GRACE_MS = 1500; // ignore queued replay messages this long after going back to live
-const INERT_SELECTORS = [".col-right", "#depth-gauge", "#compass"];
+const INERT_SELECTORS = [".col-right .flight", ".col-right .tools", "#depth-gauge", "#compass"];
 const PILOT_KEYS = new Set(["KeyW", "KeyS", "KeyA", "KeyD", "KeyR", "KeyF", "KeyQ", "KeyE", "KeyZ", "KeyC"]);
 
 
@@ -74,7 +75,7 @@ class ReplayUi {
     const { banner, overlay } = buildBanner();
     this.banner = banner;
     document.getElementById("statusbar").after(banner);
-    document.querySelector(".col-right")?.prepend(overlay);
+    document.querySelector(".col-right .flight")?.prepend(overlay);
 
     this._filterStore(gcs.store);
     gcs.socket.on("status", (st) => this.onStatus(st));

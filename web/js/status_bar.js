@@ -90,7 +90,14 @@ export class StatusBar {
     this.ws.title = detail;
   }
 
-  setStale(stale) {
-    this.stale.hidden = !stale;
+  /** "TELEMETRY STALE" when samples stopped coming; "REPLAY PAUSED" when a paused replay
+   *  is why none come. */
+  setStale(stale, paused = false) {
+    this.stale.hidden = !stale && !paused;
+    const kind = paused ? "paused" : "stale";
+    if (this.stale.dataset.kind !== kind) {
+      this.stale.dataset.kind = kind;
+      this.stale.textContent = paused ? "REPLAY PAUSED" : "TELEMETRY STALE";
+    }
   }
 }

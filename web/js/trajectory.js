@@ -2,8 +2,35 @@
 // reference through them by minimum-jerk segments; shows progress from GET /trajectory.
 
 import { api, ApiError } from "./api.js";
-import { $, el, fitCanvas, parseNum } from "./dom.js";
+import { $, el, fitCanvas, parseNum, wrap180 } from "./dom.js";
+import { fmtHeading, fmtQty } from "./format.js";
 import { loadSchema, prettyUnit } from "./schema.js";
+
+/** A preset's waypoints are moved this much later, so the station starts the move from the
+ *  present reference (a first waypoint later than now does) instead of stepping to it. */
+export const PRESET_LEAD_S = 5;
+/** A first waypoint at t = 0 further than this from the present state asks for confirmation. */
+export const JUMP_LIMITS = { depth_m: 0.05, yaw_deg: 5 };
+
+/** The steps a trajectory would make at t = 0: [{field, from, to}] for each axis whose first
+ *  waypoint is at 0 s and further than JUMP_LIMITS from the present state ``tel``. */
+export function firstWaypointJumps(body, tel) {
+  const out = [];
+  for (const [field, now] of [["depth_m", tel?.depth_m], ["yaw_deg", tel?.yaw_deg]]) {
+    const first = body[field]?.[0];
+    if (!first || first[0] !== 0 || !Number.isFinite(now)) continue;
+    const d = field === "yaw_deg" ? Math.abs(wrap180(first[1] - now)) : Math.abs(first[1] - now);
+    if (d > JUMP_LIMITS[field]) out.push({ field, from: now, to: first[1] });
+  }
+  return out;
+}
+
+/** "depth 0.42 m → 0.20 m, heading 045° → 000°" */
+export function describeJumps(jumps) {
+  return jumps.map((j) => (j.field === "depth_m"
+    ? `depth ${fmtQty(j.from, 2, "m")} → ${fmtQty(j.to, 2, "m")}`
+    : `heading ${fmtHeading(j.from)} → ${fmtHeading(j.to)}`)).join(", ");
+}
 
 // The axes of POST /trajectory; their units come from the station's schema (trajectory.axes),
 // and so does the paper's reference (trajectory.paper_reference).
@@ -83,8 +110,9 @@ export class TrajectoryPanel {
     }
   }
 
+  /** A preset's rows, PRESET_LEAD_S later: the move starts from where the vehicle is. */
   loadPreset(p) {
-    for (const ax of AXES) this.rows[ax.key] = (p[ax.field] ?? []).map(([t, v]) => ({ t: String(t), v: String(v) }));
+    for (const ax of AXES) this.rows[ax.key] = (p[ax.field] ?? []).map(([t, v]) => ({ t: String(t + PRESET_LEAD_S), v: String(v) }));
     this.error.textContent = "";
     this.render();
   }
@@ -161,6 +189,13 @@ export class TrajectoryPanel {
       return;
     }
     this.error.textContent = "";
+    let tel = null;
+    try { tel = await api.telemetry(); } catch { /* no state known: nothing to compare with */ }
+    const jumps = firstWaypointJumps(body, tel);
+    if (jumps.length && !(await this._confirmJump(jumps))) {
+      this.error.textContent = "not sent: the first waypoint would jump";
+      return;
+    }
     try {
       const res = await api.sendTrajectory(body);
       if (res && typeof res === "object" && "active" in res) this._setActive(res);
@@ -169,6 +204,16 @@ export class TrajectoryPanel {
       this.error.textContent = `not sent: ${e.message}`;
       if (e instanceof ApiError && e.status === 422) this._markServerErrors(e);
     }
+  }
+
+  /** Ask before a step at t = 0, showing it; resolves true to send anyway. */
+  _confirmJump(jumps) {
+    const dlg = $("traj-jump-dialog");
+    $("traj-jump-text").textContent = `At t = 0 the reference jumps: ${describeJumps(jumps)}.`;
+    dlg.returnValue = "";
+    dlg.showModal();
+    $("traj-jump-cancel").focus();
+    return new Promise((resolve) => dlg.addEventListener("close", () => resolve(dlg.returnValue === "confirm"), { once: true }));
   }
 
   /** Highlight the cells named by 422 fields such as "depth_m[1][1]" (row 1, value). */

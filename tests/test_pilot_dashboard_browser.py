@@ -1,0 +1,361 @@
+"""The dashboard a pilot can trust, in Debian's Chromium against a real `gcs run`: DISARM always
+one action away (button, Space, gamepad button), the live armed state kept apart from a replay's,
+the arm dialog saying what arming will do, trajectories that ask before a jump, the small formats,
+and every control reachable at 1920, 1280, 1024, 768 and 390 px, with screenshots."""
+
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import expect
+
+from gcs.bench.launch import StationProcess
+from tests.recording_files import fly_a_dive
+
+pytestmark = pytest.mark.browser
+
+WIDTHS = [(1920, 1080), (1280, 800), (1024, 768), (768, 1024), (390, 844)]
+#: A fake standard gamepad the page reads through navigator.getGamepads (no pad exists here).
+FAKE_PAD = """
+window.__pad = { id: "test pad", connected: true, axes: [0, 0, 0, 0],
+                 buttons: Array.from({ length: 17 }, () => ({ pressed: false, value: 0 })) };
+navigator.getGamepads = () => [window.__pad];
+"""
+
+
+@pytest.fixture(scope="module")
+def station(tmp_path_factory):
+    s = StationProcess("--recordings", str(tmp_path_factory.mktemp("rec")), time_scale=4.0)
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def shots(tmp_path_factory) -> Path:
+    """Screenshots of the main states at each width (under the test run's temporary folder)."""
+    return tmp_path_factory.mktemp("screenshots")
+
+
+def wait_until(predicate, what: str, timeout: float = 20.0):
+    deadline = time.monotonic() + timeout
+    while True:
+        v = predicate()
+        if v:
+            return v
+        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
+        time.sleep(0.05)
+
+
+def release(station):
+    c = station.client
+    c.post("/api/v1/control/release")
+    wait_until(lambda: c.get("/api/v1/control").json()["holder"] is None, "nobody holding control")
+
+
+def reset(station):
+    """Back to live, disarmed, manual, and nobody in control (closed pages let go first)."""
+    c = station.client
+    def let_go():
+        h = c.get("/api/v1/control").json()["holder"]
+        return h is None or h["via"] == "rest"
+
+    wait_until(let_go, "closed pages letting go")
+    c.post("/api/v1/control/take", json={"name": "test"})
+    c.delete("/api/v1/replay")
+    c.post("/api/v1/disarm")
+    c.put("/api/v1/modes", json={"auto_depth": False, "auto_heading": False})
+    c.delete("/api/v1/trajectory")
+    release(station)
+
+
+def command(pg, js: str):
+    """A command sent by the page itself (as the dashboard that holds control)."""
+    pg.evaluate(f"async () => {{ await {js}; }}")
+
+
+def open_page(browser, station, width=1500, height=950, pad=False):
+    ctx = browser.new_context(viewport={"width": width, "height": height})
+    if pad:
+        ctx.add_init_script(FAKE_PAD)
+    pg = ctx.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(station.page_url("/"))
+    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
+    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=10000)
+    pg.evaluate("window.gcs.socket.setRate(10)")
+    return ctx, pg, errors
+
+
+def armed(station) -> bool:
+    return station.client.get("/api/v1/status").json()["armed"]
+
+
+def test_disarm_is_one_action_away_during_a_replay(browser, station, shots):
+    reset(station)
+    dive = fly_a_dive(station, vehicle_seconds=3.0)
+    release(station)
+    ctx, pg, errors = open_page(browser, station, pad=True)
+    try:
+        command(pg, "window.gcs.flight._doArm(true)")
+        expect(pg.locator("#status-armed")).to_have_attribute("data-armed", "true")
+        assert pg.locator("#replay-banner").is_hidden()
+        station.client.post("/api/v1/replay", json={"recording": dive})
+        expect(pg.locator("#replay-banner")).to_be_visible(timeout=10000)
+        # the replayed dive was armed at its start too, but its pill is its own; the live one
+        # stays in the status bar, and the arm button's label follows the live vehicle
+        expect(pg.locator("#status-replay-armed")).to_be_visible()
+        expect(pg.locator("#status-armed")).to_be_visible()
+        expect(pg.locator("#status-armed")).to_have_text("ARMED")
+        expect(pg.locator("#arm-button")).to_have_text("Disarm")
+        # paused, not stale
+        expect(pg.locator("#telemetry-stale")).to_have_text("REPLAY PAUSED", timeout=5000)
+        assert pg.locator("#telemetry-stale").get_attribute("data-kind") == "paused"
+        pg.screenshot(path=str(shots / "replay-live-armed.png"))
+
+        pg.locator("#disarm-button").click()  # 1. the button: one click, no dialog
+        wait_until(lambda: not armed(station), "disarmed by the button")
+        expect(pg.locator("#disarm-button")).to_be_hidden()
+        expect(pg.locator("#status-armed")).to_have_text("DISARMED")
+
+        def arm_then_replay():  # arming is refused during a replay: arm live, then replay again
+            station.client.delete("/api/v1/replay")
+            expect(pg.locator("#replay-banner")).to_be_hidden(timeout=10000)
+            command(pg, "window.gcs.flight._doArm(true)")
+            station.client.post("/api/v1/replay", json={"recording": dive})
+            expect(pg.locator("#replay-banner")).to_be_visible(timeout=10000)
+            expect(pg.locator("#disarm-button")).to_be_visible(timeout=5000)
+
+        arm_then_replay()  # 2. the keyboard: Space
+        pg.locator("#replay-banner").click(position={"x": 3, "y": 3})
+        pg.keyboard.press("Space")
+        wait_until(lambda: not armed(station), "disarmed by Space")
+
+        arm_then_replay()  # 3. the gamepad: button 1 pressed
+        pg.evaluate("window.__pad.buttons[1] = { pressed: true, value: 1 }")
+        wait_until(lambda: not armed(station), "disarmed by the gamepad")
+        pg.evaluate("window.__pad.buttons[1] = { pressed: false, value: 0 }")
+        assert pg.evaluate("window.gcs.safety.disarms") == 3
+
+        # each documented in the help overlay
+        pg.locator("#help-button").click()
+        disarm_rows = pg.locator("#help-overlay .key-disarm")
+        expect(disarm_rows).to_have_count(2)
+        expect(disarm_rows.first).to_contain_text("Space")
+        expect(disarm_rows.last).to_contain_text("button B")
+    finally:
+        ctx.close()
+        reset(station)
+    assert errors == []
+
+
+def test_the_arm_dialog_says_what_arming_does_and_arming_holds_it(browser, station, shots):
+    reset(station)
+    c = station.client
+    c.post("/api/v1/arm")
+    c.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True})
+    c.put("/api/v1/setpoint", json={"depth_m": 0.5, "yaw_deg": 45.0})
+    t0 = c.get("/api/v1/telemetry").json()["t"]
+    station.wait_for(lambda s: s["t"] > t0 + 6.0 and abs(s["yaw_deg"] - 45.0) < 0.5)
+    c.put("/api/v1/setpoint", json={"depth_m": 0.9, "yaw_deg": 120.0})  # targets then disarm
+    c.post("/api/v1/disarm")
+    station.wait_for(lambda s: s["depth_m"] < 0.002)  # floated up to the surface, at rest
+    release(station)
+    ctx, pg, errors = open_page(browser, station)
+    try:
+        pg.locator("#arm-button").click()
+        text = pg.locator("#arm-dialog-text")
+        expect(text).to_have_text(re.compile(r"^Holds 0\.00 m and \d{3}°, where the vehicle is now\.$"), timeout=5000)
+        expect(pg.locator("#arm-dialog-note")).to_contain_text("No earlier target or trajectory is resumed")
+        heading = float(text.get_attribute("data-heading-deg"))
+        assert text.inner_text().endswith(f"and {round(heading) % 360:03d}°, where the vehicle is now.")
+        assert abs(heading - 120.0) > 30.0, "the heading measured, not the target set before"
+        pg.screenshot(path=str(shots / "arm-dialog.png"))
+        pg.locator("#arm-confirm").click()
+        wait_until(lambda: armed(station), "armed")
+        sp = c.get("/api/v1/setpoint").json()
+        assert sp["depth_m"] == pytest.approx(0.0, abs=0.005)  # the surface, not the 0.9 m set before
+        assert sp["yaw_deg"] == pytest.approx(heading, abs=0.5)  # what the dialog said, not 120°
+        # disarming is one action: the same button, no dialog
+        pg.locator("#arm-button").click()
+        wait_until(lambda: not armed(station), "disarmed by the arm button")
+        assert not pg.locator("#arm-dialog").evaluate("d => d.open")
+        # manual: no auto mode engaged
+        command(pg, "window.gcs.flight.setMode('auto_depth', false)")
+        command(pg, "window.gcs.flight.setMode('auto_heading', false)")
+        expect(pg.locator("#auto-depth-toggle")).not_to_be_checked(timeout=5000)
+        pg.locator("#arm-button").click()
+        expect(text).to_have_text("Manual, thrusters neutral: they respond to pilot input only.", timeout=5000)
+        pg.locator("#arm-cancel").click()
+        assert not armed(station)
+    finally:
+        ctx.close()
+        reset(station)
+    assert errors == []
+
+
+def test_trajectories_start_where_the_vehicle_is_or_ask_before_a_jump(browser, station):
+    reset(station)
+    c = station.client
+    ctx, pg, errors = open_page(browser, station)
+    try:
+        pg.locator("#tab-trajectory").click()
+        pg.locator("#traj-preset-paper").click()
+        expect(pg.get_by_test_id("traj-depth-t-0")).to_have_value("5")  # the preset starts later
+        pg.locator("#traj-send").click()
+        wait_until(lambda: c.get("/api/v1/trajectory").json()["active"], "preset sent without a question")
+        tr = c.get("/api/v1/trajectory").json()
+        here = c.get("/api/v1/telemetry").json()
+        assert tr["depth_m"][0][0] == 0.0 and tr["depth_m"][1] == [5.0, 0.2]
+        assert tr["depth_m"][0][1] == pytest.approx(here["depth_ref_m"], abs=0.05)  # from the present reference
+        command(pg, "window.gcs.trajectory.cancel()")
+
+        pg.locator("#traj-clear-rows").click()
+        pg.locator("#traj-depth-add").click()
+        pg.get_by_test_id("traj-depth-t-0").fill("0")
+        pg.get_by_test_id("traj-depth-v-0").fill("0.9")
+        pg.locator("#traj-send").click()
+        dlg = pg.locator("#traj-jump-dialog")
+        expect(dlg).to_be_visible()
+        now = c.get("/api/v1/telemetry").json()["depth_m"]
+        expect(pg.locator("#traj-jump-text")).to_contain_text(re.compile(r"depth \d\.\d\d m → 0\.90 m"))
+        shown = float(re.search(r"depth (\d\.\d\d) m", pg.locator("#traj-jump-text").inner_text()).group(1))
+        assert shown == pytest.approx(now, abs=0.03)
+        pg.locator("#traj-jump-cancel").click()
+        expect(pg.locator("#traj-error")).to_contain_text("not sent")
+        assert c.get("/api/v1/trajectory").json()["active"] is False
+        pg.locator("#traj-send").click()
+        pg.locator("#traj-jump-send").click()
+        wait_until(lambda: c.get("/api/v1/trajectory").json()["depth_m"] == [[0.0, 0.9]], "sent after the question")
+    finally:
+        ctx.close()
+        reset(station)
+    assert errors == []
+
+
+def test_one_heading_format_units_and_time_ticks(browser, station):
+    reset(station)
+    c = station.client
+    ctx, pg, errors = open_page(browser, station)
+    try:
+        command(pg, "window.gcs.flight._doArm(true)")
+        command(pg, "window.gcs.flight.setMode('auto_heading', true)")
+        command(pg, "window.gcs.flight.setSetpoint({ yaw_deg: 359.6 })")  # wraps to -0.4°
+        expect(pg.locator("#auto-heading-target")).to_have_text("→ 000°", timeout=5000)
+        command(pg, "window.gcs.flight.setSetpoint({ yaw_deg: -90 })")
+        expect(pg.locator("#auto-heading-target")).to_have_text("→ 270°", timeout=5000)
+        expect(pg.locator("#heading-readout")).to_have_text(re.compile(r"^\d{3}°$"))
+        expect(pg.locator("#depth-readout")).to_have_text(re.compile(r"^-?\d\.\d{3} m$"))
+        expect(pg.locator("#auto-depth-target")).to_have_text(re.compile(r"^→ \d\.\d\d m$"))
+        assert re.fullmatch(r"\d{3}°", pg.locator("#compass .cp-readout").text_content())
+        # the charts' own tick formatters: time with one decimal where a tick needs it, and
+        # headings as headings
+        ticks = pg.evaluate("""() => {
+          const [depth, yaw] = window.gcs.charts.charts;
+          return { t: depth.u.axes[0].values(depth.u, [61.5, 62, 62.5]), w: depth.u.axes[0].values(depth.u, [40, 45, 50]),
+                   yaw: yaw.u.axes[1].values(yaw.u, [-90, 0, 90, 180, 359.7]) };
+        }""")
+        assert ticks == {"t": ["1:01.5", "1:02.0", "1:02.5"], "w": ["40 s", "45 s", "50 s"],
+                         "yaw": ["270°", "000°", "090°", "180°", "000°"]}
+        chips = pg.locator("#chart-thrust .chip-val").all_text_contents()
+        assert len(chips) == 6 and all(re.fullmatch(r"-?\d+ N", t) for t in chips), chips
+    finally:
+        ctx.close()
+        reset(station)
+    assert errors == []
+
+
+#: Every control, by id: (id, tab to open first or None). Checkboxes are hit-tested on their
+#: visible switch.
+CONTROLS = [
+    ("status-armed", None), ("disarm-button", None), ("status-link", None), ("status-ws", None),
+    ("status-alarms", None), ("dive-log-link", None), ("help-button", None), ("role-badge", None),
+    ("control-holder", None), ("arm-button", None), ("auto-depth-toggle", None), ("auto-heading-toggle", None),
+    ("auto-depth-target", None), ("auto-heading-target", None), ("setpoint-depth", None),
+    ("setpoint-depth-send", None), ("setpoint-yaw", None), ("setpoint-yaw-send", None), ("input-scale", None),
+    ("alarm-panel", None), ("alarm-sound", None), ("depth-gauge", None), ("depth-readout", None),
+    ("depth-range", None), ("compass", None), ("heading-readout", None), ("attitude", None),
+    ("chart-window", None), ("chart-pause", None), ("chart-depth", None), ("chart-thrust", None),
+    ("viewer-reload", None), ("viewer-open", None), ("tab-gains", None), ("tab-trajectory", None),
+    ("tab-disturbance", None), ("gains-axis-depth", "gains"), ("gains-axis-yaw", "gains"),
+    ("gains-preset-case1", "gains"), ("gains-preset-case2", "gains"), ("gain-depth-b_p", "gains"),
+    ("gain-depth-b_p-slider", "gains"), ("gain-depth-apply", "gains"), ("gain-depth-revert", "gains"),
+    ("traj-preset-paper", "trajectory"), ("traj-clear-rows", "trajectory"), ("traj-send", "trajectory"),
+    ("traj-cancel", "trajectory"), ("traj-depth-add", "trajectory"), ("traj-yaw-add", "trajectory"),
+    ("dist-buoyancy", "disturbance"), ("dist-preset-float", "disturbance"), ("dist-current-z", "disturbance"),
+    ("dist-apply", "disturbance"), ("dist-clear", "disturbance"),
+]
+
+#: In the page: scroll the element into view; is it inside the viewport horizontally, and is it
+#: (or its visible switch) what a click at its centre hits?
+REACHABLE = """(id) => {
+  let node = document.getElementById(id);
+  if (!node) return "missing";
+  if (node.type === "checkbox" && node.closest(".switch")) node = node.closest(".switch");
+  node.scrollIntoView({ block: "center", inline: "nearest" });
+  const r = node.getBoundingClientRect();
+  if (r.width < 1 || r.height < 1) return `not visible (${r.width}x${r.height})`;
+  if (r.left < -0.5 || r.right > window.innerWidth + 0.5) return `off-screen x ${r.left}..${r.right} of ${window.innerWidth}`;
+  if (r.top < -0.5 || r.bottom > window.innerHeight + 0.5 && r.height < window.innerHeight) return `off-screen y ${r.top}..${r.bottom}`;
+  const cx = Math.min(r.left + r.width / 2, window.innerWidth - 1), cy = Math.min(Math.max(r.top + Math.min(r.height, window.innerHeight) / 2, 0), window.innerHeight - 1);
+  const hit = document.elementFromPoint(cx, cy);
+  if (!hit || !(hit === node || node.contains(hit) || hit.contains(node))) return `covered by ${hit ? hit.outerHTML.slice(0, 80) : "nothing"}`;
+  return "ok";
+}"""
+
+EXTRA_TABS = """() => {
+  // three more tabs, as other features add them (one tab button and one panel each)
+  const nav = document.querySelector(".tools .tabs");
+  for (const name of ["Tuning", "Model", "Mission"]) {
+    const b = document.createElement("button");
+    b.className = "tab"; b.setAttribute("role", "tab"); b.id = `tab-x-${name.toLowerCase()}`; b.textContent = name;
+    nav.append(b);
+  }
+}"""
+
+
+@pytest.mark.parametrize("width,height", WIDTHS, ids=[f"{w}px" for w, _ in WIDTHS])
+def test_every_control_is_reachable(browser, station, shots, width, height):
+    reset(station)
+    ctx, pg, errors = open_page(browser, station, width, height)
+    try:
+        command(pg, "window.gcs.flight._doArm(true)")  # DISARM shows while armed
+        expect(pg.locator("#disarm-button")).to_be_visible(timeout=5000)
+        expect(pg.locator("#tab-disturbance")).to_be_visible(timeout=5000)  # simulated station
+        expect(pg.locator("#gains-editor-depth")).to_have_attribute("data-loaded", "true", timeout=15000)
+        pg.evaluate("window.scrollTo(0, 0)")
+        pg.screenshot(path=str(shots / f"dashboard-{width}.png"))
+        pg.screenshot(path=str(shots / f"dashboard-{width}-full.png"), full_page=True)
+        assert pg.evaluate("document.documentElement.scrollWidth") <= width, "no horizontal scrolling"
+        problems = {}
+        for cid, tab in CONTROLS:
+            if tab:
+                pg.locator(f"#tab-{tab}").click()
+            r = pg.evaluate(REACHABLE, cid)
+            if r != "ok":
+                problems[cid] = r
+        assert problems == {}, f"at {width} px: {problems}"
+        # DISARM stays in sight wherever the page is scrolled (the status bar sticks)
+        pg.evaluate("window.scrollTo(0, document.body.scrollHeight)")
+        box = pg.locator("#disarm-button").bounding_box()
+        assert box and 0 <= box["y"] and box["y"] + box["height"] <= height
+        # priority order when the columns stack: flight, alarms, then instruments, charts, 3D, editors
+        tops = pg.evaluate("""() => ['.flight', '#alarm-panel', '.instruments', '.charts-card', '.viewer', '.tools']
+            .map((s) => document.querySelector(s).getBoundingClientRect().top + window.scrollY)""")
+        if width < 768:
+            assert tops == sorted(tops), tops
+        elif width < 1280:
+            assert tops[0] < tops[1] < tops[3] < tops[4] and tops[2] < tops[3], tops
+        pg.evaluate(EXTRA_TABS)  # more tabs: all still reachable
+        for cid in ["tab-gains", "tab-trajectory", "tab-disturbance", "tab-x-tuning", "tab-x-model", "tab-x-mission"]:
+            assert pg.evaluate(REACHABLE, cid) == "ok", cid
+        pg.locator("#tab-trajectory").click()
+        pg.screenshot(path=str(shots / f"dashboard-{width}-trajectory-tab.png"), full_page=True)
+    finally:
+        ctx.close()
+        reset(station)
+    assert errors == []
+    assert (shots / f"dashboard-{width}.png").stat().st_size > 10_000
