@@ -359,3 +359,92 @@ def test_every_control_is_reachable(browser, station, shots, width, height):
         reset(station)
     assert errors == []
     assert (shots / f"dashboard-{width}.png").stat().st_size > 10_000
+
+
+def test_the_dive_log_aligns_its_columns_shows_units_and_can_disarm(browser, station, shots):
+    reset(station)
+    fly_a_dive(station, vehicle_seconds=2.0)
+    fly_a_dive(station, vehicle_seconds=1.0)
+    station.client.post("/api/v1/arm")  # a live vehicle armed while the pilot reads the log
+    release(station)
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    pg = ctx.new_page()
+    try:
+        pg.goto(f"{station.url}/dives.html?token={station.token}")
+        cards = pg.locator("article.dive")
+        wait_until(lambda: cards.count() >= 2, "two dives listed")
+        expect(cards.nth(1).locator('[data-stat="INT z"] .dive-stat-value')).to_have_text(re.compile(r"^\d+ N$"), timeout=10000)
+        expect(cards.nth(1).locator('[data-stat="INT ψ"] .dive-stat-value')).to_have_text(re.compile(r"^\d+\.\d N·m$"))
+        expect(cards.nth(1).locator('[data-stat="Max depth"] .dive-stat-value')).to_have_text(re.compile(r"^\d\.\d\d m$"))
+        lefts = pg.evaluate("""() => [...document.querySelectorAll('article.dive')].map((card) =>
+            [...card.querySelectorAll('.dive-stat')].map((s) => [s.dataset.stat, Math.round(s.getBoundingClientRect().left)]))""")
+        assert len({len(c) for c in lefts}) == 1 and all(c == lefts[0] for c in lefts), lefts
+        pg.screenshot(path=str(shots / "dive-log.png"), full_page=True)
+        expect(pg.locator("#status-armed")).to_have_text("ARMED", timeout=5000)
+        pg.locator("#disarm-button").click()
+        wait_until(lambda: not armed(station), "disarmed from the dive log")
+        expect(pg.locator("#disarm-button")).to_be_hidden(timeout=5000)
+    finally:
+        ctx.close()
+        reset(station)
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    """`gcs run` flying `gcs device`: killing the device is a critical alarm that clears when a
+    new one comes back."""
+    from tests.device_process import DeviceProcess
+
+    path = str(tmp_path_factory.mktemp("pty") / "vehicle")
+    dev = DeviceProcess("--initial-depth", "0.3", symlink=path)
+    st = StationProcess("--link", f"serial:{path}", time_scale=1.0)
+    r = {"path": path, "device": dev, "station": st}
+    yield r
+    st.stop()
+    r["device"].stop()
+
+
+def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, shots):
+    from tests.device_process import DeviceProcess
+
+    station = rig["station"]
+    wait_until(lambda: station.client.get("/api/v1/status").json()["link"]["ok"], "link up")
+    station.client.post("/api/v1/alarms/ack", json={})
+    ctx, pg, errors = open_page(browser, station)
+    octx = browser.new_context(viewport={"width": 390, "height": 844})
+    obs = octx.new_page()
+    try:
+        obs.goto(f"{station.url}/?token={station.observer_token}")
+        expect(obs.locator("#role-badge")).to_have_attribute("data-role", "observer", timeout=15000)
+        pg.locator("#alarm-sound").check()
+        rig["device"].kill()
+        for page in (pg, obs):
+            expect(page.get_by_test_id("alarm-row-link_lost")).to_have_attribute("data-severity", "critical", timeout=15000)
+        rig["device"] = DeviceProcess("--initial-depth", "0.3", symlink=rig["path"])
+        wait_until(lambda: station.client.get("/api/v1/status").json()["link"]["ok"], "link back")
+        # cleared on the station, still on the panel, waiting for a pilot
+        row = pg.get_by_test_id("alarm-row-link_lost")
+        expect(row).to_have_attribute("data-active", "false", timeout=10000)
+        expect(row).to_have_attribute("data-needs-ack", "true")
+        expect(row).to_contain_text("cleared")
+        expect(pg.locator("#alarm-panel")).to_have_attribute("data-unacked", re.compile(r"[1-9]"))
+        wait_until(lambda: int(pg.locator("#alarm-sound").get_attribute("data-beeps")) >= 1, "an audible alert")
+        expect(obs.get_by_test_id("alarm-row-link_lost")).to_have_attribute("data-active", "false", timeout=10000)
+        assert obs.get_by_test_id("alarm-ack-link_lost").count() == 0, "observers cannot acknowledge"
+        pg.locator(".alarm-history-box summary").click()
+        expect(pg.locator("#alarm-history")).to_contain_text("link_lost raised")
+        expect(pg.locator("#alarm-history")).to_contain_text("link_lost cleared")
+        pg.screenshot(path=str(shots / "alarm-waiting-1500.png"))
+        obs.screenshot(path=str(shots / "alarm-waiting-observer-390.png"), full_page=True)
+        pg.get_by_test_id("alarm-ack-link_lost").click()
+        for page in (pg, obs):
+            expect(page.get_by_test_id("alarm-row-link_lost")).to_have_count(0, timeout=10000)
+        expect(pg.locator("#alarm-history")).to_contain_text("link_lost acknowledged", timeout=5000)
+        expect(pg.locator("#alarm-panel")).to_have_attribute("data-unacked", "0")
+        beeps = int(pg.locator("#alarm-sound").get_attribute("data-beeps"))
+        pg.evaluate("window.gcs.alarms._beepIfWaiting()")  # the alert's next period: silent now
+        assert int(pg.locator("#alarm-sound").get_attribute("data-beeps")) == beeps
+    finally:
+        ctx.close()
+        octx.close()
+    assert errors == []
