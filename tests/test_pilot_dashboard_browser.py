@@ -238,7 +238,6 @@ def test_trajectories_start_where_the_vehicle_is_or_ask_before_a_jump(browser, s
 
 def test_one_heading_format_units_and_time_ticks(browser, station):
     reset(station)
-    c = station.client
     ctx, pg, errors = open_page(browser, station)
     try:
         command(pg, "window.gcs.flight._doArm(true)")
@@ -255,7 +254,8 @@ def test_one_heading_format_units_and_time_ticks(browser, station):
         # headings as headings
         ticks = pg.evaluate("""() => {
           const [depth, yaw] = window.gcs.charts.charts;
-          return { t: depth.u.axes[0].values(depth.u, [61.5, 62, 62.5]), w: depth.u.axes[0].values(depth.u, [40, 45, 50]),
+          const time = depth.u.axes[0].values;
+          return { t: time(depth.u, [61.5, 62, 62.5]), w: time(depth.u, [40, 45, 50]),
                    yaw: yaw.u.axes[1].values(yaw.u, [-90, 0, 90, 180, 359.7]) };
         }""")
         assert ticks == {"t": ["1:01.5", "1:02.0", "1:02.5"], "w": ["40 s", "45 s", "50 s"],
@@ -298,11 +298,14 @@ REACHABLE = """(id) => {
   node.scrollIntoView({ block: "center", inline: "nearest" });
   const r = node.getBoundingClientRect();
   if (r.width < 1 || r.height < 1) return `not visible (${r.width}x${r.height})`;
-  if (r.left < -0.5 || r.right > window.innerWidth + 0.5) return `off-screen x ${r.left}..${r.right} of ${window.innerWidth}`;
-  if (r.top < -0.5 || r.bottom > window.innerHeight + 0.5 && r.height < window.innerHeight) return `off-screen y ${r.top}..${r.bottom}`;
-  const cx = Math.min(r.left + r.width / 2, window.innerWidth - 1), cy = Math.min(Math.max(r.top + Math.min(r.height, window.innerHeight) / 2, 0), window.innerHeight - 1);
+  const W = window.innerWidth, H = window.innerHeight;
+  if (r.left < -0.5 || r.right > W + 0.5) return `off-screen x ${r.left}..${r.right} of ${W}`;
+  if (r.top < -0.5 || (r.bottom > H + 0.5 && r.height < H)) return `off-screen y ${r.top}..${r.bottom}`;
+  const cx = Math.min(r.left + r.width / 2, W - 1);
+  const cy = Math.min(Math.max(r.top + Math.min(r.height, H) / 2, 0), H - 1);
   const hit = document.elementFromPoint(cx, cy);
-  if (!hit || !(hit === node || node.contains(hit) || hit.contains(node))) return `covered by ${hit ? hit.outerHTML.slice(0, 80) : "nothing"}`;
+  const mine = hit && (hit === node || node.contains(hit) || hit.contains(node));
+  if (!mine) return `covered by ${hit ? hit.outerHTML.slice(0, 80) : "nothing"}`;
   return "ok";
 }"""
 
@@ -373,11 +376,15 @@ def test_the_dive_log_aligns_its_columns_shows_units_and_can_disarm(browser, sta
         pg.goto(f"{station.url}/dives.html?token={station.token}")
         cards = pg.locator("article.dive")
         wait_until(lambda: cards.count() >= 2, "two dives listed")
-        expect(cards.nth(1).locator('[data-stat="INT z"] .dive-stat-value')).to_have_text(re.compile(r"^\d+ N$"), timeout=10000)
-        expect(cards.nth(1).locator('[data-stat="INT ψ"] .dive-stat-value')).to_have_text(re.compile(r"^\d+\.\d N·m$"))
-        expect(cards.nth(1).locator('[data-stat="Max depth"] .dive-stat-value')).to_have_text(re.compile(r"^\d\.\d\d m$"))
+        def value(label):
+            return cards.nth(1).locator(f'[data-stat="{label}"] .dive-stat-value')
+
+        expect(value("INT z")).to_have_text(re.compile(r"^\d+ N$"), timeout=10000)
+        expect(value("INT ψ")).to_have_text(re.compile(r"^\d+\.\d N·m$"))
+        expect(value("Max depth")).to_have_text(re.compile(r"^\d\.\d\d m$"))
         lefts = pg.evaluate("""() => [...document.querySelectorAll('article.dive')].map((card) =>
-            [...card.querySelectorAll('.dive-stat')].map((s) => [s.dataset.stat, Math.round(s.getBoundingClientRect().left)]))""")
+            [...card.querySelectorAll('.dive-stat')]
+              .map((s) => [s.dataset.stat, Math.round(s.getBoundingClientRect().left)]))""")
         assert len({len(c) for c in lefts}) == 1 and all(c == lefts[0] for c in lefts), lefts
         pg.screenshot(path=str(shots / "dive-log.png"), full_page=True)
         expect(pg.locator("#status-armed")).to_have_text("ARMED", timeout=5000)
@@ -419,7 +426,8 @@ def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, sh
         pg.locator("#alarm-sound").check()
         rig["device"].kill()
         for page in (pg, obs):
-            expect(page.get_by_test_id("alarm-row-link_lost")).to_have_attribute("data-severity", "critical", timeout=15000)
+            expect(page.get_by_test_id("alarm-row-link_lost")).to_have_attribute(
+                "data-severity", "critical", timeout=15000)
         rig["device"] = DeviceProcess("--initial-depth", "0.3", symlink=rig["path"])
         wait_until(lambda: station.client.get("/api/v1/status").json()["link"]["ok"], "link back")
         # cleared on the station, still on the panel, waiting for a pilot
