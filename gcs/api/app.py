@@ -18,6 +18,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 
 from gcs import commands as cmd
+from gcs.api.alarms import install as install_alarm_api
 from gcs.api.control import caller_identity
 from gcs.api.control import install as install_control_api
 from gcs.api.errors import (
@@ -152,8 +153,8 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
 
     @app.put("/api/v1/setpoint")
     async def put_setpoint(request: Request, body: SetpointIn):
-        await command(request, cmd.SetSetpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg))
-        return {"depth_m": body.depth_m, "yaw_deg": body.yaw_deg}
+        # the references in force after the command (both axes), what a GET then reads
+        return (await command(request, cmd.SetSetpoint(depth_m=body.depth_m, yaw_deg=body.yaw_deg)))["setpoint"]
 
     @app.post("/api/v1/trajectory")
     async def post_trajectory(request: Request, body: TrajectoryIn):
@@ -193,6 +194,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
     install_tuning_api(app, station)  # /api/v1/tuning, /api/v1/gains/user-presets (gcs/api/tuning.py)
     install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/api/vehicle.py)
+    install_alarm_api(app, station)  # /api/v1/alarms (gcs/api/alarms.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():
