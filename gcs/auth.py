@@ -23,6 +23,23 @@ class Role(StrEnum):
     OBSERVER = "observer"
 
 
+#: A token must have at least this many characters, at least TOKEN_MIN_DISTINCT of them
+#: different. Generated tokens are 24 URL-safe characters (144 random bits). At the throttle's
+#: ten guesses a minute per address, even a 16-character token of lowercase letters alone
+#: (75 bits) outlasts any search; a shorter or repetitive one is refused rather than guarded.
+TOKEN_MIN_CHARS = 16
+TOKEN_MIN_DISTINCT = 8
+
+
+def token_weakness(token: str) -> str | None:
+    """Why ``token`` is too weak to be worth throttling, or None."""
+    if len(token) < TOKEN_MIN_CHARS:
+        return f"is {len(token)} characters; at least {TOKEN_MIN_CHARS} are needed"
+    if len(set(token)) < TOKEN_MIN_DISTINCT:
+        return f"uses {len(set(token))} different characters; at least {TOKEN_MIN_DISTINCT} are needed"
+    return None
+
+
 @dataclass(frozen=True)
 class Tokens:
     pilot: str
@@ -33,8 +50,10 @@ class Tokens:
         pilot = pilot or secrets.token_urlsafe(18)
         observer = observer or secrets.token_urlsafe(18)
         for name, tok in (("token", pilot), ("observer token", observer)):
-            if len(tok) < 8:
-                raise ValueError(f"{name} is {len(tok)} characters; at least 8 are needed")
+            why = token_weakness(tok)
+            if why is not None:
+                raise ValueError(f"{name} {why} (generate one with: python -c 'import secrets; "
+                                 "print(secrets.token_urlsafe(18))')")
         if hmac.compare_digest(pilot, observer):
             raise ValueError("the pilot and observer tokens must differ")
         return cls(pilot, observer)

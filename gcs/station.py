@@ -80,6 +80,8 @@ class Station:
         self.lease = ControlLease(clock=self.clock.now)
         self.lease.listeners.append(self._control_changed)
         self.ws_clients: dict = {}
+        #: each open websocket's REST credential (its hello's client_secret) -> its client id
+        self.ws_secrets: dict[str, str] = {}
         if port is None:
             flight = build_flight(config.flight_part(), self.clock, self.flight_output, link=link,
                                   vehicle=self.vehicle)
@@ -196,10 +198,37 @@ class Station:
                       via: str = "rest") -> dict:
         """Check, then have the control loop apply ``command``; returns the control state after
         it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
-        self.gate(command, client_id=client_id, name=name, via=via)
-        answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        try:
+            self.gate(command, client_id=client_id, name=name, via=via)
+            answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        except Exception as exc:
+            self._tell_dashboard(client_id, command, "refused", str(getattr(exc, "detail", None) or exc))
+            raise
+        self._tell_dashboard(client_id, command, "accepted", None)
         self._status_cache = None  # the dashboards' next status shows what the command did
         return answer
+
+    def _tell_dashboard(self, client_id: str | None, command: cmd.Command, result: str, detail) -> None:
+        """A REST command sent with a dashboard's secret: that dashboard hears of it, whatever
+        the outcome (someone else holding its secret cannot act unseen)."""
+        client = self.ws_clients.get(client_id) if client_id is not None else None
+        if client is not None:
+            client.send({"type": "command", "via": "rest", "command": command.name, "result": result,
+                         "detail": detail})
+
+    def client_by_secret(self, secret: str) -> str | None:
+        """The client id of the open websocket given ``secret`` in its hello, or None."""
+        return self.ws_secrets.get(secret)
+
+    def impostor(self, value: str, address: str) -> None:
+        """A REST request presented an X-GCS-Client that is no live secret (it was refused). If
+        the value is a dashboard's public id, that dashboard is told someone tried to act as it."""
+        log.warning("refused a request from %s: X-GCS-Client is not a client secret", address)
+        client = self.ws_clients.get(value)
+        if client is not None:
+            client.send({"type": "command", "via": "rest", "command": None, "result": "refused",
+                         "detail": f"a request from {address} tried to act as this dashboard with its "
+                                   "public client id and was refused"})
 
     def send(self, command: cmd.Command, *, client_id: str, name: str, via: str = "websocket", reply=None) -> None:
         """Like :meth:`command` but without waiting (pilot input at the stick's rate)."""

@@ -100,7 +100,7 @@ def test_one_pilot_in_command(station):
         with connect(station.ws_url("pilot", name="bob")) as b:
             hb = json.loads(b.recv(timeout=5))
             assert hb["control"]["you_hold"] is False
-            bob = {"X-GCS-Client": hb["client_id"]}
+            bob = {"X-GCS-Client": hb["client_secret"]}
             r = c.post("/api/v1/arm", headers=bob)
             assert r.status_code == 409 and "held by alice" in r.json()["detail"]
             assert r.json()["holder"]["name"] == "alice"
@@ -112,7 +112,7 @@ def test_one_pilot_in_command(station):
             msg = recv_type(a, "control")
             assert msg["you_hold"] is False and msg["holder"]["name"] == "bob"
             assert c.post("/api/v1/arm", headers=bob).status_code == 200
-            r = c.post("/api/v1/disarm", headers={"X-GCS-Client": ha["client_id"]})
+            r = c.post("/api/v1/disarm", headers={"X-GCS-Client": ha["client_secret"]})
             assert r.status_code == 409 and "held by bob" in r.json()["detail"]
             st = c.get("/api/v1/status").json()
             assert st["control"]["holder"]["name"] == "bob" and st["pilot_connected"] is True

@@ -34,7 +34,7 @@ def dive(station, folder):
     c.post("/api/v1/sim/disturbance", json={"buoyancy_n": 2.0})
     with connect(station.ws_url("pilot")) as ws:
         hello = json.loads(ws.recv(timeout=5))  # a pilot's dashboard takes control to fly by hand
-        c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]})
+        c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_secret"]})
         ws.send(json.dumps({"type": "rate", "hz": 1}))  # this client does not read the stream
         ws.send(json.dumps({"type": "input", "surge": 0.5}))
         time.sleep(0.1)

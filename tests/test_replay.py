@@ -135,7 +135,7 @@ def test_commands_are_refused_during_replay_but_disarm(station, replaying):
     assert c.get("/api/v1/status").json()["armed"] is False
     with connect(station.ws_url("pilot")) as ws:
         hello = json.loads(ws.recv(timeout=5))
-        assert c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]}).status_code == 200
+        assert c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_secret"]}).status_code == 200
         ws.send(json.dumps({"type": "input", "heave": 0.5}))
         deadline = time.monotonic() + 5
         while True:

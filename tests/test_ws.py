@@ -93,7 +93,7 @@ def test_pilot_input_flies_and_goes_neutral_when_it_stops(station):
             assert hello["type"] == "hello" and hello["role"] == "pilot"
             # the REST client took the lease when it armed: this pilot must take over
             assert hello["control"]["you_hold"] is False
-            r = c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_id"]})
+            r = c.post("/api/v1/control/take", headers={"X-GCS-Client": hello["client_secret"]})
             assert r.json()["you_hold"] is True
             for _ in range(10):
                 sent_at = time.time()

@@ -194,5 +194,6 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     if web_dir.is_dir():
         app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")
     # added last, so it runs first: nothing is reached without a valid token
-    app.add_middleware(SecurityMiddleware, tokens=station.tokens, throttle=station.throttle)
+    app.add_middleware(SecurityMiddleware, tokens=station.tokens, throttle=station.throttle,
+                       identify=station.client_by_secret, impostor=station.impostor)
     return app

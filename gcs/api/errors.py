@@ -16,15 +16,21 @@ from fastapi.responses import JSONResponse
 from sim.errors import RangeError
 
 
-def _json_safe(v):
+def _json_safe(v, depth: int = 0):
+    """``v`` as JSON can carry it, cut short below a few levels (a refused value is shown to
+    help, and must never cost a deep recursion)."""
+    if depth > 8 and isinstance(v, (list, tuple, dict)):
+        return "..."
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 128:
+        return f"an integer of {v.bit_length()} bits"
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)
     if isinstance(v, (bytes, bytearray)):
         return bytes(v[:200]).decode("utf-8", "replace")
     if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
+        return [_json_safe(x, depth + 1) for x in v[:50]]
     if isinstance(v, dict):
-        return {str(k): _json_safe(x) for k, x in v.items()}
+        return {str(k)[:80]: _json_safe(x, depth + 1) for k, x in list(v.items())[:50]}
     if v is None or isinstance(v, (str, int, float, bool)):
         return v
     return repr(v)[:200]

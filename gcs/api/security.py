@@ -5,6 +5,14 @@ either before any route runs. Everything under ``/api/`` needs a token, except t
 check; the dashboard's static files and the API docs do not (they hold no vehicle data). The
 token comes in ``Authorization: Bearer ...`` or, for browsers' websockets and download links,
 a ``token`` query parameter. Observers may only read: any other method is 403.
+
+Throttling counts wrong tokens per address, but a request carrying a valid token is never
+refused because of them: the lockout stops guessing, not the pilot behind the same NAT.
+Request bodies are checked against :mod:`gcs.api.json_limits` here, before any route parses
+them, so a body nested a thousand deep is a 422 and never reaches a parser or an error handler.
+A dashboard's REST identity is the per-connection secret its websocket was given
+(``X-GCS-Client``); a value that is no live secret is refused with 403, so the public client id
+shown to everyone cannot be used to act as its dashboard.
 """
 
 from __future__ import annotations
@@ -13,6 +21,9 @@ import json
 import math
 from urllib.parse import parse_qs, urlsplit
 
+from gcs.api.errors import problem
+from gcs.api.json_limits import JsonRefused
+from gcs.api.json_limits import check as check_json
 from gcs.auth import LoginThrottle, Role, Tokens
 
 OPEN_PATHS = {"/api/v1/health"}
@@ -39,11 +50,14 @@ def client_address(scope) -> str:
     return c[0] if c else "unknown"
 
 
-def client_id(scope) -> str:
-    """Who is asking, for the control lease: the dashboard sends the id its websocket was
-    given (``X-GCS-Client``); a script that sends none is identified by its address."""
+def client_id(scope, identify=None) -> str | None:
+    """Who is asking, for the control lease: the dashboard sends the secret its websocket was
+    given (``X-GCS-Client``) and acts as that websocket's client id; a script that sends none is
+    identified by its address. None: the header holds no secret this station gave out."""
     given = _headers(scope).get("x-gcs-client", "").strip()
-    return given[:64] if given else f"rest@{client_address(scope)}"
+    if not given:
+        return f"rest@{client_address(scope)}"
+    return identify(given) if identify is not None else None
 
 
 def origin_allowed(scope, allowed: set[str]) -> bool:
@@ -61,8 +75,13 @@ def origin_allowed(scope, allowed: set[str]) -> bool:
 
 class SecurityMiddleware:
     def __init__(self, app, *, tokens: Tokens, throttle: LoginThrottle,
-                 max_body_bytes: int = MAX_BODY_BYTES, allowed_origins: set[str] | None = None):
+                 max_body_bytes: int = MAX_BODY_BYTES, allowed_origins: set[str] | None = None,
+                 identify=None, impostor=None):
+        """``identify(secret)``: the client id of the websocket given that secret, or None;
+        ``impostor(value, address)``: told when an ``X-GCS-Client`` value is no live secret."""
         self.app = app
+        self.identify = identify
+        self.impostor = impostor
         self.tokens = tokens
         self.throttle = throttle
         self.max_body_bytes = max_body_bytes
@@ -76,14 +95,16 @@ class SecurityMiddleware:
         if not path.startswith("/api/") or path in OPEN_PATHS:
             return await self.app(scope, receive, send)
         who = client_address(scope)
-        wait = self.throttle.retry_after(who)
-        if wait > 0:
-            return await self._refuse(scope, receive, send, 429,
-                                      f"too many wrong tokens from {who}; retry in {math.ceil(wait)} s",
-                                      [(b"retry-after", str(math.ceil(wait)).encode())])
         token = presented_token(scope)
         role = self.tokens.role_of(token)
         if role is None:
+            # a valid token is never refused for failures that were not its own; only requests
+            # that would fail anyway wait out their address's lockout
+            wait = self.throttle.retry_after(who)
+            if wait > 0:
+                return await self._refuse(scope, receive, send, 429,
+                                          f"too many wrong tokens from {who}; retry in {math.ceil(wait)} s",
+                                          [(b"retry-after", str(math.ceil(wait)).encode())])
             if token:
                 self.throttle.failed(who)
             msg = "wrong token" if token else "missing token: send Authorization: Bearer <token> or ?token="
@@ -99,7 +120,15 @@ class SecurityMiddleware:
                                       "an observer token sees everything and commands nothing")
         state = scope.setdefault("state", {})
         state["role"] = role
-        state["client_id"] = client_id(scope)
+        cid = client_id(scope, self.identify)
+        if cid is None:
+            given = _headers(scope).get("x-gcs-client", "").strip()
+            if self.impostor is not None:
+                self.impostor(given, who)
+            return await self._refuse(scope, receive, send, 403,
+                                      "X-GCS-Client is not a client secret of an open websocket: send the "
+                                      "client_secret of this dashboard's hello, or no X-GCS-Client at all")
+        state["client_id"] = cid
         if kind == "http":
             length = _headers(scope).get("content-length")
             if length is not None and (not length.isdigit() or int(length) > self.max_body_bytes):
@@ -115,8 +144,21 @@ class SecurityMiddleware:
                     return await self._too_large(scope, receive, send)
                 if not msg.get("more_body", False):
                     break
+            if body.strip():
+                try:
+                    check_json(body.decode("utf-8", "replace"))
+                except JsonRefused as exc:
+                    return await self._unprocessable(send, exc)
             receive = _replay_body(bytes(body), receive)
         await self.app(scope, receive, send)
+
+    async def _unprocessable(self, send, exc: JsonRefused):
+        """The API's one 422 shape (gcs.api.errors), for a body refused before parsing."""
+        body = json.dumps({"detail": [problem(exc.field, exc.value, exc.msg)]}).encode()
+        await send({"type": "http.response.start", "status": 422,
+                    "headers": [(b"content-type", b"application/json"),
+                                (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.body", "body": body})
 
     async def _too_large(self, scope, receive, send):
         await self._refuse(scope, receive, send, 413,

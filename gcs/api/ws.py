@@ -5,6 +5,9 @@ a client id (sent first, in a ``hello`` with its role and who holds control); a 
 connection takes the control lease if nobody holds it and gives it back when it closes. Pilot
 input counts only from the lease holder; observers' input is refused. Incoming messages are
 rate-limited per connection, so a flood costs the sender an error message, not the loop.
+A frame the station cannot take (binary, not JSON, nested too deep, a number too long, a value
+no field can hold) is answered with an error message naming it, logged, and closed with 1003,
+1007 or 1008; an ordinary out-of-range value (``surge: 2``) is only answered.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 
 from gcs.api.control import NAME_MAX
 from gcs.api.errors import problem
+from gcs.api.json_limits import JsonRefused
+from gcs.api.json_limits import check as check_json
 from gcs.auth import LeaseConflict, RateLimiter, Role
 from gcs.commands import PilotInput
 from gcs.hub import Subscriber
@@ -33,6 +38,9 @@ STATUS_PERIOD_S = 1.0
 MESSAGE_RATE_HZ = 50.0
 MESSAGE_BURST = 100
 MAX_MESSAGE_BYTES = 64 * 1024
+#: Close codes (RFC 6455 7.4.1): a binary frame; a text frame that is not JSON; a JSON message
+#: beyond the limits of gcs.api.json_limits or holding a value no field can take.
+CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_POLICY = 1003, 1007, 1008
 
 
 @dataclass(eq=False)
@@ -54,6 +62,7 @@ def install(app: FastAPI, station) -> None:
         host = websocket.client.host if websocket.client else "unknown"
         name = (websocket.query_params.get("name") or "").strip()[:NAME_MAX] or f"dashboard@{host}"
         cid = f"ws-{secrets.token_hex(6)}"
+        secret = secrets.token_urlsafe(24)  # this websocket's REST identity: told to it alone
         await websocket.accept()
         # registered before the hello goes out (and with no await in between): the browser may
         # use its client id at once, to take control, and the station must already know that id
@@ -63,6 +72,7 @@ def install(app: FastAPI, station) -> None:
         if role is Role.PILOT:
             station.lease.connect(cid, name)
         station.ws_clients[cid] = client
+        station.ws_secrets[secret] = cid
         limiter = RateLimiter(MESSAGE_RATE_HZ, MESSAGE_BURST)
         last_rate_warning = -math.inf
 
@@ -80,10 +90,25 @@ def install(app: FastAPI, station) -> None:
                     next_status = loop.time() + STATUS_PERIOD_S
                     await websocket.send_text(station.status_message())
 
+        async def refuse_and_close(code: int, field: str, value, msg: str) -> None:
+            """A frame the station cannot take: say why, log it, close with ``code``."""
+            log.warning("websocket %s (%s) closed with %d: %s", cid, name, code, msg)
+            with contextlib.suppress(Exception):
+                await websocket.send_text(json.dumps({"type": "error", "detail": [problem(field, value, msg)]}))
+            with contextlib.suppress(Exception):
+                await websocket.close(code, msg[:120])
+
         async def receiver():
             nonlocal last_rate_warning
             while True:
-                text = await websocket.receive_text()
+                frame = await websocket.receive()
+                if frame["type"] == "websocket.disconnect":
+                    raise WebSocketDisconnect(frame.get("code", 1000))
+                text = frame.get("text")
+                if text is None:
+                    size = len(frame.get("bytes") or b"")
+                    return await refuse_and_close(CLOSE_UNSUPPORTED, "message", f"{size} bytes",
+                                                  "binary frames are not accepted: send JSON text")
                 if not limiter.allow():
                     now = time.monotonic()
                     if now - last_rate_warning >= 1.0:
@@ -93,22 +118,23 @@ def install(app: FastAPI, station) -> None:
                             f"{MESSAGE_BURST}): messages are being dropped")]})
                     continue
                 try:
-                    handle(text)
+                    msg = check_json(text, "message")
+                except JsonRefused as exc:
+                    code = CLOSE_INVALID if exc.kind == "malformed" else CLOSE_POLICY
+                    return await refuse_and_close(code, exc.field, exc.value, exc.msg)
+                try:
+                    handle(msg)
                 except RangeError as exc:
                     client.send({"type": "error", "detail": [problem(exc.field, exc.value, str(exc))]})
+                except (OverflowError, ValueError, TypeError) as exc:  # a value no field can hold
+                    return await refuse_and_close(CLOSE_POLICY, "message", text[:80], f"message refused: {exc}")
 
         def answered(reply) -> None:
             """The loop's answer to this client's pilot input: only refusals are told."""
             if reply[0] == "error":
                 client.send({"type": "error", "detail": [problem(reply[2] or "input", reply[3], reply[5])]})
 
-        def handle(text: str) -> None:
-            try:
-                msg = json.loads(text)
-            except ValueError:
-                raise RangeError("message", text[:80], "a JSON object", "message is not valid JSON") from None
-            if not isinstance(msg, dict):
-                raise RangeError("message", msg, "a JSON object", "message must be a JSON object")
+        def handle(msg: dict) -> None:
             kind = msg.get("type")
             if kind == "input":
                 if role is not Role.PILOT:
@@ -130,7 +156,8 @@ def install(app: FastAPI, station) -> None:
 
         tasks = []
         try:
-            await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "role": role.value,
+            await websocket.send_text(json.dumps({"type": "hello", "client_id": cid, "client_secret": secret,
+                                                  "role": role.value,
                                                   "name": name, "control": station.control_state(cid)}))
             tasks = [asyncio.create_task(sender(), name="ws-sender"),
                      asyncio.create_task(receiver(), name="ws-receiver")]
@@ -147,4 +174,5 @@ def install(app: FastAPI, station) -> None:
                     await t
             station.hub.unsubscribe(client.sub)
             station.ws_clients.pop(cid, None)
+            station.ws_secrets.pop(secret, None)
             station.lease.release(cid)

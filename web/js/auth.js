@@ -52,14 +52,15 @@ export function cleanName(name) {
 }
 
 /**
- * Headers for a REST call: the bearer token, the websocket's client id once known, and the
+ * Headers for a REST call: the bearer token, the websocket's client secret once known (its
+ * REST identity; the public client id would be refused), and the
  * pilot name (X-GCS-Name: the holder's label when a command takes a free lease) when it can be
  * sent as a header at all (printable ASCII; the websocket URL carries any name).
  */
-export function authHeaders(token, clientId, name) {
+export function authHeaders(token, clientSecret, name) {
   const h = {};
   if (token) h.Authorization = `Bearer ${token}`;
-  if (clientId) h["X-GCS-Client"] = clientId;
+  if (clientSecret) h["X-GCS-Client"] = clientSecret;
   if (name && /^[\x20-\x7e]+$/.test(name)) h["X-GCS-Name"] = name;
   return h;
 }
@@ -185,7 +186,8 @@ export class AuthState {
     this.local = local ?? memoryStorage();
     this.token = this.session.getItem(TOKEN_KEY) || null;
     this.name = cleanName(this.local.getItem(NAME_KEY));
-    this.clientId = null;
+    this.clientId = null; // public: who this dashboard is, shown to others
+    this.clientSecret = null; // this websocket's REST identity (X-GCS-Client), told to it alone
     this.role = null; // "pilot" | "observer" | null (not told yet)
     this.control = { holder: null, you_hold: false };
     this.controlKnown = false;
@@ -227,6 +229,7 @@ export class AuthState {
     if (changed) {
       this.role = null;
       this.clientId = null;
+      this.clientSecret = null;
       this.controlKnown = false;
       this.control = { holder: null, you_hold: false };
     }
@@ -240,6 +243,7 @@ export class AuthState {
     this.session.removeItem(TOKEN_KEY);
     this.role = null;
     this.clientId = null;
+    this.clientSecret = null;
     this.controlKnown = false;
     this.control = { holder: null, you_hold: false };
     this.requireLogin(reason);
@@ -266,7 +270,7 @@ export class AuthState {
   }
 
   headers() {
-    return authHeaders(this.token, this.clientId, this.name);
+    return authHeaders(this.token, this.clientSecret, this.name);
   }
 
   /**
@@ -319,6 +323,7 @@ export class AuthState {
   /** The websocket's first message. */
   onHello(msg) {
     this.clientId = typeof msg?.client_id === "string" ? msg.client_id : null;
+    this.clientSecret = typeof msg?.client_secret === "string" ? msg.client_secret : null;
     if (msg?.role === "pilot" || msg?.role === "observer") this.role = msg.role;
     this.loginReason = null;
     this.loginKind = null;
@@ -352,6 +357,7 @@ export class AuthState {
   onDisconnect() {
     if (this.clientId === null) return;
     this.clientId = null;
+    this.clientSecret = null;
     this._emit({ type: "change" });
   }
 

@@ -141,11 +141,12 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local: mem() });
   const events = [];
   a.on((e) => events.push(e));
-  a.onHello({ type: "hello", client_id: "ws-me", role: "pilot", control: { holder: { client_id: "ws-me", name: "me", via: "websocket", since: 1 }, you_hold: true } });
+  a.onHello({ type: "hello", client_id: "ws-me", client_secret: "s3cret-of-me", role: "pilot", control: { holder: { client_id: "ws-me", name: "me", via: "websocket", since: 1 }, you_hold: true } });
   assert.equal(a.clientId, "ws-me");
   assert.equal(a.role, "pilot");
   assert.ok(a.canCommand());
-  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "ws-me", "X-GCS-Name": "dashboard" });
+  // REST acts as this dashboard with the secret only its websocket was told, never the public id
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "s3cret-of-me", "X-GCS-Name": "dashboard" });
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
   const moved = events.find((e) => e.type === "control");
@@ -217,9 +218,9 @@ test("a command waits for the websocket's hello, then goes out as this dashboard
   const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local: mem() });
   const waiting = a.whenIdentified(1000);
   assert.equal(a.clientId, null);
-  a.onHello({ type: "hello", client_id: "ws-late", role: "pilot", control: { holder: null, you_hold: false } });
+  a.onHello({ type: "hello", client_id: "ws-late", client_secret: "secret-late", role: "pilot", control: { holder: null, you_hold: false } });
   assert.equal(await waiting, true);
-  assert.equal(a.headers()["X-GCS-Client"], "ws-late");
+  assert.equal(a.headers()["X-GCS-Client"], "secret-late");
   assert.equal(await a.whenIdentified(1000), true); // known: at once
 });
 
