@@ -60,6 +60,11 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="the control process's socket (default: one per --port in the user runtime dir)")
     run.add_argument("--orphan-timeout", type=float, default=30.0, metavar="S",
                      help="a control process left without any server for S seconds disarms and exits (30)")
+    # access: proxies and slow clients (README, Access control)
+    run.add_argument("--trusted-proxy", metavar="ADDR",
+                     help="believe X-Forwarded-For only from this address (a local TLS proxy); default: never")
+    run.add_argument("--client-timeout", type=float, default=10.0, metavar="S",
+                     help="a request's headers must arrive within S seconds, its body within 3 S (10)")
     add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
@@ -117,7 +122,8 @@ def config_from_run_args(args):
         recordings=Path(args.recordings) if args.recordings else default_folder(),
         single_process=args.single_process,
         control_socket=Path(args.control_socket) if args.control_socket else None,
-        orphan_timeout_s=args.orphan_timeout)
+        orphan_timeout_s=args.orphan_timeout,
+        trusted_proxy=args.trusted_proxy, client_timeout_s=args.client_timeout)
 
 
 def main(argv: list[str] | None = None) -> int:

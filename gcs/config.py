@@ -44,6 +44,10 @@ class StationConfig:
     control_socket: Path | None = None
     #: a control process left without any server this long disarms and exits
     orphan_timeout_s: float = 30.0
+    #: the one address whose X-Forwarded-For is believed (a TLS proxy); None: the header is ignored
+    trusted_proxy: str | None = None
+    #: a client's request headers (and, three times this, its body) must arrive within this
+    client_timeout_s: float = 10.0
 
     def __post_init__(self):
         lo, hi = RATE_RANGE_HZ
@@ -56,6 +60,8 @@ class StationConfig:
                              "1 (only the simulator can run faster than real time)")
         if not math.isfinite(self.orphan_timeout_s) or not 0.0 < self.orphan_timeout_s <= 86_400.0:
             raise RangeError("orphan_timeout_s", self.orphan_timeout_s, "(0, 86400] s")
+        if not math.isfinite(self.client_timeout_s) or not 0.1 <= self.client_timeout_s <= 600.0:
+            raise RangeError("client_timeout_s", self.client_timeout_s, "[0.1, 600] s")
 
     def replace(self, **changes) -> StationConfig:
         return dataclasses.replace(self, **changes)

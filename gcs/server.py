@@ -22,6 +22,7 @@ import sys
 import uvicorn
 
 from gcs.api.app import create_app
+from gcs.api.connection_guard import protocol as guarded_protocol
 from gcs.api.ws import MAX_MESSAGE_BYTES
 from gcs.config import StationConfig
 from gcs.station import Station
@@ -85,9 +86,13 @@ def run(config: StationConfig, tokens) -> int:
         log.warning("listening on %s without TLS: tokens and telemetry cross the network in clear; "
                     "put the station behind a TLS proxy or a trusted network", config.host)
     app = create_app(station)
+    # X-Forwarded-For only from the proxy the operator names (uvicorn would believe any local
+    # client); slow clients are cut off and each address holds a bounded number of connections
     uv = uvicorn.Config(app, host=config.host, port=config.port, log_level="warning",
                         timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=5,
-                        ws_max_size=MAX_MESSAGE_BYTES, proxy_headers=False)
+                        ws_max_size=MAX_MESSAGE_BYTES, proxy_headers=config.trusted_proxy is not None,
+                        forwarded_allow_ips=config.trusted_proxy or "",
+                        http=guarded_protocol(config.client_timeout_s, 3 * config.client_timeout_s))
     server = uvicorn.Server(uv)
     # Everything built so far lives for the whole run: move it out of the collector's sight so
     # full collections stay short.

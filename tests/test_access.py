@@ -167,9 +167,9 @@ def test_wrong_tokens_lock_an_address_out():
             r = c.get("/api/v1/status")
         assert r.status_code == 429 and int(r.headers["retry-after"]) > 0
         assert "too many wrong tokens" in r.json()["detail"]
-        # even the right token waits out the lockout from this address; the station flies on
+        # the right token is served from the locked-out address: the lockout stops guessing only
         r = s.client.get("/api/v1/status")
-        assert r.status_code == 429
+        assert r.status_code == 200
         assert s.client.get("/api/v1/health").status_code == 200
     finally:
         s.stop()

@@ -14,14 +14,22 @@ class Clock:
 
 
 def test_tokens_grant_roles():
-    t = Tokens.create("pilot-secret-1", "observer-secret-1")
-    assert t.role_of("pilot-secret-1") is Role.PILOT
-    assert t.role_of("observer-secret-1") is Role.OBSERVER
-    assert t.role_of("pilot-secret-2") is None and t.role_of(None) is None
+    t = Tokens.create("pilot-secret-0001", "observer-secret-01")
+    assert t.role_of("pilot-secret-0001") is Role.PILOT
+    assert t.role_of("observer-secret-01") is Role.OBSERVER
+    assert t.role_of("pilot-secret-0002") is None and t.role_of(None) is None
     g = Tokens.create()
     assert len(g.pilot) >= 20 and g.pilot != g.observer
-    with pytest.raises(ValueError, match="at least 8"):
-        Tokens.create("short")
+
+
+def test_tokens_too_weak_to_be_worth_throttling_are_refused():
+    with pytest.raises(ValueError, match="is 15 characters; at least 16"):
+        Tokens.create("abcdefghijklmno")
+    with pytest.raises(ValueError, match="uses 7 different characters; at least 8"):
+        Tokens.create("abcdefgabcdefgabcdefg")
+    Tokens.create("abcdefghabcdefgh")  # 16 characters, 8 different: the least accepted
+    with pytest.raises(ValueError, match="observer token is 5"):
+        Tokens.create(None, "short")
 
 
 def test_login_throttle_locks_out_after_repeated_failures():
