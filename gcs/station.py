@@ -55,6 +55,10 @@ REPLAY_REFUSAL = ("the station is replaying a recorded dive: commands are refuse
 
 class Station:
     MAX_EVENTS = 10_000
+    #: Events of pilots coming and going: the log keeps at most MAX_CONNECTION_EVENTS of them and
+    #: drops them first, so reconnecting dashboards never push failsafe, alarm and link events out.
+    CONNECTION_EVENTS = frozenset({"control_taken", "control_released"})
+    MAX_CONNECTION_EVENTS = 500
 
     def __init__(self, vehicle: Vehicle | str = "l2rov", *, config: StationConfig | None = None,
                  link=None, clock=None, view=None, tokens: Tokens | None = None, port=None,
@@ -72,6 +76,7 @@ class Station:
         self.alarms = Alarms(on_change=lambda action, a: self.bus.publish(bus.ALARM, (action, a)))
         #: what happened, oldest first: Event.to_json() dicts with their id
         self.events: list[dict] = []
+        self._connection_events = 0  # how many of them are CONNECTION_EVENTS
         self.last_telemetry: TelemetrySample | None = None
         # access control (gcs/auth.py): the pilot and observer tokens, the one-pilot lease, and
         # the open dashboard websockets (client id -> gcs.api.ws.WsClient) to tell of changes
@@ -173,6 +178,13 @@ class Station:
         e = bus.Event(e.code, e.severity, e.message, e.t, e.station_time, e.wall_time,
                       id=(self.events[-1]["id"] + 1) if self.events else 1)
         self.events.append(e.to_json())
+        if e.code in self.CONNECTION_EVENTS:
+            self._connection_events += 1
+        if self._connection_events > self.MAX_CONNECTION_EVENTS or (
+                len(self.events) > self.MAX_EVENTS and self._connection_events > 0):
+            i = next(i for i, x in enumerate(self.events) if x["code"] in self.CONNECTION_EVENTS)
+            del self.events[i]
+            self._connection_events -= 1
         if len(self.events) > self.MAX_EVENTS:
             del self.events[: len(self.events) - self.MAX_EVENTS]
         self.bus.publish(bus.EVENT, e)
