@@ -128,23 +128,39 @@ def run(config: StationConfig, tokens) -> int:
     return 0
 
 
+def replay_refusal(path, check) -> str | None:
+    """Why `gcs replay` will not show this file (one line), or None."""
+    if check.state == "unreadable":
+        return f"holds no dive: {check.reason}"
+    folder = path.resolve().parent
+    if check.state == "incomplete":
+        return (f"was cut short ({check.summary_text()}); `gcs run --recordings {folder}` salvages it into "
+                f"a new file and keeps this one in {folder / 'quarantine'}")
+    if check.state == "damaged":
+        return (f"is damaged ({check.summary_text()}; {check.reason}); `gcs run --recordings {folder}` "
+                f"salvages what reads into a new file and keeps this one in {folder / 'quarantine'}")
+    if not check.message_counts.get("/telemetry"):
+        return "holds no telemetry to replay"
+    return None
+
+
 def replay(args, tokens) -> int:
     """`gcs replay FILE.mcap`: the dashboard and 3D view on one recording, replay only. A
     disarmed simulator of the recorded vehicle runs behind it; commands are refused."""
     from pathlib import Path
 
-    from gcs.recording.reader import is_complete, read_info
+    from gcs.recording.scan import inspect
     from sim.vehicle import load_vehicle
 
     path = Path(args.file)
     if not path.is_file():
         print(f"gcs replay: {path}: no such file", file=sys.stderr)
         return 2
-    if not is_complete(path):
-        print(f"gcs replay: {path} is incomplete (not closed properly); start `gcs run --recordings "
-              f"{path.parent}` once to recover it", file=sys.stderr)
+    why = replay_refusal(path, inspect(path))
+    if why is not None:
+        print(f"gcs replay: {path} {why}", file=sys.stderr)
         return 2
-    vehicle = args.vehicle or read_info(path).metadata.get("dive", {}).get("vehicle") or "l2rov"
+    vehicle = args.vehicle or inspect(path).metadata.get("dive", {}).get("vehicle") or "l2rov"
     try:
         load_vehicle(vehicle)
     except (ValueError, OSError):

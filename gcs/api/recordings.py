@@ -4,7 +4,9 @@
                                                    recovered, active, complete, vehicle}], newest first
     GET    /api/v1/recordings/{id}               the row + metadata, recovery, summary, channels
     GET    /api/v1/recordings/{id}/mcap          the file (application/x-mcap)
-    GET    /api/v1/recordings/{id}/csv           telemetry as CSV (header names carry units)
+    GET    /api/v1/recordings/{id}/csv           telemetry as CSV (header names carry units; a damaged
+                                                  or salvaged dive starts with # lines naming the gaps)
+    HEAD   .../mcap, .../csv                     the headers GET would send
     GET    /api/v1/recordings/{id}/profile?points=200   decimated depth profile (2..1000 points)
     DELETE /api/v1/recordings/{id}
 
@@ -18,8 +20,8 @@ the event loop that runs the control loop.
 
 from __future__ import annotations
 
-from fastapi import APIRouter, FastAPI, HTTPException
-from fastapi.responses import FileResponse, StreamingResponse
+from fastapi import APIRouter, FastAPI, HTTPException, Request
+from fastapi.responses import FileResponse, Response, StreamingResponse
 
 from gcs.recording import csv_export
 from gcs.recording.library import DiveBusy, DiveLibrary, UnknownDive, check_id
@@ -60,24 +62,41 @@ def router(station) -> APIRouter:
         path_of(rid)
         return library().details(rid)
 
-    @r.get("/{rid}/mcap")
+    @r.api_route("/{rid}/mcap", methods=["GET", "HEAD"])
     def download_mcap(rid: str):
-        p = usable(rid)
-        return FileResponse(p, media_type="application/x-mcap", filename=p.name)
+        """The file as it is on disk (a dive damaged beyond salvage: its quarantined bytes)."""
+        p = path_of(rid)
+        if p.stem == library().active_id():
+            raise HTTPException(409, f"dive {rid} is being recorded; it can be used once it is disarmed")
+        return FileResponse(p, media_type="application/x-mcap", filename=f"{rid}.mcap")
 
-    @r.get("/{rid}/csv")
-    def download_csv(rid: str):
+    @r.api_route("/{rid}/csv", methods=["GET", "HEAD"])
+    def download_csv(rid: str, request: Request):
+        """A dive with damage or salvaged from it starts with ``#`` comment lines naming what is
+        missing; the rows are every telemetry message that reads."""
         p = usable(rid)
-        reader = DiveReader(p)
+        facts = library().complete_facts(p)
+        try:
+            reader = DiveReader(p, facts["check"])
+        except ValueError as exc:
+            raise HTTPException(409, f"dive {rid}: {exc}") from None
+        notes = csv_export.damage_notes(facts["state"], facts["damage"], facts["recovery"])
+        headers = {"Content-Disposition": f'attachment; filename="{rid}.csv"'}
+        if request.method == "HEAD":
+            reader.close()
+            return Response(media_type="text/csv; charset=utf-8", headers=headers)
 
         def body():
             try:
-                yield from csv_export.lines(reader.telemetry())
+                known = len(reader.gaps)
+                yield from csv_export.lines(reader.telemetry(), notes=notes)
+                if len(reader.gaps) > known:  # the file changed under the export: say so at the end
+                    yield csv_export.comment("damaged while exported: " +
+                                             "; ".join(g.text() for g in reader.gaps[known:]))
             finally:
                 reader.close()
 
-        return StreamingResponse(body(), media_type="text/csv; charset=utf-8",
-                                 headers={"Content-Disposition": f'attachment; filename="{rid}.csv"'})
+        return StreamingResponse(body(), media_type="text/csv; charset=utf-8", headers=headers)
 
     @r.get("/{rid}/profile")
     def get_profile(rid: str, points: int = 200):

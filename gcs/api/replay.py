@@ -22,7 +22,7 @@ from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, ConfigDict, Field
 
 from gcs.recording.library import DiveBusy, InvalidId, UnknownDive
-from gcs.recording.replay import NotReplaying
+from gcs.recording.replay import NotReplaying, ReplayFailed
 from sim.errors import RangeError
 
 
@@ -79,7 +79,7 @@ def router(station) -> APIRouter:
         action = args.pop("action")
         try:
             state = await ctl.control(action, **args)
-        except NotReplaying as exc:
+        except (NotReplaying, ReplayFailed) as exc:
             raise HTTPException(409, str(exc)) from None
         return {"mode": "replay", "replay": state}
 

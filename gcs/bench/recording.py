@@ -25,8 +25,9 @@ import time
 from pathlib import Path
 
 from gcs.recording import csv_export, schemas
-from gcs.recording.reader import DiveReader, read_info
-from gcs.recording.recovery import recover
+from gcs.recording.reader import DiveReader
+from gcs.recording.recovery import compact, salvage
+from gcs.recording.scan import inspect
 from gcs.recording.writer import FLUSH_INTERVAL_S, Recorder
 from gcs.telemetry import TelemetrySample
 
@@ -58,7 +59,7 @@ def record_synthetic(folder: Path, ticks: int, seed: int = 1) -> dict:
                                                           "b_d": 1.0, "d_d": None, "mu_d": 1.0, "k_i": 0.0,
                                                           "i_limit": 0.0}}
     rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": RATE_HZ, "gains": gains},
-                   thread=False)
+                   thread=False, compact=False)  # compacted by main(), timed on its own
     off = TelemetrySample(**{**samples[0].to_dict(), "armed": False, "seq": 0, "thrust_n": (0.0,) * 6})
     rec.on_tick(off)
     loop_s = writer_cpu = 0.0
@@ -95,7 +96,7 @@ def open_and_seek(path: Path, seeks: int = 20, seed: int = 2) -> dict:
         times.append(time.perf_counter() - t0)
     reader.close()
     t0 = time.perf_counter()
-    read_info(path)
+    inspect(path)  # what the dive list does for a file it has not seen: the whole-file check
     info = time.perf_counter() - t0
     return {"open_s": opened, "seek_mean_s": statistics.fmean(times), "seek_max_s": max(times),
             "open_and_seek_s": opened + max(times), "list_read_s": info}
@@ -118,12 +119,20 @@ def main(args) -> int:
         print(f"  of which closing the file              {r['finish_cpu_s'] * 1e3:>10.1f} ms")
         print(f"file size                                {r['bytes'] / n:>10.1f} bytes per message")
         print(f"file size per hour of diving             {r['bytes'] / hours / 1e6:>10.1f} MB")
+        raw = open_and_seek(r["path"])
+        print(f"as recorded (0.25 s chunks): open         {raw['open_s'] * 1e3:>10.1f} ms, "
+              f"open and seek {raw['open_and_seek_s'] * 1e3:.1f} ms")
+        t0 = time.perf_counter()
+        assert compact(r["path"])
+        print(f"compact the finished dive (writer thread) {time.perf_counter() - t0:>10.2f} s "
+              f"({r['path'].stat().st_size / 1e6:.1f} MB after)")
         o = open_and_seek(r["path"])
-        print(f"open for replay (summary, first/last)    {o['open_s'] * 1e3:>10.1f} ms")
+        print(f"open for replay (check, first/last)      {o['open_s'] * 1e3:>10.1f} ms "
+              f"({raw['open_s'] / o['open_s']:.1f} x faster than as recorded)")
         print(f"seek to a random time (+ next sample)    {o['seek_mean_s'] * 1e3:>10.1f} ms mean, "
               f"{o['seek_max_s'] * 1e3:.1f} ms max")
         print(f"open and seek                            {o['open_and_seek_s'] * 1e3:>10.1f} ms")
-        print(f"dive list: read one file's facts         {o['list_read_s'] * 1e3:>10.2f} ms")
+        print(f"dive list: check one file (CRCs, index)  {o['list_read_s'] * 1e3:>10.2f} ms")
         t0 = time.perf_counter()
         reader = DiveReader(r["path"])
         size = sum(len(part) for part in csv_export.lines(reader.telemetry()))
@@ -134,8 +143,8 @@ def main(args) -> int:
         data = r["path"].read_bytes()
         cut.write_bytes(data[: len(data) * 2 // 3])
         t0 = time.perf_counter()
-        rep = recover(cut)
-        print(f"recover the file cut at 2/3              {time.perf_counter() - t0:>10.2f} s "
+        rep = salvage(cut)
+        print(f"salvage the file cut at 2/3              {time.perf_counter() - t0:>10.2f} s "
               f"({rep['messages']:,} messages kept)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -5,6 +5,10 @@ array field becomes one column per element (``thrust_n_0 [N]`` ... ``thrust_n_5 
 Floats are written with ``repr``, the shortest text that reads back to the same double, so the
 file round-trips exactly; booleans are 1/0 (plottable in a spreadsheet); a value that was not
 finite when recorded is an empty cell.
+
+A dive that is damaged, or was salvaged from a damaged file, starts with ``#`` comment lines
+naming what is missing (pandas reads it with ``comment="#"``), so an export never passes for a
+whole dive when rows are lost.
 """
 
 from __future__ import annotations
@@ -53,9 +57,27 @@ def row(msg: dict) -> list[str]:
     return out
 
 
-def lines(messages: Iterable[dict], batch: int = 500) -> Iterator[str]:
-    """CSV text in pieces of ``batch`` rows, header first (for a streaming download)."""
+def comment(text: str) -> str:
+    return "# " + " ".join(text.split()) + "\n"
+
+
+def damage_notes(state: str, damage: list[str], recovery: dict | None) -> list[str]:
+    """The comment lines of a dive in this state (none for a whole dive)."""
+    out = []
+    if state == "damaged":
+        out.append(comment("damaged: rows are missing where the file does not read: " + "; ".join(damage)))
+    if recovery:
+        report = recovery.get("report") or f"{recovery.get('messages')} messages kept"
+        out.append(comment(f"recovered from a damaged or cut-short file: {report}"))
+    return out
+
+
+def lines(messages: Iterable[dict], batch: int = 500, notes: Iterable[str] = ()) -> Iterator[str]:
+    """CSV text in pieces of ``batch`` rows, ``notes`` then the header first (for a streaming
+    download)."""
     buf = io.StringIO()
+    for note in notes:
+        buf.write(note)
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header())
     n = 0

@@ -5,6 +5,13 @@ digits, ``-`` and ``_`` so that an id can never name a path outside the folder. 
 file are cached by (size, mtime) and read from the summary section only (:func:`read_info`),
 so listing a folder of long dives stays cheap. The dive being recorded is listed from the
 recorder's live summary.
+
+Every file is checked when it is first listed or opened (:func:`gcs.recording.scan.inspect`:
+the footer's summary CRC, the data section's CRC, the chunk index against the chunks), and its
+``state`` says what it is: ``complete``, ``recovered`` (salvaged: ``recovery.report`` says what
+was kept and lost), ``damaged`` (``damage`` names the unreadable regions or the reason), or
+``recording``. Files with no dive in them at all live in ``quarantine/`` with a note and are
+listed once, as damaged, with the reason.
 """
 
 from __future__ import annotations
@@ -14,11 +21,9 @@ import logging
 import re
 from pathlib import Path
 
-from mcap.reader import make_reader
-
 from gcs.recording import schemas
-from gcs.recording.reader import IncompleteFile, is_complete, read_info
-from gcs.recording.recovery import FileInUse, recover
+from gcs.recording.recovery import QUARANTINE, FileInUse, Unsalvageable, note_path, salvage
+from gcs.recording.scan import FileCheck, inspect
 from gcs.recording.summary import SUMMARY_VERSION, SummaryBuilder, bucket_profile
 from sim.errors import RangeError
 
@@ -39,7 +44,7 @@ class UnknownDive(LookupError):
 
 
 class DiveBusy(RuntimeError):
-    """The dive cannot be used that way now (being recorded, or its file is incomplete)."""
+    """The dive cannot be used that way now (being recorded, or its file holds no dive)."""
 
 
 def default_folder() -> Path:
@@ -56,15 +61,16 @@ def check_id(value: str) -> str:
     return value
 
 
-def summarize_file(path: Path) -> dict:
-    """Summary computed from every message of a complete file (files without a stored one)."""
+def summarize_file(path: Path, check: FileCheck | None = None) -> dict:
+    """Summary computed from every message that reads (files without a stored one)."""
+    from gcs.recording.reader import iter_messages
+
     builder = SummaryBuilder()
-    with open(path, "rb") as f:
-        for _, channel, m in make_reader(f).iter_messages():
-            try:
-                builder.add(channel.topic, json.loads(m.data))
-            except ValueError:
-                continue
+    for topic, data in iter_messages(path, check or inspect(path)):
+        try:
+            builder.add(topic, json.loads(data))
+        except ValueError:
+            continue
     return builder.result()
 
 
@@ -76,11 +82,29 @@ class DiveLibrary:
 
     # --- files ---------------------------------------------------------------------------------
     def path(self, rid: str) -> Path:
-        """The file of dive ``rid``; InvalidId for a malformed id, UnknownDive if absent."""
+        """The file of dive ``rid``; InvalidId for a malformed id, UnknownDive if absent. A dive
+        that holds nothing is its quarantined file."""
         p = self.folder / f"{check_id(rid)}.mcap"
-        if not p.is_file():
-            raise UnknownDive(rid)
-        return p
+        if p.is_file():
+            return p
+        note = self._note(rid)
+        if note is not None and (self.folder / note["file"]).is_file():
+            return self.folder / note["file"]
+        raise UnknownDive(rid)
+
+    def _note(self, rid: str) -> dict | None:
+        """The quarantine note of a dive with nothing in it, or None."""
+        try:
+            return json.loads(note_path(self.folder / f"{rid}.mcap").read_text())
+        except (OSError, ValueError):
+            return None
+
+    def _quarantined(self) -> list[str]:
+        try:
+            ids = [p.stem for p in (self.folder / QUARANTINE).glob("*.json") if ID_RE.fullmatch(p.stem)]
+        except OSError:
+            return []
+        return [rid for rid in ids if not (self.folder / f"{rid}.mcap").exists()]
 
     def _files(self) -> list[Path]:
         try:
@@ -93,37 +117,57 @@ class DiveLibrary:
         return self.recorder.active_id if self.recorder is not None else None
 
     def recover_all(self) -> list[str]:
-        """Rebuild every incomplete file not being written by someone; returns their ids."""
+        """Salvage every file cut short or damaged that nobody is writing (into a new file, the
+        original kept in quarantine/), and quarantine files with no dive in them; returns the
+        ids of the dives salvaged."""
         done = []
-        for p in self.folder.glob("*.mcap.recovering"):
-            p.unlink(missing_ok=True)  # a recovery interrupted by a crash: the original is intact
+        for p in list(self.folder.glob("*.mcap.recovering")) + list(self.folder.glob("*.mcap.compacting")):
+            p.unlink(missing_ok=True)  # a rewrite interrupted by a crash: the original is intact
         for p in sorted(self._files()):
-            if p.stem == self.active_id() or is_complete(p):
+            if p.stem == self.active_id():
                 continue
             try:
-                recover(p)
+                if self.check(p).state == "complete":
+                    continue
+                salvage(p)
                 done.append(p.stem)
             except FileInUse:
                 log.info("not recovering %s: another process is writing it", p.name)
+            except Unsalvageable:
+                pass  # moved to quarantine/ and logged once, by quarantine()
             except Exception:
                 log.exception("could not recover %s", p.name)
+            self._cache.pop(p.stem, None)
         return done
 
     # --- facts ---------------------------------------------------------------------------------
+    def check(self, p: Path) -> FileCheck:
+        """The file's check, cached with its facts by size and mtime."""
+        return self._facts(p)["check"]
+
     def _facts(self, p: Path) -> dict:
-        """Metadata and summary of a complete file, cached by size and mtime."""
+        """State, metadata and summary of a file, cached by size and mtime."""
         st = p.stat()
         key = (st.st_size, st.st_mtime_ns)
         hit = self._cache.get(p.stem)
         if hit is not None and hit[0] == key:
             return hit[1]
-        info = read_info(p)
-        summary = info.metadata.get(schemas.META_SUMMARY)
-        if not summary or summary.get("version") != SUMMARY_VERSION:
-            summary = summarize_file(p)
-        facts = {"dive": info.metadata.get(schemas.META_DIVE, {}),
-                 "recovery": info.metadata.get(schemas.META_RECOVERY),
-                 "summary": summary, "channels": info.message_counts, "size": st.st_size}
+        check = inspect(p)
+        summary = check.metadata.get(schemas.META_SUMMARY)
+        if check.state in ("complete", "damaged") and (
+                not summary or summary.get("version") != SUMMARY_VERSION or check.state == "damaged"):
+            summary = summarize_file(p, check)  # a damaged file's stored summary counts what is lost
+        recovery = check.metadata.get(schemas.META_RECOVERY)
+        state = {"complete": "recovered" if recovery else "complete"}.get(check.state, "damaged")
+        if check.state == "unreadable":
+            damage = [check.reason]
+        elif check.state != "complete":
+            damage = [g.text() for g in check.gaps] or [check.reason]
+        else:
+            damage = []
+        facts = {"dive": check.metadata.get(schemas.META_DIVE, {}), "recovery": recovery,
+                 "summary": summary or {}, "channels": check.message_counts, "size": st.st_size,
+                 "state": state, "damage": damage, "check": check}
         self._cache[p.stem] = (key, facts)
         return facts
 
@@ -132,36 +176,47 @@ class DiveLibrary:
         rid = p.stem
         size = p.stat().st_size
         row = {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
-               "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None}
+               "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None,
+               "state": "complete", "damage": []}
         if row["active"]:
             live = self.recorder.live_summary() or {}
-            row.update(complete=False, duration_s=live.get("duration_s"), max_depth_m=live.get("max_depth_m"))
+            row.update(complete=False, state="recording", duration_s=live.get("duration_s"),
+                       max_depth_m=live.get("max_depth_m"))
             return row
         try:
             f = self._facts(p)
-        except (IncompleteFile, OSError, ValueError) as exc:
-            log.debug("%s: %s", p.name, exc)
-            row["complete"] = False
+        except OSError as exc:
+            row.update(complete=False, state="damaged", damage=[f"the file cannot be read: {exc.strerror or exc}"])
             return row
         s, d = f["summary"], f["dive"]
         row.update(start=d.get("start"), duration_s=s.get("duration_s"), max_depth_m=s.get("max_depth_m"),
-                   recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"])
+                   recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"],
+                   state=f["state"], damage=f["damage"], complete=f["state"] in ("complete", "recovered"))
         return row
 
+    def _quarantine_entry(self, rid: str) -> dict:
+        note = self._note(rid) or {}
+        p = self.folder / note.get("file", "")
+        size = p.stat().st_size if p.is_file() else note.get("original_bytes")
+        return {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
+                "recovered": False, "active": False, "complete": False, "vehicle": None, "state": "damaged",
+                "damage": [f"{note.get('reason')}: nothing in it can be salvaged (kept as {note.get('file')})"]}
+
     def list(self) -> list[dict]:
-        rows = [self.entry(p) for p in self._files()]
+        rows = [self.entry(p) for p in self._files()] + [self._quarantine_entry(r) for r in self._quarantined()]
         rows.sort(key=lambda r: (r["start"] or "", r["id"]), reverse=True)
         return rows
 
     def details(self, rid: str) -> dict:
         p = self.path(rid)
+        if p.parent.name == QUARANTINE:
+            return {**self._quarantine_entry(rid), "metadata": None, "recovery": None, "summary": None,
+                    "channels": None}
         row = self.entry(p)
         if row["active"]:
             live = self.recorder.live_summary() or {}
             live.pop("profile", None)
             return {**row, "metadata": None, "recovery": None, "summary": live, "channels": live.get("messages")}
-        if not row["complete"]:
-            return {**row, "metadata": None, "recovery": None, "summary": None, "channels": None}
         f = self._facts(p)
         summary = {k: v for k, v in f["summary"].items() if k != "profile"}
         return {**row, "metadata": f["dive"], "recovery": f["recovery"], "summary": summary,
@@ -181,17 +236,25 @@ class DiveLibrary:
         return {"id": rid, "points": len(out["time_s"]), **out}
 
     def complete_facts(self, p: Path) -> dict:
-        """Facts of a file that must be complete (replay, export); DiveBusy otherwise."""
+        """Facts of a file that holds a readable dive (replay, export); DiveBusy otherwise. A
+        damaged one is usable: readers skip what does not read and say so."""
         if p.stem == self.active_id():
             raise DiveBusy(f"dive {p.stem} is being recorded; it can be used once it is disarmed")
-        try:
-            return self._facts(p)
-        except IncompleteFile:
-            raise DiveBusy(f"dive {p.stem} is incomplete; it is recovered on the next start") from None
+        if p.parent.name == QUARANTINE:
+            raise DiveBusy(f"dive {p.stem} is damaged beyond salvage: {self._quarantine_entry(p.stem)['damage'][0]}")
+        f = self._facts(p)
+        if f["check"].state == "incomplete":
+            raise DiveBusy(f"dive {p.stem} was cut short and is salvaged when the station next starts "
+                           "(its writer still holds it)")
+        if not f["check"].chunks:
+            raise DiveBusy(f"dive {p.stem} holds no readable data: {'; '.join(f['damage'])}")
+        return f
 
     def delete(self, rid: str) -> None:
         p = self.path(rid)
         if rid == self.active_id():
             raise DiveBusy(f"dive {rid} is being recorded; disarm before deleting it")
         p.unlink()
+        if p.parent.name == QUARANTINE:
+            note_path(self.folder / f"{rid}.mcap").unlink(missing_ok=True)
         self._cache.pop(rid, None)

@@ -18,9 +18,11 @@ How the mcap library (1.6) reads, which this module builds on:
 
 from __future__ import annotations
 
+import bisect
 import io
 import json
 import struct
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,9 +30,10 @@ from pathlib import Path
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, Footer, Metadata, MetadataIndex, Statistics, SummaryOffset
+from mcap.records import Channel, Footer, Message, Metadata, MetadataIndex, Statistics, SummaryOffset
 
 from gcs.recording import schemas
+from gcs.recording.scan import FileCheck, Gap, decode_chunk, describe, inspect
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 FOOTER_RECORD_SIZE = 1 + 8 + 8 + 8 + 4
@@ -146,6 +149,20 @@ def _read_info_slowly(f) -> FileInfo:
     return info
 
 
+def iter_messages(path: Path, check: FileCheck) -> Iterator[tuple[str, bytes]]:
+    """(topic, data) of every message in the chunks ``check`` found whole, in file order."""
+    with open(path, "rb") as f:
+        for ref in check.chunks:
+            f.seek(ref.offset)
+            try:
+                _, records = decode_chunk(f.read(ref.length)[9:])
+            except Exception:
+                continue
+            for r in records:
+                if isinstance(r, Message):
+                    yield check.channels.get(r.channel_id, str(r.channel_id)), r.data
+
+
 @dataclass(frozen=True)
 class Sample:
     """One recorded telemetry message: its log time, the JSON as written, decoded on demand."""
@@ -158,17 +175,35 @@ class Sample:
 
 
 class DiveReader:
-    """Telemetry of one complete dive file, by time. Owns its file handle; one user at a time."""
+    """Telemetry of one dive file, by time, over the chunks that read. Owns its file handle;
+    one user at a time.
 
-    def __init__(self, path: Path):
+    The file is checked when opened (:func:`gcs.recording.scan.inspect`, or the check the caller
+    already has): a whole file is read through its chunk index, a damaged one through the
+    chunks a full walk found whole, so a seek or a play never touches a damaged byte.
+    ``gaps`` lists the damaged regions in dive time; a chunk that fails to read later (the file
+    changed under the reader) is skipped, added to ``gaps`` and reported to ``on_damage``.
+    Chunks are decoded one at a time and the last few kept, so a seek costs one chunk.
+    """
+
+    CACHE = 3
+
+    def __init__(self, path: Path, check: FileCheck | None = None, on_damage=None):
         self.path = Path(path)
+        self.check = check if check is not None else inspect(self.path)
+        if self.check.state in ("unreadable", "incomplete"):
+            why = self.check.summary_text() if self.check.state == "unreadable" else self.check.reason
+            raise IncompleteFile(f"{self.path.name}: {why}")
+        self.on_damage = on_damage
+        self.gaps: list[Gap] = list(self.check.gaps)
+        self.metadata = self.check.metadata
+        self._tel_ids = {cid for cid, topic in self.check.channels.items() if topic == schemas.TELEMETRY}
+        self._chunks = list(self.check.chunks)
+        self._starts = [c.start_ns for c in self._chunks]
+        self._ends = [c.end_ns for c in self._chunks]
+        self._decoded: OrderedDict[int, list[Sample]] = OrderedDict()
         self._f = open(self.path, "rb")
         try:
-            read_footer(self._f)
-            self._f.seek(0)
-            self._reader = make_reader(self._f)
-            self.summary = self._reader.get_summary()
-            self.metadata = {m.name: schemas.meta_decode(m.metadata) for m in self._reader.iter_metadata()}
             first = self._one(reverse=False)
             last = self._one(reverse=True)
         except BaseException:
@@ -178,9 +213,11 @@ class DiveReader:
             self._f.close()
             raise ValueError(f"{self.path.name} holds no telemetry")
         self.first, self.last = first, last
-        counts = self.summary.statistics.channel_message_counts if self.summary.statistics else {}
-        tel = [c.id for c in self.summary.channels.values() if c.topic == schemas.TELEMETRY]
-        self.count = sum(counts.get(cid, 0) for cid in tel)
+        self.count = self.check.message_counts.get(schemas.TELEMETRY, 0)
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.gaps) or self.check.state == "damaged"
 
     @property
     def start_ns(self) -> int:
@@ -193,9 +230,55 @@ class DiveReader:
     def close(self) -> None:
         self._f.close()
 
-    def _iter(self, **kw) -> Iterator[Sample]:
-        for _, _, m in self._reader.iter_messages(topics=[schemas.TELEMETRY], **kw):
-            yield Sample(m.log_time, m.data)
+    # --- chunks --------------------------------------------------------------------------------
+    def _samples(self, i: int) -> list[Sample]:
+        """The telemetry of chunk ``i`` (its position in file order), [] if it does not read."""
+        hit = self._decoded.get(i)
+        if hit is not None:
+            self._decoded.move_to_end(i)
+            return hit
+        ref = self._chunks[i]
+        try:
+            self._f.seek(ref.offset)
+            raw = self._f.read(ref.length)
+            chunk, records = decode_chunk(raw[9:])
+            out = sorted((Sample(r.log_time, r.data) for r in records
+                          if isinstance(r, Message) and r.channel_id in self._tel_ids), key=lambda x: x.log_ns)
+        except Exception as exc:
+            out = []
+            gap = Gap(None, None, None, ref.length, f"chunk at byte {ref.offset}: {describe(exc)}")
+            if hasattr(self, "first"):
+                gap.start_s = round((ref.start_ns - self.start_ns) / 1e9, 3)
+                gap.end_s = round((ref.end_ns - self.start_ns) / 1e9, 3)
+            self.gaps.append(gap)
+            if self.on_damage is not None:
+                self.on_damage(gap)
+        self._decoded[i] = out
+        while len(self._decoded) > self.CACHE:
+            self._decoded.popitem(last=False)
+        return out
+
+    def _iter(self, *, starting_after: int | None = None, ending_before: int | None = None,
+              ending_at: int | None = None, reverse: bool = False) -> Iterator[Sample]:
+        order = range(len(self._chunks) - 1, -1, -1) if reverse else range(len(self._chunks))
+        if not reverse and starting_after is not None:
+            i = bisect.bisect_left(self._ends, starting_after)
+            order = range(min(i, len(self._chunks)), len(self._chunks))
+        hi = ending_before if ending_before is not None else None
+        if reverse and (ending_before is not None or ending_at is not None):
+            bound = ending_before if ending_before is not None else ending_at
+            i = bisect.bisect_right(self._starts, bound)
+            order = range(min(i, len(self._chunks)) - 1, -1, -1)
+        for i in order:
+            samples = self._samples(i)
+            for s in (reversed(samples) if reverse else samples):
+                if starting_after is not None and s.log_ns <= starting_after:
+                    continue
+                if hi is not None and s.log_ns >= hi:
+                    continue
+                if ending_at is not None and s.log_ns > ending_at:
+                    continue
+                yield s
 
     def _one(self, **kw) -> Sample | None:
         return next(self._iter(**kw), None)
@@ -224,6 +307,6 @@ class DiveReader:
         return (s.log_ns - self.start_ns) / 1e9
 
     def telemetry(self) -> Iterator[dict]:
-        """Every telemetry message of the dive, decoded, in order."""
+        """Every telemetry message that reads, decoded, in order."""
         for s in self._iter():
             yield s.data()

@@ -1,16 +1,24 @@
-"""Recovery: a dive file cut short (kill -9, power cut, disk full) rebuilt into a complete one.
+"""Salvage: a dive file cut short or damaged rebuilt into a new, whole one; the original is kept.
 
-What such a file holds: the magic, the header, the dive metadata, then whole chunks (each with
-its message indexes), possibly followed by the torn start of one more record. It has no summary
-section and no footer, so the mcap library's seeking reader refuses it. Everything up to the
-last complete, CRC-valid chunk is intact, because the writer only ever appends.
+A file cut short (kill -9, power cut, disk full) has no summary section and no footer; a file
+damaged on disk has bytes that no longer read. :func:`salvage` walks the file with
+:mod:`gcs.recording.scan`, which steps over damage and finds every whole chunk after it, and
+writes every schema, channel, message and the dive metadata it finds into a new file with the
+mcap library's writer (64 KiB chunks, full indexes, statistics, data and summary CRCs), adding
+the dive's summary recomputed from what was kept and a ``recovery`` metadata record: what was
+kept and what was lost ("412 of 416 messages; t = 10.2–10.5 s unreadable"), and where the
+original is.
 
-:func:`recover` reads the records in order with the library's stream reader, keeps every schema,
-channel, message and metadata record up to the first one that is incomplete or corrupt, and
-writes them into a new file with the library's writer (large chunks, full indexes, statistics),
-adding the dive's summary and a ``recovery`` metadata record, the mark that this dive was
-recovered. The new file replaces the old one atomically (``os.replace`` after fsync), so a crash
-during recovery leaves the original untouched.
+The station never destroys a dive file: the original is first hard-linked (or copied) into the
+``quarantine`` folder of the recordings folder, and only then does the new file take its name
+(``os.replace`` after fsync), so at every instant the original bytes are reachable under some
+name and a crash leaves at worst a ``.recovering`` file, removed on the next start. A file with
+no dive in it at all (empty, foreign, nothing readable) is moved into the quarantine folder with
+a ``.json`` note saying why: the dive list shows it once as damaged, and no start tries again.
+
+:func:`compact` is the same rewrite for a dive that ended normally: its 0.25 s crash-safety
+chunks become larger ones (a one-hour dive's index goes from 14,400 entries to a few hundred), once,
+after a check that the new file holds every message of the old.
 
 A file another process is still writing holds an exclusive ``flock`` (see
 :class:`gcs.recording.writer.DiveFile`) and is skipped.
@@ -18,114 +26,232 @@ A file another process is still writing holds an exclusive ``flock`` (see
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import fcntl
 import json
 import logging
+import mmap
 import os
+import shutil
 from pathlib import Path
 
-from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 from gcs.recording import schemas
+from gcs.recording.scan import FileCheck, inspect_buffer, walk
 from gcs.recording.summary import SummaryBuilder
 
 log = logging.getLogger(__name__)
+
+QUARANTINE = "quarantine"
+#: Chunk size of rewritten files: small enough that a seek decodes little (the mcap library
+#: parses a chunk's records in Python, about 40 us each), large enough that a one-hour dive's
+#: index stays a few hundred entries (``gcs bench recording``).
+CHUNK_BYTES = 64 * 1024
 
 
 class FileInUse(RuntimeError):
     """Another writer holds the file's lock."""
 
 
-def _salvage(f, stats: dict):
-    """Records in file order, chunks opened, until the first incomplete or corrupt one."""
-    reader = StreamReader(f, emit_chunks=True, record_size_limit=1 << 30)
+class Unsalvageable(ValueError):
+    """No dive in the file at all; it was moved into the quarantine folder."""
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.UTC).isoformat().replace("+00:00", "Z")
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
     try:
-        for record in reader.records:
-            if isinstance(record, Chunk):
-                inner = breakup_chunk(record, validate_crc=True)  # all or nothing per chunk
-                stats["chunks"] += 1
-                yield from inner
-            else:
-                yield record
-    except (McapError, ValueError, EOFError, OSError, MemoryError) as exc:
-        stats["stopped_at"] = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-    except Exception as exc:  # zstd/lz4 errors on a torn chunk, struct errors on a torn record
-        stats["stopped_at"] = f"{type(exc).__name__}: {exc}"
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
-def recover(path: Path) -> dict:
-    """Rebuild ``path`` in place. Returns the ``recovery`` metadata written into it."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".recovering")
-    original_size = path.stat().st_size
-    stats = {"chunks": 0, "stopped_at": "end of file"}
+def note_path(path: Path) -> Path:
+    """The quarantine note of the dive file ``path`` (why it could not be salvaged)."""
+    return path.parent / QUARANTINE / f"{path.stem}.json"
+
+
+def _keep_original(path: Path) -> Path:
+    """The original's bytes under ``quarantine/`` (a hard link: no copy, no window without it)."""
+    q = path.parent / QUARANTINE
+    q.mkdir(exist_ok=True)
+    for n in range(1, 1000):
+        target = q / (path.name if n == 1 else f"{path.stem}-{n}{path.suffix}")
+        if target.exists():
+            if os.path.samefile(target, path):
+                return target
+            continue
+        try:
+            os.link(path, target)
+        except OSError:
+            shutil.copy2(path, target)
+        _fsync_dir(q)
+        return target
+    raise OSError(f"no free name in {q} for {path.name}")
+
+
+def _rewrite(buf, dst, library: str, extra_metadata: dict[str, dict]) -> tuple[int, int]:
+    """Every message, schema, channel and dive metadata ``buf`` holds, written to ``dst`` as a
+    whole MCAP file. Returns (messages written, chunks read)."""
+    w = Writer(dst, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD, enable_data_crcs=True)
+    w.start(profile="", library=library)
+    file_schemas: dict[int, Schema] = {}
+    file_channels: dict[int, Channel] = {}
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    by_topic: dict[int, str] = {}
+    fallback = {i + 1: topic for i, topic in enumerate(schemas.SCHEMAS)}
+    summary = SummaryBuilder()
+    messages = chunks = 0
+
+    def channel_for(cid: int) -> int | None:
+        if cid in channel_ids:
+            return channel_ids[cid]
+        ch = file_channels.get(cid)
+        if ch is not None:
+            sc = file_schemas.get(ch.schema_id)
+            sid = 0
+            if sc is not None:
+                if sc.id not in schema_ids:
+                    schema_ids[sc.id] = w.register_schema(sc.name, sc.encoding, sc.data)
+                sid = schema_ids[sc.id]
+            channel_ids[cid] = w.register_channel(ch.topic, ch.message_encoding, sid, ch.metadata)
+            by_topic[cid] = ch.topic
+        elif cid in fallback:  # its definition was in a chunk that is lost: this writer's layout
+            topic = fallback[cid]
+            sc = schemas.SCHEMAS[topic]
+            sid = w.register_schema(sc["title"], "jsonschema", schemas.encode(sc))
+            channel_ids[cid] = w.register_channel(topic, "json", sid)
+            by_topic[cid] = topic
+        else:
+            return None
+        return channel_ids[cid]
+
+    def take(rec) -> None:
+        nonlocal messages
+        if isinstance(rec, Schema):
+            file_schemas.setdefault(rec.id, rec)
+        elif isinstance(rec, Channel):
+            file_channels.setdefault(rec.id, rec)
+        elif isinstance(rec, Message):
+            out = channel_for(rec.channel_id)
+            if out is None:
+                return
+            w.add_message(out, rec.log_time, rec.data, rec.publish_time, rec.sequence)
+            messages += 1
+            try:
+                summary.add(by_topic[rec.channel_id], json.loads(rec.data))
+            except ValueError:
+                pass
+
+    for event in walk(buf):
+        kind = event[0]
+        if kind in ("schema", "channel"):
+            take(event[1])
+        elif kind == "metadata" and event[1].name not in (schemas.META_SUMMARY, schemas.META_RECOVERY):
+            w.add_metadata(event[1].name, event[1].metadata)
+        elif kind == "chunk":
+            chunks += 1
+            for rec in event[2]:
+                take(rec)
+    w.add_metadata(schemas.META_SUMMARY, schemas.meta_encode(summary.result()))
+    for name, values in extra_metadata.items():
+        w.add_metadata(name, schemas.meta_encode(values))
+    w.finish()
+    return messages, chunks
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """The file open and mapped, with its writer's lock taken (FileInUse if someone holds it)."""
     with open(path, "rb") as src:
         try:
             fcntl.flock(src.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise FileInUse(f"{path.name} is being written by another process") from None
+        size = os.fstat(src.fileno()).st_size
+        buf = mmap.mmap(src.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
+        try:
+            yield buf
+        finally:
+            if isinstance(buf, mmap.mmap):
+                buf.close()
+
+
+def quarantine(path: Path, check: FileCheck) -> dict:
+    """Move a file with no dive in it into the quarantine folder, with a note saying why."""
+    note = {"id": path.stem, "state": "damaged", "salvaged": False, "reason": check.reason,
+            "quarantined_at": _now(), "original_bytes": path.stat().st_size,
+            "file": f"{QUARANTINE}/{path.name}"}
+    kept = _keep_original(path)
+    note["file"] = f"{QUARANTINE}/{kept.name}"
+    tmp = note_path(path).with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(note, indent=1))
+    os.replace(tmp, note_path(path))
+    path.unlink()  # its bytes live on under quarantine/
+    _fsync_dir(path.parent)
+    log.warning("%s holds no dive (%s): moved to %s", path.name, check.reason, note["file"])
+    return note
+
+
+def salvage(path: Path) -> dict:
+    """Rebuild ``path`` into a new whole file, the original kept in ``quarantine/``. Returns
+    the ``recovery`` metadata written into the new file; Unsalvageable (after quarantining it)
+    when there is no dive in it."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".recovering")
+    with _locked(path) as buf:
+        check = inspect_buffer(buf)
+        if check.state == "unreadable":
+            note = quarantine(path, check)
+            raise Unsalvageable(f"{path.name}: {note['reason']}; kept as {note['file']}")
+        kept_as = _keep_original(path)
+        recovery = {
+            "recovered": True, "recovered_at": _now(), "original_bytes": len(buf),
+            "original": f"{QUARANTINE}/{kept_as.name}", "why": check.reason,
+            "messages": check.messages, "messages_expected": check.messages_expected,
+            "chunks": len(check.chunks), "gaps": [g.to_json() for g in check.gaps],
+            "report": check.summary_text(),
+        }
         with open(tmp, "wb") as dst:
-            w = Writer(dst, compression=CompressionType.ZSTD)
-            w.start(profile="", library="l2rov-gcs recovery")
-            schema_ids: dict[int, int] = {}
-            channel_ids: dict[int, int] = {}
-            topics: dict[int, str] = {}
-            summary = SummaryBuilder()
-            messages = 0
-            last_ns = None
-            header = False
-            for rec in _salvage(src, stats):
-                if isinstance(rec, Header):
-                    header = True
-                elif isinstance(rec, Schema):
-                    if rec.id not in schema_ids:
-                        schema_ids[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data)
-                elif isinstance(rec, Channel):
-                    if rec.id not in channel_ids:
-                        channel_ids[rec.id] = w.register_channel(
-                            rec.topic, rec.message_encoding, schema_ids.get(rec.schema_id, 0), rec.metadata)
-                        topics[rec.id] = rec.topic
-                elif isinstance(rec, Message):
-                    if rec.channel_id not in channel_ids:
-                        continue
-                    w.add_message(channel_ids[rec.channel_id], rec.log_time, rec.data, rec.publish_time,
-                                  rec.sequence)
-                    messages += 1
-                    last_ns = rec.log_time if last_ns is None else max(last_ns, rec.log_time)
-                    try:
-                        summary.add(topics[rec.channel_id], json.loads(rec.data))
-                    except ValueError:
-                        pass
-                elif isinstance(rec, Metadata) and rec.name not in (schemas.META_SUMMARY, schemas.META_RECOVERY):
-                    w.add_metadata(rec.name, rec.metadata)
-            if not header:
-                dst.close()
-                tmp.unlink(missing_ok=True)
-                raise ValueError(f"{path.name} is not an MCAP file ({stats['stopped_at']}); left as it is")
-            recovery = {
-                "recovered": True,
-                "recovered_at": dt.datetime.now(dt.UTC).isoformat().replace("+00:00", "Z"),
-                "original_bytes": original_size,
-                "messages": messages,
-                "chunks": stats["chunks"],
-                "last_log_time_ns": last_ns,
-                "stopped_at": stats["stopped_at"],
-            }
-            w.add_metadata(schemas.META_SUMMARY, schemas.meta_encode(summary.result()))
-            w.add_metadata(schemas.META_RECOVERY, schemas.meta_encode(recovery))
-            w.finish()
+            messages, _ = _rewrite(buf, dst, "l2rov-gcs recovery", {schemas.META_RECOVERY: recovery})
             dst.flush()
             os.fsync(dst.fileno())
         os.replace(tmp, path)
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
-    log.warning("recovered %s: %d messages in %d chunks kept (%s)", path.name, messages,
-                stats["chunks"], stats["stopped_at"])
+    _fsync_dir(path.parent)
+    log.warning("recovered %s into a new file: %s (original kept as %s)", path.name, recovery["report"],
+                recovery["original"])
     return recovery
+
+
+def compact(path: Path) -> bool:
+    """Rewrite a whole dive file into large chunks (fast to open). False, and the file left as
+    it is, unless it checks out whole and the rewrite holds every one of its messages."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".compacting")
+    try:
+        with _locked(path) as buf:
+            check = inspect_buffer(buf)
+            if check.state != "complete":
+                return False
+            with open(tmp, "wb") as dst:
+                messages, _ = _rewrite(buf, dst, "l2rov-gcs", {})
+                dst.flush()
+                os.fsync(dst.fileno())
+            with open(tmp, "rb") as f:
+                again = inspect_buffer(f.read())
+            if again.state != "complete" or messages != check.messages or again.messages != check.messages:
+                tmp.unlink(missing_ok=True)
+                log.error("compacting %s: the rewrite does not hold every message; kept as it is", path.name)
+                return False
+            os.replace(tmp, path)
+    except FileInUse:
+        return False
+    _fsync_dir(path.parent)
+    return True

@@ -16,11 +16,18 @@ worker thread, never on the event loop that also runs the control loop.
 
 Positions are dive time: seconds since the dive's first sample, in vehicle time. ``seek(x)``
 shows the last sample at or before ``x``; ``step(n)`` moves exactly ``n`` samples and pauses.
+
+Damage. The reader only reads chunks that check out (gcs.recording.reader), so playing or
+seeking across a damaged region skips it; each crossing is reported once to ``on_event``
+(``replay_gap``, and the state's ``notice``). Anything that still goes wrong on the replay
+thread ends the replay: it pauses, ``error`` in the state says why (the dashboard's banner shows
+it), and ``on_event`` gets a ``replay_failed`` event; the session stays open at its last sample.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import math
 import threading
@@ -30,6 +37,7 @@ from pathlib import Path
 
 from gcs import bus
 from gcs.recording.reader import DiveReader, Sample
+from gcs.recording.scan import describe
 from sim.errors import RangeError
 
 SPEED_RANGE = (0.25, 16.0)
@@ -49,14 +57,25 @@ class NotReplaying(RuntimeError):
     pass
 
 
+class ReplayFailed(RuntimeError):
+    """A control could not be carried out because the dive file let the replay down."""
+
+
 class ReplaySession:
     """Plays one dive file. ``show(session, sample, data, rewound)`` receives each sample to
     display, on the caller's or the session's thread with the session lock held; it must be
     quick and must not call back into the session. ``rewound`` says the position moved back."""
 
     def __init__(self, reader: DiveReader, recording: str, show: Callable[..., None], *,
-                 replay_only: bool = False):
+                 replay_only: bool = False, on_event: Callable[[str, str, str], None] | None = None):
         self.reader = reader
+        self.on_event = on_event or (lambda code, severity, message: None)
+        #: why the replay thread stopped (None while it works)
+        self.error: str | None = None
+        #: the last damaged region skipped, for the banner
+        self.notice: str | None = None
+        self._told: set[int] = set()  # gaps already reported
+        reader.on_damage = lambda gap: self._tell_gap(gap)
         self.recording = recording
         self.replay_only = replay_only
         self._show = show
@@ -99,11 +118,18 @@ class ReplaySession:
             "ended": self._next is None,
             "replay_only": self.replay_only,
             "speed_range": list(SPEED_RANGE),
+            "error": self.error,
+            "notice": self.notice,
+            "damaged": self.reader.damaged,
+            "gaps": [g.to_json() for g in self.reader.gaps],
         }
 
     # --- controls (any thread) -----------------------------------------------------------------
     def play(self) -> dict:
         with self._cv:
+            if self.error is not None:
+                raise RangeError("action", "play", "a replay that works",
+                                 f"this replay stopped ({self.error}); open the dive again")
             if self._next is None:  # at the end: play from the start again
                 self._cur = self.reader.first
                 self._rewind_forward()
@@ -135,6 +161,9 @@ class ReplaySession:
             raise RangeError("time_s", time_s, f"[0, {self.reader.duration_s:g}] s")
         with self._cv:
             back = time_s < self.time_s
+            for gap in self._gaps_within(time_s):
+                self._tell_gap(gap, f"t = {time_s:g} s is in a damaged region; showing t = {gap.start_s:.1f} s, "
+                                    "the last sample before it")
             self._cur = self.reader.at(time_s)
             self._rewind_forward()
             self._emit(rewound=back)
@@ -183,9 +212,26 @@ class ReplaySession:
         self._next = next(self._it, None)
 
     def _advance(self) -> None:
+        before = self.time_s
         self._cur = self._next
         self._next = next(self._it, None)
+        after = self.time_s
+        for gap in self.reader.gaps:
+            if gap.end_s is not None and before < gap.end_s <= after:
+                self._tell_gap(gap)
         self._emit()
+
+    def _gaps_within(self, time_s: float):
+        return [g for g in self.reader.gaps if g.start_s is not None and g.end_s is not None
+                and g.start_s < time_s < g.end_s]
+
+    def _tell_gap(self, gap, text: str | None = None) -> None:
+        """A damaged region skipped (by play, step or seek): once per region, as an event."""
+        self.notice = f"skipped damage: {gap.text()}"
+        if id(gap) in self._told and text is None:
+            return
+        self._told.add(id(gap))
+        self.on_event("replay_gap", "warning", f"replay of {self.recording}: {text or 'skipped ' + gap.text()}")
 
     def _emit(self, rewound: bool = False) -> None:
         data = self._cur.data()
@@ -200,6 +246,24 @@ class ReplaySession:
         return self._base_time + (now - self._base_wall) * self.speed
 
     def _run(self) -> None:
+        try:
+            self._play_loop()
+        except Exception as exc:  # the replay ends with a reason the dashboard shows
+            self.fail(exc)
+
+    def fail(self, exc: BaseException) -> str:
+        """End the replay on a failure (the thread's, or a control's): paused, ``error`` set,
+        an event; the dashboards get the last sample again with the error in it."""
+        with self._cv:
+            self.playing = False
+            self.error = f"the replay stopped at t = {self.time_s:.2f} s: {describe(exc)}"
+            self._cv.notify_all()
+        self.on_event("replay_failed", "warning", f"replay of {self.recording}: {self.error}")
+        with self._cv, contextlib.suppress(Exception):
+            self._show(self, self._cur, self._cur_data, False)
+        return self.error
+
+    def _play_loop(self) -> None:
         with self._cv:
             while not self._closed:
                 if not self.playing:
@@ -242,19 +306,22 @@ class ReplayController:
     async def start(self, recording: str | None = None, path: Path | None = None, *,
                     replay_only: bool = False) -> dict:
         """Open a dive (by library id, or any file by path) and show it, paused at its start."""
+        check = None
         if path is None:
             p = self.library.path(recording)
-            self.library.complete_facts(p)  # DiveBusy for the active or an incomplete dive
+            # DiveBusy for the active dive or one with nothing readable; the check is reused
+            check = (await asyncio.to_thread(self.library.complete_facts, p))["check"]
         else:
             p = Path(path)
             recording = p.stem
         self._aio = asyncio.get_running_loop()
-        reader = await asyncio.to_thread(DiveReader, p)
+        reader = await asyncio.to_thread(DiveReader, p, check)
         old = self.session
         self.session = None
         if old is not None:
             await asyncio.to_thread(old.close)
-        session = await asyncio.to_thread(ReplaySession, reader, recording, self._show, replay_only=replay_only)
+        session = await asyncio.to_thread(ReplaySession, reader, recording, self._show, replay_only=replay_only,
+                                          on_event=self._event)
         self.session = session
         return await asyncio.to_thread(session.refresh)
 
@@ -276,7 +343,18 @@ class ReplayController:
         if fn is None:
             raise RangeError("action", action, "play, pause, seek, step, speed",
                              f"action = {action!r}: allowed: play, pause, seek, step, speed")
-        return await asyncio.to_thread(fn)
+        try:
+            return await asyncio.to_thread(fn)
+        except RangeError:
+            raise
+        except Exception as exc:  # the file let the replay down: it ends, with the reason
+            raise ReplayFailed(s.fail(exc)) from None
+
+    def _event(self, code: str, severity: str, message: str) -> None:
+        """From the replay thread: an event in the station's log (and so the dashboards')."""
+        aio = self._aio
+        if aio is not None and not aio.is_closed():
+            aio.call_soon_threadsafe(self.station.record_event, code, message, severity)
 
     # --- display -------------------------------------------------------------------------------
     def _show(self, session: ReplaySession, sample: Sample, data: dict, rewound: bool) -> None:
@@ -284,7 +362,7 @@ class ReplayController:
         shown = dict(data)
         shown["replay"] = {"recording": session.recording, "time_s": session.reader.time_s(sample),
                            "duration_s": session.reader.duration_s, "playing": session.playing,
-                           "speed": session.speed}
+                           "speed": session.speed, "error": session.error, "notice": session.notice}
         text = json.dumps({"type": "telemetry", "mode": "replay", "data": shown})
         t = data.get("t")
         t = float(t) if isinstance(t, (int, float)) else 0.0

@@ -22,8 +22,11 @@ telemetry log times keep increasing.
 
 Failure. Any error opening or writing a file (unwritable folder, disk full) ends that dive's
 recording, is kept in :attr:`Recorder.error` and turned into the ``recording_failed`` alarm by
-the loop's side; the loop itself never sees an exception. A partly written file is recovered on
+the loop's side; the loop itself never sees an exception. A partly written file is salvaged on
 the next start (:mod:`gcs.recording.recovery`).
+
+When a dive ends normally its file is rewritten once into large chunks on this thread
+(:func:`gcs.recording.recovery.compact`), after which it opens in milliseconds.
 """
 
 from __future__ import annotations
@@ -82,7 +85,9 @@ class DiveFile:
         self._f = open(path, "xb")
         try:
             fcntl.flock(self._f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            self._w = Writer(self._f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+            # the data CRC lets a reader check the whole file in one pass (gcs.recording.scan)
+            self._w = Writer(self._f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD,
+                             enable_data_crcs=True)
             self._w.start(profile="", library=f"l2rov-gcs/{software_version()}")
             self._channels = {}
             for topic, schema in schemas.SCHEMAS.items():
@@ -156,8 +161,10 @@ class Recorder:
 
     def __init__(self, folder: Path | str, describe, *, alarms=None,
                  flush_interval_s: float = FLUSH_INTERVAL_S, queue_limit: int = QUEUE_LIMIT,
-                 thread: bool = True):
+                 thread: bool = True, compact: bool = True):
         self.folder = Path(folder)
+        #: rewrite each finished dive into large chunks (gcs.recording.recovery.compact)
+        self.compact = compact
         self.describe = describe
         self.alarms = alarms
         self.flush_interval_s = flush_interval_s
@@ -388,7 +395,22 @@ class Recorder:
                 self.dives_written += 1
             except Exception as exc:
                 self._fail(exc, d)
+            else:
+                if self.compact:
+                    self._compact(d.file.path)
         self.active_id = None
+
+    @staticmethod
+    def _compact(path: Path) -> None:
+        """The finished dive rewritten into large chunks: crash safety mattered only while it
+        was recorded, and large chunks open a one-hour dive in milliseconds. A failure leaves
+        the file as it was (it is whole either way)."""
+        from gcs.recording.recovery import compact
+
+        try:
+            compact(path)
+        except Exception:
+            log.exception("recorder: could not compact %s; it stays as recorded", path.name)
 
     def _fail(self, exc: Exception, d: _Dive | None = None) -> None:
         """Stop writing this dive (it keeps its summary), remember why; the file is recovered

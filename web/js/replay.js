@@ -197,6 +197,9 @@ class ReplayUi {
       sp.value = String(state.speed);
     }
     $("replay-exit").hidden = this.replayOnly;
+    // the station's word on the dive: a failure that ended the replay, or damage skipped
+    if (state.error) $("replay-error").textContent = `Replay stopped: ${state.error}`;
+    else if (state.notice) $("replay-error").textContent = state.notice;
   }
 
   _showTime(t) {
