@@ -81,6 +81,20 @@ def record_synthetic(folder: Path, ticks: int, seed: int = 1) -> dict:
             "bytes": path.stat().st_size, "messages": ticks + ticks // 200 + 1}
 
 
+def open_with_the_library(path: Path) -> float:
+    """The baseline: how replay opened a dive before (the mcap library's seeking reader: the
+    whole summary with its chunk index, then the first and last telemetry messages)."""
+    from mcap.reader import make_reader
+
+    t0 = time.perf_counter()
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        reader.get_summary()
+        next(reader.iter_messages(topics=[schemas.TELEMETRY]))
+        next(reader.iter_messages(topics=[schemas.TELEMETRY], reverse=True))
+    return time.perf_counter() - t0
+
+
 def open_and_seek(path: Path, seeks: int = 20, seed: int = 2) -> dict:
     t0 = time.perf_counter()
     reader = DiveReader(path)
@@ -119,16 +133,18 @@ def main(args) -> int:
         print(f"  of which closing the file              {r['finish_cpu_s'] * 1e3:>10.1f} ms")
         print(f"file size                                {r['bytes'] / n:>10.1f} bytes per message")
         print(f"file size per hour of diving             {r['bytes'] / hours / 1e6:>10.1f} MB")
+        base = open_with_the_library(r["path"])
+        print(f"baseline: mcap library open, as recorded {base * 1e3:>10.1f} ms  (summary, first/last)")
         raw = open_and_seek(r["path"])
-        print(f"as recorded (0.25 s chunks): open         {raw['open_s'] * 1e3:>10.1f} ms, "
+        print(f"as recorded (0.25 s chunks): open        {raw['open_s'] * 1e3:>10.1f} ms, "
               f"open and seek {raw['open_and_seek_s'] * 1e3:.1f} ms")
         t0 = time.perf_counter()
         assert compact(r["path"])
-        print(f"compact the finished dive (writer thread) {time.perf_counter() - t0:>10.2f} s "
+        print(f"compact the finished dive (writer thread){time.perf_counter() - t0:>10.2f} s "
               f"({r['path'].stat().st_size / 1e6:.1f} MB after)")
         o = open_and_seek(r["path"])
         print(f"open for replay (check, first/last)      {o['open_s'] * 1e3:>10.1f} ms "
-              f"({raw['open_s'] / o['open_s']:.1f} x faster than as recorded)")
+              f"({base / o['open_s']:.1f} x faster than the baseline)")
         print(f"seek to a random time (+ next sample)    {o['seek_mean_s'] * 1e3:>10.1f} ms mean, "
               f"{o['seek_max_s'] * 1e3:.1f} ms max")
         print(f"open and seek                            {o['open_and_seek_s'] * 1e3:>10.1f} ms")
