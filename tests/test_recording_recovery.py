@@ -9,8 +9,8 @@ import pytest
 from gcs.clock import SteppedClock
 from gcs.recording import schemas
 from gcs.recording.library import DiveLibrary
-from gcs.recording.reader import is_complete
-from gcs.recording.recovery import recover
+from gcs.recording.recovery import salvage
+from gcs.recording.scan import inspect
 from gcs.station import Station
 from tests.recording_files import read_dive, sample
 
@@ -21,7 +21,8 @@ def original(tmp_path_factory):
     from gcs.recording.writer import Recorder
 
     folder = tmp_path_factory.mktemp("original")
-    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False)
+    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
+                   compact=False)  # as a live dive is written: one chunk per flush
     rec.on_tick(sample(0, armed=False))
     for i in range(1, 401):
         rec.on_tick(sample(i))
@@ -42,21 +43,22 @@ def test_a_file_cut_anywhere_recovers_to_a_prefix_of_the_dive(original, tmp_path
     for frac in [i / 23 for i in range(1, 23)]:
         cut = tmp_path / f"dive-cut-{int(frac * 1000)}.mcap"
         cut.write_bytes(data[: int(len(data) * frac)] + tail)
-        assert not is_complete(cut)
-        meta = recover(cut)
-        assert is_complete(cut) and meta["recovered"] is True
+        assert inspect(cut).state == "incomplete"
+        meta = salvage(cut)
+        assert inspect(cut).state == "complete" and meta["recovered"] is True
+        assert (tmp_path / "quarantine" / cut.name).read_bytes() == data[: int(len(data) * frac)] + tail
         got = [m for _, _, m in read_dive(cut)["messages"].get(schemas.TELEMETRY, [])]
         assert got == tel[: len(got)]  # nothing invented, nothing reordered
         kept.append(len(got))
     assert kept == sorted(kept) and kept[-1] > 350  # the later the cut, the more is kept
 
 
-def test_recovery_leaves_what_is_not_an_mcap_file_alone(tmp_path):
+def test_what_is_not_an_mcap_file_is_kept_in_quarantine_and_listed_damaged(tmp_path):
     junk = tmp_path / "dive-junk.mcap"
     junk.write_bytes(b"not an mcap file at all")
     assert DiveLibrary(tmp_path).recover_all() == []
-    assert junk.read_bytes() == b"not an mcap file at all"
-    assert [r["complete"] for r in DiveLibrary(tmp_path).list()] == [False]
+    assert (tmp_path / "quarantine" / "dive-junk.mcap").read_bytes() == b"not an mcap file at all"
+    assert [(r["complete"], r["state"]) for r in DiveLibrary(tmp_path).list()] == [(False, "damaged")]
 
 
 def test_a_file_another_process_writes_is_not_touched(original, tmp_path):
@@ -70,7 +72,7 @@ def test_a_file_another_process_writes_is_not_touched(original, tmp_path):
     with open(busy, "rb") as f:
         fcntl.flock(f.fileno(), fcntl.LOCK_EX)  # as the writer of a running station holds it
         assert DiveLibrary(tmp_path).recover_all() == []
-    assert not is_complete(busy)
+    assert inspect(busy).state == "incomplete"
     assert DiveLibrary(tmp_path).recover_all() == ["dive-busy"]
 
 
