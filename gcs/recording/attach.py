@@ -9,7 +9,6 @@ because it was published, whatever its class: nothing here lists commands.
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,8 +17,6 @@ from gcs.recording import schemas
 from gcs.recording.library import DiveLibrary
 from gcs.recording.replay import ReplayController
 from gcs.recording.writer import Recorder
-
-log = logging.getLogger(__name__)
 
 #: Commands whose effect also has a channel of its own, and which part of the state it shows.
 STATE_CHANNELS = {"set_gains": (schemas.GAINS, "gains"), "apply_preset": (schemas.GAINS, "gains"),
@@ -69,8 +66,7 @@ def attach(station, recordings: Path | str | None) -> DiveRecording:
     if recordings is not None:
         recorder = Recorder(recordings, station.describe, alarms=station.alarms)
         library = DiveLibrary(recordings, recorder)
-        for rid in library.recover_all():
-            log.warning("dive %s was not closed properly and has been recovered", rid)
+        library.recover_all()  # each salvage is logged with what was kept and lost
     rec = DiveRecording(recorder, library, ReplayController(station, library))
     rec.now = lambda: station.last_telemetry.t if station.last_telemetry is not None else 0.0
     return rec
