@@ -37,6 +37,10 @@ ACTIONS = {
 }
 
 
+#: The link's note that the vehicle board rebooted (gcs.link.serial_link).
+VEHICLE_RESTARTED = "vehicle_restarted"
+
+
 class FlightFailsafes:
     STALL_ALARM_S = 5.0
 
@@ -61,6 +65,12 @@ class FlightFailsafes:
         while link.notes:
             code, severity, message = link.notes.popleft()
             f.record_event(code, message, severity)
+            if code == VEHICLE_RESTARTED:
+                # a freshly booted board is not handed the old set-points: the auto modes go
+                # off (not suspended) until the pilot engages them again
+                self.monitor.suspended = {}
+                if core.auto_depth or core.auto_heading:
+                    f.apply_now(cmd.SetModes(auto_depth=False, auto_heading=False), source="failsafe")
         v = Vitals(armed=core.armed, auto_depth=core.auto_depth, auto_heading=core.auto_heading,
                    surfacing=core.surfacing, pilot=core.pilot, pilot_connected=f.pilot_connected,
                    link_ok=bool(link.ok), link_problem=link.problem)

@@ -15,6 +15,14 @@ class. The control loop must never wait on the port, so two threads do the I/O:
 ``ok`` is the connection's own view (port open and a compatible Hello received). Whether
 frames are still arriving in time is the failsafe monitor's call (:mod:`gcs.failsafe`), which
 combines the two into the station's ``link.ok``.
+
+The past is refused: a sensor frame whose sequence number or vehicle time does not move forward
+(a duplicate, a reordered or replayed frame) is dropped and counted (``sensor_frames_stale``),
+never flown on and never counted as frames lost. A board that reboots is noticed, by a Hello it
+sends unasked while the handshake stands, by a Status that no longer knows the station, or by a
+vehicle clock that restarted across a reconnection; each raises ``vehicle_restarted`` (a note
+the failsafes turn into auto modes off: a freshly booted board is not handed the old set-points
+until the pilot engages them again), and the sequence and time checks start afresh.
 """
 
 from __future__ import annotations
@@ -40,6 +48,8 @@ LINK_FORMS = "sim, serial:PATH[?baud=N]"
 SERIAL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
                 1000000, 1500000, 2000000)
 HELLO_RETRY_S = 0.5
+#: A vehicle Hello this long after the station's own is not a reply: the board booted.
+REPLY_WINDOW_S = 1.0
 READ_TIMEOUT_S = 0.01
 WRITE_TIMEOUT_S = 0.05
 BACKOFF_S = (0.05, 1.0)  # first retry delay, cap; doubled on each failed attempt
@@ -130,6 +140,8 @@ class SerialLink:
         self._latest: SensorSample | None = None
         self._latest_rx = -math.inf
         self._last_sensor_seq: int | None = None
+        self._last_sensor_t: float | None = None  # vehicle time of the newest frame accepted
+        self._t_before: float | None = None  # ... as it was when the previous connection ended
         self._hello_sent = -math.inf
         self.handshake = "none"  # none | pending | ok | mismatch
         self.problem: str | None = "not opened"
@@ -138,6 +150,8 @@ class SerialLink:
         self.vehicle_error: int = proto.ErrorCode.NONE
         self.sensor_frames = 0
         self.sensor_frames_lost = 0
+        self.sensor_frames_stale = 0
+        self.vehicle_restarts = 0
         self.commands_sent = 0
         self.commands_invalid = 0
         self.write_timeouts = 0
@@ -205,6 +219,9 @@ class SerialLink:
             self._write_error = None
             self._latest = None
             self._last_sensor_seq = None
+            if self._last_sensor_t is not None:
+                self._t_before = self._last_sensor_t
+            self._last_sensor_t = None
             self.problem = "waiting for the vehicle's Hello"
         self.decoder.reset()
         self.connects += 1
@@ -278,13 +295,46 @@ class SerialLink:
             if self.handshake == "pending" and now - self._hello_sent > HELLO_RETRY_S:
                 self._send_hello()
 
+    def _restarted(self, why: str) -> None:
+        """The board rebooted: say so (the failsafes switch the auto modes off) and check its
+        frames afresh."""
+        self.vehicle_restarts += 1
+        self._last_sensor_seq = None
+        self._last_sensor_t = None
+        self._t_before = None
+        name = (self.vehicle or {}).get("name", "the vehicle")
+        self.notes.append(("vehicle_restarted", "critical",
+                           f"vehicle {name!r} restarted ({why}): auto modes off until the pilot engages them again"))
+        log.warning("vehicle %r restarted (%s)", name, why)
+
+    def _stale(self, msg: proto.SensorSample) -> bool:
+        """A frame from the past (duplicate, reordered, replayed): not to be flown on."""
+        if self._last_sensor_seq is None:
+            return False
+        gap = proto.seq_delta(self._last_sensor_seq, msg.seq)
+        return gap == 0 or gap >= 1 << 31 or (self._last_sensor_t is not None and msg.time_s <= self._last_sensor_t)
+
     def _handle(self, msg: proto.Message) -> None:
         if isinstance(msg, proto.SensorSample):
+            if self._last_sensor_seq is None and self._t_before is not None:
+                before, self._t_before = self._t_before, None
+                if msg.time_s < before:
+                    self._restarted(f"its clock restarted: t = {msg.time_s:.2f} s after {before:.2f} s "
+                                    "before the reconnection")
+            if self._stale(msg):
+                self.sensor_frames_stale += 1
+                if self.sensor_frames_stale == 1 or self.sensor_frames_stale % 1000 == 0:
+                    self.notes.append(("sensor_frames_stale", "warning",
+                                       f"sensor frame seq {msg.seq} at t = {msg.time_s:.2f} s is older than the "
+                                       f"last one (t = {self._last_sensor_t:.2f} s): dropped "
+                                       f"({self.sensor_frames_stale} so far)"))
+                return
             if self._last_sensor_seq is not None:
                 gap = proto.seq_delta(self._last_sensor_seq, msg.seq)
-                if 1 < gap < 1 << 31:
+                if gap > 1:
                     self.sensor_frames_lost += gap - 1
             self._last_sensor_seq = msg.seq
+            self._last_sensor_t = msg.time_s
             self.sensor_frames += 1
             self._latest = from_wire(msg, rho_g=self.rho_g, surface_pressure_pa=self.surface_pressure_pa)
             self._latest_rx = time.monotonic()
@@ -295,7 +345,7 @@ class SerialLink:
             restarted = self.handshake == "ok" and not msg.state & proto.StateFlag.HANDSHAKE_OK
             if restarted and time.monotonic() - self._hello_sent > HELLO_RETRY_S:
                 # the board lost our Hello (it rebooted): introduce ourselves again
-                self.notes.append(("vehicle_restarted", "warning", "vehicle no longer knows the station: Hello again"))
+                self._restarted("it no longer knows the station")
                 self._send_hello()
         elif isinstance(msg, proto.Ack) and msg.result != proto.AckResult.OK:
             self.acks_refused += 1
@@ -320,6 +370,10 @@ class SerialLink:
             self.problem = None
             self.notes.append(("vehicle_hello", "info",
                                f"vehicle {msg.name!r} (protocol version {msg.protocol_version}) on {self.path}"))
+        elif time.monotonic() - self._hello_sent > REPLY_WINDOW_S:
+            # a Hello nobody asked for while the handshake stands: the board booted
+            self._restarted("it said Hello again, as a board does when it boots")
+            self._send_hello()
 
     def _writer(self) -> None:
         while True:
@@ -362,6 +416,8 @@ class SerialLink:
             **self.decoder.counters(),
             "sensor_frames": self.sensor_frames,
             "sensor_frames_lost": self.sensor_frames_lost,
+            "sensor_frames_stale": self.sensor_frames_stale,
+            "vehicle_restarts": self.vehicle_restarts,
             "commands_sent": self.commands_sent,
             "commands_invalid": self.commands_invalid,
             "write_timeouts": self.write_timeouts,
