@@ -388,16 +388,27 @@ def test_killing_the_device_is_reported_as_the_port_going_away(rig):
     assert s["modes"] == {"auto_depth": True, "auto_heading": True}, "suspended, not forgotten"
 
 
-def test_a_returning_port_reconnects_and_resumes_holding_the_present_depth(rig):
+def test_a_returning_port_with_a_rebooted_board_does_not_resume_the_auto_modes(rig):
+    """A new device is a freshly booted board (its clock starts again): the station says so and
+    switches the auto modes off rather than hand it the old set-points; the pilot engages them
+    again, holding the present depth."""
     n = len(events(rig, "link_restored"))
     connects = status(rig)["link"]["connects"]
     dev = new_device(rig, "--initial-depth", "0.3")
     wait(lambda: status(rig)["link"]["ok"], what="reconnection")
     (restored,) = events(rig, "link_restored")[n:]
     assert restored["station_time"] >= dev.ready_at, "restored by this device, not an earlier one"
-    tel = rig["station"].client.get("/api/v1/telemetry").json()
-    assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(0.3, abs=0.05)
+    (restarted,) = [e for e in events(rig, "vehicle_restarted") if e["station_time"] >= dev.ready_at]
+    assert "its clock restarted" in restarted["message"] and restarted["severity"] == "critical"
+    assert "resumed" not in restored["message"]
+    s = status(rig)
+    assert s["modes"] == {"auto_depth": False, "auto_heading": False} and s["failsafe"]["suspended"] == {}
     assert status(rig)["link"]["connects"] == connects + 1, "one reconnection"
+    api = rig["station"].client
+    api.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True})
+    tel = api.get("/api/v1/telemetry").json()
+    tel = rig["station"].wait_for(lambda x: x["t"] > tel["t"])
+    assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(0.3, abs=0.05)
 
 
 def test_a_silent_vehicle_is_lost_after_three_periods(rig):
