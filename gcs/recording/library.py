@@ -177,7 +177,7 @@ class DiveLibrary:
         size = p.stat().st_size
         row = {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
                "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None,
-               "state": "complete", "damage": []}
+               "state": "complete", "damage": [], "readable": False}
         if row["active"]:
             live = self.recorder.live_summary() or {}
             row.update(complete=False, state="recording", duration_s=live.get("duration_s"),
@@ -191,7 +191,8 @@ class DiveLibrary:
         s, d = f["summary"], f["dive"]
         row.update(start=d.get("start"), duration_s=s.get("duration_s"), max_depth_m=s.get("max_depth_m"),
                    recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"],
-                   state=f["state"], damage=f["damage"], complete=f["state"] in ("complete", "recovered"))
+                   state=f["state"], damage=f["damage"], complete=f["state"] in ("complete", "recovered"),
+                   readable=f["check"].state in ("complete", "damaged") and bool(f["check"].chunks))
         return row
 
     def _quarantine_entry(self, rid: str) -> dict:
@@ -200,6 +201,7 @@ class DiveLibrary:
         size = p.stat().st_size if p.is_file() else note.get("original_bytes")
         return {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
                 "recovered": False, "active": False, "complete": False, "vehicle": None, "state": "damaged",
+                "readable": False,
                 "damage": [f"{note.get('reason')}: nothing in it can be salvaged (kept as {note.get('file')})"]}
 
     def list(self) -> list[dict]:

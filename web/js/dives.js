@@ -118,7 +118,7 @@ class DiveLog {
     let prev = null;
     for (const d of dives) {
       seen.add(d.id);
-      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete]);
+      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete, d.state, d.damage]);
       let row = this.rows.get(d.id);
       if (!row || row.key !== key) {
         const node = this.render(d);
@@ -141,11 +141,13 @@ class DiveLog {
   render(d) {
     const id = d.id;
     const enc = encodeURIComponent(id);
-    const usable = d.complete && !d.active;
+    // a damaged dive still replays and exports what reads; one with nothing readable does not
+    const usable = (d.complete || d.readable === true) && !d.active;
+    const damage = Array.isArray(d.damage) ? d.damage.join("; ") : "";
     const badges = [
       d.active && el("span", { class: "badge badge-rec", text: "RECORDING" }),
-      d.recovered && el("span", { class: "badge badge-warn", title: "The station stopped without closing this file; it was recovered on the next start", text: "RECOVERED" }),
-      !d.complete && !d.active && el("span", { class: "badge badge-warn", text: "INCOMPLETE" }),
+      d.recovered && el("span", { class: "badge badge-warn", "data-testid": `dive-recovered-${id}`, title: "Salvaged from a damaged or cut-short file (the original is kept in quarantine/)", text: "RECOVERED" }),
+      d.state === "damaged" && el("span", { class: "badge badge-err", "data-testid": `dive-damaged-${id}`, title: damage, text: "DAMAGED" }),
     ];
     const canvas = el("canvas", { class: "dive-profile", "data-testid": `dive-profile-${id}`, "data-points": "0" });
     const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { active: String(!!d.active), recovered: String(!!d.recovered) } },
@@ -160,6 +162,7 @@ class DiveLog {
           stat("Max depth", `${fmt(d.max_depth_m, 2)} m`),
           el("div", { class: "dive-more" }),
           stat("Size", bytes(d.size_bytes))),
+        el("p", { class: "dive-damage small", "data-testid": `dive-damage-${id}`, hidden: !damage, text: damage ? `Damaged: ${damage}` : "" }),
         el("div", { class: "dive-actions" },
           el("button", { class: "btn btn-sm btn-primary", "data-testid": `dive-replay-${id}`, disabled: !usable, title: "Show this dive in the dashboard and the 3D view", onclick: () => this.replay(id) }, "Replay"),
           el("a", { class: `btn btn-sm${usable ? "" : " disabled"}`, "data-testid": `dive-mcap-${id}`, href: usable ? auth.link(`/api/v1/recordings/${enc}/mcap`) : null, download: `${id}.mcap`, title: "MCAP file (opens in Foxglove)" }, "MCAP"),
@@ -173,6 +176,12 @@ class DiveLog {
     try {
       const [info, prof] = await Promise.all([request("GET", `/recordings/${enc}`), request("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]);
       drawProfile(node.querySelector("canvas"), prof);
+      const report = info.recovery?.report;
+      if (report) {
+        const p = node.querySelector(".dive-damage");
+        p.hidden = false;
+        p.textContent = `Recovered: ${report} (original kept as ${info.recovery.original ?? "?"})`;
+      }
       const s = info.summary;
       if (!s) return;
       const more = node.querySelector(".dive-more");
