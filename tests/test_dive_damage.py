@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 from gcs.recording import csv_export, schemas
 from gcs.recording.library import DiveBusy, DiveLibrary
 from gcs.recording.reader import DiveReader
-from gcs.recording.replay import ReplaySession
+from gcs.recording.replay import ReplayFailed, ReplaySession
 from gcs.recording.scan import inspect
 from tests.recording_files import sample
 
@@ -198,7 +198,8 @@ def test_damage_under_an_intact_footer_is_detected(original, damaged_in_place):
     # the details count what reads, not what the summary claims
     lost = sum(1 for t, ns, _ in telemetry if ref.start_ns <= ns <= ref.end_ns)
     assert details["channels"][schemas.TELEMETRY] == len(telemetry) - lost
-    assert "unreadable" in gap_text and f"{sum(1 for m in original['messages'].values() if ref.start_ns <= m[1] <= ref.end_ns)} messages lost" in gap_text
+    in_chunk = sum(1 for m in original["messages"].values() if ref.start_ns <= m[1] <= ref.end_ns)
+    assert "unreadable" in gap_text and f"{in_chunk} messages lost" in gap_text
 
 
 def test_csv_of_a_damaged_dive_names_the_gap_first_and_has_every_readable_row(original, damaged_in_place):
@@ -267,7 +268,7 @@ def test_a_failure_in_the_replay_thread_ends_the_replay_with_the_reason(tmp_path
         # it stopped at the sample that could not be read (the 20th, 0.95 s in), showing the one before
         assert st_["playing"] is False and "JSONDecodeError" in st_["error"] and st_["seq"] == 19
         assert events[-1][0] == "replay_failed" and "at t = 0.95 s" in events[-1][2]
-        with pytest.raises(Exception, match="this replay stopped"):
+        with pytest.raises(ReplayFailed, match="this replay stopped"):
             s.play()
     finally:
         s.close()

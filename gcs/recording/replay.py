@@ -128,8 +128,7 @@ class ReplaySession:
     def play(self) -> dict:
         with self._cv:
             if self.error is not None:
-                raise RangeError("action", "play", "a replay that works",
-                                 f"this replay stopped ({self.error}); open the dive again")
+                raise ReplayFailed(f"this replay stopped ({self.error}); open the dive again")
             if self._next is None:  # at the end: play from the start again
                 self._cur = self.reader.first
                 self._rewind_forward()
@@ -345,7 +344,7 @@ class ReplayController:
                              f"action = {action!r}: allowed: play, pause, seek, step, speed")
         try:
             return await asyncio.to_thread(fn)
-        except RangeError:
+        except (RangeError, ReplayFailed):
             raise
         except Exception as exc:  # the file let the replay down: it ends, with the reason
             raise ReplayFailed(s.fail(exc)) from None
