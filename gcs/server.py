@@ -130,6 +130,8 @@ def run(config: StationConfig, tokens) -> int:
 
 def replay_refusal(path, check) -> str | None:
     """Why `gcs replay` will not show this file (one line), or None."""
+    from gcs.recording import schemas
+
     if check.state == "unreadable":
         return f"holds no dive: {check.reason}"
     folder = path.resolve().parent
@@ -139,7 +141,7 @@ def replay_refusal(path, check) -> str | None:
     if check.state == "damaged":
         return (f"is damaged ({check.summary_text()}; {check.reason}); `gcs run --recordings {folder}` "
                 f"salvages what reads into a new file and keeps this one in {folder / 'quarantine'}")
-    if not check.message_counts.get("/telemetry"):
+    if not check.message_counts.get(schemas.TELEMETRY):
         return "holds no telemetry to replay"
     return None
 

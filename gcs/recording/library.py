@@ -2,7 +2,7 @@
 
 A dive's id is its file name without ``.mcap`` (``dive-20250601-101500``), restricted to letters,
 digits, ``-`` and ``_`` so that an id can never name a path outside the folder. Facts about a
-file are cached by (size, mtime) and read from the summary section only (:func:`read_info`),
+file are cached by (size, mtime) and come from the file's check (:func:`gcs.recording.scan.inspect`),
 so listing a folder of long dives stays cheap. The dive being recorded is listed from the
 recorder's live summary.
 
