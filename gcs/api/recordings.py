@@ -62,7 +62,8 @@ def router(station) -> APIRouter:
         path_of(rid)
         return library().details(rid)
 
-    @r.api_route("/{rid}/mcap", methods=["GET", "HEAD"])
+    @r.head("/{rid}/mcap", summary="Download Mcap (headers only)")
+    @r.get("/{rid}/mcap")
     def download_mcap(rid: str):
         """The file as it is on disk (a dive damaged beyond salvage: its quarantined bytes)."""
         p = path_of(rid)
@@ -70,7 +71,8 @@ def router(station) -> APIRouter:
             raise HTTPException(409, f"dive {rid} is being recorded; it can be used once it is disarmed")
         return FileResponse(p, media_type="application/x-mcap", filename=f"{rid}.mcap")
 
-    @r.api_route("/{rid}/csv", methods=["GET", "HEAD"])
+    @r.head("/{rid}/csv", summary="Download Csv (headers only)")
+    @r.get("/{rid}/csv")
     def download_csv(rid: str, request: Request):
         """A dive with damage or salvaged from it starts with ``#`` comment lines naming what is
         missing; the rows are every telemetry message that reads."""
