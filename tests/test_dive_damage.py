@@ -272,3 +272,25 @@ def test_a_failure_in_the_replay_thread_ends_the_replay_with_the_reason(tmp_path
             s.play()
     finally:
         s.close()
+
+
+def test_a_finished_dive_is_compacted_with_every_message(original, tmp_path):
+    """What the recorder does when a dive ends: the same messages, in far fewer chunks."""
+    from gcs.recording.writer import Recorder
+
+    rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False)
+    rec.on_tick(sample(0, armed=False))
+    for i in range(1, 401):
+        rec.on_tick(sample(i))
+        if i % 50 == 0:
+            rec.note(schemas.EVENTS, {"t": i * 0.05, "code": "test", "severity": "info", "message": f"e{i}"})
+        rec.pump(now=i * 0.05)
+    rec.on_tick(sample(401, armed=False))
+    rec.close()  # runs the compaction process and waits for it
+    (path,) = tmp_path.glob("*.mcap")
+    check = inspect(path)
+    assert check.state == "complete" and len(check.chunks) < len(original["check"].chunks) / 10
+    got = messages_by_seq(path)
+    assert sorted(got) == sorted(original["messages"])
+    assert [(t, json.loads(d).get("seq")) for t, _, d in got.values()] == [
+        (t, json.loads(d).get("seq")) for t, _, d in original["messages"].values()]

@@ -34,6 +34,7 @@ import logging
 import mmap
 import os
 import shutil
+import sys
 from pathlib import Path
 
 from mcap.records import Channel, Message, Schema
@@ -255,3 +256,19 @@ def compact(path: Path) -> bool:
         return False
     _fsync_dir(path.parent)
     return True
+
+
+def main(argv: list[str]) -> int:
+    """``python -m gcs.recording.recovery compact FILE``: what the recorder runs when a dive
+    ends, at a lower priority than the station. Exit 0: compacted; 1: left as it is."""
+    if len(argv) != 2 or argv[0] != "compact":
+        print("usage: python -m gcs.recording.recovery compact FILE", file=sys.stderr)
+        return 2
+    with contextlib.suppress(OSError):
+        os.nice(10)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    return 0 if compact(Path(argv[1])) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

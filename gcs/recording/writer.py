@@ -25,8 +25,9 @@ recording, is kept in :attr:`Recorder.error` and turned into the ``recording_fai
 the loop's side; the loop itself never sees an exception. A partly written file is salvaged on
 the next start (:mod:`gcs.recording.recovery`).
 
-When a dive ends normally its file is rewritten once into large chunks on this thread
-(:func:`gcs.recording.recovery.compact`), after which it opens in milliseconds.
+When a dive ends normally its file is rewritten once into larger chunks by a lower-priority
+process this thread waits for (:func:`gcs.recording.recovery.compact`), after which it opens in
+milliseconds.
 """
 
 from __future__ import annotations
@@ -402,15 +403,20 @@ class Recorder:
 
     @staticmethod
     def _compact(path: Path) -> None:
-        """The finished dive rewritten into large chunks: crash safety mattered only while it
-        was recorded, and large chunks open a one-hour dive in milliseconds. A failure leaves
-        the file as it was (it is whole either way)."""
-        from gcs.recording.recovery import compact
+        """The finished dive rewritten into larger chunks: crash safety mattered only while it
+        was recorded, and larger chunks open a one-hour dive in milliseconds. The rewrite is
+        heavy Python work, so it runs in a process of its own at a lower priority (this thread
+        only waits for it); a failure leaves the file as it was (it is whole either way)."""
+        import subprocess
+        import sys
 
         try:
-            compact(path)
-        except Exception:
-            log.exception("recorder: could not compact %s; it stays as recorded", path.name)
+            r = subprocess.run([sys.executable, "-m", "gcs.recording.recovery", "compact", str(path)],
+                               capture_output=True, text=True, timeout=600)
+            if r.returncode not in (0, 1):
+                log.error("recorder: compacting %s failed: %s", path.name, r.stderr.strip()[-500:])
+        except (OSError, subprocess.SubprocessError) as exc:
+            log.error("recorder: could not compact %s (%s); it stays as recorded", path.name, exc)
 
     def _fail(self, exc: Exception, d: _Dive | None = None) -> None:
         """Stop writing this dive (it keeps its summary), remember why; the file is recovered
