@@ -97,8 +97,12 @@ def open_with_the_library(path: Path) -> float:
 
 def open_and_seek(path: Path, seeks: int = 20, seed: int = 2) -> dict:
     t0 = time.perf_counter()
-    reader = DiveReader(path)
+    check = inspect(path)
+    reader = DiveReader(path, check)
     opened = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    DiveReader(path, check).close()  # the dive library's replay: the file's check is cached
+    cached = time.perf_counter() - t0
     rng = random.Random(seed)
     times = []
     for _ in range(seeks):
@@ -112,7 +116,7 @@ def open_and_seek(path: Path, seeks: int = 20, seed: int = 2) -> dict:
     t0 = time.perf_counter()
     inspect(path)  # what the dive list does for a file it has not seen: the whole-file check
     info = time.perf_counter() - t0
-    return {"open_s": opened, "seek_mean_s": statistics.fmean(times), "seek_max_s": max(times),
+    return {"open_s": opened, "cached_open_s": cached, "seek_mean_s": statistics.fmean(times), "seek_max_s": max(times),
             "open_and_seek_s": opened + max(times), "list_read_s": info}
 
 
@@ -133,18 +137,19 @@ def main(args) -> int:
         print(f"  of which closing the file              {r['finish_cpu_s'] * 1e3:>10.1f} ms")
         print(f"file size                                {r['bytes'] / n:>10.1f} bytes per message")
         print(f"file size per hour of diving             {r['bytes'] / hours / 1e6:>10.1f} MB")
-        base = open_with_the_library(r["path"])
+        base = min(open_with_the_library(r["path"]) for _ in range(3))
         print(f"baseline: mcap library open, as recorded {base * 1e3:>10.1f} ms  (summary, first/last)")
         raw = open_and_seek(r["path"])
         print(f"as recorded (0.25 s chunks): open        {raw['open_s'] * 1e3:>10.1f} ms, "
               f"open and seek {raw['open_and_seek_s'] * 1e3:.1f} ms")
         t0 = time.perf_counter()
         assert compact(r["path"])
-        print(f"compact the finished dive (writer thread){time.perf_counter() - t0:>10.2f} s "
+        print(f"compact the finished dive (own process)  {time.perf_counter() - t0:>10.2f} s "
               f"({r['path'].stat().st_size / 1e6:.1f} MB after)")
-        o = open_and_seek(r["path"])
+        o = min((open_and_seek(r["path"]) for _ in range(3)), key=lambda x: x["open_s"])
         print(f"open for replay (check, first/last)      {o['open_s'] * 1e3:>10.1f} ms "
               f"({base / o['open_s']:.1f} x faster than the baseline)")
+        print(f"  with the dive list's check cached      {o['cached_open_s'] * 1e3:>10.1f} ms")
         print(f"seek to a random time (+ next sample)    {o['seek_mean_s'] * 1e3:>10.1f} ms mean, "
               f"{o['seek_max_s'] * 1e3:.1f} ms max")
         print(f"open and seek                            {o['open_and_seek_s'] * 1e3:>10.1f} ms")

@@ -240,6 +240,12 @@ def _footer(buf) -> Footer | None:
     return footer
 
 
+def _crc(buf, end: int) -> int:
+    """CRC-32 of ``buf[:end]`` without copying it."""
+    with memoryview(buf) as mv:
+        return zlib.crc32(mv[:end])
+
+
 def _summary_records(buf, start: int, end: int) -> Iterator[tuple[int, bytes]]:
     pos = start
     while pos < end:
@@ -257,7 +263,8 @@ def _whole(buf, footer: Footer, verify_chunks: bool) -> FileCheck | str:
     if footer.summary_start == 0:
         return "the file has no summary section"
     if footer.summary_crc:
-        crc = zlib.crc32(buf[footer.summary_start:footer_at])
+        with memoryview(buf) as mv:
+            crc = zlib.crc32(mv[footer.summary_start:footer_at])
         prefix = struct.pack("<BQQQ", Opcode.FOOTER, 20, footer.summary_start, footer.summary_offset_start)
         crc = zlib.crc32(prefix, crc)
         if crc != footer.summary_crc:
@@ -282,15 +289,19 @@ def _whole(buf, footer: Footer, verify_chunks: bool) -> FileCheck | str:
         if op != Opcode.DATA_END or end != footer.summary_start:
             return "no data-end record before the summary section"
         data_crc = struct.unpack_from("<I", body)[0]
-        if data_crc and zlib.crc32(buf[:footer.summary_start - 13]) != data_crc:
+        if data_crc and _crc(buf, footer.summary_start - 13) != data_crc:
             return "the data section does not match its CRC"
         for ix in indexes:
             try:
-                op, body, end = _record(buf, ix.chunk_start_offset)
-                if op != Opcode.CHUNK or end - ix.chunk_start_offset != ix.chunk_length:
+                at = ix.chunk_start_offset
+                if at + 9 > n:
+                    raise ValueError("past the end of the file")
+                op, length = struct.unpack_from("<BQ", buf, at)
+                if op != Opcode.CHUNK or 9 + length != ix.chunk_length or at + ix.chunk_length > n:
                     raise ValueError("no chunk of the indexed length there")
                 if verify_chunks and not data_crc:
-                    decode_chunk(body)  # files written without a data CRC: check each chunk's own
+                    # files written without a data CRC: check each chunk's own
+                    decode_chunk(_record(buf, at)[1])
             except Exception as exc:
                 return f"the chunk at byte {ix.chunk_start_offset} does not read: {describe(exc)}"
             check.chunks.append(ChunkRef(ix.chunk_start_offset, ix.chunk_length, ix.message_start_time,
