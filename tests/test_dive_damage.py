@@ -275,7 +275,8 @@ def test_a_failure_in_the_replay_thread_ends_the_replay_with_the_reason(tmp_path
 
 
 def test_a_finished_dive_is_compacted_with_every_message(original, tmp_path):
-    """What the recorder does when a dive ends: the same messages, in far fewer chunks."""
+    """What the recorder does when a dive ends: the same messages, in far fewer chunks (not
+    when the station is stopping: it does not wait for that)."""
     from gcs.recording.writer import Recorder
 
     rec = Recorder(tmp_path, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False)
@@ -286,7 +287,8 @@ def test_a_finished_dive_is_compacted_with_every_message(original, tmp_path):
             rec.note(schemas.EVENTS, {"t": i * 0.05, "code": "test", "severity": "info", "message": f"e{i}"})
         rec.pump(now=i * 0.05)
     rec.on_tick(sample(401, armed=False))
-    rec.close()  # runs the compaction process and waits for it
+    rec.pump(now=100.0)  # the dive ends: the writer runs the compaction process and waits for it
+    rec.close()
     (path,) = tmp_path.glob("*.mcap")
     check = inspect(path)
     assert check.state == "complete" and len(check.chunks) < len(original["check"].chunks) / 10

@@ -397,7 +397,7 @@ class Recorder:
             except Exception as exc:
                 self._fail(exc, d)
             else:
-                if self.compact:
+                if self.compact and not self._closing:  # a station stopping does not wait for it
                     self._compact(d.file.path)
         self.active_id = None
 
