@@ -46,6 +46,10 @@ class StationConfig:
     orphan_timeout_s: float = 30.0
     #: the gains the station starts with (GainSet JSON, e.g. a `gcs tune` gain file); None: Table 4
     gains: dict | None = None
+    #: the one address whose X-Forwarded-For is believed (a TLS proxy); None: the header is ignored
+    trusted_proxy: str | None = None
+    #: a client's request headers (and, three times this, its body) must arrive within this
+    client_timeout_s: float = 10.0
 
     def __post_init__(self):
         lo, hi = RATE_RANGE_HZ
@@ -58,6 +62,8 @@ class StationConfig:
                              "1 (only the simulator can run faster than real time)")
         if not math.isfinite(self.orphan_timeout_s) or not 0.0 < self.orphan_timeout_s <= 86_400.0:
             raise RangeError("orphan_timeout_s", self.orphan_timeout_s, "(0, 86400] s")
+        if not math.isfinite(self.client_timeout_s) or not 0.1 <= self.client_timeout_s <= 600.0:
+            raise RangeError("client_timeout_s", self.client_timeout_s, "[0.1, 600] s")
 
         if self.gains is not None:
             from gcs.control.gains import load_gains

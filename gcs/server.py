@@ -22,6 +22,7 @@ import sys
 import uvicorn
 
 from gcs.api.app import create_app
+from gcs.api.connection_guard import protocol as guarded_protocol
 from gcs.api.ws import MAX_MESSAGE_BYTES
 from gcs.config import StationConfig
 from gcs.station import Station
@@ -78,9 +79,13 @@ def run(config: StationConfig, tokens) -> int:
         log.warning("listening on %s without TLS: tokens and telemetry cross the network in clear; "
                     "put the station behind a TLS proxy or a trusted network", config.host)
     app = create_app(station)
+    # X-Forwarded-For only from the proxy the operator names (uvicorn would believe any local
+    # client); slow clients are cut off and each address holds a bounded number of connections
     uv = uvicorn.Config(app, host=config.host, port=config.port, log_level="warning",
                         timeout_graceful_shutdown=1, ws_ping_interval=5, ws_ping_timeout=5,
-                        ws_max_size=MAX_MESSAGE_BYTES, proxy_headers=False)
+                        ws_max_size=MAX_MESSAGE_BYTES, proxy_headers=config.trusted_proxy is not None,
+                        forwarded_allow_ips=config.trusted_proxy or "",
+                        http=guarded_protocol(config.client_timeout_s, 3 * config.client_timeout_s))
     server = uvicorn.Server(uv)
     # Everything built so far lives for the whole run: move it out of the collector's sight so
     # full collections stay short.
@@ -116,23 +121,41 @@ def run(config: StationConfig, tokens) -> int:
     return 0
 
 
+def replay_refusal(path, check) -> str | None:
+    """Why `gcs replay` will not show this file (one line), or None."""
+    from gcs.recording import schemas
+
+    if check.state == "unreadable":
+        return f"holds no dive: {check.reason}"
+    folder = path.resolve().parent
+    if check.state == "incomplete":
+        return (f"was cut short ({check.summary_text()}); `gcs run --recordings {folder}` salvages it into "
+                f"a new file and keeps this one in {folder / 'quarantine'}")
+    if check.state == "damaged":
+        return (f"is damaged ({check.summary_text()}; {check.reason}); `gcs run --recordings {folder}` "
+                f"salvages what reads into a new file and keeps this one in {folder / 'quarantine'}")
+    if not check.message_counts.get(schemas.TELEMETRY):
+        return "holds no telemetry to replay"
+    return None
+
+
 def replay(args, tokens) -> int:
     """`gcs replay FILE.mcap`: the dashboard and 3D view on one recording, replay only. A
     disarmed simulator of the recorded vehicle runs behind it; commands are refused."""
     from pathlib import Path
 
-    from gcs.recording.reader import is_complete, read_info
+    from gcs.recording.scan import inspect
     from sim.vehicle import load_vehicle
 
     path = Path(args.file)
     if not path.is_file():
         print(f"gcs replay: {path}: no such file", file=sys.stderr)
         return 2
-    if not is_complete(path):
-        print(f"gcs replay: {path} is incomplete (not closed properly); start `gcs run --recordings "
-              f"{path.parent}` once to recover it", file=sys.stderr)
+    why = replay_refusal(path, inspect(path))
+    if why is not None:
+        print(f"gcs replay: {path} {why}", file=sys.stderr)
         return 2
-    vehicle = args.vehicle or read_info(path).metadata.get("dive", {}).get("vehicle") or "l2rov"
+    vehicle = args.vehicle or inspect(path).metadata.get("dive", {}).get("vehicle") or "l2rov"
     try:
         load_vehicle(vehicle)
     except (ValueError, OSError):

@@ -56,6 +56,10 @@ REPLAY_REFUSAL = ("the station is replaying a recorded dive: commands are refuse
 
 class Station:
     MAX_EVENTS = 10_000
+    #: Events of pilots coming and going: the log keeps at most MAX_CONNECTION_EVENTS of them and
+    #: drops them first, so reconnecting dashboards never push failsafe, alarm and link events out.
+    CONNECTION_EVENTS = frozenset({"control_taken", "control_released"})
+    MAX_CONNECTION_EVENTS = 500
 
     def __init__(self, vehicle: Vehicle | str = "l2rov", *, config: StationConfig | None = None,
                  link=None, clock=None, view=None, tokens: Tokens | None = None, port=None,
@@ -73,6 +77,7 @@ class Station:
         self.alarms = Alarms(on_change=lambda action, a: self.bus.publish(bus.ALARM, (action, a)))
         #: what happened, oldest first: Event.to_json() dicts with their id
         self.events: list[dict] = []
+        self._connection_events = 0  # how many of them are CONNECTION_EVENTS
         self.last_telemetry: TelemetrySample | None = None
         # access control (gcs/auth.py): the pilot and observer tokens, the one-pilot lease, and
         # the open dashboard websockets (client id -> gcs.api.ws.WsClient) to tell of changes
@@ -83,6 +88,8 @@ class Station:
         self.ws_clients: dict = {}
         #: called first when the station stops (e.g. the tuning jobs' worker processes)
         self.on_stop: list = []
+        #: each open websocket's REST credential (its hello's client_secret) -> its client id
+        self.ws_secrets: dict[str, str] = {}
         if port is None:
             flight = build_flight(config.flight_part(), self.clock, self.flight_output, link=link,
                                   vehicle=self.vehicle)
@@ -178,6 +185,13 @@ class Station:
         e = bus.Event(e.code, e.severity, e.message, e.t, e.station_time, e.wall_time,
                       id=(self.events[-1]["id"] + 1) if self.events else 1)
         self.events.append(e.to_json())
+        if e.code in self.CONNECTION_EVENTS:
+            self._connection_events += 1
+        if self._connection_events > self.MAX_CONNECTION_EVENTS or (
+                len(self.events) > self.MAX_EVENTS and self._connection_events > 0):
+            i = next(i for i, x in enumerate(self.events) if x["code"] in self.CONNECTION_EVENTS)
+            del self.events[i]
+            self._connection_events -= 1
         if len(self.events) > self.MAX_EVENTS:
             del self.events[: len(self.events) - self.MAX_EVENTS]
         self.bus.publish(bus.EVENT, e)
@@ -203,10 +217,37 @@ class Station:
                       via: str = "rest") -> dict:
         """Check, then have the control loop apply ``command``; returns the control state after
         it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
-        self.gate(command, client_id=client_id, name=name, via=via)
-        answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        try:
+            self.gate(command, client_id=client_id, name=name, via=via)
+            answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        except Exception as exc:
+            self._tell_dashboard(client_id, command, "refused", str(getattr(exc, "detail", None) or exc))
+            raise
+        self._tell_dashboard(client_id, command, "accepted", None)
         self._status_cache = None  # the dashboards' next status shows what the command did
         return answer
+
+    def _tell_dashboard(self, client_id: str | None, command: cmd.Command, result: str, detail) -> None:
+        """A REST command sent with a dashboard's secret: that dashboard hears of it, whatever
+        the outcome (someone else holding its secret cannot act unseen)."""
+        client = self.ws_clients.get(client_id) if client_id is not None else None
+        if client is not None:
+            client.send({"type": "command", "via": "rest", "command": command.name, "result": result,
+                         "detail": detail})
+
+    def client_by_secret(self, secret: str) -> str | None:
+        """The client id of the open websocket given ``secret`` in its hello, or None."""
+        return self.ws_secrets.get(secret)
+
+    def impostor(self, value: str, address: str) -> None:
+        """A REST request presented an X-GCS-Client that is no live secret (it was refused). If
+        the value is a dashboard's public id, that dashboard is told someone tried to act as it."""
+        log.warning("refused a request from %s: X-GCS-Client is not a client secret", address)
+        client = self.ws_clients.get(value)
+        if client is not None:
+            client.send({"type": "command", "via": "rest", "command": None, "result": "refused",
+                         "detail": f"a request from {address} tried to act as this dashboard with its "
+                                   "public client id and was refused"})
 
     def send(self, command: cmd.Command, *, client_id: str, name: str, via: str = "websocket", reply=None) -> None:
         """Like :meth:`command` but without waiting (pilot input at the stick's rate)."""
