@@ -38,10 +38,13 @@ STATUS = "status"
 #: The control process attached or lost: dict ``{"up": bool, "why": str}``.
 LINK_STATE = "link_state"
 
+#: A mission's start, steps, pauses and end (dict; gcs.mission.runner), recorded in ``/mission``.
+MISSION = "mission"
+
 #: What the dashboards and the 3D view show: live telemetry, or a replayed dive (:class:`Shown`).
 SHOWN = "shown"
 
-TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE, SHOWN)
+TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE, SHOWN, MISSION)
 SEVERITIES = ("info", "warning", "critical")
 
 
@@ -72,7 +75,7 @@ class AcceptedCommand:
     t: float  # vehicle time of the last tick before it was applied
     name: str  # e.g. "set_setpoint": stable, recorded in the dive files
     args: dict
-    source: str  # "api", "websocket", "failsafe", "station"
+    source: str  # "api", "websocket", "failsafe", "station", "mission"
     state: dict | None = None  # the control state right after it (gains, environment...)
 
 

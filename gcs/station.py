@@ -8,10 +8,11 @@ and is published on the bus (:mod:`gcs.bus`), where each consumer subscribes:
 ====================  ==========================================================
 topic                 subscribers
 ====================  ==========================================================
-telemetry             recorder; while live, becomes ``shown``
+telemetry             recorder, mission runner; while live, becomes ``shown``
 shown                 websocket hub, 3D view (live samples, or the replayed dive)
-command               recorder (commands, gains, disturbances channels)
-event                 event log (``events``), recorder
+command               recorder (commands, gains, disturbances channels), mission runner
+event                 event log (``events``), recorder, mission runner (pre-emption)
+mission               recorder (the ``/mission`` channel)
 alarm                 recorder
 status, link_state    the status mirror of the control port
 ====================  ==========================================================
@@ -35,6 +36,7 @@ from gcs.clock import WallClock
 from gcs.config import StationConfig, build_flight
 from gcs.control_port import CommandRefused, InProcessControl
 from gcs.hub import TelemetryHub
+from gcs.mission.runner import MissionRunner
 from gcs.recording.attach import attach as attach_recording
 from gcs.telemetry import TelemetrySample
 from sim.errors import RangeError
@@ -100,6 +102,8 @@ class Station:
         self.bus.subscribe(bus.EVENT, self._log_event)
         self.bus.subscribe(bus.LINK_STATE, self._control_link)
         self.recording.subscribe(self.bus)
+        # missions the station flies itself (gcs/mission): telemetry, commands, events in
+        self.missions = MissionRunner(self)
 
     # --- the single-process station's parts (tests, --single-process) ------------------------
     @property
@@ -136,6 +140,7 @@ class Station:
 
     async def stop(self) -> None:
         """Neutral thrust first, then stop the loop and the viewers."""
+        await self.missions.stop()
         await self.port.stop()
         log.info("neutral thrust commanded; stopping")
         await self.replayer.stop()
@@ -193,11 +198,13 @@ class Station:
 
     # --- commands ------------------------------------------------------------------------------
     async def command(self, command: cmd.Command, *, client_id: str | None = None, name: str | None = None,
-                      via: str = "rest") -> dict:
+                      via: str = "rest", source: str | None = None) -> dict:
         """Check, then have the control loop apply ``command``; returns the control state after
-        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
+        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422). ``source``
+        is what the dive records (default: ``websocket`` or ``api`` after ``via``)."""
         self.gate(command, client_id=client_id, name=name, via=via)
-        answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+        source = source or ("websocket" if via == "websocket" else "api")
+        answer = await self.port.call(command, source=source)
         self._status_cache = None  # the dashboards' next status shows what the command did
         return answer
 
@@ -235,8 +242,9 @@ class Station:
     # --- pilots --------------------------------------------------------------------------------
     def pilot_connected(self) -> bool:
         """The one definition of "a pilot is connected": someone holds the control lease (a
-        pilot's dashboard websocket, or a script that keeps commanding). Observers do not count."""
-        return self.lease.current() is not None
+        pilot's dashboard websocket, or a script that keeps commanding), or a mission flies
+        (gcs/mission: it is somebody in charge). Observers do not count."""
+        return self.lease.current() is not None or self.missions.flying
 
     def control_state(self, client_id: str | None = None) -> dict:
         h = self.lease.current()
@@ -244,7 +252,12 @@ class Station:
                 "you_hold": bool(h and client_id is not None and h.client_id == client_id)}
 
     def _presence(self) -> None:
-        self.port.submit(cmd.PilotPresence(connected=self.lease.holder is not None), source="station")
+        connected = self.lease.holder is not None or self.missions.flying
+        self.port.submit(cmd.PilotPresence(connected=connected), source="station")
+
+    def presence_changed(self) -> None:
+        """A mission started or ended: tell the no-pilot failsafe."""
+        self._presence()
 
     def _control_changed(self, old: Holder | None, new: Holder | None) -> None:
         """Tell the flight (the no-pilot failsafe) and every dashboard at once, and log it."""
@@ -287,6 +300,7 @@ class Station:
             "mode": "live" if self.replay is None else "replay",
             "replay": None if self.replay is None else self.replay.state(),
             "recording": self.recording.status(),
+            "mission": None if self.missions.current is None else self.missions.current.brief(),
         }
 
     def status_message(self, max_age_s: float = 0.5) -> str:

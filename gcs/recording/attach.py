@@ -3,7 +3,8 @@
 :func:`attach` builds the recorder, the dive library and the replay controller for a station;
 :meth:`DiveRecording.subscribe` puts the recorder on the station's bus (gcs.station wires it):
 every telemetry sample, every accepted command (``/commands``; gains and disturbances also go
-to their own channels), every event and every alarm raised or cleared. A command is recorded
+to their own channels), every event, every alarm raised or cleared, and what missions did
+(``/mission``). A command is recorded
 because it was published, whatever its class: nothing here lists commands.
 """
 
@@ -52,6 +53,7 @@ class DiveRecording:
         b.subscribe(bus.ALARM, lambda m: r.note(schemas.ALARMS, {
             "t": self.now(), "event": m[0], "code": m[1].code, "severity": m[1].severity,
             "message": m[1].message}))
+        b.subscribe(bus.MISSION, lambda m: r.note(schemas.MISSION, m))
 
     now = staticmethod(lambda: 0.0)
 

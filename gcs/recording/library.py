@@ -132,10 +132,12 @@ class DiveLibrary:
         rid = p.stem
         size = p.stat().st_size
         row = {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
-               "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None}
+               "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None,
+               "missions": []}
         if row["active"]:
             live = self.recorder.live_summary() or {}
-            row.update(complete=False, duration_s=live.get("duration_s"), max_depth_m=live.get("max_depth_m"))
+            row.update(complete=False, duration_s=live.get("duration_s"), max_depth_m=live.get("max_depth_m"),
+                       missions=live.get("missions", []))
             return row
         try:
             f = self._facts(p)
@@ -145,7 +147,8 @@ class DiveLibrary:
             return row
         s, d = f["summary"], f["dive"]
         row.update(start=d.get("start"), duration_s=s.get("duration_s"), max_depth_m=s.get("max_depth_m"),
-                   recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"])
+                   recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"],
+                   missions=s.get("missions", []))
         return row
 
     def list(self) -> list[dict]:

@@ -28,6 +28,7 @@ GAINS = "/gains"
 DISTURBANCE = "/disturbance"
 EVENTS = "/events"
 ALARMS = "/alarms"
+MISSION = "/mission"
 
 #: MCAP metadata record names.
 META_DIVE = "dive"
@@ -101,7 +102,7 @@ SCHEMAS: dict[str, dict] = {
             "t": {"type": "number", "description": "vehicle time of the last tick [s]"},
             "command": {"type": "string"},
             "args": _FREE_OBJECT,
-            "source": {"type": "string", "description": "api | websocket | failsafe | station"},
+            "source": {"type": "string", "description": "api | websocket | failsafe | station | mission"},
         },
         "required": ["t", "command", "args"],
     },
@@ -155,6 +156,26 @@ SCHEMAS: dict[str, dict] = {
             "message": {"type": "string"},
         },
         "required": ["t", "event", "code", "severity", "message"],
+    },
+    MISSION: {
+        "title": "l2rov.Mission",
+        "description": "A mission the station flew: its start (with the whole file), each step, pauses, "
+                       "and how it ended (gcs/mission)",
+        "type": "object",
+        "properties": {
+            "t": {"type": "number", "description": "vehicle time of the last tick [s]"},
+            "mission_id": {"type": "string"},
+            "name": {"type": "string"},
+            "event": {"type": "string", "description": "started | step_started | step_done | paused | resumed "
+                                                       "| completed | aborted | preempted | timed_out | failed"},
+            "step": {"type": "integer", "nullable": True, "description": "step index from 0 (null: none yet)"},
+            "step_type": {"type": "string", "nullable": True},
+            "state": {"type": "string"},
+            "message": {"type": "string"},
+            "mission": _FREE_OBJECT,
+            "args": _FREE_OBJECT,
+        },
+        "required": ["t", "mission_id", "name", "event", "message"],
     },
 }
 

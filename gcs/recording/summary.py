@@ -22,7 +22,7 @@ from gcs.control import metrics
 from gcs.recording import schemas
 
 #: Bumped when the summary's content changes; an older stored summary is recomputed.
-SUMMARY_VERSION = 1
+SUMMARY_VERSION = 2
 #: Resolution of the depth profile kept in the summary (the profile endpoint decimates it).
 PROFILE_POINTS = 1000
 
@@ -80,6 +80,8 @@ class SummaryBuilder:
         self.counts: Counter[str] = Counter()
         self.alarms: list[dict] = []
         self._open_alarms: dict[str, dict] = {}
+        #: the missions flown in the dive (gcs/mission): id, name, start, outcome
+        self.missions: list[dict] = []
 
     _COLUMNS = ("t", "depth", "depth_err", "yaw_err", "tau_heave", "tau_yaw", "auto_depth", "auto_heading")
 
@@ -93,6 +95,7 @@ class SummaryBuilder:
             setattr(snap, name, c)
         snap.counts = self.counts.copy()
         snap.alarms = [dict(a) for a in list(self.alarms)]
+        snap.missions = [dict(m) for m in list(self.missions)]
         return snap
 
     def add(self, topic: str, msg: dict) -> None:
@@ -117,6 +120,18 @@ class SummaryBuilder:
                 self.alarms.append(a)
             elif msg.get("event") == "cleared" and code in self._open_alarms:
                 self._open_alarms.pop(code)["cleared_t"] = _num(msg.get("t"))
+        elif topic == schemas.MISSION:
+            self._mission(msg)
+
+    def _mission(self, msg: dict) -> None:
+        event, mid = msg.get("event"), msg.get("mission_id")
+        if event == "started":
+            self.missions.append({"id": mid, "name": msg.get("name"), "started_t": _num(msg.get("t")),
+                                  "outcome": None, "reason": None, "ended_t": None})
+        elif event in ("completed", "aborted", "preempted", "timed_out", "failed"):
+            for m in self.missions:
+                if m["id"] == mid:
+                    m.update(outcome=event, reason=msg.get("message"), ended_t=_num(msg.get("t")))
 
     def result(self) -> dict:
         t = np.frombuffer(self.t, dtype=float) if len(self.t) else np.zeros(0)
@@ -136,6 +151,7 @@ class SummaryBuilder:
             "int": {},
             "auto_samples": {},
             "alarms": [self._relative(a, t0) for a in self.alarms],
+            "missions": [self._mission_relative(m, t0) for m in self.missions],
             "messages": dict(self.counts),
         }
         axes = (
@@ -159,6 +175,14 @@ class SummaryBuilder:
         out["profile"] = bucket_profile(t - (t0 or 0.0), depth, depth, PROFILE_POINTS) if n else \
             {"time_s": [], "depth_m": [], "max_depth_m": []}
         return out
+
+    @staticmethod
+    def _mission_relative(m: dict, t0: float | None) -> dict:
+        def rel(x):
+            return None if x is None or t0 is None or not math.isfinite(x) else max(0.0, x - t0)
+
+        return {"id": m["id"], "name": m["name"], "outcome": m["outcome"], "reason": m["reason"],
+                "started_s": rel(m["started_t"]), "ended_s": rel(m["ended_t"])}
 
     @staticmethod
     def _relative(a: dict, t0: float | None) -> dict:
