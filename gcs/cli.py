@@ -83,6 +83,11 @@ def _build_parser() -> argparse.ArgumentParser:
                                                   "(needs the 'paper' extra: matplotlib)")
     r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
 
+    ms = sub.add_parser("mission", help="run a mission file on a station, or check one offline")
+    from gcs.mission.cli import add_arguments as add_mission_arguments
+
+    add_mission_arguments(ms)
+
     b = sub.add_parser("bench", help="print speed figures")
     b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
@@ -148,6 +153,10 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.paper.reproduce import main as reproduce_main
 
         return reproduce_main(args)
+    if args.command == "mission":
+        from gcs.mission.cli import main as mission_main
+
+        return mission_main(args)
     if args.command == "bench":
         from gcs.bench import main as bench_main
 

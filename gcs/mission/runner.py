@@ -37,6 +37,7 @@ import time
 from gcs import bus
 from gcs import commands as cmd
 from gcs.mission import spec
+from gcs.mission.settle import Settle
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -62,38 +63,6 @@ class _Stop(Exception):
 def action_command(action: str) -> cmd.Command:
     """A timeout's or the finish's action as the station's command."""
     return {"hold": cmd.Hold(depth=True, heading=True), "surface": cmd.Surface(), "disarm": cmd.Disarm()}[action]
-
-
-class Settle:
-    """Errors within tolerance for ``for_s`` seconds of sample time, continuously (also used by
-    the client's ``wait_settled``)."""
-
-    def __init__(self, depth_tol_m: float | None, yaw_tol_deg: float | None, for_s: float):
-        self.depth_tol_m, self.yaw_tol_deg, self.for_s = depth_tol_m, yaw_tol_deg, for_s
-        self.since: float | None = None
-
-    def within(self, depth_err_m: float, yaw_err_deg: float) -> bool:
-        ok = True
-        if self.depth_tol_m is not None:
-            ok &= math.isfinite(depth_err_m) and abs(depth_err_m) <= self.depth_tol_m
-        if self.yaw_tol_deg is not None:
-            ok &= math.isfinite(yaw_err_deg) and abs(yaw_err_deg) <= self.yaw_tol_deg
-        return bool(ok)
-
-    def feed(self, t: float, depth_err_m: float, yaw_err_deg: float) -> bool:
-        """One sample; True once the errors have stayed within for ``for_s``."""
-        if not self.within(depth_err_m, yaw_err_deg):
-            self.since = None
-            return False
-        if self.since is None:
-            self.since = t
-        return t - self.since >= self.for_s
-
-    def held_s(self, t: float) -> float:
-        return 0.0 if self.since is None else t - self.since
-
-    def reset(self) -> None:
-        self.since = None
 
 
 class MissionRun:
