@@ -33,8 +33,8 @@ def main() -> int:
         t0 = st.latest().t
         st.set_trajectory(depth_m=reference["depth_m"], yaw_deg=reference["yaw_deg"])
         st.wait_until(lambda s: s.t >= t0 + DURATION_S + 0.1, timeout=300)
+        dive = st.status()["recording"]["active"]
         st.disarm()  # the dive ends here and its file is completed
-        dive = st.recordings()[0]["id"]
         for _ in range(100):  # the recorder closes the file on its own thread
             if st.recording(dive)["complete"]:
                 break

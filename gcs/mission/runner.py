@@ -33,6 +33,7 @@ import itertools
 import logging
 import math
 import time
+from collections import deque
 
 from gcs import bus
 from gcs import commands as cmd
@@ -55,9 +56,11 @@ _ids = itertools.count(1)
 
 
 class _Stop(Exception):
-    def __init__(self, outcome: str, reason: str, action: str | None):
+    """Why the mission ends; ``t``: the vehicle time it was decided (before any action)."""
+
+    def __init__(self, outcome: str, reason: str, action: str | None, t: float | None = None):
         super().__init__(reason)
-        self.outcome, self.reason, self.action = outcome, reason, action
+        self.outcome, self.reason, self.action, self.t = outcome, reason, action, t
 
 
 def action_command(action: str) -> cmd.Command:
@@ -147,6 +150,8 @@ class MissionRunner:
         self._stop: _Stop | None = None
         self._request: tuple[str, asyncio.Future] | None = None
         self._watch_after_t = math.inf
+        #: the ticks the task has not looked at yet (it may wake once for several)
+        self._samples: deque = deque(maxlen=10_000)
         station.bus.subscribe(bus.TELEMETRY, self._on_tick)
         station.bus.subscribe(bus.COMMAND, self._on_command)
         station.bus.subscribe(bus.EVENT, self._on_event)
@@ -201,13 +206,14 @@ class MissionRunner:
     # --- what the bus tells ------------------------------------------------------------------
     def _preempt(self, reason: str, action: str | None = None) -> None:
         if self.flying and self._stop is None:
-            self._stop = _Stop("preempted", reason, action)
+            self._stop = _Stop("preempted", reason, action, self._now())
             self._tick.set()
 
     def _on_tick(self, tel) -> None:
         if not self.flying:
             return
         self._tel = tel
+        self._samples.append(tel)
         if tel.t > self._watch_after_t:
             if not tel.armed:
                 self._preempt("the vehicle is disarmed")
@@ -238,9 +244,10 @@ class MissionRunner:
         tel = self._tel or self.station.last_telemetry
         return tel.t if tel is not None else 0.0
 
-    def _record(self, run: MissionRun, event: str, message: str, severity: str = "info", **extra) -> None:
+    def _record(self, run: MissionRun, event: str, message: str, severity: str = "info", t: float | None = None,
+                **extra) -> None:
         step = run.mission.steps[run.index] if 0 <= run.index < len(run.mission.steps) else None
-        msg = {"t": self._now(), "mission_id": run.id, "name": run.mission.name, "event": event,
+        msg = {"t": self._now() if t is None else t, "mission_id": run.id, "name": run.mission.name, "event": event,
                "step": run.index if step is not None else None, "step_type": step.type if step else None,
                "state": run.state if run.active else run.outcome, "message": message, **extra}
         self.station.bus.publish(bus.MISSION, msg)
@@ -249,7 +256,10 @@ class MissionRunner:
 
     async def _command(self, c: cmd.Command) -> dict:
         _, state = await self.station.command(c, via="mission", source="mission")
+        self._applied_t = state.get("t", self._now())
         return state
+
+    _applied_t = 0.0
 
     def _check(self) -> None:
         if self._stop is not None:
@@ -276,14 +286,15 @@ class MissionRunner:
                          mission=run.mission.model_dump(mode="json"))
             for i, step in enumerate(run.mission.steps):
                 await self._step(run, i, step)
-            if run.mission.finish != "hold":
-                await self._command(action_command(run.mission.finish))
+            # the end is recorded before its action, which may be a disarm that ends the dive
             self._end(run, "completed", f"all {len(run.steps)} steps done; finish: {run.mission.finish}")
+            if run.mission.finish != "hold":
+                await self._try(action_command(run.mission.finish))
         except _Stop as s:
+            self._end(run, s.outcome, s.reason + (f"; {s.action}" if s.action else ""),
+                      "warning" if s.outcome != "aborted" else "info", t=s.t)
             if s.action is not None:
                 await self._try(action_command(s.action))
-            self._end(run, s.outcome, s.reason + (f"; {s.action}" if s.action else ""),
-                      "warning" if s.outcome != "aborted" else "info")
         except Exception as exc:  # a refused command (RangeError, CommandRefused): hold where we are
             log.warning("mission %s failed: %r", run.id, exc)
             await self._try(cmd.Hold(depth=True, heading=True))
@@ -301,12 +312,15 @@ class MissionRunner:
         except Exception as exc:
             log.warning("mission: %s refused: %r", c.name, exc)
 
-    def _end(self, run: MissionRun, outcome: str, reason: str, severity: str = "info") -> None:
+    def _end(self, run: MissionRun, outcome: str, reason: str, severity: str = "info",
+             t: float | None = None) -> None:
+        t = self._now() if t is None else t
         if run.index >= 0 and run.steps[run.index]["state"] in ("running", "paused"):
             run.steps[run.index]["state"] = {"completed": "done", "timed_out": "timed_out"}.get(outcome, "stopped")
-            run.steps[run.index]["ended_t"] = self._now()
-        run.outcome, run.reason, run.ended_t = outcome, reason, self._now()
-        self._record(run, outcome, reason, severity)
+        if run.index >= 0 and run.steps[run.index]["ended_t"] is None:
+            run.steps[run.index]["ended_t"] = t
+        run.outcome, run.reason, run.ended_t = outcome, reason, t
+        self._record(run, outcome, reason, severity, t=t)
 
     def _answer_request(self) -> None:
         if self._request is not None:
@@ -315,62 +329,76 @@ class MissionRunner:
             if not fut.done():
                 fut.set_result(None)
 
-    async def _handle_request(self, run: MissionRun, i: int, step) -> bool:
-        """Carry out a pending pause/resume/abort; True if the step must be re-issued (resume)."""
+    async def _handle_request(self, run: MissionRun, i: int, step) -> str | None:
+        """Carry out a pending pause/resume/abort; which one was done."""
         if self._request is None:
-            return False
+            return None
         what, _ = self._request
-        resume = False
+        done = None
         if what == "abort":
-            self._stop = _Stop("aborted", "aborted by a pilot", "hold")
+            self._stop = _Stop("aborted", "aborted by a pilot", "hold", self._now())
             raise self._stop
         if what == "pause" and run.state == RUNNING:
             await self._command(cmd.Hold(depth=True, heading=True))
-            run.state = PAUSED
+            run.state, done = PAUSED, "pause"
             run.steps[i]["state"] = "paused"
-            self._record(run, "paused", f"paused at step {i + 1} ({step.type}); holding depth and heading")
+            self._record(run, "paused", f"paused at step {i + 1} ({step.type}); holding depth and heading",
+                         t=self._applied_t)
         elif what == "resume" and run.state == PAUSED:
-            run.state = RUNNING
+            run.state, done = RUNNING, "resume"
             run.steps[i]["state"] = "running"
-            resume = True
-            self._record(run, "resumed", f"resumed at step {i + 1} ({step.type})")
         self._answer_request()
-        return resume
+        return done
 
     async def _step(self, run: MissionRun, i: int, step) -> None:
+        """Fly one step. Its clock is vehicle time from the tick its command was applied, less
+        the time it was paused (from the tick the pause's hold was applied to the resume's)."""
+        self._check()
         run.index = i
         run.step_elapsed_s = 0.0
         run.settle = None
-        run.started_t_step = self._now()
-        run.steps[i].update(state="running", started_t=self._now())
-        self._record(run, "step_started", spec.describe_step(step), args=step.model_dump(mode="json"))
+        self._applied_t = self._now()
         await self._issue(run, step, 0.0)
+        start_t = floor_t = self._applied_t
+        paused_total, pause_t = 0.0, None
+        run.started_t_step = start_t
+        run.steps[i].update(state="running", started_t=start_t)
+        self._record(run, "step_started", spec.describe_step(step), t=start_t, args=step.model_dump(mode="json"))
         length = spec.step_duration(step)
-        last_t = None
-        while True:
+        done_t = start_t if length == 0.0 else None
+        while done_t is None:
             self._check()
-            if await self._handle_request(run, i, step):
-                await self._issue(run, step, run.step_elapsed_s)
-                run.settle and run.settle.reset()
-                last_t = None
-            tel = self._tel
-            if run.state == RUNNING and tel is not None:
-                if last_t is not None and tel.t > last_t:
-                    run.step_elapsed_s += tel.t - last_t
-                last_t = tel.t
+            while self._samples and done_t is None:  # every tick since the last look, in order
+                tel = self._samples.popleft()
+                if tel.t <= floor_t or pause_t is not None and tel.t > pause_t:
+                    continue  # before the step (or the resume) took effect, or while paused
+                run.step_elapsed_s = tel.t - start_t - paused_total
                 if run.settle is not None and run.settle.feed(tel.t, tel.depth_err_m, tel.yaw_err_deg):
-                    break
-                if length is not None and run.step_elapsed_s >= length:
-                    break
-                if step.timeout_s is not None and run.step_elapsed_s > step.timeout_s:
+                    done_t = tel.t
+                elif length is not None and run.step_elapsed_s >= length - 1e-9:
+                    done_t = tel.t
+                elif step.timeout_s is not None and run.step_elapsed_s > step.timeout_s:
                     run.steps[i]["state"] = "timed_out"
                     raise _Stop("timed_out", f"step {i + 1} ({step.type}) did not finish within "
-                                             f"{step.timeout_s:g} s", step.on_timeout)
-            elif run.state == PAUSED:
-                last_t = None
-            await self._next_tick()
-        run.steps[i].update(state="done", ended_t=self._now())
-        self._record(run, "step_done", spec.describe_step(step))
+                                             f"{step.timeout_s:g} s", step.on_timeout, tel.t)
+            if done_t is not None:
+                break
+            done = await self._handle_request(run, i, step)
+            if done == "pause":
+                pause_t = self._applied_t
+                run.step_elapsed_s = pause_t - start_t - paused_total
+            elif done == "resume":
+                self._applied_t = self._now()
+                await self._issue(run, step, run.step_elapsed_s)
+                paused_total += self._applied_t - pause_t
+                floor_t, pause_t = self._applied_t, None
+                if run.settle is not None:
+                    run.settle.reset()
+                self._record(run, "resumed", f"resumed at step {i + 1} ({step.type})", t=floor_t)
+            if self._request is None and not self._samples:
+                await self._next_tick()
+        run.steps[i].update(state="done", ended_t=done_t)
+        self._record(run, "step_done", spec.describe_step(step), t=done_t)
 
     async def _issue(self, run: MissionRun, step, elapsed_s: float) -> None:
         """The step's commands, from ``elapsed_s`` into it (0 at the start, more on resume)."""
