@@ -42,7 +42,7 @@ def main() -> int:
         text = st.recording_csv(dive)
     rows = list(csv.reader(io.StringIO(text)))
     col = {name.split(" [")[0]: i for i, name in enumerate(rows[0])}
-    window = [r for r in rows[1:] if t0 <= float(r[col["t"]]) <= t0 + DURATION_S]
+    window = [r for r in rows[1:] if t0 - 1e-6 <= float(r[col["t"]]) <= t0 + DURATION_S + 1e-6]
     rmse_z = rmse([float(r[col["depth_err_m"]]) for r in window])
     rmse_yaw = rmse([float(r[col["yaw_err_deg"]]) for r in window])
     print(f"dive {dive}: {len(window)} samples over {DURATION_S:g} s")

@@ -22,7 +22,7 @@ from tests.mission_station import client, finish_dive
 
 @pytest.fixture(scope="module")
 def station(folder):
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.3", time_scale=10.0)
+    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.3", time_scale=10.0, timeout=120)
     yield s
     s.stop()
 

@@ -32,7 +32,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 @pytest.fixture(scope="module")
 def station(folder):
     s = StationProcess("--recordings", str(folder), "--initial-depth", "0.3", "--pilot-lost-after", "1",
-                       time_scale=10.0)
+                       time_scale=10.0, timeout=120)
     yield s
     s.stop()
 
@@ -267,7 +267,7 @@ def test_a_disarm_preempts_the_mission(st):
 def test_a_failsafe_preempts_the_mission(tmp_path):
     # a battery threshold above any voltage, with surfacing as its action: armed, it acts at once
     s = StationProcess("--recordings", str(tmp_path), "--battery-min", "1000", "--battery-action", "surface",
-                       time_scale=10.0)
+                       time_scale=10.0, timeout=120)
     try:
         with client(s) as st:
             st.wait_until(lambda x: x.t > 2.0, timeout=30)  # the threshold's 1 s debounce has passed
