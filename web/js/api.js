@@ -35,12 +35,15 @@ function describe(status, detail) {
   return `HTTP ${status}`;
 }
 
-/** One REST call: JSON in and out, the token and client id attached, errors as ApiError. */
-export async function request(method, path, body) {
+/**
+ * One REST call: JSON in and out, the token and client id attached, errors as ApiError.
+ * With `contentType`, `body` is text sent as it is (a mission file's YAML, for instance).
+ */
+export async function request(method, path, body, contentType) {
   const init = { method, headers: {} };
   if (body !== undefined) {
-    init.headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
+    init.headers["Content-Type"] = contentType ?? "application/json";
+    init.body = contentType ? body : JSON.stringify(body);
   }
   // A command from a page that is still connecting waits (briefly) for its websocket's hello,
   // so that it goes out as this dashboard's, not as an anonymous script's.
