@@ -10,7 +10,7 @@ setup: $(VENV)/.installed web/node_modules/.installed
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test,paper]'
+	$(BIN)/pip install -q -e '.[test,paper,client]'
 	touch $@
 
 web/node_modules/.installed: web/package.json web/package-lock.json

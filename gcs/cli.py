@@ -89,9 +89,10 @@ def _build_parser() -> argparse.ArgumentParser:
     add_mission_arguments(ms)
 
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "mission"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
-                        "recording: dive recorder cost, open and seek time")
+                        "recording: dive recorder cost, open and seek time; mission: loop jitter "
+                        "with and without a mission flying")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")

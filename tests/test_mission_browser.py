@@ -98,6 +98,11 @@ def test_load_check_start_pause_resume_abort(page, station, tmp_path):
     page.click("#arm-button")  # disarm (the page holds control)
     page.click("#arm-confirm")
     expect(page.locator("#status-armed")).to_have_attribute("data-armed", "false", timeout=10000)
+    # the dive log says which mission the dive flew, and how it ended
+    page.goto(station.page_url("/dives.html"))
+    badge = page.locator("[data-testid^='dive-mission-']", has_text="MISSION browser mission: aborted")
+    expect(badge).to_have_count(1, timeout=15000)
+    expect(badge).to_have_attribute("title", "aborted by a pilot; hold")
 
 
 def test_a_mission_started_by_a_script_is_shown(page, station):

@@ -6,7 +6,8 @@ imported only when asked for:
 
 * ``sim`` (:mod:`gcs.bench.sim`): simulator steps per second and the paper's reproduction time;
 * ``loop`` (:mod:`gcs.bench.loop`): the live station loop's jitter and telemetry latency;
-* ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times.
+* ``recording`` (:mod:`gcs.bench.recording`): what dive recording costs, and open/seek times;
+* ``mission`` (:mod:`gcs.bench.mission`): the loop's jitter with and without a mission flying.
 
 :mod:`gcs.bench.launch` starts a real station on free ports, for the loop benchmark and the tests.
 """
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording")
+BENCHMARKS = ("sim", "loop", "recording", "mission")
 
 
 def main(args) -> int:
@@ -26,6 +27,8 @@ def main(args) -> int:
         from gcs.bench.loop import main as run
     elif args.what == "recording":
         from gcs.bench.recording import main as run
+    elif args.what == "mission":
+        from gcs.bench.mission import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2

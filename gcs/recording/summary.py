@@ -31,6 +31,13 @@ def _num(v) -> float:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
 
 
+def _since(x, t0: float | None) -> float | None:
+    """Seconds from the dive's first sample (None when either is unknown)."""
+    if x is None or t0 is None or not math.isfinite(x):
+        return None
+    return max(0.0, x - t0)
+
+
 def _runs(mask: np.ndarray):
     """Slices of the consecutive True stretches of a boolean array."""
     if not mask.any():
@@ -178,18 +185,10 @@ class SummaryBuilder:
 
     @staticmethod
     def _mission_relative(m: dict, t0: float | None) -> dict:
-        def rel(x):
-            return None if x is None or t0 is None or not math.isfinite(x) else max(0.0, x - t0)
-
         return {"id": m["id"], "name": m["name"], "outcome": m["outcome"], "reason": m["reason"],
-                "started_s": rel(m["started_t"]), "ended_s": rel(m["ended_t"])}
+                "started_s": _since(m["started_t"], t0), "ended_s": _since(m["ended_t"], t0)}
 
     @staticmethod
     def _relative(a: dict, t0: float | None) -> dict:
-        def rel(x):
-            if x is None or t0 is None or not math.isfinite(x):
-                return None
-            return max(0.0, x - t0)
-
         return {"code": a["code"], "severity": a["severity"], "message": a["message"],
-                "raised_s": rel(a["raised_t"]), "cleared_s": rel(a["cleared_t"])}
+                "raised_s": _since(a["raised_t"], t0), "cleared_s": _since(a["cleared_t"], t0)}

@@ -118,7 +118,7 @@ class DiveLog {
     let prev = null;
     for (const d of dives) {
       seen.add(d.id);
-      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete]);
+      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete, d.missions]);
       let row = this.rows.get(d.id);
       if (!row || row.key !== key) {
         const node = this.render(d);
@@ -146,6 +146,11 @@ class DiveLog {
       d.active && el("span", { class: "badge badge-rec", text: "RECORDING" }),
       d.recovered && el("span", { class: "badge badge-warn", title: "The station stopped without closing this file; it was recovered on the next start", text: "RECOVERED" }),
       !d.complete && !d.active && el("span", { class: "badge badge-warn", text: "INCOMPLETE" }),
+      // the missions the station flew in this dive (gcs/mission), with how each ended
+      ...(d.missions || []).map((m, i) => el("span", {
+        class: `badge ${m.outcome === "completed" ? "" : "badge-warn"}`, "data-testid": `dive-mission-${id}-${i}`,
+        title: m.reason ?? "", text: `MISSION ${m.name}: ${m.outcome ?? "flying"}`,
+      })),
     ];
     const canvas = el("canvas", { class: "dive-profile", "data-testid": `dive-profile-${id}`, "data-points": "0" });
     const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { active: String(!!d.active), recovered: String(!!d.recovered) } },
