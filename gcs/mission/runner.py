@@ -86,6 +86,8 @@ class MissionRun:
         self.steps = [{"index": i, "type": s.type, "label": spec.describe_step(s), "state": "pending",
                        "started_t": None, "ended_t": None} for i, s in enumerate(mission.steps)]
         self.settle: Settle | None = None
+        #: vehicle time of the last tick the step's clock counted
+        self.last_t = 0.0
 
     @property
     def active(self) -> bool:
@@ -107,12 +109,10 @@ class MissionRun:
             out["progress"] = 1.0 if self.steps[self.index]["state"] == "done" else 0.0
             out["remaining_s"] = 0.0
         elif self.settle is not None and self.settle.for_s > 0:  # wait_settled: how long it has held
-            held = self.settle.held_s(self.started_t_step + self.step_elapsed_s)
+            held = self.settle.held_s(self.last_t)
             out["settled_s"] = held
             out["progress"] = min(1.0, held / self.settle.for_s)
         return out
-
-    started_t_step = 0.0
 
     def to_json(self) -> dict:
         done = sum(1 for s in self.steps if s["state"] == "done")
@@ -361,7 +361,7 @@ class MissionRunner:
         await self._issue(run, step, 0.0)
         start_t = floor_t = self._applied_t
         paused_total, pause_t = 0.0, None
-        run.started_t_step = start_t
+        run.last_t = start_t
         run.steps[i].update(state="running", started_t=start_t)
         self._record(run, "step_started", spec.describe_step(step), t=start_t, args=step.model_dump(mode="json"))
         length = spec.step_duration(step)
@@ -373,6 +373,7 @@ class MissionRunner:
                 if tel.t <= floor_t or pause_t is not None and tel.t > pause_t:
                     continue  # before the step (or the resume) took effect, or while paused
                 run.step_elapsed_s = tel.t - start_t - paused_total
+                run.last_t = tel.t
                 if run.settle is not None and run.settle.feed(tel.t, tel.depth_err_m, tel.yaw_err_deg):
                     done_t = tel.t
                 elif length is not None and run.step_elapsed_s >= length - 1e-9:

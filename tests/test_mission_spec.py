@@ -1,0 +1,65 @@
+"""The mission file, offline: parsing, the names of refused fields, step lengths."""
+
+from __future__ import annotations
+
+import pytest
+
+from gcs.mission import spec
+
+HOLD = {"type": "hold", "duration_s": 1.0}
+
+
+def refused(doc, **kw) -> list[tuple[str, object]]:
+    with pytest.raises(spec.MissionInvalid) as info:
+        spec.validate(doc, **kw)
+    return [(p["field"], p["value"]) for p in info.value.problems]
+
+
+def test_yaml_and_json_read_the_same_mission():
+    y = spec.parse_text("name: m\nsteps:\n  - {type: goto, depth_m: 0.5, duration_s: 4}\n", "m.yaml")
+    j = spec.parse_text('{"name": "m", "steps": [{"type": "goto", "depth_m": 0.5, "duration_s": 4}]}', "m.json")
+    assert y == j
+    m = spec.validate(y)
+    assert isinstance(m.steps[0], spec.GotoStep) and m.arm is False and m.finish == "hold"
+    with pytest.raises(spec.MissionInvalid) as info:
+        spec.parse_text('{"name": ', "m.json")
+    assert info.value.problems[0]["field"] == "file" and "not valid JSON" in info.value.problems[0]["msg"]
+
+
+def test_type_errors_name_the_step_and_the_nested_field():
+    assert refused({"name": "m", "steps": [HOLD, {"type": "trajectory", "depth_m": [[0, 0.2], [1, "deep"]]}]}) \
+        == [("steps[1].depth_m[1][1]", "deep")]
+    assert refused({"name": "m", "steps": [{"type": "gains", "yaw": {"b_p": 1}}]})[0][0] == "steps[0].yaw.d_p"
+    assert refused({"name": "", "steps": []}) == [("name", ""), ("steps", [])]
+    assert refused({"name": "m", "steps": [HOLD], "colour": "red"}) == [("colour", "red")]
+    assert refused({"name": "m", "steps": [{**HOLD, "on_timeout": "explode"}]}) == [("steps[0].on_timeout", "explode")]
+
+
+def test_the_stations_own_limits_name_step_and_field():
+    assert refused({"name": "m", "steps": [{"type": "goto", "depth_m": 3.0}]}, max_depth_m=2.0) \
+        == [("steps[0].depth_m", 3.0)]
+    assert refused({"name": "m", "steps": [{"type": "goto", "depth_m": 1.0, "duration_s": 2}]},
+                   max_depth_m=0.5) == [("steps[0].depth_m[0][1]", 1.0)]
+    assert refused({"name": "m", "steps": [{"type": "goto"}]}) == [("steps[0].depth_m", None)]
+    assert refused({"name": "m", "steps": [{"type": "wait_settled", "depth_tol_m": None, "yaw_tol_deg": None}]}) \
+        == [("steps[0].depth_tol_m", None)]
+    assert refused({"name": "m", "steps": [{"type": "disturbance", "buoyancy_n": 1.0}]}, simulated=False) \
+        == [("steps[0].type", "disturbance")]
+    assert refused({"name": "m", "steps": [{"type": "disturbance", "damping_scale": {"yaw": -1.0}}]})[0][0] \
+        .startswith("steps[0].damping_scale")
+    # a timeout that could only fire: shorter than the step's own length
+    assert refused({"name": "m", "steps": [{"type": "trajectory", "yaw_deg": [[0, 0], [8, 90]],
+                                            "timeout_s": 5}]}) == [("steps[0].timeout_s", 5.0)]
+
+
+def test_step_lengths_and_labels():
+    m = spec.validate({"name": "m", "steps": [
+        {"type": "goto", "depth_m": 0.5}, {"type": "goto", "yaw_deg": 90, "duration_s": 4},
+        {"type": "trajectory", "depth_m": [[1, 0.3], [6, 0.4]], "yaw_deg": [[2, 10]]},
+        {"type": "hold", "duration_s": 7}, {"type": "wait_settled"}, {"type": "preset", "name": "paper-case1"},
+        {"type": "hold", "duration_s": 1, "label": "pause for the camera"}]})
+    assert [spec.step_duration(s) for s in m.steps] == [0.0, 4.0, 6.0, 7.0, None, 0.0, 1.0]
+    assert [spec.describe_step(s) for s in m.steps] == [
+        "go to 0.5 m", "go to 90° in 4 s", "trajectory, 6 s", "hold 7 s", "wait settled (±0.02 m, ±2°) for 2 s",
+        "preset paper-case1", "pause for the camera"]
+    assert spec.goto_rows(m.steps[1]) == {"yaw_deg": [[4.0, 90.0]]}
