@@ -22,9 +22,8 @@ from websockets.sync.client import connect
 from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from gcs.mission import spec
-from gcs.recording.schemas import SCHEMAS
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
-from tests.recording_files import validator
+from tests.recording_files import foxglove_compatible, validator
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -101,7 +100,8 @@ def test_every_step_type_is_flown_as_the_stations_own_commands(st, folder):
     assert cmds[7]["args"] == {"depth_m": [[1.0, 0.45], [2.0, 0.5]], "yaw_deg": None}
 
     msgs = mission_messages(dive, state["id"])
-    check = validator(SCHEMAS["/mission"])
+    foxglove_compatible(dive["schemas"]["/mission"][2], "/mission")
+    check = validator(dive["schemas"]["/mission"][2])
     for m in msgs:
         check.validate(m)
     events = [(m["event"], m["step"]) for m in msgs]

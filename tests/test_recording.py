@@ -71,7 +71,7 @@ def test_every_armed_tick_is_recorded_once(dive):
 
 def test_schemas_describe_every_message_and_foxglove_can_read_them(dive):
     _, d = dive
-    assert set(d["schemas"]) == set(schemas.TOPICS)
+    assert set(d["schemas"]) == set(schemas.TOPICS) - {schemas.MISSION}  # no mission flew in this dive
     for topic, (msg_enc, schema_enc, schema) in d["schemas"].items():
         assert (msg_enc, schema_enc) == ("json", "jsonschema")
         foxglove_compatible(schema, topic)
