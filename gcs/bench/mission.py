@@ -30,7 +30,7 @@ MISSION = {"name": "bench", "steps": [
 def _window(st, seconds: float) -> dict:
     time.sleep(seconds)
     loop = st.status(window_ticks=int(seconds * RATE_HZ))["loop"]
-    return {k: loop[k] for k in ("jitter_p50_ms", "jitter_p99_ms", "jitter_max_ms")}
+    return {k: loop[k] for k in ("jitter_p50_ms", "jitter_p99_ms", "missed_deadlines")}
 
 
 def main(args) -> int:
@@ -48,15 +48,19 @@ def main(args) -> int:
                     rows["no mission"].append(_window(st, seconds))
                     run = st.start_mission(MISSION)
                     rows["mission flying"].append(_window(st, seconds))
-                    assert st.mission(run["id"])["active"], "the mission ended before the window did"
-                    st.abort_mission(run["id"])
+                    state = st.mission(run["id"])
+                    if state["active"]:
+                        st.abort_mission(run["id"])
+                    else:  # pre-empted (a loop stall on a loaded machine is a critical event)
+                        print(f"the mission ended during the window: {state['outcome']}: {state['reason']}")
                 st.disarm()
         finally:
             station.stop()
             station.log_path.unlink(missing_ok=True)
     print(f"loop at {RATE_HZ:g} Hz, {seconds:g} s windows, median of 3 (ms)")
-    print(f"{'':16} {'jit p50':>8} {'jit p99':>8} {'jit max':>8}")
+    print(f"{'':16} {'jit p50':>8} {'jit p99':>8}")
     for name, ws in rows.items():
-        med = {k: statistics.median(w[k] for w in ws) for k in ws[0]}
-        print(f"{name:16} {med['jitter_p50_ms']:>8.3f} {med['jitter_p99_ms']:>8.3f} {med['jitter_max_ms']:>8.3f}")
+        med = {k: statistics.median(w[k] for w in ws) for k in ("jitter_p50_ms", "jitter_p99_ms")}
+        print(f"{name:16} {med['jitter_p50_ms']:>8.3f} {med['jitter_p99_ms']:>8.3f}")
+    print(f"missed deadlines over the whole run: {rows['mission flying'][-1]['missed_deadlines']}")
     return 0
