@@ -24,6 +24,9 @@ def test_yaml_and_json_read_the_same_mission():
     with pytest.raises(spec.MissionInvalid) as info:
         spec.parse_text('{"name": ', "m.json")
     assert info.value.problems[0]["field"] == "file" and "not valid JSON" in info.value.problems[0]["msg"]
+    with pytest.raises(spec.MissionInvalid) as info:  # anchors could expand a small file enormously
+        spec.parse_text("a: &x [1, 2]\nb: [*x, *x]\n", "m.yaml")
+    assert "aliases (*name) are not allowed" in info.value.problems[0]["msg"]
 
 
 def test_type_errors_name_the_step_and_the_nested_field():

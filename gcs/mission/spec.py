@@ -144,8 +144,18 @@ def parse_text(text: str, filename: str = "") -> object:
             return json.loads(text)
         except ValueError as exc:
             raise MissionInvalid([_problem("file", filename or None, f"not valid JSON: {exc}")]) from None
+    class Loader(yaml.SafeLoader):
+        """Safe YAML without aliases: a few bytes of anchors can expand to a structure far too
+        large to check, and a mission file has no need of them."""
+
+        def compose_node(self, parent, index):
+            if self.check_event(yaml.AliasEvent):
+                raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in a mission file",
+                                                  self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=Loader)  # a SafeLoader
     except yaml.YAMLError as exc:
         raise MissionInvalid([_problem("file", filename or None, f"not valid YAML: {exc}")]) from None
 
