@@ -96,11 +96,17 @@ def _build_parser() -> argparse.ArgumentParser:
 
     add_tuning_parsers(sub)  # gcs study, gcs tune
 
+    ms = sub.add_parser("mission", help="run a mission file on a station, or check one offline")
+    from gcs.mission.cli import add_arguments as add_mission_arguments
+
+    add_mission_arguments(ms)
+
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune", "mavlink"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune", "mavlink", "mission"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
                         "recording: dive recorder cost, open and seek time; tune: batch closed-loop runs; "
-                        "mavlink: ATTITUDE-to-MANUAL_CONTROL latency against the virtual ArduSub")
+                        "mavlink: ATTITUDE-to-MANUAL_CONTROL latency against the virtual ArduSub; "
+                        "mission: loop jitter with and without a mission flying")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
@@ -179,6 +185,10 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.tuning.cli import main as tuning_main
 
         return tuning_main(args)
+    if args.command == "mission":
+        from gcs.mission.cli import main as mission_main
+
+        return mission_main(args)
     if args.command == "bench":
         from gcs.bench import main as bench_main
 

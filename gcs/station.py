@@ -8,10 +8,11 @@ and is published on the bus (:mod:`gcs.bus`), where each consumer subscribes:
 ====================  ==========================================================
 topic                 subscribers
 ====================  ==========================================================
-telemetry             recorder; while live, becomes ``shown``
+telemetry             recorder, mission runner; while live, becomes ``shown``
 shown                 websocket hub, 3D view (live samples, or the replayed dive)
-command               recorder (commands, gains, disturbances channels)
-event                 event log (``events``), recorder
+command               recorder (commands, gains, disturbances channels), mission runner
+event                 event log (``events``), recorder, mission runner (pre-emption)
+mission               recorder (the ``/mission`` channel)
 alarm                 recorder
 status, link_state    the status mirror of the control port
 ====================  ==========================================================
@@ -36,6 +37,7 @@ from gcs.clock import WallClock
 from gcs.config import StationConfig, build_flight
 from gcs.control_port import CommandRefused, InProcessControl
 from gcs.hub import TelemetryHub
+from gcs.mission.runner import MissionRunner
 from gcs.recording.attach import attach as attach_recording
 from gcs.telemetry import TelemetrySample
 from sim.errors import RangeError
@@ -112,6 +114,8 @@ class Station:
         self.alarm_log = AlarmLog()  # the alarm panel: stays until acknowledged (gcs/alarm_log.py)
         self.bus.subscribe(bus.ALARM, self.alarm_log.on_alarm)
         self.recording.subscribe(self.bus)
+        # missions the station flies itself (gcs/mission): telemetry, commands, events in
+        self.missions = MissionRunner(self)
 
     # --- the single-process station's parts (tests, --single-process) ------------------------
     @property
@@ -148,6 +152,7 @@ class Station:
 
     async def stop(self) -> None:
         """Neutral thrust first, then stop the loop and the viewers."""
+        await self.missions.stop()
         await self.port.stop()
         for fn in self.on_stop:
             fn()
@@ -214,12 +219,14 @@ class Station:
 
     # --- commands ------------------------------------------------------------------------------
     async def command(self, command: cmd.Command, *, client_id: str | None = None, name: str | None = None,
-                      via: str = "rest") -> dict:
+                      via: str = "rest", source: str | None = None) -> dict:
         """Check, then have the control loop apply ``command``; returns the control state after
-        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422)."""
+        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422). ``source``
+        is what the dive records (default: ``websocket`` or ``api`` after ``via``)."""
+        source = source or ("websocket" if via == "websocket" else "api")
         try:
             self.gate(command, client_id=client_id, name=name, via=via)
-            answer = await self.port.call(command, source="websocket" if via == "websocket" else "api")
+            answer = await self.port.call(command, source=source)
         except Exception as exc:
             self._tell_dashboard(client_id, command, "refused", str(getattr(exc, "detail", None) or exc))
             raise
@@ -283,8 +290,9 @@ class Station:
     # --- pilots --------------------------------------------------------------------------------
     def pilot_connected(self) -> bool:
         """The one definition of "a pilot is connected": someone holds the control lease (a
-        pilot's dashboard websocket, or a script that keeps commanding). Observers do not count."""
-        return self.lease.current() is not None
+        pilot's dashboard websocket, or a script that keeps commanding), or a mission flies
+        (gcs/mission: it is somebody in charge). Observers do not count."""
+        return self.lease.current() is not None or self.missions.flying
 
     def control_state(self, client_id: str | None = None) -> dict:
         h = self.lease.current()
@@ -292,7 +300,12 @@ class Station:
                 "you_hold": bool(h and client_id is not None and h.client_id == client_id)}
 
     def _presence(self) -> None:
-        self.port.submit(cmd.PilotPresence(connected=self.lease.holder is not None), source="station")
+        connected = self.lease.holder is not None or self.missions.flying
+        self.port.submit(cmd.PilotPresence(connected=connected), source="station")
+
+    def presence_changed(self) -> None:
+        """A mission started or ended: tell the no-pilot failsafe."""
+        self._presence()
 
     def _control_changed(self, old: Holder | None, new: Holder | None) -> None:
         """Tell the flight (the no-pilot failsafe) and every dashboard at once, and log it."""
@@ -336,6 +349,7 @@ class Station:
             "mode": "live" if self.replay is None else "replay",
             "replay": None if self.replay is None else self.replay.state(),
             "recording": self.recording.status(),
+            "mission": None if self.missions.current is None else self.missions.current.brief(),
         }
 
     def status_message(self, max_age_s: float = 0.5) -> str:

@@ -28,6 +28,7 @@ from gcs.api.errors import (
     unprocessable,
     validation_error_handler,
 )
+from gcs.api.missions import install as install_mission_api
 from gcs.api.recordings import install as install_recording_api
 from gcs.api.schema import install as install_schema_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
@@ -195,6 +196,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_tuning_api(app, station)  # /api/v1/tuning, /api/v1/gains/user-presets (gcs/api/tuning.py)
     install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/api/vehicle.py)
     install_alarm_api(app, station)  # /api/v1/alarms (gcs/api/alarms.py)
+    install_mission_api(app, station)  # /api/v1/missions (gcs/api/missions.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

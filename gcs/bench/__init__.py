@@ -10,6 +10,7 @@ imported only when asked for:
 * ``tune`` (:mod:`gcs.bench.tune`): closed-loop batch throughput and the time of a tuning run.
 * ``mavlink`` (:mod:`gcs.bench.mavlink`): ATTITUDE-in to MANUAL_CONTROL-out latency against the
   virtual ArduSub over loopback UDP.
+* ``mission`` (:mod:`gcs.bench.mission`): the loop's jitter with and without a mission flying.
 
 :mod:`gcs.bench.launch` starts a real station on free ports, for the loop benchmark and the tests.
 """
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording", "tune", "mavlink")
+BENCHMARKS = ("sim", "loop", "recording", "tune", "mavlink", "mission")
 
 
 def main(args) -> int:
@@ -33,6 +34,8 @@ def main(args) -> int:
         from gcs.bench.tune import main as run
     elif args.what == "mavlink":
         from gcs.bench.mavlink import main as run
+    elif args.what == "mission":
+        from gcs.bench.mission import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2

@@ -177,12 +177,13 @@ class DiveLibrary:
         size = p.stat().st_size
         row = {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
                "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None,
-               "state": "complete", "damage": [], "readable": False}
+               "state": "complete", "damage": [], "readable": False, "missions": []}
         if row["active"]:
             live = self.recorder.live_summary() or {}
             meta = self.recorder.live_meta()
             row.update(complete=False, state="recording", duration_s=live.get("duration_s"),
-                       max_depth_m=live.get("max_depth_m"), start=meta.get("start"), vehicle=meta.get("vehicle"))
+                       max_depth_m=live.get("max_depth_m"), start=meta.get("start"), vehicle=meta.get("vehicle"),
+                       missions=live.get("missions", []))
             return row
         try:
             f = self._facts(p)
@@ -193,7 +194,8 @@ class DiveLibrary:
         row.update(start=d.get("start"), duration_s=s.get("duration_s"), max_depth_m=s.get("max_depth_m"),
                    recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"],
                    state=f["state"], damage=f["damage"], complete=f["state"] in ("complete", "recovered"),
-                   readable=f["check"].state in ("complete", "damaged") and bool(f["check"].chunks))
+                   readable=f["check"].state in ("complete", "damaged") and bool(f["check"].chunks),
+                   missions=s.get("missions", []))
         return row
 
     def _quarantine_entry(self, rid: str) -> dict:

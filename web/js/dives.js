@@ -180,7 +180,7 @@ class DiveLog {
     let prev = null;
     for (const d of dives) {
       seen.add(d.id);
-      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete, d.state, d.damage]);
+      const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete, d.state, d.damage, d.missions]);
       let row = this.rows.get(d.id);
       if (!row || row.key !== key) {
         const node = this.render(d);
@@ -210,6 +210,11 @@ class DiveLog {
       d.active && el("span", { class: "badge badge-rec", text: "RECORDING" }),
       d.recovered && el("span", { class: "badge badge-warn", "data-testid": `dive-recovered-${id}`, title: "Salvaged from a damaged or cut-short file (the original is kept in quarantine/)", text: "RECOVERED" }),
       d.state === "damaged" && el("span", { class: "badge badge-err", "data-testid": `dive-damaged-${id}`, title: damage, text: "DAMAGED" }),
+      // the missions the station flew in this dive (gcs/mission), with how each ended
+      ...(d.missions || []).map((m, i) => el("span", {
+        class: `badge ${m.outcome === "completed" ? "" : "badge-warn"}`, "data-testid": `dive-mission-${id}-${i}`,
+        title: m.reason ?? "", text: `MISSION ${m.name}: ${m.outcome ?? "flying"}`,
+      })),
     ];
     const canvas = el("canvas", { class: "dive-profile", "data-testid": `dive-profile-${id}`, "data-points": "0" });
     const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { active: String(!!d.active), recovered: String(!!d.recovered) } },
