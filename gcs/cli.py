@@ -60,6 +60,8 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="the control process's socket (default: one per --port in the user runtime dir)")
     run.add_argument("--orphan-timeout", type=float, default=30.0, metavar="S",
                      help="a control process left without any server for S seconds disarms and exits (30)")
+    run.add_argument("--model", metavar="FILE",
+                     help="vehicle overlay (gcs identify --out) as the nominal model of the controller")
     add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty")
@@ -82,6 +84,15 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--plots", metavar="DIR", help="write PNG figures in the manner of Figs 5, 10-13 "
                                                   "(needs the 'paper' extra: matplotlib)")
     r.add_argument("--seed", type=int, default=1, help="sensor-noise seed (default 1)")
+
+    idf = sub.add_parser("identify", help="identify the vehicle's heave and yaw parameters from a dive")
+    idf.add_argument("dive", help="a dive file (.mcap) or a dive id of the dive log")
+    idf.add_argument("--axes", help="heave, yaw or heave,yaw (default: every axis the dive can give)")
+    idf.add_argument("--json", action="store_true", help="print one JSON object")
+    idf.add_argument("--plots", metavar="DIR", help="write measured-against-predicted and residual plots "
+                                                    "(needs the 'paper' extra: matplotlib)")
+    idf.add_argument("--out", metavar="FILE", help="write the vehicle overlay (TOML) for gcs run --model")
+    idf.add_argument("--recordings", metavar="DIR", help="the dive log's folder, for a dive id")
 
     b = sub.add_parser("bench", help="print speed figures")
     b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
@@ -117,7 +128,7 @@ def config_from_run_args(args):
         recordings=Path(args.recordings) if args.recordings else default_folder(),
         single_process=args.single_process,
         control_socket=Path(args.control_socket) if args.control_socket else None,
-        orphan_timeout_s=args.orphan_timeout)
+        orphan_timeout_s=args.orphan_timeout, model=args.model)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,6 +159,10 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.paper.reproduce import main as reproduce_main
 
         return reproduce_main(args)
+    if args.command == "identify":
+        from gcs.identify.report import main as identify_main
+
+        return identify_main(args)
     if args.command == "bench":
         from gcs.bench import main as bench_main
 

@@ -274,3 +274,46 @@ class Shutdown(Command):
         f.core.disarm()
         f.link.neutral()
         f.loop.stop()
+
+
+# --- system identification (gcs/identify): the manoeuvre and the nominal model ---------------
+
+
+@dataclass(frozen=True)
+class StartIdentification(Command):
+    """Fly the identification manoeuvre (gcs.identify.manoeuvre) around a working depth and
+    heading (None: where the vehicle is), engaging the auto mode of each axis it excites. The
+    recorded command is the dive's marker of the manoeuvre."""
+
+    name: ClassVar[str] = "start_identification"
+    axes: tuple = ("heave", "yaw")
+    depth_m: float | None = None
+    yaw_deg: float | None = None
+    depth_amplitude_m: float = 0.2
+    yaw_amplitude_deg: float = 30.0
+    duration_s: float = 180.0
+    seed: int = 0
+
+    def apply(self, f):
+        from gcs.identify.command import start_manoeuvre
+
+        return start_manoeuvre(f, self)
+
+    def args(self) -> dict:
+        return {**asdict(self), "axes": list(self.axes)}
+
+
+@dataclass(frozen=True)
+class SetModel(Command):
+    """The station's nominal model (feed-forward, buoyancy compensation, allocation): the
+    vehicle file with an overlay of identified parameters laid over it (sim.overlay), or the
+    vehicle file alone (``overlay=None``). The plant is never touched. Refused while a
+    trajectory (or the identification manoeuvre) runs: its feed-forward would jump."""
+
+    name: ClassVar[str] = "set_model"
+    overlay: dict | None = None
+
+    def apply(self, f):
+        from gcs.identify.command import set_model
+
+        set_model(f, self.overlay)

@@ -44,6 +44,8 @@ class StationConfig:
     control_socket: Path | None = None
     #: a control process left without any server this long disarms and exits
     orphan_timeout_s: float = 30.0
+    #: vehicle overlay file (gcs identify --out): the controller's nominal model
+    model: str | None = None
 
     def __post_init__(self):
         lo, hi = RATE_RANGE_HZ
@@ -56,6 +58,11 @@ class StationConfig:
                              "1 (only the simulator can run faster than real time)")
         if not math.isfinite(self.orphan_timeout_s) or not 0.0 < self.orphan_timeout_s <= 86_400.0:
             raise RangeError("orphan_timeout_s", self.orphan_timeout_s, "(0, 86400] s")
+        if self.model is not None:
+            from sim.overlay import apply_overlay, load_overlay
+            from sim.vehicle import load_vehicle
+
+            apply_overlay(load_vehicle(self.vehicle), load_overlay(self.model))  # refused here, by name
 
     def replace(self, **changes) -> StationConfig:
         return dataclasses.replace(self, **changes)
@@ -73,7 +80,12 @@ class StationConfig:
         return {"vehicle": self.vehicle, "link": self.link, "rate_hz": self.rate_hz,
                 "time_scale": self.time_scale, "seed": self.seed,
                 "initial_depth_m": self.initial_depth_m, "failsafe": self.failsafe.to_json(),
-                "orphan_timeout_s": self.orphan_timeout_s}
+                "orphan_timeout_s": self.orphan_timeout_s, "model": self._model_overlay()}
+
+    def _model_overlay(self) -> dict | None:
+        from sim.overlay import load_overlay
+
+        return None if self.model is None else load_overlay(self.model)
 
 
 def open_link(spec: str, vehicle, *, rate_hz: float, seed: int, initial_depth_m: float):
@@ -105,8 +117,13 @@ def build_flight(part: dict, clock, out, *, link=None, vehicle=None):
         link = open_link(part["link"], vehicle, rate_hz=part["rate_hz"], seed=part["seed"],
                          initial_depth_m=part["initial_depth_m"])
     try:
-        return Flight(vehicle, link, clock, rate_hz=part["rate_hz"], time_scale=part["time_scale"],
-                      failsafe=failsafe, out=out)
+        flight = Flight(vehicle, link, clock, rate_hz=part["rate_hz"], time_scale=part["time_scale"],
+                        failsafe=failsafe, out=out)
+        if part.get("model") is not None:
+            from gcs.identify.command import set_model
+
+            set_model(flight, part["model"])
+        return flight
     except Exception:
         link.close()
         raise

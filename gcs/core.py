@@ -315,3 +315,10 @@ class StationCore:
             if short and step * self.integral[j] > 0.0:
                 continue
             self.integral[j] = min(g.i_limit, max(-g.i_limit, self.integral[j] + step))
+
+    # --- the nominal model (gcs.commands.SetModel) ----------------------------------------
+    def set_model(self, vehicle: Vehicle) -> None:
+        """Use ``vehicle``'s parameters as the nominal model from the next tick: NLPD+'s
+        feed-forward and buoyancy compensation (M, C, D, g) and the thruster allocation."""
+        self.model = VehicleModel(vehicle, coriolis=self.model.coriolis)
+        self.allocator = Allocator(vehicle)

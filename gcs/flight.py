@@ -31,6 +31,7 @@ from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.reference import MinJerkTrajectory
 from gcs.core import StationCore
 from gcs.failsafe import FailsafeConfig, FlightFailsafes
+from gcs.identify.command import model_state
 from gcs.link import VehicleLink
 from gcs.loop import ControlLoop
 from gcs.telemetry import TelemetrySample
@@ -84,6 +85,9 @@ class Flight:
         #: what the control process obtained from the OS (gcs.control_process.realtime)
         self.realtime: dict = {"realtime": False, "why": "runs in the server process"}
         self._saturated_since: float | None = None
+        #: the nominal model's overlay (gcs.commands.SetModel; None: the vehicle file) and its view
+        self.model_overlay: dict | None = None
+        self.model_view = model_state(vehicle, None)
 
     # --- commands ------------------------------------------------------------------------
     def submit(self, command: Command, source: str = "api", reply: ReplyFn | None = None) -> None:
@@ -112,7 +116,8 @@ class Flight:
         t = self.core.t
         result = command.apply(self)
         if command.recorded:
-            state = self.state() if command.name in ("set_gains", "apply_preset", "set_environment") else None
+            state = self.state() if command.name in ("set_gains", "apply_preset", "set_environment",
+                                                           "set_model") else None
             self.out(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), source, state))
         return result
 
@@ -148,6 +153,7 @@ class Flight:
                          "yaw_deg": to_deg(wrap_pi(core.yaw_ref.sample(core.t).pos))},
             "trajectory": self.trajectory(),
             "environment": env,
+            "model": self.model_view,
         }
 
     def trajectory(self) -> dict:

@@ -1,0 +1,88 @@
+"""What the identification commands do on the control loop (gcs.commands.StartIdentification,
+SetModel), and the model part of the flight's state.
+
+Both run between ticks on the loop's thread, validate everything first and change nothing when
+they refuse (RangeError naming the field: 422; CommandConflict: 409).
+"""
+
+from __future__ import annotations
+
+from gcs.commands import CommandConflict
+from gcs.identify import manoeuvre as mv
+from sim.overlay import PARAMETERS, apply_overlay, nominal_values
+from sim.simulator import DEFAULT_FLOOR_M
+
+#: the manoeuvre keeps this far above the simulated pool's floor
+FLOOR_MARGIN_M = 0.1
+
+
+def axis_models(core) -> tuple[mv.AxisModel, mv.AxisModel]:
+    """Heave and yaw of the core's nominal model, as the excitation needs them."""
+    m = core.model
+    amax = core.allocator.axis_max
+    heave = mv.AxisModel(float(m.M[2, 2]), float(m.Dl[2]), float(m.B - m.W), float(amax[2]))
+    yaw = mv.AxisModel(float(m.M[5, 5]), float(m.Dl[5]), 0.0, float(amax[5]))
+    return heave, yaw
+
+
+def depth_limit(f) -> float:
+    """The deepest the manoeuvre may go: the station's depth limit, and on the simulator the
+    pool's floor less a margin."""
+    limit = f.core.max_depth_m
+    if f.link.simulated:
+        limit = min(limit, DEFAULT_FLOOR_M - FLOOR_MARGIN_M)
+    return limit
+
+
+def start_manoeuvre(f, c) -> dict:
+    core = f.core
+    if not core.armed:
+        raise CommandConflict("the identification manoeuvre flies closed loop: arm first")
+    if core.surfacing:
+        raise CommandConflict("the vehicle is surfacing (failsafe): no manoeuvre until it is disarmed")
+    heave, yaw = axis_models(core)
+    here_depth = core.last.depth_m if core.last is not None else 0.0
+    here_yaw = core.last.yaw_deg if core.last is not None else 0.0
+    p = mv.plan(axes=c.axes, depth_m=here_depth if c.depth_m is None else c.depth_m,
+                yaw_deg=here_yaw if c.yaw_deg is None else c.yaw_deg,
+                depth_amplitude_m=c.depth_amplitude_m, yaw_amplitude_deg=c.yaw_amplitude_deg,
+                duration_s=c.duration_s, seed=c.seed, depth_limit_m=depth_limit(f), heave=heave, yaw=yaw)
+    refs = mv.references(p, core.t, heave, yaw)
+    core.set_modes(auto_depth=True if "depth_ref" in refs else None,
+                   auto_heading=True if "yaw_ref" in refs else None)
+    for attr, ref in refs.items():
+        setattr(core, attr, ref)
+    f.record_event("identification_started",
+                   f"identification manoeuvre: {', '.join(p.axes)} around {p.depth_m:.2f} m and {p.yaw_deg:.0f} deg, "
+                   f"+-{p.depth_amplitude_m:g} m, +-{p.yaw_amplitude_deg:g} deg, {p.duration_s:g} s (seed {p.seed})")
+    return {"axes": list(p.axes), "depth_m": p.depth_m, "yaw_deg": p.yaw_deg, "duration_s": p.duration_s,
+            "t0": core.t}
+
+
+def set_model(f, overlay: dict | None) -> None:
+    core = f.core
+    if core.trajectory_active():
+        raise CommandConflict("the model cannot change while a trajectory runs (its feed-forward would jump): "
+                              "wait for it to end or DELETE /api/v1/trajectory")
+    vehicle = f.vehicle if overlay is None else apply_overlay(f.vehicle, overlay)
+    core.set_model(vehicle)
+    f.model_overlay = overlay
+    f.model_view = model_state(f.vehicle, overlay)
+
+
+def model_state(vehicle, overlay: dict | None) -> dict:
+    """The nominal model in use: per axis and parameter, the vehicle file's value, the value in
+    use, and the overlay's interval and source."""
+    base = nominal_values(vehicle)
+    out = {"source": "vehicle file" if overlay is None else "overlay",
+           "vehicle": vehicle.name, "overlay": None if overlay is None else overlay.get("overlay", {}),
+           "parameters": {}}
+    for (axis, name), (unit, symbol) in PARAMETERS.items():
+        entry = (overlay or {}).get(axis, {}).get(name) if overlay else None
+        used = base[(axis, name)] if entry is None else float(entry["value"] if isinstance(entry, dict) else entry)
+        out["parameters"].setdefault(axis, {})[name] = {
+            "unit": unit, "symbol": symbol, "file": base[(axis, name)], "value": used,
+            "ci95": entry.get("ci95") if isinstance(entry, dict) else None,
+            "source": (entry.get("source", "overlay") if isinstance(entry, dict) else "overlay")
+            if entry is not None else "vehicle file"}
+    return out
