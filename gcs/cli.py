@@ -95,9 +95,10 @@ def _build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--recordings", metavar="DIR", help="the dive log's folder, for a dive id")
 
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording"],
+    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "identify"],
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
-                        "recording: dive recorder cost, open and seek time")
+                        "recording: dive recorder cost, open and seek time; "
+                        "identify: identification of a perturbed simulated vehicle, and its model flown")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")

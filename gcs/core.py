@@ -90,6 +90,9 @@ class StationCore:
         self.yaw_ref: Setpoint | MinJerkTrajectory = Setpoint(0.0)
         self.pilot = PilotInput()
         self.integral = np.zeros(6)
+        #: how far ahead (s) the feed-forward samples each reference: an identified thruster lag
+        #: (gcs.commands.SetModel); 0 with the vehicle file's model
+        self.ff_lead_s = {Z: 0.0, YAW: 0.0}
         self.t = 0.0
         self.seq = 0
         self._z = 0.0
@@ -245,11 +248,13 @@ class StationCore:
             e_dot = np.zeros(6)
             if self.auto_depth:
                 gains[Z] = self.gains.depth
-                eta_d[Z], eta_d_dot[Z], eta_d_ddot[Z] = zr.pos, zr.vel, zr.acc
+                zf = self._ahead(self.depth_ref, zr, s.t, Z)
+                eta_d[Z], eta_d_dot[Z], eta_d_ddot[Z] = zr.pos, zf.vel, zf.acc
                 e_dot[Z] = w_z - zr.vel
             if self.auto_heading:
                 gains[YAW] = self.gains.yaw
-                eta_d[YAW], eta_d_dot[YAW], eta_d_ddot[YAW] = yr.pos, yr.vel, yr.acc
+                yf = self._ahead(self.yaw_ref, yr, s.t, YAW)
+                eta_d[YAW], eta_d_dot[YAW], eta_d_ddot[YAW] = yr.pos, yf.vel, yf.acc
                 e_dot[YAW] = psi_dot - yr.vel
             law = nlpd_plus(self.model, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains,
                             extra=self.integral)
@@ -317,8 +322,15 @@ class StationCore:
             self.integral[j] = min(g.i_limit, max(-g.i_limit, self.integral[j] + step))
 
     # --- the nominal model (gcs.commands.SetModel) ----------------------------------------
-    def set_model(self, vehicle: Vehicle) -> None:
+    def set_model(self, vehicle: Vehicle, lead_s: tuple[float, float] = (0.0, 0.0)) -> None:
         """Use ``vehicle``'s parameters as the nominal model from the next tick: NLPD+'s
-        feed-forward and buoyancy compensation (M, C, D, g) and the thruster allocation."""
+        feed-forward and buoyancy compensation (M, C, D, g) and the thruster allocation.
+        ``lead_s`` (heave, yaw): the feed-forward takes the reference's rate and acceleration
+        that far ahead, so that a force the thrusters deliver late arrives on time."""
         self.model = VehicleModel(vehicle, coriolis=self.model.coriolis)
         self.allocator = Allocator(vehicle)
+        self.ff_lead_s = {Z: float(lead_s[0]), YAW: float(lead_s[1])}
+
+    def _ahead(self, ref, now: RefSample, t: float, axis: int) -> RefSample:
+        lead = self.ff_lead_s[axis]
+        return now if lead <= 0.0 else ref.sample(t + lead)

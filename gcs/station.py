@@ -328,4 +328,6 @@ class Station:
         out = {**self.port.describe_flight(), "gains": s["gains"]}
         if s.get("environment") is not None:
             out["environment"] = s["environment"]
+        if s.get("model") is not None:
+            out["model"] = s["model"]
         return out

@@ -27,6 +27,7 @@ from gcs.api.errors import (
     unprocessable,
     validation_error_handler,
 )
+from gcs.api.model import install as install_identification_api
 from gcs.api.recordings import install as install_recording_api
 from gcs.api.schema import install as install_schema_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
@@ -189,6 +190,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_websocket(app, station)  # /api/v1/ws (gcs/api/ws.py)
     install_control_api(app, station)  # /api/v1/control (gcs/api/control.py)
     install_recording_api(app, station)  # /api/v1/recordings, /api/v1/replay (gcs/api/recordings.py)
+    install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/api/model.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording")
+BENCHMARKS = ("sim", "loop", "recording", "identify")
 
 
 def main(args) -> int:
@@ -26,6 +26,8 @@ def main(args) -> int:
         from gcs.bench.loop import main as run
     elif args.what == "recording":
         from gcs.bench.recording import main as run
+    elif args.what == "identify":  # gcs/identify/bench.py: identification end to end
+        from gcs.identify.bench import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2

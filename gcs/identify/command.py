@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from gcs.commands import CommandConflict
 from gcs.identify import manoeuvre as mv
-from sim.overlay import PARAMETERS, apply_overlay, nominal_values
+from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
 from sim.simulator import DEFAULT_FLOOR_M
 
 #: the manoeuvre keeps this far above the simulated pool's floor
@@ -64,17 +64,28 @@ def set_model(f, overlay: dict | None) -> None:
     if core.trajectory_active():
         raise CommandConflict("the model cannot change while a trajectory runs (its feed-forward would jump): "
                               "wait for it to end or DELETE /api/v1/trajectory")
-    vehicle = f.vehicle if overlay is None else apply_overlay(f.vehicle, overlay)
-    core.set_model(vehicle)
+    use_overlay(core, f.vehicle, overlay)
     f.model_overlay = overlay
     f.model_view = model_state(f.vehicle, overlay)
+
+
+def use_overlay(core, vehicle, overlay: dict | None) -> None:
+    """Make ``vehicle`` with ``overlay`` the core's nominal model. An identified thruster time
+    constant also leads the feed-forward by that much (the vehicle file's is a guess,
+    docs/paper.md §11, and is not acted on)."""
+    if overlay is None:
+        core.set_model(vehicle)
+        return
+    model = apply_overlay(vehicle, overlay)
+    vals = values_of(overlay)
+    core.set_model(model, lead_s=(vals.get(("heave", "time_constant"), 0.0), vals.get(("yaw", "time_constant"), 0.0)))
 
 
 def model_state(vehicle, overlay: dict | None) -> dict:
     """The nominal model in use: per axis and parameter, the vehicle file's value, the value in
     use, and the overlay's interval and source."""
     base = nominal_values(vehicle)
-    out = {"source": "vehicle file" if overlay is None else "overlay",
+    out = {"origin": "vehicle file" if overlay is None else "overlay",
            "vehicle": vehicle.name, "overlay": None if overlay is None else overlay.get("overlay", {}),
            "parameters": {}}
     for (axis, name), (unit, symbol) in PARAMETERS.items():

@@ -80,7 +80,9 @@ def load(path: str | Path) -> DiveData:
             raise IdentificationError(f"{p.name} has no {schemas.TELEMETRY} channel: identification needs the "
                                       "station's telemetry of a dive (depth, attitude, rates, commanded thrust)")
         metadata = {m.name: schemas.meta_decode(m.metadata) for m in reader.iter_metadata()}
-        for _, channel, m in reader.iter_messages(topics=[schemas.TELEMETRY, schemas.COMMANDS]):
+        # in file order: the recorder writes ticks in order, and the heap of a time-ordered read
+        # costs more than the decoding
+        for _, channel, m in reader.iter_messages(topics=[schemas.TELEMETRY, schemas.COMMANDS], log_time_order=False):
             d = json.loads(m.data)
             if channel.topic == schemas.TELEMETRY:
                 rows.append(d)
@@ -93,6 +95,7 @@ def load(path: str | Path) -> DiveData:
     if missing:
         raise IdentificationError(f"{p.name}: {schemas.TELEMETRY} lacks {', '.join(missing)}; a dive recorded "
                                   "by this station's version has them")
+    rows.sort(key=lambda r: r["t"] if isinstance(r.get("t"), (int, float)) else 0.0)
     cols = {}
     for k in NEEDED:
         if k in ("saturated", "armed", "auto_depth", "auto_heading"):

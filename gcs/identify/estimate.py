@@ -258,15 +258,16 @@ class Regression:
         X, Xd, y = s.X[:, cols], s.Xd[:, cols], s.y
         self.X, self.Xd = X, Xd
         self.blocks = np.array_split(np.arange(len(y)), folds)
-        self.sums = [tuple(np.array([f(b) for b in self.blocks]) for f in (
+        self.sums = tuple(np.array([f(b) for b in self.blocks]) for f in (
             lambda b: X[b].T @ X[b], lambda b: X[b].T @ Xd[b] + Xd[b].T @ X[b], lambda b: Xd[b].T @ Xd[b],
-            lambda b: X[b].T @ y[b], lambda b: Xd[b].T @ y[b], lambda b: y[b] @ y[b]))]
+            lambda b: X[b].T @ y[b], lambda b: Xd[b].T @ y[b], lambda b: y[b] @ y[b]))
+        self.totals = tuple(a.sum(0) for a in self.sums)
 
     def solve(self, T: float, leave_out: int | None = None) -> Fit:
-        m = np.ones(len(self.blocks), bool)
-        if leave_out is not None:
-            m[leave_out] = False
-        XX, XXd, XdXd, Xy, Xdy, yy = (a[m].sum(0) for a in self.sums[0])
+        if leave_out is None:
+            XX, XXd, XdXd, Xy, Xdy, yy = self.totals
+        else:
+            XX, XXd, XdXd, Xy, Xdy, yy = (t - a[leave_out] for t, a in zip(self.totals, self.sums, strict=True))
         A = XX + T * XXd + T * T * XdXd
         b = Xy + T * Xdy
         theta = linalg.solve(A, b, assume_a="pos")
@@ -312,21 +313,29 @@ def _jackknife(reg: Regression, full: Fit, folds: int) -> tuple[np.ndarray, list
 
 
 def _simulate(s: AxisSignals, theta: dict, T: float, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Predicted body speed over the samples ``rows`` (contiguous), driven by the recorded thrust
-    through the lag, from the measured speed at the first one."""
+    """Predicted body speed over the samples ``rows`` (contiguous), driven by the recorded
+    command through the lag, from the measured speed at the first one (the lag's force starts
+    where the model says the vehicle's motion needs it). With no quadratic damping the model is
+    linear and ``scipy.signal.lsim`` simulates it exactly for the zero-order-held command;
+    otherwise ``scipy.integrate.solve_ivp``."""
     t = s.t[rows]
-    dt = float(np.median(np.diff(s.t)))
-    run = next(r for r in s.runs if r.start <= rows[0] < r.stop)
-    u_eff = lagged(s.u, [run], dt, T)[rows]
-    g = s.gravity[rows]
+    u, g = s.u[rows], s.gravity[rows]
     M = theta["inertia"]
     D, Dq, fb = theta["linear_damping"], theta.get("quadratic_damping", 0.0), theta.get("net_buoyancy", 0.0)
+    v0 = s.speed[rows[0]]
+    x0 = [D * v0 + fb * g[0], v0]  # a steady start: the thrust that holds the measured speed
+    if Dq == 0.0:
+        sys = signal.StateSpace([[-1.0 / T, 0.0], [1.0 / M, -D / M]], [[1.0 / T, 0.0], [0.0, -fb / M]],
+                                [[0.0, 1.0]], [[0.0, 0.0]])
+        _, pred, _ = signal.lsim(sys, np.column_stack([u, g]), t - t[0], X0=x0, interp=False)
+        return t, s.speed[rows], np.asarray(pred)
 
-    def rhs(tt, v):
-        return [(np.interp(tt, t, u_eff) - D * v[0] - Dq * abs(v[0]) * v[0] - fb * np.interp(tt, t, g)) / M]
+    def rhs(tt, x):
+        i = min(max(int(np.searchsorted(t, tt, side="right")) - 1, 0), len(t) - 1)
+        return [(u[i] - x[0]) / T, (x[0] - D * x[1] - Dq * abs(x[1]) * x[1] - fb * g[i]) / M]
 
-    sol = integrate.solve_ivp(rhs, (t[0], t[-1]), [s.speed[rows[0]]], t_eval=t, max_step=dt, rtol=1e-6)
-    return t, s.speed[rows], sol.y[0]
+    sol = integrate.solve_ivp(rhs, (t[0], t[-1]), x0, t_eval=t, max_step=float(np.median(np.diff(t))))
+    return t, s.speed[rows], sol.y[1]
 
 
 def _heldout(s: AxisSignals, reg: Regression, fits: list[Fit], cols: list[int]) -> tuple[float, dict]:

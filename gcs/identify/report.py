@@ -104,7 +104,7 @@ def overlay_of(report: dict) -> dict:
                       "method": "gcs identify: modulating-function least squares, jackknife 95 % intervals"}}
     for axis, a in report["axes"].items():
         ov[axis] = {p: {"value": e["value"], "ci95": e["ci95"], "unit": e["unit"],
-                        "source": f"identified from {src}" if e["trusted"] else f"identified from {src} (poorly excited)"}
+                        "source": f"identified from {src}" + ("" if e["trusted"] else " (poorly excited)")}
                     for p, e in a["parameters"].items()}
     return ov
 

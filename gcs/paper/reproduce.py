@@ -109,12 +109,21 @@ def run_case(
     coriolis: bool = True,
     rate_hz: float = RATE_HZ,
     duration_s: float = DURATION_S,
+    plant: Vehicle | None = None,
+    overlay: dict | None = None,
 ) -> Run:
+    """One run; ``vehicle`` is the controller's model (with ``overlay``, a vehicle overlay of
+    identified parameters, laid over it as ``gcs run --model`` does), ``plant`` the simulated
+    vehicle when it differs from ``vehicle``."""
     vehicle = vehicle or load_vehicle("l2rov")
-    sim = Simulator(vehicle, seed=seed, noise=noise, coriolis=coriolis,
+    sim = Simulator(plant or vehicle, seed=seed, noise=noise, coriolis=coriolis,
                     initial_depth_m=DEPTH_MOVES[0][2], initial_yaw=math.radians(YAW_MOVES[0][2]))
     sim.set_environment(environment)
     core = StationCore(vehicle, gains, coriolis=coriolis)
+    if overlay is not None:
+        from gcs.identify.command import use_overlay
+
+        use_overlay(core, vehicle, overlay)
     core.arm()
     first = sim.sense()
     core.tick(first, now=0.0)  # initialise the estimator at the start state

@@ -23,7 +23,8 @@ log = logging.getLogger(__name__)
 
 #: Commands whose effect also has a channel of its own, and which part of the state it shows.
 STATE_CHANNELS = {"set_gains": (schemas.GAINS, "gains"), "apply_preset": (schemas.GAINS, "gains"),
-                  "set_environment": (schemas.DISTURBANCE, "environment")}
+                  "set_environment": (schemas.DISTURBANCE, "environment"),
+                  "set_model": (schemas.MODEL, "model")}
 
 
 @dataclass

@@ -28,6 +28,7 @@ GAINS = "/gains"
 DISTURBANCE = "/disturbance"
 EVENTS = "/events"
 ALARMS = "/alarms"
+MODEL = "/model"
 
 #: MCAP metadata record names.
 META_DIVE = "dive"
@@ -156,6 +157,31 @@ SCHEMAS: dict[str, dict] = {
         },
         "required": ["t", "event", "code", "severity", "message"],
     },
+}
+
+_MODEL_PARAMETER = {"type": "object", "properties": {
+    "unit": {"type": "string"}, "symbol": {"type": "string"},
+    "file": {"type": "number", "nullable": True, "description": "the vehicle file's value"},
+    "value": {"type": "number", "nullable": True, "description": "the value the controller uses"},
+    "ci95": {"type": "array", "items": {"type": "number"}, "description": "95 % interval (identified only)"},
+    "source": {"type": "string"}}}
+SCHEMAS[MODEL] = {
+    "title": "l2rov.Model",
+    "description": "The controller's nominal model from this time on (at the dive's start and after each change)",
+    "type": "object",
+    "properties": {
+        "t": {"type": "number", "description": "vehicle time of the last tick [s]"},
+        "source": {"type": "string", "description": "dive start | command"},
+        "origin": {"type": "string", "description": "vehicle file | overlay"},
+        "vehicle": {"type": "string"},
+        "overlay": _FREE_OBJECT,
+        "parameters": {"type": "object", "properties": {
+            axis: {"type": "object", "properties": {p: _MODEL_PARAMETER for p in params}}
+            for axis, params in (("heave", ("inertia", "linear_damping", "quadratic_damping", "net_buoyancy",
+                                            "time_constant")),
+                                 ("yaw", ("inertia", "linear_damping", "quadratic_damping", "time_constant")))}},
+    },
+    "required": ["t", "source", "origin", "parameters"],
 }
 
 TOPICS = tuple(SCHEMAS)

@@ -346,6 +346,7 @@ class Recorder:
         desc = dict(desc)
         gains = desc.pop("gains", None)
         env = desc.pop("environment", None)
+        model = desc.pop("model", None)
         file = None
         base = dive_id(wall0)
         meta = {**desc, "start_unix": wall0,
@@ -378,6 +379,8 @@ class Recorder:
             self._write(d, schemas.GAINS, {"t": t0, "source": "dive start", **gains}, wall0)
         if env is not None:
             self._write(d, schemas.DISTURBANCE, {"t": t0, "source": "dive start", **env}, wall0)
+        if model is not None:
+            self._write(d, schemas.MODEL, {"t": t0, "source": "dive start", **model}, wall0)
 
     def _end(self) -> None:
         d = self._live

@@ -1,0 +1,79 @@
+"""`gcs bench identify`: identification on the simulator, end to end, with figures.
+
+1. The plant is the vehicle file perturbed by known amounts (heave damping x1.5, yaw added
+   inertia x0.7, +3 N of buoyancy, 150 ms thruster lag); the station, believing the file, flies
+   the identification manoeuvre with sensor noise and records it; ``gcs identify`` reads the dive.
+   Printed: true, estimated, interval, error.
+2. The paper's scenario 1 (both axes' trajectories, NLPD+ with Case 2 gains) flown on that plant
+   twice: with the vehicle file as the controller's model, and with the identified overlay.
+   Printed: RMSE and INT of both axes, both ways.
+3. The time ``gcs identify`` takes for a dive of an hour (the manoeuvre flown for an hour).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from gcs.control.gains import PAPER_CASE2
+from gcs.identify.report import identify
+from gcs.identify.simulate import fly_identification, perturbed
+from gcs.paper.reproduce import SCENARIOS, run_case
+from sim.overlay import nominal_values
+from sim.vehicle import load_vehicle
+
+PERTURBATION = {"heave_damping": 1.5, "yaw_added_inertia": 0.7, "extra_buoyancy_n": 3.0, "thruster_lag_s": 0.15}
+
+
+def truth(vehicle) -> dict:
+    return nominal_values(perturbed(vehicle, **PERTURBATION))
+
+
+def compare(vehicle, plant, overlay: dict, seed: int = 1) -> dict:
+    """Scenario 1 with NLPD+ on ``plant``: the vehicle file as model, then the overlay."""
+    out = {}
+    for label, ov in (("nominal", None), ("identified", overlay)):
+        out[label] = run_case(PAPER_CASE2, SCENARIOS["scenario1"], vehicle=vehicle, overlay=ov, plant=plant,
+                              seed=seed).metrics()
+    return out
+
+
+def main(args) -> int:
+    v = load_vehicle("l2rov")
+    plant = perturbed(v, **PERTURBATION)
+    true = nominal_values(plant)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        path = fly_identification(Path(tmp), v, plant, duration_s=120.0 if args.quick else 300.0)
+        flown = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        r = identify(path)
+        took = time.perf_counter() - t0
+    print(f"identification dive: {r['duration_s']:.0f} s flown in {flown:.1f} s, identified in {took:.2f} s")
+    print(f"{'axis':6}{'parameter':20}{'true':>10}{'estimate':>11}{'95 % interval':>24}{'error':>9}  inside")
+    for axis, a in r["axes"].items():
+        for p, e in a["parameters"].items():
+            tv = true[(axis, p)]
+            err = (e["value"] - tv) / tv * 100 if tv else float("nan")
+            inside = e["ci95"][0] <= tv <= e["ci95"][1]
+            ci = f"[{e['ci95'][0]:.4g}, {e['ci95'][1]:.4g}]"
+            print(f"{axis:6}{p:20}{tv:>10.4g}{e['value']:>11.4g}{ci:>24}{err:>8.1f}%  {inside}")
+        print(f"      held-out NRMSE {a['nrmse_heldout']:.3f}, condition number {a['condition_number']:.1f}")
+    res = compare(v, plant, r["overlay"])
+    print("\nscenario 1, NLPD+ (Case 2) on the perturbed plant")
+    print(f"{'model':12}{'RMSE_z (m)':>12}{'RMSE_yaw (deg)':>16}{'INT_z':>10}{'INT_yaw':>10}{'INT_z (N s)':>13}"
+          f"{'INT_yaw (N m s)':>17}")
+    for label, m in res.items():
+        print(f"{label:12}{m['rmse_z_m']:>12.5f}{m['rmse_yaw_deg']:>16.4f}{m['int_z_samples']:>10.0f}"
+              f"{m['int_yaw_samples']:>10.1f}{m['int_z_ns']:>13.1f}{m['int_yaw_nms']:>17.2f}")
+    hour = 300.0 if args.quick else 3600.0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        path = fly_identification(Path(tmp), v, plant, duration_s=hour)
+        flown = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        identify(path)
+        took = time.perf_counter() - t0
+    print(f"\ngcs identify on a {hour:.0f} s dive: {took:.2f} s (the dive took {flown:.0f} s to fly in simulation)")
+    return 0

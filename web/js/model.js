@@ -1,0 +1,193 @@
+// The Model tab: fly the identification manoeuvre, identify a recorded dive, compare the vehicle
+// file's parameters with the identified ones (95 % intervals, verdicts), and use them for control.
+//
+// The station does the work: POST /api/v1/identification flies the manoeuvre, POST
+// /api/v1/recordings/{id}/identify runs `gcs identify` on a dive in a process of its own, PUT
+// /api/v1/model makes an identified overlay the controller's nominal model (lease and validation
+// like the gains; refused while a trajectory runs), DELETE /api/v1/model goes back to the file.
+//
+// Loaded by index.html after main.js; it owns its tab button and panel (tab-model, panel-model)
+// and hides them when another tab of the bar is chosen.
+//
+// Test hooks: tab-model, panel-model; manoeuvre form model-axis-heave, model-axis-yaw, model-depth,
+// model-depth-amp, model-yaw-amp, model-duration, model-start, model-start-message, model-start-error;
+// model-dive (select of complete dives), model-dives-refresh, model-identify, model-identify-status;
+// model-origin (data-origin="vehicle file|overlay"), model-table (tbody; rows [testid]
+// model-row-AXIS-PARAM with cells .m-file .m-used .m-identified .m-ci .m-verdict), model-axis-verdicts,
+// model-use (enabled once a dive is identified), model-revert, model-message, model-error.
+
+import { request } from "./api.js";
+import { $, el } from "./dom.js";
+
+export const PARAM_LABELS = {
+  inertia: "inertia",
+  linear_damping: "linear damping",
+  quadratic_damping: "quadratic damping",
+  net_buoyancy: "net buoyancy",
+  time_constant: "thruster lag",
+};
+
+/** Significant figures, or a dash. */
+export function sig(x, n = 4) {
+  return typeof x === "number" && Number.isFinite(x) ? String(Number(x.toPrecision(n))) : "—";
+}
+
+/**
+ * The table's rows: every parameter of the station's model state (file value, value in use),
+ * with the identified value, interval and verdict of a report when there is one.
+ */
+export function modelRows(state, report) {
+  const rows = [];
+  const params = state?.parameters ?? {};
+  for (const [axis, table] of Object.entries(params)) {
+    for (const [name, p] of Object.entries(table)) {
+      const id = report?.axes?.[axis]?.parameters?.[name] ?? null;
+      rows.push({
+        axis, name, unit: p.unit, symbol: p.symbol,
+        file: p.file, used: p.value, usedSource: p.source,
+        identified: id ? id.value : null, ci95: id ? id.ci95 : p.ci95 ?? null,
+        verdict: id ? id.verdict : "", trusted: id ? id.trusted : null,
+      });
+    }
+  }
+  return rows;
+}
+
+export class ModelPanel {
+  constructor() {
+    this.state = null;
+    this.report = null;
+    this.tab = $("tab-model");
+    this.panel = $("panel-model");
+    this.tab.addEventListener("click", () => this.show());
+    for (const t of document.querySelectorAll(".tools .tabs .tab")) {
+      if (t !== this.tab) t.addEventListener("click", () => this.hide());
+    }
+    $("model-start").addEventListener("click", () => this.start());
+    $("model-identify").addEventListener("click", () => this.identify());
+    $("model-dives-refresh").addEventListener("click", () => this.loadDives());
+    $("model-use").addEventListener("click", () => this.use());
+    $("model-revert").addEventListener("click", () => this.revert());
+  }
+
+  show() {
+    for (const t of document.querySelectorAll(".tools .tabs .tab")) t.setAttribute("aria-selected", String(t === this.tab));
+    for (const p of document.querySelectorAll(".tools .tab-panel")) p.hidden = p !== this.panel;
+    this.refresh();
+    this.loadDives();
+  }
+
+  hide() {
+    this.tab.setAttribute("aria-selected", "false");
+    this.panel.hidden = true;
+  }
+
+  async refresh() {
+    try {
+      this.state = await request("GET", "/model");
+      this.render();
+    } catch (e) {
+      $("model-error").textContent = e.message;
+    }
+  }
+
+  async loadDives() {
+    const sel = $("model-dive");
+    try {
+      const dives = await request("GET", "/recordings");
+      const keep = sel.value;
+      sel.replaceChildren(...dives.filter((d) => d.complete).map((d) => el("option", {
+        value: d.id, text: `${d.id} (${sig(d.duration_s, 3)} s)`, selected: d.id === keep,
+      })));
+    } catch (e) {
+      $("model-identify-status").textContent = e.message;
+    }
+  }
+
+  async start() {
+    const num = (id) => { const v = $(id).value.trim(); return v === "" ? null : Number(v); };
+    const axes = ["heave", "yaw"].filter((a) => $(`model-axis-${a}`).checked);
+    const body = { axes };
+    const depth = num("model-depth");
+    if (depth !== null) body.depth_m = depth;
+    for (const [id, key] of [["model-depth-amp", "depth_amplitude_m"], ["model-yaw-amp", "yaw_amplitude_deg"],
+      ["model-duration", "duration_s"]]) {
+      const v = num(id);
+      if (v !== null) body[key] = v;
+    }
+    $("model-start-error").textContent = "";
+    $("model-start-message").textContent = "";
+    try {
+      const r = await request("POST", "/identification", body);
+      $("model-start-message").textContent =
+        `manoeuvre flying: ${r.plan.axes.join(" + ")}, ${sig(r.plan.duration_s, 4)} s around ${sig(r.plan.depth_m, 3)} m`;
+    } catch (e) {
+      $("model-start-error").textContent = e.message;
+    }
+  }
+
+  async identify() {
+    const id = $("model-dive").value;
+    const status = $("model-identify-status");
+    if (!id) { status.textContent = "no recorded dive to identify"; return; }
+    status.textContent = `identifying ${id}…`;
+    status.dataset.state = "busy";
+    $("model-error").textContent = "";
+    try {
+      this.report = await request("POST", `/recordings/${encodeURIComponent(id)}/identify`);
+      status.textContent = `${id} identified`;
+      status.dataset.state = "done";
+    } catch (e) {
+      this.report = null;
+      status.textContent = e.message;
+      status.dataset.state = "error";
+    }
+    this.render();
+  }
+
+  async use() {
+    if (!this.report?.overlay) return;
+    await this._send("PUT", { overlay: this.report.overlay }, "identified model in use for control");
+  }
+
+  async revert() {
+    await this._send("DELETE", undefined, "vehicle file's model in use for control");
+  }
+
+  async _send(method, body, ok) {
+    $("model-error").textContent = "";
+    $("model-message").textContent = "";
+    try {
+      this.state = await request(method, "/model", body);
+      $("model-message").textContent = ok;
+    } catch (e) {
+      $("model-error").textContent = e.message;
+    }
+    this.render();
+  }
+
+  render() {
+    const origin = $("model-origin");
+    origin.dataset.origin = this.state?.origin ?? "";
+    origin.textContent = this.state ? `in use: ${this.state.origin}${this.state.overlay?.source ? ` (${this.state.overlay.source})` : ""}` : "—";
+    const body = $("model-table");
+    body.replaceChildren(...modelRows(this.state, this.report).map((r) => el("tr", {
+      "data-testid": `model-row-${r.axis}-${r.name}`, class: r.trusted === false ? "m-poor" : "",
+    },
+    el("td", { text: r.axis }),
+    el("td", { title: r.symbol, text: `${PARAM_LABELS[r.name] ?? r.name} (${r.unit})` }),
+    el("td", { class: "m-file mono", text: sig(r.file) }),
+    el("td", { class: "m-used mono", title: r.usedSource, text: sig(r.used) }),
+    el("td", { class: "m-identified mono", text: sig(r.identified) }),
+    el("td", { class: "m-ci mono", text: r.ci95 ? `[${sig(r.ci95[0], 3)}, ${sig(r.ci95[1], 3)}]` : "" }),
+    el("td", { class: "m-verdict small", text: r.verdict }))));
+    const verdicts = $("model-axis-verdicts");
+    verdicts.replaceChildren(...Object.entries(this.report?.axes ?? {}).map(([axis, a]) =>
+      el("li", { text: `${axis}: ${a.verdict}` })),
+    ...Object.entries(this.report?.errors ?? {}).map(([axis, why]) => el("li", { class: "m-poor", text: `${axis}: ${why}` })));
+    $("model-use").disabled = !this.report?.overlay;
+  }
+}
+
+export const model = new ModelPanel();
+if (window.gcs) window.gcs.model = model;
