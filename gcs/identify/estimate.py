@@ -209,6 +209,12 @@ def axis_signals(d: DiveData, axis: str, window_s: float | None = None,
             f"{d.path.name}: no {axis} data with {mode.replace('_', '-')} on: identification needs the loop "
             f"closed on that axis (its reference known, its thrust commanded by the controller); "
             + MANOEUVRE_HINT.format(s=2 * MIN_USABLE_S))
+    sat = float(d["saturated"][candidates & d[mode]].mean())
+    if sat > MAX_SATURATED:
+        raise IdentificationError(
+            f"{d.path.name}: the thrusters were saturated {100 * sat:.0f} % of the usable {axis} time: the "
+            f"estimate would describe their limits, not the vehicle; fly the identification manoeuvre with a "
+            f"smaller amplitude, or slower moves")
     usable_s = keep.sum() * dt
     if usable_s < MIN_USABLE_S:
         where = " below the surface margin" if axis == "heave" else ""
@@ -216,12 +222,6 @@ def axis_signals(d: DiveData, axis: str, window_s: float | None = None,
             f"{d.path.name}: the dive is too short for {axis}: {usable_s:.1f} s of usable data "
             f"({mode.replace('_', '-')} on, armed{where}), at least {MIN_USABLE_S:.0f} s needed; "
             + MANOEUVRE_HINT.format(s=2 * MIN_USABLE_S))
-    sat = float(d["saturated"][keep].mean())
-    if sat > MAX_SATURATED:
-        raise IdentificationError(
-            f"{d.path.name}: the thrusters were saturated {100 * sat:.0f} % of the usable {axis} time: the "
-            f"estimate would describe their limits, not the vehicle; fly the identification manoeuvre with a "
-            f"smaller amplitude, or slower moves")
     rows = np.flatnonzero(keep)
     return AxisSignals(axis, t, runs, u, y[rows], X[rows], Xd[rows], rows, speed,
                        cc if axis == "heave" else np.ones(n), AXIS_PARAMETERS[axis], sat, usable_s)
