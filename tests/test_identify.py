@@ -16,8 +16,8 @@ from mcap.writer import Writer
 
 from gcs import commands as cmd
 from gcs.clock import SteppedClock
-from gcs.control.gains import AxisGains
 from gcs.control.estimator import DepthRateFilter
+from gcs.control.gains import AxisGains
 from gcs.identify import manoeuvre as mv
 from gcs.identify.bench import PERTURBATION, compare
 from gcs.identify.command import axis_models
@@ -379,7 +379,8 @@ def test_gcs_identify_prints_writes_the_overlay_and_plots(dive, tmp_path):
     rep = json.loads(r.stdout)
     ov = load_overlay(out)
     assert ov["overlay"]["base"] == "l2rov" and ov["overlay"]["source"] == dive.name
-    assert ov["heave"]["net_buoyancy"]["value"] == pytest.approx(rep["axes"]["heave"]["parameters"]["net_buoyancy"]["value"])
+    fb = rep["axes"]["heave"]["parameters"]["net_buoyancy"]["value"]
+    assert ov["heave"]["net_buoyancy"]["value"] == pytest.approx(fb)
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["identify_heave.png", "identify_yaw.png"]
     assert (tmp_path / "plots" / "identify_heave.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bad = subprocess.run([sys.executable, "-m", "gcs.cli", "identify", str(dive), "--axes", "surge"],

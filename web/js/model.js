@@ -189,5 +189,6 @@ export class ModelPanel {
   }
 }
 
-export const model = new ModelPanel();
-if (window.gcs) window.gcs.model = model;
+// The panel exists only in the dashboard page (this module's pure helpers are unit-tested in node).
+export const model = typeof document !== "undefined" && document.getElementById("tab-model") ? new ModelPanel() : null;
+if (model && window.gcs) window.gcs.model = model;
