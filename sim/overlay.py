@@ -103,7 +103,10 @@ def values_of(overlay: dict) -> dict[tuple[str, str], float]:
 
 def apply_overlay(vehicle: Vehicle, overlay: dict) -> Vehicle:
     """The vehicle with the overlay's values in place of its own."""
-    base = (overlay.get("overlay") or {}).get("base") if isinstance(overlay, dict) else None
+    head = overlay.get("overlay") if isinstance(overlay, dict) else None
+    if head is not None and not isinstance(head, dict):
+        raise RangeError("overlay", head, "a table (base, source, ...)", "overlay must be a table (base, source, ...)")
+    base = (head or {}).get("base")
     if base is not None and base != vehicle.name:
         raise RangeError("overlay.base", base, vehicle.name,
                          f"overlay.base = {base!r}: this overlay was identified on {base!r}, "

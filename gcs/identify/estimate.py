@@ -6,25 +6,28 @@ sway speeds are not measured and taken as zero, as in the controller, docs/paper
     heave   (m - Z_w') w' + Z_w w + Z_|w|w |w| w + (B - W) cos(theta) cos(phi) = tau_z,eff
     yaw     (I_z - N_r') r' + N_r r + N_|r|r |r| r                             = tau_N,eff
 
-``tau_eff`` is the commanded wrench (recorded after saturation) through a first-order thruster
-lag of time constant T, exact at the sample instants for a zero-order hold:
-tau_eff[k] = a tau_eff[k-1] + (1 - a) tau[k-1], a = exp(-dt/T) (``scipy.signal.lfilter``).
+``tau_eff`` is the commanded wrench (recorded after saturation, held over each period) through
+a first-order thruster lag of time constant T: T tau_eff' + tau_eff = u.
 
-Derivatives are Savitzky-Golay (``scipy.signal.savgol_filter``): the local polynomial fit's
-first and second derivative of the depth readings (the filter of the recorded depth inverted,
-:func:`gcs.identify.data.raw_depth`) and of the gyro's heading rate. The same smoothing is
-applied to the thrust, so that the equation holds for the smoothed signals as it does for the
-raw ones (each side is the same linear combination of point values of the equation).
+Rows by modulating functions (:class:`Window`, docs/identification.md): each row is the
+equation, and the lag's, multiplied by a smooth window centred on one sample and integrated, so
+that every derivative falls on the window, known exactly, and every term sees the same
+smoothing. The depth is the station's filter output inverted back to its readings
+(:func:`gcs.identify.data.raw_depth`); the heading rate is the gyro's. A row then reads
+y = X theta + T X' theta, with y the windowed command, X the windowed terms of the equation and
+X' their windowed time derivatives: the lag is put on the model's side, never applied to the
+noisy command (whose variance a trial lag would lower, biasing T upward).
 
-For a given T the parameters enter linearly and are solved by ``scipy.linalg.lstsq``; T itself
-is found by ``scipy.optimize.minimize_scalar`` on the residual sum of squares (the regressors do
-not depend on T, so each try costs one filter pass). The residuals are strongly correlated in
-time (the smoothing, the closed loop), so textbook least-squares intervals would be far too
-narrow: the 95 % intervals come from a delete-one-block jackknife over :data:`FOLDS` contiguous
-blocks of the data (each block re-fits everything, T included), with Student's t on FOLDS - 1
-degrees of freedom. The same folds give the held-out fit: each block's response is predicted
-by the model fitted without it (``scipy.integrate.solve_ivp``, driven by the recorded thrust
-from the measured initial speed), and the normalised RMSE of that prediction is reported.
+For a given T the parameters enter linearly (``scipy.linalg.solve`` on the normal equations,
+summed per block as polynomials in T); T is found on a log grid and refined by
+``scipy.optimize.minimize_scalar``. The rows are strongly correlated in time (overlapping
+windows, the closed loop), so textbook least-squares intervals would be far too narrow: the
+95 % intervals come from a delete-one-block jackknife over :data:`FOLDS` contiguous blocks
+(each refit includes T), with Student's t on FOLDS - 1 degrees of freedom, combined with a small
+allowance for what the single-axis model leaves out (:data:`STRUCTURE_ALLOWANCE`). The same
+folds give the held-out fit: each block's speed is predicted by the model fitted without it,
+driven by the recorded command from the measured initial speed (``scipy.signal.lsim``), and
+the normalised RMSE of that prediction is reported.
 
 If the quadratic damping's interval contains zero, the data cannot tell it from zero: it is
 reported as such and the axis is re-fitted without it (a negative damping would be flown on).
@@ -225,18 +228,6 @@ def axis_signals(d: DiveData, axis: str, window_s: float | None = None,
     rows = np.flatnonzero(keep)
     return AxisSignals(axis, t, runs, u, y[rows], X[rows], Xd[rows], rows, speed,
                        cc if axis == "heave" else np.ones(n), AXIS_PARAMETERS[axis], sat, usable_s)
-
-
-def lagged(x: np.ndarray, runs: list[slice], dt: float, T: float) -> np.ndarray:
-    """x through the thruster lag, sampled at the ticks (zero-order hold, first order), per run,
-    starting at rest on the run's first value."""
-    a = math.exp(-dt / T)
-    out = np.full_like(x, np.nan)
-    for r in runs:
-        seg = x[r]
-        yy, _ = signal.lfilter([0.0, 1.0 - a], [1.0, -a], seg, zi=[seg[0]])
-        out[r] = yy
-    return out
 
 
 @dataclass
