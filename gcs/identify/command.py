@@ -86,14 +86,14 @@ def model_state(vehicle, overlay: dict | None) -> dict:
     use, and the overlay's interval and source."""
     base = nominal_values(vehicle)
     out = {"origin": "vehicle file" if overlay is None else "overlay",
-           "vehicle": vehicle.name, "overlay": None if overlay is None else overlay.get("overlay", {}),
+           "vehicle": vehicle.name, "overlay": dict((overlay or {}).get("overlay") or {}),
            "parameters": {}}
     for (axis, name), (unit, symbol) in PARAMETERS.items():
-        entry = (overlay or {}).get(axis, {}).get(name) if overlay else None
+        entry = ((overlay or {}).get(axis) or {}).get(name)
         used = base[(axis, name)] if entry is None else float(entry["value"] if isinstance(entry, dict) else entry)
         out["parameters"].setdefault(axis, {})[name] = {
             "unit": unit, "symbol": symbol, "file": base[(axis, name)], "value": used,
-            "ci95": entry.get("ci95") if isinstance(entry, dict) else None,
+            "ci95": list(entry.get("ci95") or []) if isinstance(entry, dict) else [],
             "source": (entry.get("source", "overlay") if isinstance(entry, dict) else "overlay")
             if entry is not None else "vehicle file"}
     return out

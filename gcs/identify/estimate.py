@@ -308,7 +308,7 @@ def _simulate(s: AxisSignals, theta: dict, T: float, rows: np.ndarray) -> tuple[
     command through the lag, from the measured speed at the first one (the lag's force starts
     where the model says the vehicle's motion needs it). With no quadratic damping the model is
     linear and ``scipy.signal.lsim`` simulates it exactly for the zero-order-held command;
-    otherwise ``scipy.integrate.solve_ivp``."""
+    otherwise ``scipy.integrate.solve_ivp`` (LSODA)."""
     t = s.t[rows]
     u, g = s.u[rows], s.gravity[rows]
     M = theta["inertia"]
@@ -325,7 +325,8 @@ def _simulate(s: AxisSignals, theta: dict, T: float, rows: np.ndarray) -> tuple[
         i = min(max(int(np.searchsorted(t, tt, side="right")) - 1, 0), len(t) - 1)
         return [(u[i] - x[0]) / T, (x[0] - D * x[1] - Dq * abs(x[1]) * x[1] - fb * g[i]) / M]
 
-    sol = integrate.solve_ivp(rhs, (t[0], t[-1]), x0, t_eval=t, max_step=float(np.median(np.diff(t))))
+    # LSODA: a light, strongly damped axis (small M/D) is stiff at the control period
+    sol = integrate.solve_ivp(rhs, (t[0], t[-1]), x0, t_eval=t, method="LSODA", rtol=1e-5, atol=1e-8)
     return t, s.speed[rows], sol.y[1]
 
 

@@ -131,7 +131,7 @@ def format_report(r: dict) -> str:
 
 def _plot_writer():
     try:
-        from gcs.identify.plots import write_plots
+        from gcs.paper.identify_plots import write_plots
     except ModuleNotFoundError as e:
         if e.name is None or e.name.split(".")[0] != "matplotlib":
             raise

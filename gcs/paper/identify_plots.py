@@ -1,5 +1,5 @@
-"""Figures of an identification (matplotlib, the ``paper`` extra): per axis, the measured body
-speed against the speed predicted on held-out data, and the equation residual over time."""
+"""Figures of an identification (gcs identify --plots; matplotlib, the ``paper`` extra): per axis,
+the measured body speed against the speed predicted on held-out data, and the equation residual."""
 
 from __future__ import annotations
 
