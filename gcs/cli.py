@@ -68,6 +68,8 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="believe X-Forwarded-For only from this address (a local TLS proxy); default: never")
     run.add_argument("--client-timeout", type=float, default=10.0, metavar="S",
                      help="a request's headers must arrive within S seconds, its body within 3 S (10)")
+    run.add_argument("--model", metavar="FILE",
+                     help="vehicle overlay (gcs identify --out) as the nominal model of the controller")
     add_failsafe_arguments(run)
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty, "
@@ -101,12 +103,24 @@ def _build_parser() -> argparse.ArgumentParser:
 
     add_mission_arguments(ms)
 
+    idf = sub.add_parser("identify", help="identify the vehicle's heave and yaw parameters from a dive")
+    idf.add_argument("dive", help="a dive file (.mcap) or a dive id of the dive log")
+    idf.add_argument("--axes", help="heave, yaw or heave,yaw (default: every axis the dive can give)")
+    idf.add_argument("--json", action="store_true", help="print one JSON object")
+    idf.add_argument("--plots", metavar="DIR", help="write measured-against-predicted and residual plots "
+                                                    "(needs the 'paper' extra: matplotlib)")
+    idf.add_argument("--out", metavar="FILE", help="write the vehicle overlay (TOML) for gcs run --model")
+    idf.add_argument("--recordings", metavar="DIR", help="the dive log's folder, for a dive id")
+
+    from gcs.bench import BENCHMARKS
+
     b = sub.add_parser("bench", help="print speed figures")
-    b.add_argument("what", nargs="?", default="sim", choices=["sim", "loop", "recording", "tune", "mavlink", "mission"],
+    b.add_argument("what", nargs="?", default="sim", choices=list(BENCHMARKS),
                    help="sim: simulator and reproduction; loop: station loop jitter and latency; "
                         "recording: dive recorder cost, open and seek time; tune: batch closed-loop runs; "
                         "mavlink: ATTITUDE-to-MANUAL_CONTROL latency against the virtual ArduSub; "
-                        "mission: loop jitter with and without a mission flying")
+                        "mission: loop jitter with and without a mission flying; "
+                        "identify: identification of a perturbed simulated vehicle, and its model flown")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.add_argument("--soak", type=float, default=0.0, metavar="S",
                    help="loop: also run S seconds at 20 Hz and report missed deadlines")
@@ -141,7 +155,8 @@ def config_from_run_args(args):
         single_process=args.single_process,
         control_socket=Path(args.control_socket) if args.control_socket else None,
         orphan_timeout_s=args.orphan_timeout, gains=_gains_arg(args.gains),
-        trusted_proxy=args.trusted_proxy, client_timeout_s=args.client_timeout)
+        trusted_proxy=args.trusted_proxy, client_timeout_s=args.client_timeout,
+        model=args.model)
 
 
 def _gains_arg(ref):
@@ -189,6 +204,10 @@ def main(argv: list[str] | None = None) -> int:
         from gcs.mission.cli import main as mission_main
 
         return mission_main(args)
+    if args.command == "identify":
+        from gcs.identify.report import main as identify_main
+
+        return identify_main(args)
     if args.command == "bench":
         from gcs.bench import main as bench_main
 

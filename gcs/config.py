@@ -50,6 +50,8 @@ class StationConfig:
     trusted_proxy: str | None = None
     #: a client's request headers (and, three times this, its body) must arrive within this
     client_timeout_s: float = 10.0
+    #: vehicle overlay file (gcs identify --out): the controller's nominal model
+    model: str | None = None
 
     def __post_init__(self):
         lo, hi = RATE_RANGE_HZ
@@ -69,6 +71,11 @@ class StationConfig:
             from gcs.control.gains import load_gains
 
             load_gains(self.gains)  # refused here, with its field, rather than in the control process
+        if self.model is not None:
+            from sim.overlay import apply_overlay, load_overlay
+            from sim.vehicle import load_vehicle
+
+            apply_overlay(load_vehicle(self.vehicle), load_overlay(self.model))  # refused here, by name
 
     def replace(self, **changes) -> StationConfig:
         return dataclasses.replace(self, **changes)
@@ -86,7 +93,12 @@ class StationConfig:
         return {"vehicle": self.vehicle, "link": self.link, "rate_hz": self.rate_hz,
                 "time_scale": self.time_scale, "seed": self.seed,
                 "initial_depth_m": self.initial_depth_m, "failsafe": self.failsafe.to_json(),
-                "orphan_timeout_s": self.orphan_timeout_s, "gains": self.gains}
+                "orphan_timeout_s": self.orphan_timeout_s, "gains": self.gains, "model": self._model_overlay()}
+
+    def _model_overlay(self) -> dict | None:
+        from sim.overlay import load_overlay
+
+        return None if self.model is None else load_overlay(self.model)
 
 
 def open_link(spec: str, vehicle, *, rate_hz: float, seed: int, initial_depth_m: float):
@@ -132,8 +144,13 @@ def build_flight(part: dict, clock, out, *, link=None, vehicle=None):
             from gcs.control.gains import load_gains
 
             extra["gains"] = load_gains(part["gains"])
-        return Flight(vehicle, link, clock, rate_hz=part["rate_hz"], time_scale=part["time_scale"],
-                      failsafe=failsafe, out=out, **extra)
+        flight = Flight(vehicle, link, clock, rate_hz=part["rate_hz"], time_scale=part["time_scale"],
+                        failsafe=failsafe, out=out, **extra)
+        if part.get("model") is not None:
+            from gcs.identify.command import set_model
+
+            set_model(flight, part["model"])
+        return flight
     except Exception:
         link.close()
         raise

@@ -75,7 +75,7 @@ def warm_up() -> None:
 
     z6 = np.zeros(6)
     Q = np.zeros(NQ)
-    tick_law(Q, np.ones(NG), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, z6.copy(), True, True, z6.copy(),
+    tick_law(Q, np.ones(NG), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(8), True, True, z6.copy(),
              z6.copy(), np.zeros(2))
     A = np.ones(NA)
     allocate(A, z6, z6.copy(), z6.copy(), z6.copy(), np.zeros(6, dtype=bool))
@@ -118,13 +118,16 @@ class StationCore:
         self.yaw_ref: Setpoint | MinJerkTrajectory = Setpoint(0.0)
         self.pilot = PilotInput()
         self.integral = np.zeros(6)
+        #: how far ahead (s) the feed-forward samples each reference: an identified thruster lag
+        #: (gcs.commands.SetModel); 0 with the vehicle file's model
+        self.ff_lead_s = {Z: 0.0, YAW: 0.0}
         self.t = 0.0
         self.seq = 0
         self._z = 0.0
         self._yaw = 0.0
         self._t_int = np.array([math.nan])  # time of the last integration
         self._Q = model_vector(self.model)
-        self._ref = np.zeros(6)
+        self._ref = np.zeros(8)
         self._err = np.zeros(2)
         self.last: TelemetrySample | None = None
 
@@ -288,7 +291,12 @@ class StationCore:
              0.0, 0.0, pilot.yaw * amax[5]]
         )
         ref = self._ref
-        ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = zr.pos, zr.vel, zr.acc, yr.pos, yr.vel, yr.acc
+        # the feed-forward may look ahead on the reference (a thruster lag, set_model's lead_s);
+        # the rate error is always against the reference's rate now
+        zf = self._ahead(self.depth_ref, zr, s.t, Z)
+        yf = self._ahead(self.yaw_ref, yr, s.t, YAW)
+        ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = zr.pos, zf.vel, zf.acc, yr.pos, yf.vel, yf.acc
+        ref[6], ref[7] = zr.vel, yr.vel
         # the compiled law (gcs.control.kernels), the same the batch runs call
         tick_law(self._Q, self._G, z, w_z, s.roll, s.pitch, s.yaw, s.p, s.q, s.r, psi_dot, ref,
                  self.armed and self.auto_depth, self.armed and self.auto_heading, self.integral, tau,
@@ -339,3 +347,18 @@ class StationCore:
         axis whose wrench the thrusters could not deliver (conditional integration)."""
         integrate_axes(self.integral, self._t_int, t, self.auto_depth and not self.surfacing,
                        self.auto_heading, self._G, e_z, e_yaw, tau_wanted, tau_applied)
+
+    # --- the nominal model (gcs.commands.SetModel) ----------------------------------------
+    def set_model(self, vehicle: Vehicle, lead_s: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Use ``vehicle``'s parameters as the nominal model from the next tick: NLPD+'s
+        feed-forward and buoyancy compensation (M, C, D, g) and the thruster allocation.
+        ``lead_s`` (heave, yaw): the feed-forward takes the reference's rate and acceleration
+        that far ahead, so that a force the thrusters deliver late arrives on time."""
+        self.model = VehicleModel(vehicle, coriolis=self.model.coriolis)
+        self._Q = model_vector(self.model)  # the compiled law's form of it
+        self.allocator = Allocator(vehicle)
+        self.ff_lead_s = {Z: float(lead_s[0]), YAW: float(lead_s[1])}
+
+    def _ahead(self, ref, now: RefSample, t: float, axis: int) -> RefSample:
+        lead = self.ff_lead_s[axis]
+        return now if lead <= 0.0 else ref.sample(t + lead)

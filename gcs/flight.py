@@ -31,6 +31,7 @@ from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.reference import MinJerkTrajectory
 from gcs.core import StationCore
 from gcs.failsafe import FailsafeConfig, FlightFailsafes
+from gcs.identify.command import model_state
 from gcs.link import ArmingLink, PacedLink, VehicleLink
 from gcs.loop import ControlLoop
 from gcs.telemetry import TelemetrySample
@@ -98,6 +99,9 @@ class Flight:
             self.loop.pace = link.last_arrival
         if isinstance(link, ArmingLink):
             link.attach(self)
+        #: the nominal model's overlay (gcs.commands.SetModel; None: the vehicle file) and its view
+        self.model_overlay: dict | None = None
+        self.model_view = model_state(vehicle, None)
 
     # --- commands ------------------------------------------------------------------------
     def submit(self, command: Command, source: str = "api", reply: ReplyFn | None = None) -> None:
@@ -133,7 +137,8 @@ class Flight:
 
     def _publish(self, command: Command, source: str, t: float) -> None:
         if command.recorded:
-            state = self.state() if command.name in ("set_gains", "apply_preset", "set_environment") else None
+            state = self.state() if command.name in ("set_gains", "apply_preset", "set_environment",
+                                                           "set_model") else None
             self.out(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), source, state))
 
     def _poll_deferred(self) -> None:
@@ -185,6 +190,7 @@ class Flight:
                          "yaw_deg": to_deg(wrap_pi(core.yaw_ref.sample(core.t).pos))},
             "trajectory": self.trajectory(),
             "environment": env,
+            "model": self.model_view,
         }
 
     def trajectory(self) -> dict:

@@ -29,6 +29,7 @@ from gcs.api.errors import (
     validation_error_handler,
 )
 from gcs.api.missions import install as install_mission_api
+from gcs.api.model import install as install_identification_api
 from gcs.api.recordings import install as install_recording_api
 from gcs.api.schema import install as install_schema_api
 from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
@@ -197,6 +198,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/api/vehicle.py)
     install_alarm_api(app, station)  # /api/v1/alarms (gcs/api/alarms.py)
     install_mission_api(app, station)  # /api/v1/missions (gcs/api/missions.py)
+    install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/api/model.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

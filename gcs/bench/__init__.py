@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import sys
 
-BENCHMARKS = ("sim", "loop", "recording", "tune", "mavlink", "mission")
+BENCHMARKS = ("sim", "loop", "recording", "tune", "mavlink", "mission", "identify")
 
 
 def main(args) -> int:
@@ -36,6 +36,8 @@ def main(args) -> int:
         from gcs.bench.mavlink import main as run
     elif args.what == "mission":
         from gcs.bench.mission import main as run
+    elif args.what == "identify":  # gcs/identify/bench.py: identification end to end
+        from gcs.identify.bench import main as run
     else:
         print(f"gcs bench: unknown benchmark {args.what!r} (choose from {', '.join(BENCHMARKS)})", file=sys.stderr)
         return 2

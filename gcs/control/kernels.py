@@ -215,7 +215,9 @@ def nlpd_plus_kernel(Q, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, G6, has, e
 
 @njit(cache=True)
 def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto_yaw, integral, tau, err):
-    """The station's law for one tick. ``ref`` = (z_d, z_d', z_d'', psi_d, psi_d', psi_d'');
+    """The station's law for one tick. ``ref`` = (z_d, z_d', z_d'', psi_d, psi_d', psi_d'',
+    z_r', psi_r'): the feed-forward's reference, then the rates the rate errors are taken
+    against (the same rates unless the feed-forward looks ahead, gcs.core.StationCore.set_model);
     with ``auto_z`` / ``auto_yaw`` the heave / yaw entries of ``tau`` are overwritten by the
     law's (the others are left as given: the pilot's). ``err`` gets (e_z, e_psi wrapped)."""
     err[0] = z - ref[0]
@@ -250,7 +252,7 @@ def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto
         eta_d[j] = ref[3 * a]
         vd[j] = ref[3 * a + 1]
         ad[j] = ref[3 * a + 2]
-        ed[j] = (w_z if a == 0 else psi_dot) - ref[3 * a + 1]
+        ed[j] = (w_z if a == 0 else psi_dot) - ref[6 + a]
         for k in range(6):
             G6[j, k] = G[a * NG_AXIS + k]
     law = np.empty(6)

@@ -58,7 +58,7 @@ def closed_loop_batch(P, E, X0, plo, phi, S, noise, Q, A, G, FAB, RT, RV, RN, ma
         integral = np.zeros(6)
         last_t = np.full(1, np.nan)
         rd = np.empty(NREAD)
-        ref = np.empty(6)
+        ref = np.empty(8)
         zr = np.empty(3)
         yr = np.empty(3)
         tau = np.zeros(6)
@@ -89,6 +89,7 @@ def closed_loop_batch(P, E, X0, plo, phi, S, noise, Q, A, G, FAB, RT, RV, RN, ma
             for j in range(3):
                 ref[j] = zr[j]
                 ref[3 + j] = yr[j]
+            ref[6], ref[7] = zr[1], yr[1]  # rate errors against the reference's own rates
             for j in range(6):
                 tau[j] = 0.0
             tick_law(Q[k], G[k], z, w_z, rd[2], rd[3], rd[4], rd[5], rd[6], rd[7], psi_dot, ref,
