@@ -24,7 +24,7 @@ import numpy as np
 from mcap.reader import make_reader
 
 from gcs.recording import schemas
-from gcs.recording.reader import IncompleteFile, read_footer
+from gcs.recording.scan import inspect
 
 #: telemetry fields the estimator reads, with the manoeuvre or setting that records them
 NEEDED = ("t", "depth_m", "depth_rate_mps", "yaw_rate_dps", "roll_deg", "pitch_deg", "tau_heave_n",
@@ -66,13 +66,12 @@ def load(path: str | Path) -> DiveData:
         raise IdentificationError(f"{p}: no such dive file")
     rows: list[dict] = []
     markers: list[dict] = []
+    check = inspect(p)
+    if check.state != "complete":
+        # a damaged or cut-short file would fit a model to a dive with holes in it
+        raise IdentificationError(f"{p.name} is {check.state} ({check.summary_text()}): start the station on "
+                                  "its folder once, which salvages it into a new file, then identify that file")
     with open(p, "rb") as f:
-        try:
-            read_footer(f)
-        except IncompleteFile as exc:
-            raise IdentificationError(f"{p.name} is incomplete ({exc}): start the station on its folder "
-                                      "once, which recovers it, then identify the recovered file") from None
-        f.seek(0)
         reader = make_reader(f)
         summary = reader.get_summary()
         topics = {c.topic for c in summary.channels.values()} if summary else set()
