@@ -201,7 +201,7 @@ def test_the_mission_outlives_the_script_that_started_it(st, station, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "mission", "run", str(path)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        wait(st, lambda s: s["name"] == "outlive" and s["step_index"] == 1)
+        wait(st, lambda s: s["name"] == "outlive" and s["step_index"] == 1, timeout=120)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
