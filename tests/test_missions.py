@@ -48,8 +48,8 @@ def wait(st, predicate, timeout=30.0):
     """Poll the current mission until predicate(state) holds."""
     deadline = time.monotonic() + timeout
     while True:
-        state = st.mission()
-        if predicate(state):
+        state = st.missions()["current"]  # None until the first mission starts
+        if state is not None and predicate(state):
             return state
         assert time.monotonic() < deadline, f"mission never reached the condition: {state}"
         time.sleep(0.02)
