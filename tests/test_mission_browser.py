@@ -56,6 +56,13 @@ def test_load_check_start_pause_resume_abort(page, station, tmp_path):
     page.click("#tab-mission")
     expect(page.locator("#panel-mission")).to_be_visible()
     expect(page.locator("#panel-gains")).to_be_hidden()
+    page.click("#tab-trajectory")  # the other tabs still work, and hide this one
+    expect(page.locator("#panel-trajectory")).to_be_visible()
+    expect(page.locator("#panel-mission")).to_be_hidden()
+    expect(page.locator("#tab-mission")).to_have_attribute("aria-selected", "false")
+    page.click("#tab-mission")
+    expect(page.locator("#panel-trajectory")).to_be_hidden()
+    expect(page.locator("#tab-trajectory")).to_have_attribute("aria-selected", "false")
     # a bad file: every refusal listed, naming its step and field; nothing can start
     bad = tmp_path / "bad.yaml"
     bad.write_text(BAD)
