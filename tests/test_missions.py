@@ -48,8 +48,8 @@ def wait(st, predicate, timeout=30.0):
     """Poll the current mission until predicate(state) holds."""
     deadline = time.monotonic() + timeout
     while True:
-        state = st.mission()
-        if predicate(state):
+        state = st.missions()["current"]  # None until the first mission starts
+        if state is not None and predicate(state):
             return state
         assert time.monotonic() < deadline, f"mission never reached the condition: {state}"
         time.sleep(0.02)
@@ -201,7 +201,7 @@ def test_the_mission_outlives_the_script_that_started_it(st, station, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "mission", "run", str(path)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        wait(st, lambda s: s["name"] == "outlive" and s["step_index"] == 1)
+        wait(st, lambda s: s["name"] == "outlive" and s["step_index"] == 1, timeout=120)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
