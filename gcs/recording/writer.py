@@ -10,7 +10,8 @@ it when it is finished, so a ``kill -9`` loses the open chunk whatever the chunk
 it every 0.25 s bounds the loss to about 0.25 s plus the thread's poll period (0.02 s), inside
 the 0.5 s promised, and fsync gives the same bound on a power cut. The price is small chunks
 (5 ticks at 20 Hz): about 30 % more bytes than large chunks would compress to and a larger
-chunk index, which still opens in about 0.15 s for a one-hour dive (``gcs bench recording``).
+chunk index; both matter only while the dive is recorded, since a finished dive is compacted
+(below; ``gcs bench recording``).
 
 Times. ``log_time`` is vehicle time (the telemetry's ``t``), placed on the wall clock at the
 dive's first tick: ``log_time = wall_time(first tick) + (t - t(first tick))``. A replay, a seek
