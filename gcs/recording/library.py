@@ -127,7 +127,9 @@ class DiveLibrary:
             if p.stem == self.active_id():
                 continue
             try:
-                if self.check(p).state == "complete":
+                # at start-up only the cheap checks (CRCs where the file has them, the index):
+                # an old file's chunks are each checked when it is first listed or opened
+                if inspect(p, verify_chunks=False).state == "complete":
                     continue
                 salvage(p)
                 done.append(p.stem)
