@@ -237,6 +237,7 @@ def compact(path: Path) -> bool:
     path = Path(path)
     tmp = path.with_name(path.name + ".compacting")
     try:
+        inode = os.stat(path).st_ino
         with _locked(path) as buf:
             check = inspect_buffer(buf)
             if check.state != "complete":
@@ -250,6 +251,13 @@ def compact(path: Path) -> bool:
             if again.state != "complete" or messages != check.messages or again.messages != check.messages:
                 tmp.unlink(missing_ok=True)
                 log.error("compacting %s: the rewrite does not hold every message; kept as it is", path.name)
+                return False
+            try:
+                same = os.stat(path).st_ino == inode
+            except FileNotFoundError:
+                same = False
+            if not same:  # deleted (or replaced) meanwhile: the rewrite must not bring it back
+                tmp.unlink(missing_ok=True)
                 return False
             os.replace(tmp, path)
     except FileInUse:

@@ -398,6 +398,9 @@ class Recorder:
             except Exception as exc:
                 self._fail(exc, d)
             else:
+                # the file is whole now: listed and usable at once; the compacted copy replaces
+                # it atomically later (readers keep the file they opened)
+                self.active_id = None
                 if self.compact and not self._closing:  # a station stopping does not wait for it
                     self._compact(d.file.path)
         self.active_id = None
