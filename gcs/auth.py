@@ -24,9 +24,10 @@ class Role(StrEnum):
 
 
 #: A token must have at least this many characters, at least TOKEN_MIN_DISTINCT of them
-#: different. Generated tokens are 24 URL-safe characters (144 random bits). At the throttle's
-#: ten guesses a minute per address, even a 16-character token of lowercase letters alone
-#: (75 bits) outlasts any search; a shorter or repetitive one is refused rather than guarded.
+#: different. Generated tokens are 24 URL-safe characters (144 random bits). A valid token is
+#: never refused by the throttle (gcs.api.security), so strength is what makes guessing
+#: hopeless: even 16 lowercase letters are 75 bits, about 10**18 s at ten thousand guesses a
+#: second; a shorter or repetitive token is refused rather than guarded.
 TOKEN_MIN_CHARS = 16
 TOKEN_MIN_DISTINCT = 8
 
