@@ -408,7 +408,8 @@ def test_a_returning_port_with_a_rebooted_board_does_not_resume_the_auto_modes(r
     api.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True})
     tel = api.get("/api/v1/telemetry").json()
     tel = rig["station"].wait_for(lambda x: x["t"] > tel["t"])
-    assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(0.3, abs=0.05)
+    # held where the vehicle is (it rose on its buoyancy while nothing held it)
+    assert tel["auto_depth"] and tel["depth_ref_m"] == pytest.approx(tel["depth_m"], abs=0.05)
 
 
 def test_a_silent_vehicle_is_lost_after_three_periods(rig):
