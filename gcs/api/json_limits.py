@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import json
 import re
+from itertools import accumulate
 
 #: Deepest nesting of objects and arrays accepted (the deepest real message has 3 levels).
 MAX_DEPTH = 32
 #: Longest number literal accepted, in characters (a double's shortest repr is at most 24).
 MAX_NUMBER_CHARS = 40
 
-_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
-_BRACKET = re.compile(r"[\[\]{}]")
+_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.S)  # the unrolled form: no backtracking
+_NOT_BRACKET = re.compile(r"[^\[\]{}]+")
+_STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
 _NUMBER = re.compile(rf"[-+0-9.eE]{{{MAX_NUMBER_CHARS + 1},}}")
 
 
@@ -34,15 +36,12 @@ class JsonRefused(ValueError):
 
 
 def _depth(bare: str) -> int:
-    """Deepest bracket nesting of text whose strings are emptied, without recursion."""
-    deepest = level = 0
-    for m in _BRACKET.finditer(bare):
-        if m.group() in "[{":
-            level += 1
-            deepest = max(deepest, level)
-        else:
-            level -= 1
-    return deepest
+    """Deepest bracket nesting of text whose strings are emptied, without recursion (and,
+    for the common shallow body, without looking at each bracket)."""
+    if bare.count("[") + bare.count("{") <= MAX_DEPTH:
+        return MAX_DEPTH if "[" in bare or "{" in bare else 0  # cannot be deeper than allowed
+    brackets = _NOT_BRACKET.sub("", bare)
+    return max(accumulate(map(_STEP.__getitem__, brackets)), default=0)
 
 
 def check(text: str, where: str = "body", *, want_object: bool = True):
