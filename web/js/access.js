@@ -229,6 +229,8 @@ export class AccessUi {
   _onMessage(m) {
     const ctl = errorFor(m, "control");
     if (ctl) this.refreshControl();
+    // someone tried to act as this dashboard with its public id: the station refused and says so
+    if (m?.type === "command" && m.command === null && m.result === "refused") toast(`Station: ${m.detail}`, "err");
   }
 
   render() {
