@@ -126,3 +126,13 @@ def test_gcs_tune_command(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "gcs.cli", "tune", "--range", "depth.mu_p=0:2"],
                          capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert bad.returncode == 2 and "ranges.depth.mu_p[1] = 2.0" in bad.stderr
+
+
+def test_gcs_run_refuses_a_bad_gain_file_before_starting(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"depth": {**PAPER_CASE1.depth.to_json(), "mu_p": 3},
+                               "yaw": PAPER_CASE1.yaw.to_json()}))
+    out = subprocess.run([sys.executable, "-m", "gcs.cli", "run", "--no-view", "--gains", str(bad)],
+                         capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert out.returncode == 2
+    assert "gains.depth.mu_p = 3 is outside the allowed range [0, 1]" in out.stderr

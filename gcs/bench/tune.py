@@ -64,13 +64,23 @@ def bench_tune(quick: bool) -> dict:
 
 
 def bench_dask(n: int) -> dict:
+    """Wall time, and CPU time (this process; the workers' own, read on them), in-process and
+    on the cluster: the CPU ratio is the cluster's overhead whatever else the machine runs."""
+    from distributed import Client
+
     from gcs.bench.dask_cluster import DaskCluster
 
-    local, _ = _study(n)
+    local, local_cpu = _study(n)
     with DaskCluster(workers=2, threads=1, numba_threads=1) as c:
         _study(8, c.address, chunk=4)  # workers load the kernels
-        remote, _ = _study(n, c.address)
-    return {"runs": n, "local_s": local, "dask_s": remote, "overhead": remote / local - 1.0}
+        with Client(c.address, set_as_default=False) as client:
+            before = client.run(time.process_time)
+            remote, client_cpu = _study(n, c.address)
+            after = client.run(time.process_time)
+    workers_cpu = sum(after[w] - before[w] for w in after)
+    return {"runs": n, "local_s": local, "dask_s": remote, "overhead": remote / local - 1.0,
+            "local_cpu_s": local_cpu, "dask_cpu_s": workers_cpu + client_cpu,
+            "cpu_overhead": (workers_cpu + client_cpu) / local_cpu - 1.0}
 
 
 def main(args) -> int:
@@ -91,5 +101,7 @@ def main(args) -> int:
         d = bench_dask(args.dask)
         print(f"study of {d['runs']} runs: in-process {d['local_s']:.2f} s, 2-worker Dask {d['dask_s']:.2f} s"
               f"   overhead {d['overhead']:+.1%}")
+        print(f"  CPU: in-process {d['local_cpu_s']:.1f} s, Dask workers + client {d['dask_cpu_s']:.1f} s"
+              f"   overhead {d['cpu_overhead']:+.1%}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
