@@ -35,6 +35,9 @@ class DaskCluster:
         env.setdefault("PYTHONPATH", str(ROOT))
         n = numba_threads or max(1, (os.cpu_count() or 1) // workers)
         env["NUMBA_NUM_THREADS"] = str(n)
+        # the workers' statistical profiler samples every thread 100 times a second: CPU taken
+        # from the compiled batch for a picture nobody looks at here
+        env.setdefault("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False")
         self.log_dir = Path(os.environ.get("TMPDIR", "/tmp"))
         dask = _dask_command()
         self._start(dask + ["scheduler", "--host", "127.0.0.1", "--port", str(self.port),

@@ -79,7 +79,8 @@ def bench_dask(n: int) -> dict:
             after = client.run(time.process_time)
     workers_cpu = sum(after[w] - before[w] for w in after)
     return {"runs": n, "local_s": local, "dask_s": remote, "overhead": remote / local - 1.0,
-            "local_cpu_s": local_cpu, "dask_cpu_s": workers_cpu + client_cpu,
+            "local_cpu_s": local_cpu, "dask_cpu_s": workers_cpu + client_cpu, "workers_cpu_s": workers_cpu,
+            "client_cpu_s": client_cpu,
             "cpu_overhead": (workers_cpu + client_cpu) / local_cpu - 1.0}
 
 
