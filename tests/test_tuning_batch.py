@@ -55,7 +55,7 @@ def test_rows_do_not_depend_on_each_other(l2rov):
     for k, r in enumerate(runs):
         assert np.array_equal(b.simulate([r], s)[0], together[k])
     assert not np.array_equal(together[0], together[1])
-    # the noiseless row: depth readings exact multiples of nothing, the filter sees the truth
+    # the noiseless row: no 2 mm noise on the readings, so the filtered depth moves smoothly
     assert np.all(np.abs(np.diff(together[2, :50, b.Y_Z])) < 0.01)
 
 

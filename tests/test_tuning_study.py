@@ -76,6 +76,7 @@ def test_stats_and_pass_fraction():
     ({"spec": "depth.rmse"}, "spec", "AXIS.METRIC=BOUND[,...]"),
     ({"scheduler": "localhost:8786"}, "scheduler", "null or a Dask scheduler address tcp://HOST:PORT"),
     ({"colour": 3}, "colour", None),
+    ({"vehicle": "nautilus"}, "vehicle", "bluerov2, l2rov or a vehicle file"),
 ])
 def test_study_spec_refusals_name_field_value_and_range(spec, field, allowed):
     with pytest.raises(RangeError) as e:

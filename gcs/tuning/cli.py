@@ -18,6 +18,7 @@ def _common(p: argparse.ArgumentParser, uncertainty: str, n: int) -> None:
     p.add_argument("--seed", type=int, default=1, help="draws the vehicles and their sensor noise (default 1)")
     p.add_argument("--chunk", type=int, default=256, help="runs per batch sent to a core or a worker (256)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the batches on this Dask cluster")
+    p.add_argument("--vehicle", default="l2rov", help="the nominal vehicle: preset name or vehicle file (l2rov)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures (needs matplotlib, the 'paper' extra)")
 

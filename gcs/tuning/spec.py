@@ -15,6 +15,7 @@ from gcs.control.gains import PRESETS, GainSet, load_gains
 from gcs.tuning.scenario import Scenario, load_scenario
 from gcs.tuning.uncertainty import Uncertainty, load_uncertainty
 from sim.errors import RangeError
+from sim.vehicle import available_vehicles, load_vehicle
 
 AXES = ("depth", "yaw")
 LAWS = ("case1", "case2")  # Case 1: linear PD+ (k_p, k_d); Case 2: NLPD+ (b, d, mu of P and D)
@@ -66,7 +67,15 @@ def _common(d: dict, known: set[str], kind: str) -> dict:
             raise SpecError(k, d[k], ", ".join(sorted(known)), f"{k}: unknown field of a {kind} spec; "
                             f"allowed: {', '.join(sorted(known))}")
     out = {}
-    out["scenario"] = load_scenario(d.get("scenario", "paper1"))
+    vehicle = d.get("vehicle", "l2rov")
+    try:
+        v = load_vehicle(vehicle) if isinstance(vehicle, str) else None
+    except ValueError as exc:
+        raise SpecError("vehicle", vehicle, ", ".join(available_vehicles()) + " or a vehicle file", str(exc)) from None
+    if v is None:
+        raise SpecError("vehicle", vehicle, ", ".join(available_vehicles()) + " or a vehicle file")
+    out["vehicle"] = vehicle
+    out["scenario"] = load_scenario(d.get("scenario", "paper1"), max_depth_m=v.max_depth_m)
     out["uncertainty"] = load_uncertainty(d.get("uncertainty", "default"))
     out["seed"] = _int("seed", d.get("seed", 1), 0, MAX_SEED)
     out["chunk"] = _int("chunk", d.get("chunk", 256), 1, 65_536)
@@ -118,9 +127,10 @@ class StudySpec:
     chunk: int = 256
     scheduler: str | None = None
     traces: bool = False  # keep every run's error trajectory (for --plots envelopes)
+    vehicle: str = "l2rov"  # preset name or vehicle file: the nominal vehicle (and model)
 
     KNOWN = frozenset({"gains", "scenario", "uncertainty", "n_vehicles", "seed", "spec", "chunk",
-                       "scheduler", "traces"})
+                       "scheduler", "traces", "vehicle"})
 
     @classmethod
     def from_json(cls, d: dict) -> StudySpec:
@@ -134,7 +144,7 @@ class StudySpec:
         return {"gains": self.gains.to_json(), "gains_name": self.gains_name,
                 "scenario": self.scenario.to_json(), "uncertainty": self.uncertainty.to_json(),
                 "n_vehicles": self.n_vehicles, "seed": self.seed, "spec": self.spec,
-                "chunk": self.chunk, "scheduler": self.scheduler}
+                "chunk": self.chunk, "scheduler": self.scheduler, "vehicle": self.vehicle}
 
 
 @dataclass(frozen=True)
@@ -158,10 +168,11 @@ class TuneSpec:
     seed: int = 1
     chunk: int = 256
     scheduler: str | None = None
+    vehicle: str = "l2rov"
 
     KNOWN = frozenset({"axes", "law", "scenario", "uncertainty", "n_vehicles", "robust", "quantile",
                        "objectives", "sampler", "n_trials", "batch", "ranges", "sat_budget_s", "base",
-                       "seed", "chunk", "scheduler"})
+                       "seed", "chunk", "scheduler", "vehicle"})
 
     @classmethod
     def from_json(cls, d: dict) -> TuneSpec:
@@ -222,4 +233,4 @@ class TuneSpec:
                 "sampler": self.sampler, "n_trials": self.n_trials, "batch": self.batch,
                 "ranges": {k: list(v) for k, v in self.search_box().items()},
                 "sat_budget_s": self.sat_budget_s, "base": self.base.to_json(), "seed": self.seed,
-                "chunk": self.chunk, "scheduler": self.scheduler}
+                "chunk": self.chunk, "scheduler": self.scheduler, "vehicle": self.vehicle}

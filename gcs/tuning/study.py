@@ -30,7 +30,7 @@ def stats(x: np.ndarray) -> dict[str, float]:
 
 def tasks_for(spec: StudySpec, traces: bool) -> list[Task]:
     n, c = spec.n_vehicles, spec.chunk
-    return [Task(spec.scenario, "l2rov", spec.uncertainty, spec.seed, (spec.gains,),
+    return [Task(spec.scenario, spec.vehicle, spec.uncertainty, spec.seed, (spec.gains,),
                  tuple((0, k) for k in range(k0, min(n, k0 + c))), traces=traces and k0 < TRACE_RUNS)
             for k0 in range(0, n, c)]
 
@@ -111,7 +111,7 @@ def format_study(result: dict) -> str:
 def spec_from_args(args) -> StudySpec:
     return StudySpec.from_json({"gains": args.gains, "scenario": args.scenario, "uncertainty": args.uncertainty,
                                 "n_vehicles": args.n, "seed": args.seed, "spec": args.spec,
-                                "chunk": args.chunk, "scheduler": args.scheduler})
+                                "chunk": args.chunk, "scheduler": args.scheduler, "vehicle": args.vehicle})
 
 
 def main(args) -> int:

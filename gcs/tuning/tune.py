@@ -53,8 +53,8 @@ def candidate_gains(spec: TuneSpec, params: dict[str, float]) -> GainSet:
 
 def _tasks(spec: TuneSpec, gains: list[GainSet]) -> list[Task]:
     pairs = [(i, k) for i in range(len(gains)) for k in range(spec.n_vehicles)]
-    return [Task(spec.scenario, "l2rov", spec.uncertainty, spec.seed, tuple(gains), tuple(pairs[j:j + spec.chunk]))
-            for j in range(0, len(pairs), spec.chunk)]
+    return [Task(spec.scenario, spec.vehicle, spec.uncertainty, spec.seed, tuple(gains),
+                 tuple(pairs[j:j + spec.chunk])) for j in range(0, len(pairs), spec.chunk)]
 
 
 def evaluate(ex: Executor, spec: TuneSpec, gains: list[GainSet], cancel=None) -> dict[str, np.ndarray] | None:
@@ -241,7 +241,7 @@ def spec_from_args(args) -> TuneSpec:
     d = {"axes": args.axes, "law": args.law, "scenario": args.scenario, "uncertainty": args.uncertainty,
          "n_vehicles": args.n, "robust": args.robust, "quantile": args.quantile, "objectives": args.objectives,
          "sampler": args.sampler, "n_trials": args.trials, "batch": args.batch, "seed": args.seed,
-         "chunk": args.chunk, "scheduler": args.scheduler}
+         "chunk": args.chunk, "scheduler": args.scheduler, "vehicle": args.vehicle}
     if args.sat_budget is not None:
         d["sat_budget_s"] = args.sat_budget
     if args.base:
