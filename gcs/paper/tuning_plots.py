@@ -35,6 +35,13 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def write_study(result: dict, folder) -> list[Path]:
     from gcs.tuning.evaluate import UNITS
     from gcs.tuning.spec import AXES, METRICS
@@ -53,11 +60,7 @@ def write_study(result: dict, folder) -> list[Path]:
             if bound is not None:
                 ax[i, j].axvline(bound, color="r", ls="--", label="spec")
     fig.suptitle(f"{result['spec']['gains_name']} on {result['spec']['scenario']['name']}, {result['runs']} vehicles")
-    fig.tight_layout()
-    p = folder / "study_histograms.png"
-    fig.savefig(p, dpi=90)
-    plt.close(fig)
-    out.append(p)
+    out.append(_save(plt, fig, folder / "study_histograms.png"))
     env = result.get("envelope")
     if env:
         fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -72,11 +75,7 @@ def write_study(result: dict, folder) -> list[Path]:
             ax[i].legend(loc="best")
         ax[0].invert_yaxis()
         fig.suptitle(f"envelope of {env['runs']} runs")
-        fig.tight_layout()
-        p = folder / "study_envelope.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        out.append(p)
+        out.append(_save(plt, fig, folder / "study_envelope.png"))
     return out
 
 
@@ -96,11 +95,7 @@ def write_tune(result: dict, folder) -> list[Path]:
         ax.set_xlabel("evaluations")
         ax.set_ylabel("objective")
         ax.legend(loc="best")
-        fig.tight_layout()
-        p = folder / "tune_convergence.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        out.append(p)
+        out.append(_save(plt, fig, folder / "tune_convergence.png"))
     if result.get("front"):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         ax.scatter([h["values"][1] for h in result["history"]], [h["values"][0] for h in result["history"]],
@@ -113,9 +108,5 @@ def write_tune(result: dict, folder) -> list[Path]:
         ax.set_xlabel("INT")
         ax.set_ylabel("ISTSE")
         ax.legend(loc="best")
-        fig.tight_layout()
-        p = folder / "tune_front.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        out.append(p)
+        out.append(_save(plt, fig, folder / "tune_front.png"))
     return out
