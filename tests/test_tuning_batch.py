@@ -59,6 +59,20 @@ def test_rows_do_not_depend_on_each_other(l2rov):
     assert np.all(np.abs(np.diff(together[2, :50, b.Y_Z])) < 0.01)
 
 
+def test_each_row_flies_its_own_reference(l2rov):
+    """A row's own reference (and start on it) equals that reference given as the scenario."""
+    s = load_scenario("paper1")
+    own = (((0.0, 0.5), (3.0, 0.9)), ((0.0, 1.0), (2.0, -1.0)))
+    mixed = b.simulate([b.RunSpec(l2rov, l2rov, PAPER_CASE2, seed=2),
+                        b.RunSpec(l2rov, l2rov, PAPER_CASE2, seed=2, reference=own)], s)
+    alone = b.simulate([b.RunSpec(l2rov, l2rov, PAPER_CASE2, seed=2)],
+                       dataclasses.replace(s, depth=own[0], yaw=own[1]))
+    assert np.array_equal(mixed[1], alone[0])
+    assert mixed[1, 0, b.Y_ZREF] == 0.5 and mixed[1, -1, b.Y_ZREF] == 0.9
+    assert mixed[1, -1, b.Y_YAWREF] == pytest.approx(-1.0)
+    assert mixed[0, -1, b.Y_ZREF] == 0.7  # the other row keeps the scenario's
+
+
 def test_the_station_tick_calls_the_compiled_law(l2rov, monkeypatch):
     """One definition: StationCore.tick runs the kernel the batch runs (counted per tick)."""
     calls = []

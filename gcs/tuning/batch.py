@@ -123,6 +123,9 @@ class RunSpec:
     gains: GainSet
     seed: int
     environment: Environment | None = None  # None: the scenario's
+    #: (depth waypoints [(t, m)], yaw waypoints [(t, rad)]); None: the scenario's. The run
+    #: starts at rest on the first waypoint of each.
+    reference: tuple | None = None
     noise: bool = True
     coriolis: bool = True
     floor_depth_m: float | None = DEFAULT_FLOOR_M
@@ -160,12 +163,14 @@ class _Packer:
 
 
 def simulate(runs: list[RunSpec], scenario: Scenario) -> np.ndarray:
-    """Fly every run on ``scenario``; returns Y (len(runs), scenario.n_ticks, NY)."""
+    """Fly every run for ``scenario``'s duration and rate, on its references and environment
+    unless the run brings its own; returns Y (len(runs), scenario.n_ticks, NY)."""
     n = len(runs)
     period = 1.0 / scenario.rate_hz
     n_ticks = scenario.n_ticks
     n_sub = max(1, math.ceil(period / MAX_STEP_S - 1e-9))
-    K = max(len(scenario.depth), len(scenario.yaw))
+    refs = [(scenario.depth, scenario.yaw) if r.reference is None else r.reference for r in runs]
+    K = max(max(len(d), len(y)) for d, y in refs)
     P = np.empty((n, dyn.NP))
     E = np.empty((n, dyn.NE))
     X0 = np.zeros((n, dyn.NX))
@@ -186,8 +191,8 @@ def simulate(runs: list[RunSpec], scenario: Scenario) -> np.ndarray:
     for k, r in enumerate(runs):
         P[k], plo[k], phi[k] = packer.plant(r)
         E[k] = env_default if r.environment is None else r.environment.pack()
-        X0[k, 2] = scenario.depth[0][1]
-        X0[k, 5] = scenario.yaw[0][1]
+        X0[k, 2] = refs[k][0][0][1]
+        X0[k, 5] = refs[k][1][0][1]
         v = r.plant
         S[k] = sensor_vector(v.sensors, v.water_density_kgm3 * v.gravity_mps2, r.noise)
         if r.noise:
@@ -195,7 +200,7 @@ def simulate(runs: list[RunSpec], scenario: Scenario) -> np.ndarray:
         Q[k], A[k], max_depth[k] = packer.model(r)
         G[k] = packer.gain(r.gains)
         FAB[k] = filter_gains(r.depth_filter_alpha)
-        for a, pts in enumerate((scenario.depth, scenario.yaw)):
+        for a, pts in enumerate(refs[k]):
             RN[k, a] = len(pts)
             RT[k, a, : len(pts)] = [p[0] for p in pts]
             RV[k, a, : len(pts)] = [p[1] for p in pts]
