@@ -46,7 +46,8 @@ NY = 12
 SHORT_N = 1e-9  # the integral's test of a wrench the thrusters could not deliver
 
 
-@njit(cache=True, parallel=True, fastmath=False)
+# nogil: a Dask worker's event loop (heartbeats, results) keeps running beside the batch
+@njit(cache=True, parallel=True, nogil=True, fastmath=False)
 def closed_loop_batch(P, E, X0, plo, phi, S, noise, Q, A, G, FAB, RT, RV, RN, max_depth,
                       period, n_ticks, dt_sub, n_sub, Y):
     """Row k: plant (P, E, X0, plo, phi), sensors (S, noise[k] of shape (n_ticks + 1, 7)),
