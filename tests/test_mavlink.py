@@ -35,6 +35,9 @@ class Rig:
         if transport == "tcp":
             self.device = ArduSubProcess("tcp:127.0.0.1:0", *device_args)
             url = f"mavlink:tcp:127.0.0.1:{self.device.port}"
+        elif transport == "serial":  # a pseudo-terminal, as a USB serial autopilot
+            self.device = ArduSubProcess("pty", *device_args)
+            url = f"mavlink:serial:{self.device.path}?baud=115200"
         else:  # the vehicle sends to the station, as BlueOS does
             port = free_port()
             self.device = ArduSubProcess(f"udpout:127.0.0.1:{port}", *device_args)
@@ -298,3 +301,22 @@ def test_the_dashboard_shows_the_ardusub_and_offers_its_depth_hold_as_a_labelled
         assert errors == []
     finally:
         r.stop()
+
+
+def test_over_a_serial_port_too():
+    """``mavlink:serial:`` through pymavlink's serial connection, on a pseudo-terminal."""
+    r = Rig("serial")
+    try:
+        r.up()
+        lk = r.link()
+        assert (lk["system_id"], lk["frame"], lk["mode"]) == (1, "Vectored", "MANUAL")
+        assert lk["url"].startswith("serial:/dev/pts/") and lk["url"].endswith("?baud=115200")
+        a = r.tel()
+        b = r.after(10 * PERIOD)
+        steps = (b["t"] - a["t"]) / PERIOD
+        assert steps == pytest.approx(round(steps), abs=1e-6)
+        assert r.api.post("/api/v1/arm").status_code == 200
+        wait(lambda: r.link()["vehicle_armed"], what="armed over serial")
+    finally:
+        summary = r.stop()
+    assert summary["arm_commands"][-1][1:] == [False, mav.MAV_RESULT_ACCEPTED], "disarmed on stop"

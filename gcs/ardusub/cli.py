@@ -44,7 +44,7 @@ def main(args) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.set())
     host, port = endpoint.address[:2]
-    print(f"{args.mavlink.split(':')[0]}:{host}:{port}", flush=True)
+    print(f"serial:{port}" if host == "serial" else f"{args.mavlink.split(':')[0]}:{host}:{port}", flush=True)
     log(f"virtual ArduSub {vehicle.name} (system {args.sysid}, frame {vehicle.ardusub.frame_config}) on "
         f"{args.mavlink}")
     try:

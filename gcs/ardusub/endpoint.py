@@ -6,7 +6,9 @@ The forms are the ones a MAVLink user knows from ArduPilot's SITL and BlueOS:
   connects is served;
 * ``udpout:HOST:PORT`` (or ``udp:``): send to a ground station listening there, as BlueOS sends
   to ``udpin:0.0.0.0:14550``; its answers come back to the same socket;
-* ``udpin:HOST:PORT``: listen for a ground station that sends first (``--link mavlink:udpout:``).
+* ``udpin:HOST:PORT``: listen for a ground station that sends first (``--link mavlink:udpout:``);
+* ``pty``: a pseudo-terminal, its path printed (``--link mavlink:serial:PATH``), as the USB serial
+  port of a Pixhawk or Navigator; ``serial:PATH`` serves a real serial port.
 
 The loop reads what arrives until the next message falls due, answers it, and advances the
 vehicle to the wall clock: the vehicle's streams keep their own grid, as ArduSub's scheduler does.
@@ -22,11 +24,15 @@ import time
 from gcs.ardusub.vehicle import VirtualArduSub
 from sim.errors import RangeError
 
-ENDPOINT_FORMS = "tcp:HOST:PORT, udpout:HOST:PORT (udp:HOST:PORT), udpin:HOST:PORT"
+ENDPOINT_FORMS = "tcp:HOST:PORT, udpout:HOST:PORT (udp:HOST:PORT), udpin:HOST:PORT, pty, serial:PATH"
 
 
 def parse_endpoint(spec: str) -> tuple[str, str, int]:
+    if spec == "pty":
+        return "pty", "", 0
     scheme, _, rest = spec.partition(":")
+    if scheme == "serial" and rest:
+        return "serial", rest, 115200
     host, sep, port_s = rest.rpartition(":")
     scheme = "udpout" if scheme == "udp" else scheme
     if scheme not in ("tcp", "udpout", "udpin") or not sep or not host or not port_s.isdigit() \
@@ -124,8 +130,32 @@ class UdpEndpoint:
         self.sock.close()
 
 
+class SerialEndpoint:
+    """A pseudo-terminal or a serial port, through the virtual board's transports."""
+
+    def __init__(self, transport):
+        self.transport = transport
+        self.address = ("serial", transport.path)
+
+    def read(self, timeout: float) -> bytes:
+        return self.transport.read(timeout)
+
+    def write(self, data: bytes) -> None:
+        if data:
+            self.transport.write(data)
+
+    def close(self) -> None:
+        self.transport.close()
+
+
 def open_endpoint(spec: str):
+    from gcs.vboard.transports import PtyTransport, SerialTransport
+
     scheme, host, port = parse_endpoint(spec)
+    if scheme == "pty":
+        return SerialEndpoint(PtyTransport.open())
+    if scheme == "serial":
+        return SerialEndpoint(SerialTransport(host, port))
     return TcpEndpoint(host, port) if scheme == "tcp" else UdpEndpoint(scheme, host, port)
 
 

@@ -22,8 +22,9 @@ class ArduSubProcess:
         if not line:
             self.proc.wait(timeout=timeout)
             raise RuntimeError(f"gcs device --mavlink {endpoint} did not start: {self.proc.stderr.read()}")
-        self.address = line  # scheme:host:port actually bound
-        self.port = int(line.rsplit(":", 1)[1])
+        self.address = line  # scheme:host:port actually bound, or serial:PATH
+        self.path = line.partition(":")[2] if line.startswith("serial:") else None
+        self.port = None if self.path else int(line.rsplit(":", 1)[1])
         self.summary: dict | None = None
         self.log = ""
 

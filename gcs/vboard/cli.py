@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     where.add_argument("--port", help="serve a real serial port, e.g. /dev/ttyUSB0")
     where.add_argument("--mavlink", metavar="ENDPOINT",
                        help="a virtual ArduSub vehicle (bluerov2) speaking MAVLink on tcp:HOST:PORT, "
-                            "udpout:HOST:PORT or udpin:HOST:PORT (see gcs/ardusub)")
+                            "udpout:HOST:PORT, udpin:HOST:PORT, pty or serial:PATH (see gcs/ardusub)")
     p.add_argument("--symlink", metavar="PATH",
                    help="with --pty: also make PATH a symlink to it (a stable path across restarts)")
     p.add_argument("--baud", type=int, default=proto.DEFAULT_BAUD, help="line rate, also the pty's pacing (115200)")
