@@ -239,19 +239,27 @@ def test_without_scaled_pressure2_the_depth_is_global_position_ints(rov):
     assert [n for n in r.link.notes if n[0] == "depth_source"][-1][1] == "warning"
 
 
-@pytest.mark.parametrize("scheme, second_kept", [("udpin", True), ("tcp", False)])
-def test_over_udp_a_datagram_left_unfinished_costs_only_itself(rov, scheme, second_kept):
+@pytest.mark.parametrize("scheme", ["udpin", "tcp"])
+def test_a_truncated_packet_or_a_false_start_costs_only_itself(rov, scheme):
     link = MavlinkLink(parse_mavlink_url(f"mavlink:{scheme}:127.0.0.1:5760"), rov, rate_hz=50.0)
     conn = SimpleNamespace(mav=mav.MAVLink(None))
     conn.mav.robust_parsing = True
     v = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-    att = [mav.MAVLink_attitude_message(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0).pack(v) for t in (20, 40)]
+    times = list(range(20, 220, 20))
+    att = [mav.MAVLink_attitude_message(t, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6).pack(v) for t in times]
+    assert len(att[2]) == 40  # 12 header, 28 payload, 2 CRC
     false_start = bytes([mav.PROTOCOL_MARKER_V2, 200, 0, 0, 7])  # claims a 200-byte payload
-    first = link._parse(conn, att[0] + false_start)
-    second = link._parse(conn, att[1])
-    assert [m.time_boot_ms for m in first] == [20]
-    assert ([m.time_boot_ms for m in second if m.get_type() == "ATTITUDE"] == [40]) is second_kept
-    assert link.datagrams_cut == (1 if scheme == "udpin" else 0)
+    truncated = att[2][:20]  # the parser completes it with the next packet's first 20 bytes
+    got = []
+    for chunk in [att[0] + false_start, att[1], truncated] + att[3:]:  # datagrams, or reads of a stream
+        got += [m.time_boot_ms for m in link._parse(conn, chunk) if m.get_type() == "ATTITUDE"]
+    assert got == [t for t in times if t != 60], "only the truncated packet is lost"
+    if scheme == "udpin":  # each ends at its datagram's end
+        assert link.datagrams_cut == 2 and link.rescans == 0
+    else:
+        # on a stream the false start holds the packets behind it until its 212 bytes have come,
+        # then fails its CRC; the failed frames' bytes are scanned again and the packets found
+        assert link.datagrams_cut == 0 and link.rescans >= 2
 
 
 def test_no_heartbeat_for_three_seconds_is_the_link_down(rov):

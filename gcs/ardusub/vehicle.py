@@ -381,7 +381,7 @@ class VirtualArduSub:
         """Fault injection: line noise (random bytes that are not a MAVLink start marker), a
         packet with a bad CRC, then a packet cut short. (A random start marker in the noise would
         make any stream parser wait for the length it claims, up to 263 bytes: on UDP the station
-        drops that at the datagram's end, on a stream it costs what follows; see docs/mavlink.md.)"""
+        drops that at the datagram's end, on a stream it delays what follows; docs/mavlink.md.)"""
         self.garbage_sent += 3
         att = self._message(mav.MAVLINK_MSG_ID_ATTITUDE)
         bad_crc = att[:-2] + bytes([att[-2] ^ 0xFF, att[-1]])

@@ -171,6 +171,7 @@ class MavlinkLink:
         self._read_rx: float | None = None
         self.io_realtime = False
         self.datagrams_cut = 0  # UDP datagrams that ended inside a packet
+        self.rescans = 0  # failed frames whose bytes were given back to the parser
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -384,18 +385,30 @@ class MavlinkLink:
         return conn.recv(65536) or b""
 
     def _parse(self, conn, data: bytes) -> list:
-        """The messages in ``data``. Over UDP a datagram holds whole packets (MAVLink never
-        splits one across datagrams), so the parser starts each datagram afresh: what one leaves
-        unfinished (a truncated packet, a false start in garbage) is counted as an error and
-        dropped, instead of swallowing the start of the next datagram."""
+        """The messages in ``data``, through pymavlink's parser, so that garbage costs only itself.
+
+        * A frame that fails (bad CRC, a truncated packet completed by the next one's bytes, a
+          false start marker in noise) has consumed the length its header claimed; the bytes
+          after its first one are given back to the parser, so a real packet among them is
+          still found (pymavlink's robust mode alone would skip them all).
+        * Over UDP a datagram holds whole packets (MAVLink never splits one across datagrams),
+          so what a datagram leaves unfinished is counted as an error and dropped at its end,
+          instead of waiting for the next datagram's bytes."""
         p = conn.mav
-        udp = self.url.scheme in ("udpin", "udpout")
-        msgs = p.parse_buffer(data) or []
-        if udp and p.buf_len() > 0:
+        out = []
+        m = p.parse_char(data)
+        while m is not None:
+            if m.get_type() == "BAD_DATA" and m.reason != "Bad prefix" and len(m.data) > 1:
+                p.buf = bytearray(m.data[1:]) + p.buf[p.buf_index:]
+                p.buf_index, p.expected_length = 0, mav.HEADER_LEN_V1 + 2
+                self.rescans += 1
+            out.append(m)
+            m = p.parse_char(b"")
+        if self.url.scheme in ("udpin", "udpout") and p.buf_len() > 0:
             p.buf, p.buf_index, p.expected_length = bytearray(), 0, mav.HEADER_LEN_V1 + 2
             p.total_receive_errors += 1
             self.datagrams_cut += 1
-        return msgs
+        return out
 
     def _reader(self) -> None:
         backoff = BACKOFF_S[0]
@@ -696,6 +709,7 @@ class MavlinkLink:
                 "errors": parser.total_receive_errors},
             "seq_lost": 0 if conn is None else conn.mav_loss,
             "datagrams_cut": self.datagrams_cut,
+            "rescans": self.rescans,
             "connects": self.connects,
             "losses": self.losses,
             "io_realtime": self.io_realtime,
