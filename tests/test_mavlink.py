@@ -43,8 +43,9 @@ class Rig:
             self.device = ArduSubProcess(f"udpout:127.0.0.1:{port}", *device_args)
             url = f"mavlink:udpin:127.0.0.1:{port}"
         self.url = url
+        # a generous start-up bound: it only bounds a broken test (two processes start per rig)
         self.station = StationProcess("--vehicle", "bluerov2", "--link", url, "--rate", f"{RATE:g}",
-                                      "--battery-min", "14")
+                                      "--battery-min", "14", timeout=120.0)
         self.api = self.station.client
 
     def status(self):
