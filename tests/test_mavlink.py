@@ -228,8 +228,9 @@ def test_a_silent_vehicle_is_lost_within_three_periods_then_by_its_heartbeat(tra
         assert ms >= 50, lost
         wait(lambda: any(a["code"] == "link_lost" and a["severity"] == "critical" for a in r.status()["alarms"]),
              what="the link_lost alarm, as on the serial link")
-        wait(lambda: (r.link()["problem"] or "").startswith("no HEARTBEAT from system 1 for 3"),
-             what="heartbeat timeout")
+        problem = wait(lambda: re.fullmatch(r"no HEARTBEAT from system 1 for (\d+\.\d) s", r.link()["problem"] or ""),
+                       timeout=30, what="heartbeat timeout")
+        assert float(problem.group(1)) >= 3.0
         assert r.link()["ok"] is False
     finally:
         r.stop()

@@ -441,7 +441,7 @@ class MavlinkLink:
                 next_hb = now + HEARTBEAT_S
                 self._queue(mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
                                                           0, 0, mav.MAV_STATE_ACTIVE, 3))
-                self._check_heartbeat(now)
+            self._check_heartbeat(now)
             self._upkeep(now)
 
     def _check_heartbeat(self, now: float) -> None:
