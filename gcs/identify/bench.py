@@ -8,10 +8,15 @@
    twice: with the vehicle file as the controller's model, and with the identified overlay.
    Printed: RMSE and INT of both axes, both ways.
 3. The time ``gcs identify`` takes for a dive of an hour (the manoeuvre flown for an hour).
+4. The control loop of a real ``gcs run`` without and with that identification running beside
+   it at nice 19, as the station runs it for the dashboard (:func:`loop_effect`).
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,6 +44,39 @@ def compare(vehicle, plant, overlay: dict, seed: int = 1) -> dict:
     return out
 
 
+def loop_effect(path: Path, seconds: float = 30.0) -> dict:
+    """The control loop of a real ``gcs run`` (its control process) over ``seconds`` idle, then
+    over ``seconds`` while ``gcs identify`` of ``path`` runs again and again at nice 19, as the
+    station runs it: jitter percentiles of each window, and missed deadlines during each."""
+    from gcs.bench.launch import StationProcess
+
+    s = StationProcess(timeout=90.0)
+    n = int(seconds * 20)
+    out = {}
+    try:
+        s.client.post("/api/v1/arm")
+        s.client.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True})
+        time.sleep(3.0)
+        for label, busy in (("idle", False), ("identifying", True)):
+            missed0 = s.client.get("/api/v1/status").json()["loop"]["missed_deadlines"]
+            procs = 0
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                if busy:
+                    subprocess.run([sys.executable, "-m", "gcs.cli", "identify", str(path), "--json"],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                   preexec_fn=lambda: os.nice(19), check=False)
+                    procs += 1
+                else:
+                    time.sleep(0.5)
+            loop = s.client.get("/api/v1/status", params={"window_ticks": n}).json()["loop"]
+            out[label] = {**loop, "missed_in_window": loop["missed_deadlines"] - missed0, "identifications": procs}
+        s.client.post("/api/v1/disarm")
+    finally:
+        s.stop()
+    return out
+
+
 def main(args) -> int:
     v = load_vehicle("l2rov")
     plant = perturbed(v, **PERTURBATION)
@@ -51,14 +89,14 @@ def main(args) -> int:
         r = identify(path)
         took = time.perf_counter() - t0
     print(f"identification dive: {r['duration_s']:.0f} s flown in {flown:.1f} s, identified in {took:.2f} s")
-    print(f"{'axis':6}{'parameter':20}{'true':>10}{'estimate':>11}{'95 % interval':>24}{'error':>9}  inside")
+    print(f"{'axis':6}{'parameter':20}{'true':>10}{'estimate':>11}{'95 % interval':>26}{'error':>8}  inside")
     for axis, a in r["axes"].items():
         for p, e in a["parameters"].items():
             tv = true[(axis, p)]
-            err = (e["value"] - tv) / tv * 100 if tv else float("nan")
+            err = f"{(e['value'] - tv) / tv * 100:.1f}%" if tv else "-"
             inside = e["ci95"][0] <= tv <= e["ci95"][1]
-            ci = f"[{e['ci95'][0]:.4g}, {e['ci95'][1]:.4g}]"
-            print(f"{axis:6}{p:20}{tv:>10.4g}{e['value']:>11.4g}{ci:>24}{err:>8.1f}%  {inside}")
+            ci = f"[{e['ci95'][0]:.5g}, {e['ci95'][1]:.5g}]"
+            print(f"{axis:6}{p:20}{tv:>10.5g}{e['value']:>11.5g}{ci:>26}{err:>8}  {inside}")
         print(f"      held-out NRMSE {a['nrmse_heldout']:.3f}, condition number {a['condition_number']:.1f}")
     res = compare(v, plant, r["overlay"])
     print("\nscenario 1, NLPD+ (Case 2) on the perturbed plant")
@@ -75,5 +113,13 @@ def main(args) -> int:
         t0 = time.perf_counter()
         identify(path)
         took = time.perf_counter() - t0
-    print(f"\ngcs identify on a {hour:.0f} s dive: {took:.2f} s (the dive took {flown:.0f} s to fly in simulation)")
+        print(f"\ngcs identify on a {hour:.0f} s dive: {took:.2f} s (the dive took {flown:.0f} s to fly in simulation; "
+              f"load average {os.getloadavg()[0]:.1f})")
+        eff = loop_effect(path, 10.0 if args.quick else 30.0)
+    print("\ncontrol loop of gcs run (20 Hz, armed, holding), without and with gcs identify of that dive running "
+          "at nice 19 (ms)")
+    print(f"{'':14}{'jit p50':>9}{'jit p99':>9}{'tick p99':>10}{'missed':>8}  identifications")
+    for label, m in eff.items():
+        print(f"{label:14}{m['jitter_p50_ms']:>9.3f}{m['jitter_p99_ms']:>9.3f}{m['tick_p99_ms']:>10.3f}"
+              f"{m['missed_in_window']:>8}  {m['identifications']}")
     return 0
