@@ -30,7 +30,7 @@ from gcs.recording import schemas
 from gcs.station import Station
 from sim.errors import RangeError
 from sim.overlay import apply_overlay, dump_overlay, load_overlay, nominal_values
-from tests.recording_files import read_dive
+from tests.recording_files import read_dive, validator
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -275,7 +275,11 @@ def test_set_model_changes_the_controller_not_the_plant_and_waits_for_trajectori
     _tick(st, clock, 2)
     asyncio.run(st.stop())
     (path,) = tmp_path.glob("*.mcap")
-    models = [m for _, _, m in read_dive(path)["messages"][schemas.MODEL]]
+    d = read_dive(path)
+    models = [m for _, _, m in d["messages"][schemas.MODEL]]
+    check = validator(d["schemas"][schemas.MODEL][2])
+    for m in models:
+        check.validate(m)
     assert [(m["source"], m["origin"]) for m in models] == [("dive start", "vehicle file"), ("command", "overlay"),
                                                             ("command", "vehicle file")]
     assert models[1]["parameters"]["heave"]["inertia"]["ci95"] == [63.0, 77.0]
@@ -383,6 +387,12 @@ def test_gcs_identify_prints_writes_the_overlay_and_plots(dive, tmp_path):
     assert ov["heave"]["net_buoyancy"]["value"] == pytest.approx(fb)
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["identify_heave.png", "identify_yaw.png"]
     assert (tmp_path / "plots" / "identify_heave.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a dive of the dive log by its id
+    by_id = subprocess.run([sys.executable, "-m", "gcs.cli", "identify", dive.stem, "--recordings", str(dive.parent),
+                            "--axes", "heave"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert by_id.returncode == 0, by_id.stderr
+    assert by_id.stdout.startswith(f"{dive.name}: l2rov")
+    assert "\nheave:" in by_id.stdout and "\nyaw:" not in by_id.stdout
     bad = subprocess.run([sys.executable, "-m", "gcs.cli", "identify", str(dive), "--axes", "surge"],
                          capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert bad.returncode == 2 and "axes = 'surge'" in bad.stderr
