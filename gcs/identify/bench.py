@@ -110,11 +110,11 @@ def main(args) -> int:
         t0 = time.perf_counter()
         path = fly_identification(Path(tmp), v, plant, duration_s=hour)
         flown = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         identify(path)
-        took = time.perf_counter() - t0
-        print(f"\ngcs identify on a {hour:.0f} s dive: {took:.2f} s (the dive took {flown:.0f} s to fly in simulation; "
-              f"load average {os.getloadavg()[0]:.1f})")
+        took, cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(f"\ngcs identify on a {hour:.0f} s dive: {cpu:.2f} s of CPU, {took:.2f} s wall at load average "
+              f"{os.getloadavg()[0]:.1f} (the dive took {flown:.0f} s to fly in simulation)")
         eff = loop_effect(path, 10.0 if args.quick else 30.0)
     print("\ncontrol loop of gcs run (20 Hz, armed, holding), without and with gcs identify of that dive running "
           "at nice 19 (ms)")
