@@ -45,7 +45,7 @@ export function modelRows(state, report) {
       rows.push({
         axis, name, unit: p.unit, symbol: p.symbol,
         file: p.file, used: p.value, usedSource: p.source,
-        identified: id ? id.value : null, ci95: id ? id.ci95 : p.ci95 ?? null,
+        identified: id ? id.value : null, ci95: id ? id.ci95 : p.ci95?.length === 2 ? p.ci95 : null,
         verdict: id ? id.verdict : "", trusted: id ? id.trusted : null,
       });
     }

@@ -9,7 +9,7 @@ const STATE = {
   origin: "vehicle file",
   parameters: {
     heave: {
-      inertia: { unit: "kg", symbol: "m - Z_w'", file: 66.7, value: 66.7, ci95: null, source: "vehicle file" },
+      inertia: { unit: "kg", symbol: "m - Z_w'", file: 66.7, value: 66.7, ci95: [], source: "vehicle file" },
       net_buoyancy: { unit: "N", symbol: "B - W", file: 9, value: 10.5, ci95: [10.4, 10.6], source: "identified" },
     },
     yaw: { inertia: { unit: "kg m^2", symbol: "I_z - N_r'", file: 1.04, value: 1.04, ci95: null, source: "vehicle file" } },
