@@ -91,7 +91,7 @@ class StationCore:
         self.pilot = PilotInput()
         self.integral = np.zeros(6)
         #: how far ahead (s) the feed-forward samples each reference: an identified thruster lag
-        #: (gcs.commands.SetModel); 0 with the vehicle file's model
+        #: (gcs.commands.SetModel; docs/paper.md §16); 0 with the vehicle file's model
         self.ff_lead_s = {Z: 0.0, YAW: 0.0}
         self.t = 0.0
         self.seq = 0
