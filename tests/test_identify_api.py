@@ -165,7 +165,8 @@ def test_the_model_tab_identifies_a_dive_and_uses_it_for_control(browser, statio
         ident = float(row.locator(".m-identified").inner_text())
         assert ident == pytest.approx(66.7, rel=0.1)
         expect(row.locator(".m-ci")).to_have_text(re.compile(r"^\[6\d(\.\d+)?, 6\d(\.\d+)?\]$"))
-        assert "well determined" in row.locator(".m-verdict").inner_text()
+        assert row.locator(".m-verdict").inner_text() == "well determined"
+        assert row.locator(".m-verdict").get_attribute("title").startswith("well determined (+-")
         expect(page.locator("#model-axis-verdicts li")).to_have_count(2)
         page.click("#model-use")
         expect(page.locator("#model-origin")).to_have_attribute("data-origin", "overlay")

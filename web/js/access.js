@@ -18,9 +18,11 @@ export const COMMAND_IDS = [
   "gains-preset-case1", "gains-preset-case2", "gain-depth-apply", "gain-yaw-apply",
   "traj-send", "traj-cancel",
   "dist-apply", "dist-clear", "dist-preset-float", "dist-preset-sheet",
+  "model-start", "model-revert", // the Model tab (js/model.js; its "Use for control" waits for a result)
 ];
 /** Commands refused to observers only (replay needs no lease): the replay transport. */
-export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit"];
+export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit",
+  "model-identify"];
 /** Click-to-command instruments (SVG: the tooltip goes on their parent). */
 const COMMAND_SURFACES = ["depth-gauge", "compass"];
 

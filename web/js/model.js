@@ -179,8 +179,9 @@ export class ModelPanel {
     el("td", { class: "m-file mono", text: sig(r.file) }),
     el("td", { class: "m-used mono", title: r.usedSource, text: sig(r.used) }),
     el("td", { class: "m-identified mono", text: sig(r.identified) }),
-    el("td", { class: "m-ci mono", text: r.ci95 ? `[${sig(r.ci95[0], 3)}, ${sig(r.ci95[1], 3)}]` : "" }),
-    el("td", { class: "m-verdict small", text: r.verdict }))));
+    el("td", { class: "m-ci mono", text: r.ci95 ? `[${sig(r.ci95[0])}, ${sig(r.ci95[1])}]` : "" }),
+    // the verdict's first words in the table, the whole sentence (interval, what to fly) as tooltip
+    el("td", { class: "m-verdict", title: r.verdict, text: r.verdict.split(/ \(|:/)[0] }))));
     const verdicts = $("model-axis-verdicts");
     verdicts.replaceChildren(...Object.entries(this.report?.axes ?? {}).map(([axis, a]) =>
       el("li", { text: `${axis}: ${a.verdict}` })),
