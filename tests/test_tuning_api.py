@@ -243,13 +243,17 @@ def test_guided_undo_and_abort_restore_the_gains(station):
     assert g["steps"][0]["value"] == 6.0 and c.get("/api/v1/gains").json()["depth"]["b_p"] == 6.0
     assert g["proposal"]["value"] == 7.8  # 6 x 1.3
     act(station, "undo")
-    wait_until(lambda: c.get("/api/v1/gains").json() == before, "undo restoring the gains before")
-    assert guided(station)["steps"] == []
+    wait_until(lambda: ready(station), "the undo done")
+    assert c.get("/api/v1/gains").json() == before and guided(station)["steps"] == []
     act(station, "accept")
+    r = c.post("/api/v1/tuning/guided/action", json={"action": "accept"})
+    assert r.status_code == 409 and "running" in r.json()["detail"]  # one step at a time
     wait_until(lambda: guided(station)["state"] == "running", "the second experiment")
     g = act(station, "abort")
     assert g["state"] == "aborted"
     assert c.get("/api/v1/gains").json() == before
+    r = c.post("/api/v1/tuning/guided/action", json={"action": "undo"})
+    assert r.status_code == 409 and "aborted" in r.json()["detail"]
 
 
 def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station):

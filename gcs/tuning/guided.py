@@ -34,6 +34,7 @@ from gcs import commands as cmd
 from gcs.auth import LeaseConflict
 from gcs.control import metrics
 from gcs.control.gains import PAPER_CASE2, AxisGains
+from gcs.control_port import CommandRefused
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -445,12 +446,11 @@ class GuidedSession:
     # --- the pilot's actions ----------------------------------------------------------------
     def _busy(self) -> None:
         if self._task is not None and not self._task.done():
-            raise RangeError("action", "accept", "nothing while an experiment runs",
-                             "an experiment is running: wait for its end (or abort)")
+            raise CommandRefused(409, f"the session is {self.state}: wait for the step to end (or abort)")
 
     def _ended(self, action: str) -> None:
         if self.state in ("finished", "aborted", "failed"):
-            raise RangeError("action", action, "nothing: the session has ended", f"the session has {self.state}")
+            raise CommandRefused(409, f"{action}: the session has {self.state}; start a new one")
 
     async def start(self) -> None:
         """Hold the safe set-point with the gains in force (the loop must be closed already)."""
@@ -511,6 +511,7 @@ class GuidedSession:
             raise RangeError("action", "undo", "a step to undo", "no step to undo")
         self.steps.pop()
         g = self._gains_after(self.steps)
+        self.state = "running"
         self._task = asyncio.create_task(self._run(self._undo(g)), name="guided-undo")
 
     async def _undo(self, g: AxisGains) -> None:
@@ -518,6 +519,7 @@ class GuidedSession:
         await self._setpoint(self.cfg.setpoint)
         self.station.record_event("guided_tuning", f"{self.cfg.axis}: step {len(self.steps) + 1} undone; "
                                   f"gains back to {json.dumps(g.to_json())}")
+        self.state = "ready"
         self.message = f"step {len(self.steps) + 1} undone"
 
     async def abort(self) -> None:
