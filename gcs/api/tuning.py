@@ -20,6 +20,7 @@ from typing import Literal
 from fastapi import APIRouter, FastAPI, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
 
+from gcs import bus
 from gcs import commands as cmd
 from gcs.api.control import caller_identity
 from gcs.api.schemas import GainsIn
@@ -74,7 +75,7 @@ def install(app: FastAPI, station) -> None:
     r = APIRouter(prefix="/api/v1", tags=["tuning"])
     station.guided = None
     station.user_presets = UserPresets()
-    station.bus.subscribe("telemetry", lambda tel: station.guided and station.guided.on_telemetry(tel))
+    station.bus.subscribe(bus.TELEMETRY, lambda tel: station.guided and station.guided.on_telemetry(tel))
 
     # --- the guided assistant ---------------------------------------------------------------
     def guided() -> GuidedSession:
