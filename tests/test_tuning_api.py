@@ -12,6 +12,7 @@ import websockets
 from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE2, AxisGains, GainSet
 from gcs.paper.reproduce import SCENARIOS, run_case
+from tests.recording_files import read_dive, wait_for_dives
 
 #: The factor the guided assistant's depth gains must reach on scenario 1 against Table 4's
 #: (ISTSE ratio; measured 0.60 here, see README "Tuning in the station").
@@ -256,10 +257,11 @@ def test_guided_undo_and_abort_restore_the_gains(station):
     assert r.status_code == 409 and "aborted" in r.json()["detail"]
 
 
-def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station):
-    """Driven to its end: every step recorded in the dive's events, the gains it ends with
-    within GUIDED_ISTSE_FACTOR of Table 4's ISTSE on scenario 1."""
+def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station, tmp_path):
+    """Driven to its end: every step recorded in the dive, the gains it ends with within
+    GUIDED_ISTSE_FACTOR of Table 4's ISTSE on scenario 1."""
     c = station.client
+    c.post("/api/v1/disarm")  # a dive of its own
     hold_depth(station)
     after = c.get("/api/v1/events").json()[-1]["id"]
     assert c.post("/api/v1/tuning/guided", json={"axis": "depth", "setpoint": 0.5}).status_code == 201
@@ -280,6 +282,17 @@ def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station):
     assert final["mu_p"] < final["mu_d"] and final["b_p"] == bp[-1]["value"] and final["b_d"] == bd[-1]["value"]
     events = [e for e in c.get("/api/v1/events", params={"after": after}).json() if e["code"] == "guided_tuning"]
     assert sum(f"step {s['index']} (" in e["message"] for s in steps for e in events) == len(steps)
+    # the dive file holds every step among its events, and the final gains on /gains
+    rid = next(r["id"] for r in c.get("/api/v1/recordings").json() if r["active"])
+    c.post("/api/v1/disarm")
+    wait_for_dives(c, lambda rows: any(r["id"] == rid and r["complete"] for r in rows), timeout=60)
+    path = tmp_path / "dive.mcap"
+    path.write_bytes(c.get(f"/api/v1/recordings/{rid}/mcap").content)
+    dive = read_dive(path)
+    recorded = [m for _, _, m in dive["messages"]["/events"] if m["kind"] == "guided_tuning"]
+    assert [s["index"] for s in steps] == [k for k in range(1, len(steps) + 1)
+                                           if any(f"step {k} (" in m["message"] for m in recorded)]
+    assert dive["messages"]["/gains"][-1][2]["depth"] == final
     mine = run_case(GainSet(depth=AxisGains.from_json(final), yaw=PAPER_CASE2.yaw), SCENARIOS["scenario1"])
     paper = run_case(PAPER_CASE2, SCENARIOS["scenario1"])
     factor = mine.metrics()["istse_z"] / paper.metrics()["istse_z"]
