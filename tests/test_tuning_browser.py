@@ -123,3 +123,17 @@ def test_the_guided_assistant_driven_to_its_end(page, station):
     session = c.get("/api/v1/tuning/guided").json()
     assert session["state"] == "finished" and final["mu_p"] < final["mu_d"]
     page.screenshot(path=str(ARTIFACTS / "tuning-guided.png"))
+
+
+def test_an_observer_sees_the_tuning_tab_locked(browser, station):
+    ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
+    pg = ctx.new_page()
+    try:
+        pg.goto(f"{station.url}/?token={station.observer_token}")
+        expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=30000)
+        pg.locator("#tab-tuning").click()
+        for hook in ("tuning-start", "tuning-save-preset", "tuning-apply-confirm", "guided-start", "guided-abort"):
+            expect(pg.locator(f"#{hook}")).to_have_attribute("data-locked", "observer", timeout=10000)
+        expect(pg.locator("#tuning-start")).to_be_disabled()
+    finally:
+        ctx.close()

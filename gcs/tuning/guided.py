@@ -25,6 +25,7 @@ import dataclasses
 import json
 import logging
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +48,8 @@ AXIS_MODE = {"depth": "auto_depth", "yaw": "auto_heading"}
 #: "No derivative action": the smallest b_d used (the API refuses 0; docs/tuning-station.md).
 B_D_OFF = 1e-3
 PHASES = ("raise_b_p", "raise_b_d", "mu_p", "done")
+#: How long (wall seconds) the session waits for its pilot's dashboard to come back.
+PILOT_GRACE_S = 10.0
 #: The states of a session that has not ended.
 ACTIVE = ("settling", "ready", "running", "finishing")
 #: What each phase varies.
@@ -365,6 +368,8 @@ class GuidedSession:
     _task: asyncio.Task | None = None
     _samples: asyncio.Queue | None = None
     _target: float | None = None
+    _pilot_missing_since: float | None = None
+    _watchdog: asyncio.Task | None = None
 
     # --- what the page shows ----------------------------------------------------------------
     def to_json(self) -> dict:
@@ -390,13 +395,31 @@ class GuidedSession:
             self._samples.put_nowait(tel)
 
     def _check_pilot(self) -> None:
-        """The session is its pilot's: when the dashboard that started it closes, it stops (and a
-        closed dashboard must not be handed the lease again by this session's commands)."""
-        if self.who.get("via") == "websocket" and self.who["client_id"] not in self.station.ws_clients:
+        """The session is its pilot's. A dashboard that reconnects gets a new client id: the
+        session follows the pilot dashboard of the same name. With no such dashboard for
+        :data:`PILOT_GRACE_S` it stops (and a closed dashboard's id is never handed the lease
+        again by this session's commands)."""
+        if self.who.get("via") != "websocket" or self.who["client_id"] in self.station.ws_clients:
+            self._pilot_missing_since = None
+            return
+        again = [cid for cid, c in self.station.ws_clients.items()
+                 if c.name == self.who["name"] and getattr(c.role, "value", c.role) == "pilot"]
+        if again:
+            self.who = {**self.who, "client_id": again[0]}
+            self._pilot_missing_since = None
+            return
+        now = time.monotonic()
+        if self._pilot_missing_since is None:
+            self._pilot_missing_since = now
+        if now - self._pilot_missing_since >= PILOT_GRACE_S:
             raise GuidedError("the pilot's dashboard that started the session has closed")
 
     async def _command(self, c: cmd.Command) -> dict:
-        self._check_pilot()
+        while True:  # while the pilot's dashboard reconnects, wait (at most the grace time)
+            self._check_pilot()
+            if self.who.get("via") != "websocket" or self.who["client_id"] in self.station.ws_clients:
+                break
+            await asyncio.sleep(0.2)
         _, state = await self.station.command(c, **self.who)
         return state
 
@@ -456,6 +479,26 @@ class GuidedSession:
         """Hold the safe set-point with the gains in force (the loop must be closed already)."""
         self.state = "settling"
         self._task = asyncio.create_task(self._run(self._settle()), name="guided-settle")
+        self._watchdog = asyncio.create_task(self._pilot_watchdog(), name="guided-pilot")
+
+    async def _pilot_watchdog(self) -> None:
+        """Between experiments too: a session whose pilot has gone stops and puts back the last
+        safe gains (the last step's may be the ones that oscillate)."""
+        while self.state in ACTIVE:
+            await asyncio.sleep(1.0)
+            try:
+                self._check_pilot()
+            except GuidedError as exc:
+                if self._task is not None and not self._task.done():
+                    self._task.cancel()
+                    with contextlib.suppress(asyncio.CancelledError, Exception):
+                        await self._task
+                if self.state in ACTIVE:
+                    await self._run(self._fail(exc))
+                return
+
+    async def _fail(self, exc: Exception) -> None:
+        raise exc
 
     async def _settle(self) -> None:
         t0 = await self._setpoint(self.cfg.setpoint)
@@ -563,24 +606,25 @@ class GuidedSession:
             raise
         except Exception as exc:  # noqa: BLE001 - the session stops and says why
             log.warning("guided tuning stopped: %r", exc)
-            self.state = "failed"
-            self.message = f"stopped: {exc}"
+            msg = f"stopped: {exc}"
             if not isinstance(exc, LeaseConflict):  # nobody else has taken over: no gains left
-                await self._restore_safe()  # from an experiment in force (they may oscillate)
+                msg += await self._restore_safe()  # an experiment's may oscillate
+            self.state, self.message = "failed", msg  # once the gains are back
             self.station.record_event("guided_tuning", f"{self.cfg.axis}: {self.message}", "warning")
         finally:
             self.live = None
             self.publish()
 
-    async def _restore_safe(self) -> None:
-        """After a failure: the last gains flown safely, as the station's own command (like a
-        failsafe's: the pilot who started the session may be gone)."""
-        g = self._gains_after(self.steps)
+    async def _restore_safe(self) -> str:
+        """After a failure: the gains in force before the session (the session's own are
+        experiments), as the station's own command (like a failsafe's: the pilot who started
+        the session may be gone)."""
+        g = AxisGains.from_json(self.before[self.cfg.axis])
         try:
             await self.station.command(cmd.SetGains(**{self.cfg.axis: g}))
-            self.message += f"; {self.cfg.axis} gains back to the last safe ones"
+            return f"; {self.cfg.axis} gains back to those in force before the session"
         except Exception as exc:  # noqa: BLE001 - told to the pilot
-            self.message += f"; the gains could not be restored: {exc}"
+            return f"; the gains could not be restored: {exc}"
 
     def _record(self, s: Step) -> None:
         o = s.oscillation

@@ -18,9 +18,13 @@ export const COMMAND_IDS = [
   "gains-preset-case1", "gains-preset-case2", "gain-depth-apply", "gain-yaw-apply",
   "traj-send", "traj-cancel",
   "dist-apply", "dist-clear", "dist-preset-float", "dist-preset-sheet",
+  // the Tuning tab (js/tuning.js, js/guided.js): what flies or changes the gains
+  "tuning-apply-confirm", "tuning-apply-preset",
+  "guided-start", "guided-accept", "guided-undo", "guided-abort", "guided-finish",
 ];
 /** Commands refused to observers only (replay needs no lease): the replay transport. */
-export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit"];
+export const OBSERVER_LOCKED_IDS = ["replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit",
+  "tuning-start", "tuning-cancel", "tuning-save-preset"]; // tuning jobs and presets: the pilot role, no lease
 /** Click-to-command instruments (SVG: the tooltip goes on their parent). */
 const COMMAND_SURFACES = ["depth-gauge", "compass"];
 
