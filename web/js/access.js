@@ -19,11 +19,16 @@ export const COMMAND_IDS = [
   "traj-send", "traj-cancel",
   "dist-apply", "dist-clear", "dist-preset-float", "dist-preset-sheet",
   "model-start", "model-revert", // the Model tab (js/model.js; its "Use for control" waits for a result)
+  // the Tuning tab (js/tuning.js, js/guided.js): what flies or changes the gains
+  "tuning-apply-confirm", "tuning-apply-preset",
+  "guided-start", "guided-accept", "guided-undo", "guided-abort", "guided-finish",
 ];
 /** Commands refused to observers only: DISARM (a pilot without control takes it to disarm),
- *  acknowledging alarms (no lease needed), the replay transport (no lease needed). */
-export const OBSERVER_LOCKED_IDS = ["disarm-button", "alarm-ack-all", "alarm-sound", "replay-play", "replay-step-back", "replay-step", "replay-scrub", "replay-speed", "replay-exit",
-  "model-identify"];
+ *  acknowledging alarms (no lease needed), the replay transport (no lease needed), tuning jobs
+ *  and presets (the pilot role, no lease). */
+export const OBSERVER_LOCKED_IDS = ["disarm-button", "alarm-ack-all", "alarm-sound", "replay-play", "replay-step-back",
+  "replay-step", "replay-scrub", "replay-speed", "replay-exit", "model-identify",
+  "tuning-start", "tuning-cancel", "tuning-save-preset"];
 /** Click-to-command instruments (SVG: the tooltip goes on their parent). */
 const COMMAND_SURFACES = ["depth-gauge", "compass"];
 
