@@ -1,7 +1,6 @@
 """Alarms stay until acknowledged: the alarm log on a stepped clock, then over the API of a real
 `gcs run` flying `gcs device`, whose loss is a critical alarm that clears when it comes back."""
 
-import time
 
 import pytest
 
@@ -9,6 +8,7 @@ from gcs.alarm_log import AlarmLog
 from gcs.alarms import Alarm
 from gcs.bench.launch import StationProcess
 from tests.device_process import DeviceProcess
+from tests.waiting import wait_until as wait
 
 
 class Clock:
@@ -63,15 +63,6 @@ def test_unacknowledged_critical_alarms_come_first():
     log.acknowledge("link_lost", "x")
     assert [r["code"] for r in log.panel()] == ["leak", "link_lost", "battery_low"]
 
-
-def wait(pred, what, timeout=30.0):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,7 @@ import pytest
 from websockets.sync.client import connect
 
 from gcs.bench.launch import StationProcess
+from tests.recording_files import fly_a_dive
 
 
 @pytest.fixture(scope="module")
@@ -147,3 +148,21 @@ def test_the_dive_being_recorded_is_listed_first_with_its_facts(api, station):
     assert math.isfinite(head["duration_s"]) and head["duration_s"] > 0
     assert head["start"] >= rows[1]["start"], "newest first"
     assert not any(r["active"] for r in rows[1:])
+
+
+def test_control_and_replay_commands_read_back_what_they_wrote(api, station):
+    who = api.post("/api/v1/control/take", json={"name": "script"}).json()
+    assert who == api.get("/api/v1/control").json() and who["you_hold"] is True
+    assert api.post("/api/v1/control/release").json() == api.get("/api/v1/control").json()
+    dive = fly_a_dive(station, vehicle_seconds=1.0)
+    opened = api.post("/api/v1/replay", json={"recording": dive}).json()
+    try:
+        got = api.get("/api/v1/replay").json()
+        assert opened == {"mode": got["mode"], "replay": got["replay"]} and got["mode"] == "replay"
+        for body in ({"action": "speed", "speed": 4}, {"action": "seek", "time_s": 0.2},
+                     {"action": "step", "n": 2}, {"action": "step", "n": -1}):
+            r = api.post("/api/v1/replay/control", json=body).json()["replay"]
+            assert r == api.get("/api/v1/replay").json()["replay"], body
+    finally:
+        closed = api.delete("/api/v1/replay").json()
+    assert closed["mode"] == "live" == api.get("/api/v1/replay").json()["mode"]

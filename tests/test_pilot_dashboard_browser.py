@@ -6,7 +6,6 @@ and every control reachable at 1920, 1280, 1024, 768 and 390 px, with screenshot
 from __future__ import annotations
 
 import re
-import time
 from pathlib import Path
 
 import pytest
@@ -14,6 +13,7 @@ from playwright.sync_api import expect
 
 from gcs.bench.launch import StationProcess
 from tests.recording_files import fly_a_dive
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.browser
 
@@ -38,15 +38,6 @@ def shots(tmp_path_factory) -> Path:
     """Screenshots of the main states at each width (under the test run's temporary folder)."""
     return tmp_path_factory.mktemp("screenshots")
 
-
-def wait_until(predicate, what: str, timeout: float = 20.0):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = predicate()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(0.05)
 
 
 def release(station):

@@ -7,7 +7,6 @@ pseudo-terminal flown by `gcs run`.
 """
 
 import math
-import time
 
 import pytest
 
@@ -15,6 +14,7 @@ from gcs.bench.launch import StationProcess
 from gcs.vboard import Faults
 from tests.device_process import DeviceProcess
 from tests.test_failsafe import DT, alarm, codes, make, tick
+from tests.waiting import wait_until as wait
 
 
 def test_the_fault_repeats_the_first_reading_after_its_start(l2rov):
@@ -82,15 +82,6 @@ def test_a_frozen_heading_under_a_push_disengages_auto_heading(l2rov):
     assert not st.core.auto_heading and st.core.auto_depth
     assert alarm(st, "sensor_frozen").message.startswith("heading sensor frozen")
 
-
-def wait(pred, what, timeout=30.0):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(0.05)
 
 
 def test_gcs_device_freezes_the_depth_and_the_station_disengages_auto_depth(tmp_path):

@@ -39,6 +39,8 @@ ARROW_SATURATED_RGB: tuple[int, int, int] = (255, 40, 40)
 TRAIL_S = 30.0
 #: A jump forward in time longer than this (a replay seek) starts the trail afresh.
 TRAIL_GAP_S = 2.0
+#: The follow camera moves once the vehicle is this far from where it looks (m).
+FOLLOW_DEADBAND_M = 0.02
 #: Depth scale tick spacing (m).
 SCALE_STEP_M = 0.25
 _TRAIL_RGB = (255, 140, 0)
@@ -109,7 +111,6 @@ class Scene:
         self._trail_min_step = float(trail_min_step_m)
         #: (vehicle time, viser position) of the last TRAIL_S, at most trail_length points
         self._trail: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=int(trail_length))
-        self._followed: tuple[float, float, float] | None = None
         self.follow = None  # the "follow vehicle" checkbox, added by the view with its GUI
         self._build()
 
@@ -240,7 +241,7 @@ class Scene:
         segs += [[[x, y, -d], [x, y - 0.06, -d]] for d in ticks]
         self.depth_scale = self.server.scene.add_line_segments(
             "/pool/depth_scale", points=np.asarray(segs, dtype=np.float32), colors=_SCALE_RGB,
-            thickness=2.0,
+            thickness=0.006,
         )
         self.depth_labels = tuple(
             self.server.scene.add_label(f"/pool/depth_scale/{i}", f"{d:.2f} m",
@@ -322,13 +323,20 @@ class Scene:
         return changed
 
     def _follow(self, pos) -> None:
-        """Follow camera: every browser's camera moves with the vehicle, keeping the angle and
-        distance the pilot chose, and looks at it."""
-        last = self._followed
-        self._followed = pos
-        delta = np.zeros(3) if last is None else np.subtract(pos, last)
+        """Follow camera: every browser's camera looks at the vehicle and keeps the offset from
+        its point of view that the viewer chose (orbit and zoom stay theirs). A browser that has
+        not reported its camera yet is left alone; the camera moves once the vehicle is
+        FOLLOW_DEADBAND_M from where it looks, so sensor noise neither shakes the picture nor
+        sends a message per draw."""
+        target = np.asarray(pos, dtype=float)
         for client in self.server.get_clients().values():
             cam = client.camera
+            if not cam.update_timestamp:
+                continue
+            look = np.asarray(cam.look_at, dtype=float)
+            shift = target - look
+            if float(np.linalg.norm(shift)) < FOLLOW_DEADBAND_M:
+                continue
             with client.atomic():
-                cam.position = tuple(np.asarray(cam.position, dtype=float) + delta)
-                cam.look_at = pos
+                cam.position = tuple(np.asarray(cam.position, dtype=float) + shift)
+                cam.look_at = tuple(target)
