@@ -1,7 +1,7 @@
 """Dive files that never lie: a corruption matrix generated here, salvaged and checked in-process.
 
 Each case damages a copy of a real dive file (written by the recorder as a live dive is, one
-chunk per 0.25 s) and checks what the issue asks: nothing deleted or overwritten (the original
+chunk per 0.25 s) and checks that nothing is deleted or overwritten (the original
 bytes are in quarantine/), every message of every chunk the damage did not touch is kept, nothing
 is invented, and the state the library reports matches what the file holds.
 """

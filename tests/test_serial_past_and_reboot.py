@@ -60,7 +60,7 @@ def test_replayed_and_reordered_frames_are_dropped_and_counted(rig):
     board, link = rig
     board.send(*(board.sample(k, 17.0 + 0.05 * k, depth=0.01 * k) for k in range(1, 11)))
     wait(lambda: link.sensor_frames == 10, what="ten frames")
-    # an old stretch replayed (the 17.70 -> 2.60 s), a duplicate, then the present again
+    # an old stretch replayed (17.70 -> 2.60 s), a duplicate, then the present again
     board.send(*(board.sample(k, 2.6 + 0.05 * k) for k in range(1, 25)), board.sample(10, 17.5),
                board.sample(11, 17.55, depth=0.11))
     wait(lambda: link.sensor_frames == 11, what="the next real frame")
