@@ -22,7 +22,8 @@ SCENARIOS = {"scenario 1": {"buoyancy_n": 0.0},
 async def fly(st: AsyncStation, reference: dict) -> tuple[float, float, int]:
     await st.set_trajectory(depth_m=[[5.0, reference["depth_m"][0][1]]],
                             yaw_deg=[[5.0, reference["yaw_deg"][0][1]]])
-    await st.wait_settled(depth_tol=0.04, yaw_tol=0.5, for_s=3.0, timeout=120)
+    # at rest on the reference first, as the reproduction starts (the vehicle rose while disarmed)
+    await st.wait_settled(depth_tol=0.04, yaw_tol=0.5, for_s=15.0, timeout=180)
     ez, ey = [], []
     stream = st.telemetry()
     t0 = (await anext(stream)).t  # streaming before the move starts, so no sample is missed

@@ -308,7 +308,7 @@ def test_guided_stops_and_restores_the_gains_when_its_pilots_dashboard_closes(st
 
     async def from_a_dashboard():
         async with websockets.connect(station.ws_url("pilot", name="tuner")) as ws:
-            cid = json.loads(await ws.recv())["client_id"]
+            cid = json.loads(await ws.recv())["client_secret"]  # the REST identity of this dashboard
             headers = {"Authorization": f"Bearer {station.token}", "X-GCS-Client": cid}
             async with httpx.AsyncClient(base_url=station.url, headers=headers) as a:
                 r = await a.post("/api/v1/tuning/guided", json={"axis": "depth", "setpoint": 0.5, "observe_s": 60.0})

@@ -16,11 +16,12 @@ from fastapi.responses import JSONResponse
 
 from gcs.api.control import caller_identity
 from gcs.api.errors import unprocessable
+from gcs.api.security import TEXT_BODY_TYPES
 from gcs.control_port import CommandRefused
 from gcs.mission import spec
 from gcs.station import REPLAY_REFUSAL
 
-YAML_TYPES = ("application/yaml", "application/x-yaml", "text/yaml", "text/x-yaml", "text/plain")
+YAML_TYPES = TEXT_BODY_TYPES  # the security middleware leaves these to the mission parser
 #: The body is read by hand (JSON or YAML), so it is documented here rather than typed.
 _UPLOAD = {"requestBody": {"required": True, "description": "the mission file: a JSON object, or its YAML "
                            "text; its JSON Schema is GET /api/v1/missions/schema",

@@ -29,6 +29,8 @@ from gcs.auth import LoginThrottle, Role, Tokens
 OPEN_PATHS = {"/api/v1/health"}
 READ_METHODS = {"GET", "HEAD", "OPTIONS"}
 MAX_BODY_BYTES = 256 * 1024
+#: bodies that are not JSON (mission files in YAML); their routes parse and bound them
+TEXT_BODY_TYPES = frozenset({"application/yaml", "application/x-yaml", "text/yaml", "text/x-yaml", "text/plain"})
 
 
 def _headers(scope) -> dict[str, str]:
@@ -144,7 +146,10 @@ class SecurityMiddleware:
                     return await self._too_large(scope, receive, send)
                 if not msg.get("more_body", False):
                     break
-            if body.strip():
+            ctype = _headers(scope).get("content-type", "").split(";")[0].strip().lower()
+            # a mission file may come as YAML (gcs/api/missions.py), parsed by its own bounded
+            # loader; every other body is JSON and checked here before any parser goes deep
+            if body.strip() and ctype not in TEXT_BODY_TYPES:
                 try:
                     check_json(body.decode("utf-8", "replace"))
                 except JsonRefused as exc:

@@ -142,6 +142,8 @@ def parse_text(text: str, filename: str = "") -> object:
     if filename.endswith(".json") or text.lstrip().startswith(("{", "[")):
         try:
             return json.loads(text)
+        except RecursionError:
+            raise MissionInvalid([_problem("file", filename or None, "nested too deep to be a mission")]) from None
         except ValueError as exc:
             raise MissionInvalid([_problem("file", filename or None, f"not valid JSON: {exc}")]) from None
     class Loader(yaml.SafeLoader):
@@ -156,6 +158,8 @@ def parse_text(text: str, filename: str = "") -> object:
 
     try:
         return yaml.load(text, Loader=Loader)  # a SafeLoader
+    except RecursionError:
+        raise MissionInvalid([_problem("file", filename or None, "nested too deep to be a mission")]) from None
     except yaml.YAMLError as exc:
         raise MissionInvalid([_problem("file", filename or None, f"not valid YAML: {exc}")]) from None
 

@@ -413,15 +413,18 @@ class Recorder:
                 # it atomically later (readers keep the file they opened)
                 self.active_id = None
                 if self.compact and not self._closing:  # a station stopping does not wait for it
-                    self._compact(d.file.path)
+                    # on a thread of its own: the writer goes straight on with the next dive
+                    # (its 0.25 s flushes are the crash-safety promise; a compaction takes seconds)
+                    threading.Thread(target=self._compact, args=(d.file.path,), name="dive-compact",
+                                     daemon=True).start()
         self.active_id = None
 
     @staticmethod
     def _compact(path: Path) -> None:
         """The finished dive rewritten into larger chunks: crash safety mattered only while it
         was recorded, and larger chunks open a one-hour dive in milliseconds. The rewrite is
-        heavy Python work, so it runs in a process of its own at a lower priority (this thread
-        only waits for it); a failure leaves the file as it was (it is whole either way)."""
+        heavy Python work, so it runs in a process of its own at a lower priority (a thread of
+        the recorder only waits for it); a failure leaves the file as it was (whole either way)."""
         import subprocess
         import sys
 
