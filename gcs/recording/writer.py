@@ -413,10 +413,13 @@ class Recorder:
                 # it atomically later (readers keep the file they opened)
                 self.active_id = None
                 if self.compact and not self._closing:  # a station stopping does not wait for it
-                    # on a thread of its own: the writer goes straight on with the next dive
-                    # (its 0.25 s flushes are the crash-safety promise; a compaction takes seconds)
-                    threading.Thread(target=self._compact, args=(d.file.path,), name="dive-compact",
-                                     daemon=True).start()
+                    if self._thread is None:  # driven by pump(): done before pump() returns
+                        self._compact(d.file.path)
+                    else:
+                        # on a thread of its own: the writer goes straight on with the next dive
+                        # (its 0.25 s flushes are the crash-safety promise; compacting takes seconds)
+                        threading.Thread(target=self._compact, args=(d.file.path,), name="dive-compact",
+                                         daemon=True).start()
         self.active_id = None
 
     @staticmethod

@@ -247,6 +247,10 @@ class JobManager:
             n = result.get("evaluations", result.get("runs"))
             if isinstance(n, int):
                 job.done = n
+                if job.state == "done":
+                    # a job faster than its progress messages (they cross another pipe than the
+                    # result) still ends at n of n
+                    job.total = max(job.total, n)
             if result.get("best") is not None:
                 job.best = {k: result["best"].get(k) for k in ("trial", "objective", "gains")}
         await self._drain()
