@@ -146,8 +146,12 @@ def test_the_model_tab_identifies_a_dive_and_uses_it_for_control(browser, statio
     page = ctx.new_page()
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    # the page must hold the control lease to use the model: the earlier tests' REST client
+    # lets go of it first (else it holds it until 10 s after its last command)
+    station.client.post("/api/v1/control/release")
     try:
         page.goto(station.page_url("/"))
+        expect(page.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=15000)
         expect(page.locator("#panel-model")).to_be_hidden()
         page.click("#tab-model")
         expect(page.locator("#panel-model")).to_be_visible()
