@@ -1,6 +1,7 @@
 """Tuning in the station, over a real `gcs run`: jobs, the guided Case 2 assistant, user presets."""
 
 import asyncio
+import functools
 import json
 import os
 import time
@@ -12,6 +13,7 @@ import websockets
 from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE2, AxisGains, GainSet
 from gcs.paper.reproduce import SCENARIOS, run_case
+from tests import waiting
 from tests.recording_files import read_dive, wait_for_dives
 
 #: The factor the guided assistant's depth gains must reach on scenario 1 against Table 4's
@@ -26,14 +28,8 @@ def station():
     s.stop()
 
 
-def wait_until(predicate, what: str, timeout: float = 120.0, poll: float = 0.1):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = predicate()
-        if v:
-            return v
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(poll)
+#: jobs and guided experiments take minutes of a loaded machine's time, not seconds
+wait_until = functools.partial(waiting.wait_until, timeout=120.0, poll=0.1)
 
 
 def observer(station) -> httpx.Client:
