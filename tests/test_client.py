@@ -18,6 +18,7 @@ from gcs.control.gains import PAPER_CASE1
 from gcs.mission.settle import Settle
 from gcs.telemetry import FIELDS, TelemetrySample
 from tests.mission_station import client, finish_dive
+from tests.waiting import wait_until
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +132,8 @@ def test_its_own_websocket_holding_control_does_not_lock_its_rest_calls_out(st):
     assert st.status()["armed"] is True
     it.close()
     assert st._sockets == []
-    assert st.control()["holder"] is None  # the lease ended with the stream
+    # the lease ends when the station sees the stream close, which is after close() returns
+    wait_until(lambda: st.control()["holder"] is None, "the lease ending with the stream")
 
 
 def test_wait_until_and_wait_settled(st):

@@ -319,4 +319,5 @@ def test_guided_stops_and_restores_the_gains_when_its_pilots_dashboard_closes(st
     g = wait_until(lambda: (s := guided(station))["state"] == "failed" and s, "the session stopping")
     assert "dashboard" in g["message"] and "before the session" in g["message"]
     assert c.get("/api/v1/gains").json() == before
-    assert c.get("/api/v1/control").json()["holder"] is None  # the closed dashboard holds nothing
+    wait_until(lambda: c.get("/api/v1/control").json()["holder"] is None,
+               "the closed dashboard holding nothing")
