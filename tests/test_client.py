@@ -196,3 +196,31 @@ def test_recordings_csv_download_and_replay(st, folder, tmp_path):
     with pytest.raises(StationError) as info:
         st.download("dive-20000101-000000", tmp_path / "x.mcap")
     assert info.value.status == 404
+
+
+def test_identification_model_and_guided_tuning_from_a_script(st):
+    assert st.model()["origin"] == "vehicle file"
+    with pytest.raises(StationError) as info:  # the manoeuvre flies closed loop
+        st.start_identification(["yaw"], duration_s=20)
+    assert info.value.status == 409 and "arm first" in str(info.value.detail)
+    st.arm()
+    with pytest.raises(Refused) as info:
+        st.start_identification(["heave"], depth_m=0.3, depth_amplitude_m=0.2)  # too close to the surface
+    assert info.value.field == "depth_m" and info.value.value == 0.3
+    with pytest.raises(Refused) as info:
+        st.start_identification(["yaw"], duration_s=5)
+    assert info.value.field == "duration_s" and "[20, 7200] s" in info.value.message
+    plan = st.start_identification(["yaw"], duration_s=20, seed=4)["plan"]
+    assert plan["axes"] == ["yaw"] and plan["duration_s"] == 20.0
+    assert st.trajectory()["active"] is True and st.modes().auto_heading is True
+    st.cancel_trajectory()
+    with pytest.raises(Refused) as info:
+        st.start_guided("yaw", observe_s=500)
+    assert info.value.field == "observe_s" and info.value.value == 500.0
+    s = st.start_guided("yaw", setpoint=0.0, observe_s=5)
+    assert s["axis"] == "yaw" and s["config"]["observe_s"] == 5.0 and s["state"] in ("settling", "ready")
+    assert st.guided()["proposal"]["field"] == "b_p"
+    assert st.guided_action("abort")["state"] == "aborted"
+    with pytest.raises(StationError) as info:
+        st.guided_action("accept")
+    assert info.value.status == 409 and "aborted" in str(info.value.detail)

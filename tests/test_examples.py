@@ -1,5 +1,6 @@
 """Every example in examples/ run as a user runs it (GCS_URL, GCS_TOKEN) against a real station on
-the simulator, and `gcs mission run` / `gcs mission check` with their exit statuses.
+the simulator, and `gcs mission run` / `gcs mission check` with their exit statuses. The
+tune-and-identify mission's dive is identified and must give back the simulated vehicle.
 
 The paper's scenario 1 flown as a mission (and from the scripts) must give the RMSE of
 `gcs reproduce`'s scenario 1 with the same gains, within noise: the spread of the reproduction's
@@ -21,6 +22,8 @@ import pytest
 from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE2
 from gcs.paper.reproduce import DURATION_S, SCENARIOS, run_case
+from sim.overlay import nominal_values
+from sim.vehicle import load_vehicle
 from tests.mission_station import client, finish_dive
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -170,3 +173,28 @@ def test_mission_run_refuses_a_bad_file_with_exit_2_and_check_works_offline(stat
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines()[0] == ("examples/depth_staircase.yaml: mission 'depth staircase survey', "
                                         "18 steps, valid")
+
+
+def test_tune_then_identify_from_one_mission(station, folder):
+    """The dive of a mission that tunes depth and flies the identification manoeuvre identifies
+    the simulated vehicle: every well-determined parameter's interval holds the vehicle file's
+    value (the simulator flies the vehicle file)."""
+    r = run(station, "-m", "gcs.cli", "mission", "run", "examples/tune_and_identify.yaml")
+    assert r.returncode == 0, r.stdout + r.stderr
+    with client(station) as st:
+        m = st.missions()["current"]
+        tuned = st.gains()["depth"]
+        report = st.identify_recording(finish_dive(st, folder)["id"])
+    assert m["outcome"] == "completed" and [s["state"] for s in m["steps"]] == ["done"] * 6
+    assert tuned.model_dump() != PAPER_CASE2.depth.to_json() and tuned.mu_d == 0.2 and tuned.mu_p < 0.2
+    assert [x["args"]["duration_s"] for x in report["manoeuvres"]] == [90.0]
+    truth = nominal_values(load_vehicle("l2rov"))
+    checked = 0
+    for axis in ("heave", "yaw"):
+        for name, p in report["axes"][axis]["parameters"].items():
+            assert p["nominal"] == truth[(axis, name)]
+            if p["verdict"].startswith("well determined"):
+                lo, hi = p["ci95"]
+                assert lo <= truth[(axis, name)] <= hi, (axis, name, p)
+                checked += 1
+    assert checked >= 6  # inertia, linear damping and thruster lag of both axes at least

@@ -66,3 +66,31 @@ def test_step_lengths_and_labels():
         "go to 0.5 m", "go to 90° in 4 s", "trajectory, 6 s", "hold 7 s", "wait settled (±0.02 m, ±2°) for 2 s",
         "preset paper-case1", "pause for the camera"]
     assert spec.goto_rows(m.steps[1]) == {"yaw_deg": [[4.0, 90.0]]}
+
+
+def test_procedure_steps_lengths_labels_and_refusals():
+    m = spec.validate({"name": "m", "steps": [
+        {"type": "identify", "axes": ["heave"], "depth_m": 0.6, "duration_s": 30},
+        {"type": "identify", "wait": False, "duration_s": 60}, {"type": "identify_stop"},
+        {"type": "guided_tuning", "axis": "depth", "setpoint": 0.5}, {"type": "guided_tuning", "axis": "yaw"}]})
+    assert [spec.step_duration(s) for s in m.steps] == [30.0, 0.0, 0.0, None, None]
+    assert [spec.describe_step(s) for s in m.steps] == [
+        "identification: heave, 30 s", "identification: heave, yaw, 60 s, go on", "stop the identification",
+        "guided tuning of depth around 0.5 m", "guided tuning of yaw around the present set-point"]
+    assert m.steps[3].keep is True and m.steps[3].max_experiments == 40
+    # the manoeuvre's reach (amplitude plus multi-sine) must fit between the surface margin and the
+    # pool's floor less its margin (1.2 - 0.1 m on the simulator)
+    assert refused({"name": "m", "steps": [{"type": "identify", "axes": ["heave"], "depth_m": 1.05}]}) \
+        == [("steps[0].depth_m", 1.05)]
+    assert refused({"name": "m", "steps": [{"type": "identify", "depth_amplitude_m": 0.6}]}) \
+        == [("steps[0].depth_amplitude_m", 0.6)]  # no working depth leaves room for +-0.6 m in 0.1..1.1 m
+    assert refused({"name": "m", "steps": [{"type": "identify", "axes": ["roll"]}]}) == [("steps[0].axes", ["roll"])]
+    assert refused({"name": "m", "steps": [{"type": "identify", "duration_s": 30, "timeout_s": 20}]}) \
+        == [("steps[0].timeout_s", 20.0)]
+    # guided tuning: the assistant's own checks (d_d > d_p, the set-point three steps above the limit)
+    assert refused({"name": "m", "steps": [{"type": "guided_tuning", "axis": "depth", "d_p": 0.3, "d_d": 0.2}]}) \
+        == [("steps[0].d_d", 0.2)]
+    assert refused({"name": "m", "steps": [{"type": "guided_tuning", "axis": "depth", "setpoint": 1.8}]},
+                   max_depth_m=2.0) == [("steps[0].setpoint", 1.8)]
+    assert refused({"name": "m", "steps": [{"type": "guided_tuning", "axis": "yaw", "max_experiments": 0}]}) \
+        == [("steps[0].max_experiments", 0)]

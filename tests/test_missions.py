@@ -344,7 +344,7 @@ def test_the_schema_is_served_and_the_examples_follow_it(station):
     served = station.client.get("/api/v1/missions/schema").json()
     assert served == spec.json_schema()
     v = Draft202012Validator(served)
-    for f in ("paper_scenarios.yaml", "depth_staircase.yaml"):
+    for f in ("paper_scenarios.yaml", "depth_staircase.yaml", "tune_and_identify.yaml"):
         v.validate(spec.read_file(EXAMPLES / f))
     errors = list(v.iter_errors({"name": "x", "steps": [{"type": "hold", "duration_s": -1}]}))
     assert [list(e.absolute_path) for e in errors] == [["steps", 0]]  # a hold needs duration_s > 0

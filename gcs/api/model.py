@@ -21,36 +21,17 @@ import os
 import sys
 
 from fastapi import APIRouter, FastAPI, HTTPException, Request
-from pydantic import BaseModel, ConfigDict, Field
 
 from gcs import commands as cmd
 from gcs.api.control import caller_identity
 from gcs.api.errors import problem, unprocessable
+from gcs.api.schemas import IdentificationIn, ModelIn
 from gcs.identify import manoeuvre as mv
 from gcs.recording.library import DiveBusy, UnknownDive
 from sim.overlay import apply_overlay
 
 IDENTIFY_TIMEOUT_S = 300.0
 IDENTIFY_NICE = 19
-
-
-class IdentificationIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    axes: list[str] = Field(default_factory=lambda: list(mv.AXES), description="heave, yaw or both")
-    depth_m: float | None = Field(None, description="working depth, m (default: the present depth)")
-    yaw_deg: float | None = Field(None, description="working heading, deg (default: the present heading)")
-    depth_amplitude_m: float = Field(0.2, description=f"depth excursion either side, m, "
-                                                      f"{list(mv.DEPTH_AMPLITUDE_RANGE_M)}")
-    yaw_amplitude_deg: float = Field(30.0, description=f"heading excursion either side, deg, "
-                                                       f"{list(mv.YAW_AMPLITUDE_RANGE_DEG)}")
-    duration_s: float = Field(180.0, description=f"s, {list(mv.DURATION_RANGE_S)}")
-    seed: int = Field(0, description="the pseudo-random moves' seed")
-
-
-class ModelIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    overlay: dict = Field(description="a vehicle overlay (gcs identify --out, as JSON): "
-                                      "{'overlay': {'base': ...}, 'heave': {'inertia': {'value': ...}}, ...}")
 
 
 async def run_identify(path, axes: list[str] | None) -> tuple[int, str, str]:

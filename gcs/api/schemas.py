@@ -3,7 +3,11 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
+
+from gcs.identify import manoeuvre as mv
 
 
 class _Body(BaseModel):
@@ -48,3 +52,42 @@ class DisturbanceIn(_Body):
                                             description="per-axis damping factor, e.g. {'yaw': 1.9}")
     current_mps: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0],
                                      description="water current in NED, m/s")
+
+
+class IdentificationIn(_Body):
+    """The identification manoeuvre (gcs.identify.manoeuvre): ``POST /api/v1/identification``."""
+
+    axes: list[str] = Field(default_factory=lambda: list(mv.AXES), description="heave, yaw or both")
+    depth_m: float | None = Field(None, description="working depth, m (default: the present depth)")
+    yaw_deg: float | None = Field(None, description="working heading, deg (default: the present heading)")
+    depth_amplitude_m: float = Field(0.2, description=f"depth excursion either side, m, "
+                                                      f"{list(mv.DEPTH_AMPLITUDE_RANGE_M)}")
+    yaw_amplitude_deg: float = Field(30.0, description=f"heading excursion either side, deg, "
+                                                       f"{list(mv.YAW_AMPLITUDE_RANGE_DEG)}")
+    duration_s: float = Field(180.0, description=f"s, {list(mv.DURATION_RANGE_S)}")
+    seed: int = Field(0, description="the pseudo-random moves' seed")
+
+
+class GuidedIn(_Body):
+    """A guided Case 2 tuning session on one axis (gcs.tuning.guided): ``POST /api/v1/tuning/guided``."""
+
+    axis: Literal["depth", "yaw"]
+    setpoint: float | None = Field(None, description="the safe set-point (m or deg); default: the present one")
+    step: float | None = Field(None, description="set-point step of each experiment (m or deg)")
+    d_p: float | None = Field(None, description="the linear region of the P term (m or rad)")
+    d_d: float | None = Field(None, description="the linear region of the D term, > d_p")
+    b_p_start: float | None = None
+    b_p_max: float | None = None
+    mu_d: float | None = None
+    observe_s: float | None = Field(None, description="vehicle seconds watched after each step")
+    threshold: float | None = Field(None, description="smallest half-amplitude counted (m or deg)")
+
+
+class GuidedActionIn(_Body):
+    action: Literal["accept", "undo", "abort", "finish"]
+    value: float | None = Field(None, description="accept: the pilot's value for the field the step varies")
+
+
+class ModelIn(_Body):
+    overlay: dict = Field(description="a vehicle overlay (gcs identify --out, as JSON): "
+                                      "{'overlay': {'base': ...}, 'heave': {'inertia': {'value': ...}}, ...}")

@@ -15,7 +15,6 @@ assistant and applying a preset command the vehicle, so they need the control le
 from __future__ import annotations
 
 import importlib.util
-from typing import Literal
 
 from fastapi import APIRouter, FastAPI, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
@@ -23,34 +22,14 @@ from pydantic import BaseModel, ConfigDict, Field
 from gcs import bus
 from gcs import commands as cmd
 from gcs.api.control import caller_identity
-from gcs.api.schemas import GainsIn
+from gcs.api.schemas import GainsIn, GuidedActionIn, GuidedIn
 from gcs.control.gains import AxisGains
-from gcs.tuning.guided import ACTIVE, AXIS_MODE, GuidedConfig, GuidedSession, setpoint_now
+from gcs.tuning.guided import GuidedSession, start_session
 from gcs.tuning.jobs import KINDS, Busy, JobManager
 from gcs.tuning.presets import UserPresets
 from gcs.tuning.scenario import BUILTIN as SCENARIOS
 from gcs.tuning.scenario import load_scenario
 from sim.errors import RangeError
-
-
-class GuidedIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    axis: Literal["depth", "yaw"]
-    setpoint: float | None = Field(None, description="the safe set-point (m or deg); default: the present one")
-    step: float | None = Field(None, description="set-point step of each experiment (m or deg)")
-    d_p: float | None = Field(None, description="the linear region of the P term (m or rad)")
-    d_d: float | None = Field(None, description="the linear region of the D term, > d_p")
-    b_p_start: float | None = None
-    b_p_max: float | None = None
-    mu_d: float | None = None
-    observe_s: float | None = Field(None, description="vehicle seconds watched after each step")
-    threshold: float | None = Field(None, description="smallest half-amplitude counted (m or deg)")
-
-
-class GuidedActionIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    action: Literal["accept", "undo", "abort", "finish"]
-    value: float | None = Field(None, description="accept: the pilot's value for the field the step varies")
 
 
 class PresetBodyIn(BaseModel):
@@ -91,26 +70,8 @@ def install(app: FastAPI, station) -> None:
     @r.post("/tuning/guided", status_code=201)
     async def start_guided(request: Request, body: GuidedIn):
         """Start the Case 2 assistant on one axis around a safe set-point (armed, its auto mode on)."""
-        s = station.guided
-        if s is not None and s.state in ACTIVE:
-            raise HTTPException(409, f"a guided session on {s.cfg.axis} is running: finish or abort it first")
-        state = station.state()
-        mode = AXIS_MODE[body.axis]
-        if not state["armed"] or not state["modes"][mode]:
-            raise HTTPException(409, f"arm the vehicle and engage {mode} before guided tuning of {body.axis}")
-        if state["trajectory"]["active"]:
-            raise HTTPException(409, "a trajectory is running: cancel it first")
-        sp = body.setpoint if body.setpoint is not None else round(setpoint_now(station, body.axis), 3)
-        given = body.model_dump(exclude={"axis", "setpoint"}, exclude_none=True)
-        cfg = GuidedConfig.defaults(body.axis, sp, **given)
-        cfg.check(station.status().get("max_depth_m"))
-        who = caller_identity(request)
-        station.gate(cmd.SetGains(), **who)  # the lease, before anything starts
-        session = GuidedSession(station, cfg, who, before=state["gains"])
-        station.guided = session
-        station.record_event("guided_tuning", f"{body.axis}: guided Case 2 tuning started around "
-                             f"{sp:g} with gains {state['gains'][body.axis]}")
-        await session.start()
+        session = await start_session(station, body.axis, caller_identity(request),
+                                      **body.model_dump(exclude={"axis"}, exclude_none=True))
         return session.to_json()
 
     @r.post("/tuning/guided/action", responses={404: {"description": "no session yet"}})

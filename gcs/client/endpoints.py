@@ -16,7 +16,18 @@ from pathlib import Path
 
 from gcs.api.control import TakeIn
 from gcs.api.replay import ReplayControlIn, ReplayIn
-from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
+from gcs.api.schemas import (
+    DisturbanceIn,
+    GainsIn,
+    GuidedActionIn,
+    GuidedIn,
+    IdentificationIn,
+    ModelIn,
+    ModesIn,
+    PresetIn,
+    SetpointIn,
+    TrajectoryIn,
+)
 from gcs.mission.spec import Mission
 from gcs.telemetry import TelemetrySample
 
@@ -165,6 +176,48 @@ class Endpoints:
         """The simulator's environment (409 on hardware)."""
         body = DisturbanceIn(buoyancy_n=buoyancy_n, damping_scale=damping_scale or {}, current_mps=list(current_mps))
         return self._call("POST", "/sim/disturbance", json=_body(body))
+
+    # --- identification and the nominal model -------------------------------------------------
+    def start_identification(self, axes=("heave", "yaw"), *, depth_m: float | None = None,
+                             yaw_deg: float | None = None, depth_amplitude_m: float = 0.2,
+                             yaw_amplitude_deg: float = 30.0, duration_s: float = 180.0, seed: int = 0):
+        """Fly the identification manoeuvre around a working depth and heading (None: where the
+        vehicle is); its plan and the trajectory it flies."""
+        body = IdentificationIn(axes=list(axes), depth_m=depth_m, yaw_deg=yaw_deg,
+                                depth_amplitude_m=depth_amplitude_m, yaw_amplitude_deg=yaw_amplitude_deg,
+                                duration_s=duration_s, seed=seed)
+        return self._call("POST", "/identification", json=_body(body))
+
+    def identify_recording(self, rid: str, axes=None):
+        """The identification report of a recorded dive (the model with its intervals)."""
+        params = {"axes": ",".join(axes)} if axes else None
+        return self._call("POST", f"/recordings/{rid}/identify", params=params)
+
+    def model(self):
+        """The nominal model in use: per axis and parameter, the file's value and the one used."""
+        return self._call("GET", "/model")
+
+    def set_model(self, overlay: dict):
+        """Use an identified overlay (``identify_recording(...)["overlay"]``) as the nominal model."""
+        return self._call("PUT", "/model", json=_body(ModelIn(overlay=overlay)))
+
+    def reset_model(self):
+        """Back to the vehicle file's model."""
+        return self._call("DELETE", "/model")
+
+    # --- guided tuning (the paper's Case 2 procedure on the live vehicle) ---------------------
+    def start_guided(self, axis: str, **config):
+        """Start the assistant on ``axis`` (setpoint, step, d_p, d_d, b_p_start, b_p_max, mu_d,
+        observe_s, threshold: each defaulted by the station when left out)."""
+        return self._call("POST", "/tuning/guided", json=_body(GuidedIn(axis=axis, **config)))
+
+    def guided(self):
+        """The session: state, experiments done, the next proposal."""
+        return self._call("GET", "/tuning/guided")
+
+    def guided_action(self, action: str, value: float | None = None):
+        """accept (the proposal, or ``value`` for the gain it varies), undo, abort, finish."""
+        return self._call("POST", "/tuning/guided/action", json=_body(GuidedActionIn(action=action, value=value)))
 
     # --- recordings and replay ---------------------------------------------------------------
     def recordings(self):

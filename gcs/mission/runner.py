@@ -20,6 +20,12 @@ as a lost link), or on a disarm, or when telemetry shows the vehicle disarmed or
 the mission engaged dropped. Manual input ends with a hold of the present depth and heading,
 as an abort does; the others leave what the pilot, the failsafe or the disarm did in place.
 
+Procedures. An ``identify`` step flies the identification manoeuvre as a command like any
+other; a ``guided_tuning`` step runs a :class:`gcs.tuning.guided.GuidedSession` whose commands go
+out as the mission's, accepting each proposal once the previous experiment has ended. A pause
+requested during an experiment waits for its end (the hold would spoil it); an abort, a timeout
+or a pre-emption stops the session, which puts back the gains in force before it.
+
 While a mission flies it counts as the pilot for the no-pilot failsafe
 (:meth:`gcs.station.Station.pilot_connected`): it is somebody in charge. When it ends, that
 failsafe watches again.
@@ -53,6 +59,12 @@ REQUEST_TIMEOUT_S = 5.0
 HISTORY = 20
 
 _ids = itertools.count(1)
+#: Who a guided-tuning step's commands are from (no lease: the mission is in charge).
+MISSION_IDENTITY = {"client_id": None, "name": "mission", "via": "mission", "source": "mission"}
+
+
+class GuidedStepFailed(Exception):
+    """The guided-tuning session of a step stopped on its own (its message says why)."""
 
 
 class _Stop(Exception):
@@ -351,6 +363,27 @@ class MissionRunner:
         return done
 
     async def _step(self, run: MissionRun, i: int, step) -> None:
+        if isinstance(step, spec.GuidedTuningStep):
+            await self._guided_step(run, i, step)
+        else:
+            await self._timed_step(run, i, step)
+
+    def _begin(self, run: MissionRun, i: int, step, start_t: float) -> None:
+        run.last_t = start_t
+        run.steps[i].update(state="running", started_t=start_t)
+        self._record(run, "step_started", spec.describe_step(step), t=start_t, args=step.model_dump(mode="json"))
+
+    def _done(self, run: MissionRun, i: int, step, done_t: float, **extra) -> None:
+        run.steps[i].update(state="done", ended_t=done_t)
+        self._record(run, "step_done", spec.describe_step(step), t=done_t, **extra)
+
+    def _timeout(self, run: MissionRun, i: int, step, t: float) -> None:
+        if step.timeout_s is not None and run.step_elapsed_s > step.timeout_s:
+            run.steps[i]["state"] = "timed_out"
+            raise _Stop("timed_out", f"step {i + 1} ({step.type}) did not finish within "
+                                     f"{step.timeout_s:g} s", step.on_timeout, t)
+
+    async def _timed_step(self, run: MissionRun, i: int, step) -> None:
         """Fly one step. Its clock is vehicle time from the tick its command was applied, less
         the time it was paused (from the tick the pause's hold was applied to the resume's)."""
         self._check()
@@ -361,9 +394,7 @@ class MissionRunner:
         await self._issue(run, step, 0.0)
         start_t = floor_t = self._applied_t
         paused_total, pause_t = 0.0, None
-        run.last_t = start_t
-        run.steps[i].update(state="running", started_t=start_t)
-        self._record(run, "step_started", spec.describe_step(step), t=start_t, args=step.model_dump(mode="json"))
+        self._begin(run, i, step, start_t)
         length = spec.step_duration(step)
         done_t = start_t if length == 0.0 else None
         while done_t is None:
@@ -378,10 +409,8 @@ class MissionRunner:
                     done_t = tel.t
                 elif length is not None and run.step_elapsed_s >= length - 1e-9:
                     done_t = tel.t
-                elif step.timeout_s is not None and run.step_elapsed_s > step.timeout_s:
-                    run.steps[i]["state"] = "timed_out"
-                    raise _Stop("timed_out", f"step {i + 1} ({step.type}) did not finish within "
-                                             f"{step.timeout_s:g} s", step.on_timeout, tel.t)
+                else:
+                    self._timeout(run, i, step, tel.t)
             if done_t is not None:
                 break
             done = await self._handle_request(run, i, step)
@@ -390,16 +419,74 @@ class MissionRunner:
                 run.step_elapsed_s = pause_t - start_t - paused_total
             elif done == "resume":
                 self._applied_t = self._now()
-                await self._issue(run, step, run.step_elapsed_s)
-                paused_total += self._applied_t - pause_t
+                if isinstance(step, spec.IdentifyStep) and step.wait:  # flown again from its start
+                    await self._issue(run, step, 0.0)
+                    start_t, paused_total = self._applied_t, 0.0
+                    run.step_elapsed_s = 0.0
+                else:
+                    await self._issue(run, step, run.step_elapsed_s)
+                    paused_total += self._applied_t - pause_t
                 floor_t, pause_t = self._applied_t, None
                 if run.settle is not None:
                     run.settle.reset()
                 self._record(run, "resumed", f"resumed at step {i + 1} ({step.type})", t=floor_t)
             if self._request is None and not self._samples:
                 await self._next_tick()
-        run.steps[i].update(state="done", ended_t=done_t)
-        self._record(run, "step_done", spec.describe_step(step), t=done_t)
+        self._done(run, i, step, done_t)
+
+    async def _guided_step(self, run: MissionRun, i: int, step: spec.GuidedTuningStep) -> None:
+        """The Case 2 assistant driven to its end: each proposal accepted once the session is
+        ready, pause/resume between experiments, an abort at once. Its clock is vehicle time from
+        the start less the pauses."""
+        from gcs.control.gains import AxisGains
+        from gcs.tuning import guided as gd
+
+        self._check()
+        run.index, run.step_elapsed_s, run.settle = i, 0.0, None
+        start_t = self._now()
+        given = step.model_dump(include=set(spec.GuidedIn.model_fields) - {"axis"}, exclude_none=True)
+        session = await gd.start_session(self.station, step.axis, MISSION_IDENTITY, **given)
+        self._begin(run, i, step, start_t)
+        paused_total, pause_t = 0.0, None
+        try:
+            while True:
+                self._check()
+                t = self._now()
+                if pause_t is None:
+                    run.step_elapsed_s, run.last_t = t - start_t - paused_total, t
+                self._timeout(run, i, step, t)
+                if session.state == "finished":
+                    break
+                if session.state not in gd.ACTIVE:
+                    raise GuidedStepFailed(f"guided tuning of {step.axis} {session.state}: {session.message}")
+                ready = session.state == "ready"
+                if self._request is not None and (ready or self._request[0] == "abort"):
+                    done = await self._handle_request(run, i, step)
+                    if done == "pause":
+                        pause_t = self._applied_t
+                    elif done == "resume":
+                        paused_total += self._now() - pause_t
+                        pause_t = None
+                        self._record(run, "resumed", f"resumed at step {i + 1} ({step.type})")
+                    continue
+                if ready and run.state == RUNNING:
+                    with contextlib.suppress(gd.CommandRefused):  # the dashboard acted first: next tick
+                        if len(session.steps) >= step.max_experiments:
+                            session.finish()
+                        else:
+                            session.accept()
+                await self._next_tick()
+        finally:
+            if session.state in gd.ACTIVE:  # stopped from outside: the gains before the session,
+                await session.abort(back_to_setpoint=False)  # the references left to the stop's action
+        axis_gains = session.final
+        if not step.keep:
+            axis_gains = AxisGains.from_json(session.before[step.axis])
+            await self._command(cmd.SetGains(**{step.axis: axis_gains}))
+        self._done(run, i, step, self._now(), result={
+            "axis": step.axis, "experiments": len(session.steps), "kept": step.keep,
+            "gains": axis_gains.to_json(), "tuned": session.final.to_json(),
+            "istse": [s.istse for s in session.steps]})
 
     async def _issue(self, run: MissionRun, step, elapsed_s: float) -> None:
         """The step's commands, from ``elapsed_s`` into it (0 at the start, more on resume)."""
@@ -428,6 +515,13 @@ class MissionRunner:
             await self._command(cmd.SetDisturbance(buoyancy_n=step.buoyancy_n,
                                                    damping_scale=dict(step.damping_scale),
                                                    current_mps=tuple(step.current_mps)))
+        elif isinstance(step, spec.IdentifyStep):
+            await self._command(cmd.StartIdentification(
+                axes=tuple(step.axes), depth_m=step.depth_m, yaw_deg=step.yaw_deg,
+                depth_amplitude_m=step.depth_amplitude_m, yaw_amplitude_deg=step.yaw_amplitude_deg,
+                duration_s=step.duration_s, seed=step.seed))
+        elif isinstance(step, spec.IdentifyStopStep):
+            await self._command(cmd.CancelTrajectory())
 
     async def _trajectory(self, rows: dict, elapsed_s: float) -> None:
         """The rows from ``elapsed_s`` on, re-timed to start now (a resumed move restarts from

@@ -14,7 +14,10 @@ trajectory rows as ``POST /api/v1/trajectory`` checks them, gains through
 never restated here. Each refusal names the step and the field (``steps[2].depth_m``), the
 value and the allowed range, in the API's one 422 shape.
 
-Identification manoeuvres and guided-tuning steps are not step types yet.
+Two steps hand the vehicle to a procedure of the station for a while: ``identify`` flies the
+identification manoeuvre (:mod:`gcs.identify.manoeuvre`; ``identify_stop`` ends one started
+with ``wait: false``), and ``guided_tuning`` runs the paper's Case 2 assistant
+(:mod:`gcs.tuning.guided`) on one axis, accepting each proposal as proposed.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from gcs.api.schemas import DisturbanceIn, GainsIn, PresetIn, TrajectoryIn
+from gcs.api.schemas import DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from sim.errors import RangeError
 
 #: What a step's timeout, or the end of the mission, does to the vehicle.
@@ -96,9 +99,40 @@ class DisturbanceStep(_Step, DisturbanceIn):
     type: Literal["disturbance"]
 
 
+class IdentifyStep(_Step, IdentificationIn):
+    """The identification manoeuvre (``POST /api/v1/identification``). With ``wait`` (the
+    default) the step lasts the manoeuvre; a pause stops it (a hold) and the resume flies it
+    again from its start, since an excitation cut in two is not the one planned. Without
+    ``wait`` the mission goes on while it flies: a later ``identify_stop`` (or any step that
+    moves the references) ends it."""
+
+    type: Literal["identify"]
+    wait: bool = Field(True, description="the step lasts the manoeuvre (false: start it and go on)")
+
+
+class IdentifyStopStep(_Step):
+    """End the identification manoeuvre (or any move) where it is: the references stop there."""
+
+    type: Literal["identify_stop"]
+
+
+class GuidedTuningStep(_Step, GuidedIn):
+    """The Case 2 assistant on one axis, every proposal accepted as proposed, until it proposes
+    to keep its gains (done) or ``max_experiments`` have been run (then the gains of the last
+    safe experiment are kept). ``keep: false`` puts back the gains in force before the step. A
+    pause waits for the experiment in progress to end; an abort, a timeout or a pre-emption
+    stops the session and puts back the gains in force before it."""
+
+    type: Literal["guided_tuning"]
+    keep: bool = Field(True, description="keep the tuned gains (false: restore those before the step)")
+    max_experiments: int = Field(40, ge=1, le=200, description="experiments at most")
+
+
 Step = Annotated[GotoStep | TrajectoryStep | HoldStep | WaitSettledStep | GainsStep | PresetStep
-                 | DisturbanceStep, Field(discriminator="type")]
-STEP_TYPES = ("goto", "trajectory", "hold", "wait_settled", "gains", "preset", "disturbance")
+                 | DisturbanceStep | IdentifyStep | IdentifyStopStep | GuidedTuningStep,
+                 Field(discriminator="type")]
+STEP_TYPES = ("goto", "trajectory", "hold", "wait_settled", "gains", "preset", "disturbance", "identify",
+              "identify_stop", "guided_tuning")
 
 
 class Mission(BaseModel):
@@ -225,7 +259,9 @@ def step_duration(step) -> float | None:
         return max((rows[-1][0] for rows in (step.depth_m, step.yaw_deg) if rows), default=0.0)
     if isinstance(step, HoldStep):
         return step.duration_s
-    if isinstance(step, WaitSettledStep):
+    if isinstance(step, IdentifyStep):
+        return step.duration_s if step.wait else 0.0
+    if isinstance(step, (WaitSettledStep, GuidedTuningStep)):
         return None
     return 0.0
 
@@ -278,10 +314,44 @@ def _check_step(core, step, *, simulated: bool) -> None:
                              "disturbances exist only on the simulator; this link is hardware")
         SetDisturbance(buoyancy_n=step.buoyancy_n, damping_scale=dict(step.damping_scale),
                        current_mps=tuple(step.current_mps)).environment()
+    elif isinstance(step, IdentifyStep):
+        _check_identify(core, step, simulated=simulated)
+    elif isinstance(step, GuidedTuningStep):
+        from gcs.tuning.guided import GuidedConfig
+
+        given = step.model_dump(include=set(GuidedIn.model_fields) - {"axis", "setpoint"}, exclude_none=True)
+        # without a set-point the session starts where the vehicle is: any legal one checks the rest
+        GuidedConfig.defaults(step.axis, 0.0 if step.setpoint is None else step.setpoint,
+                              **given).check(core.max_depth_m)
     length = step_duration(step)
     if step.timeout_s is not None and length is not None and step.timeout_s < length:
         raise RangeError("timeout_s", step.timeout_s, f"[{length:g}, inf) s",
                          f"timeout_s = {step.timeout_s:g} s is shorter than the step itself ({length:g} s)")
+
+
+def _check_identify(core, step: IdentifyStep, *, simulated: bool) -> None:
+    """The manoeuvre's plan as the station would draw it (its ranges, and its reach against
+    the depth limit). Without a working depth it starts where the vehicle is: the depth is then
+    only checked for a depth range that exists at all."""
+    from gcs.identify import manoeuvre as mv
+    from gcs.identify.command import FLOOR_MARGIN_M, axis_models
+    from sim.simulator import DEFAULT_FLOOR_M
+
+    limit = core.max_depth_m
+    if simulated:
+        limit = min(limit, DEFAULT_FLOOR_M - FLOOR_MARGIN_M)
+    heave, yaw = axis_models(core)
+    depth = step.depth_m if step.depth_m is not None else (mv.SURFACE_MARGIN_M + limit) / 2.0
+    try:
+        mv.plan(axes=step.axes, depth_m=depth, yaw_deg=step.yaw_deg or 0.0,
+                depth_amplitude_m=step.depth_amplitude_m, yaw_amplitude_deg=step.yaw_amplitude_deg,
+                duration_s=step.duration_s, seed=step.seed, depth_limit_m=limit, heave=heave, yaw=yaw)
+    except RangeError as exc:
+        if step.depth_m is None and exc.field == "depth_m":
+            raise RangeError("depth_amplitude_m", step.depth_amplitude_m, exc.allowed,
+                             f"depth_amplitude_m = {step.depth_amplitude_m:g} m: no working depth "
+                             f"within [{mv.SURFACE_MARGIN_M:g}, {limit:g}] m leaves room for it") from None
+        raise
 
 
 def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: bool = True) -> Mission:
@@ -327,4 +397,12 @@ def describe_step(step) -> str:
         return f"preset {step.name}"
     if isinstance(step, DisturbanceStep):
         return f"disturbance {step.buoyancy_n:g} N"
+    if isinstance(step, IdentifyStep):
+        return f"identification: {', '.join(step.axes)}, {step.duration_s:g} s" + ("" if step.wait else ", go on")
+    if isinstance(step, IdentifyStopStep):
+        return "stop the identification"
+    if isinstance(step, GuidedTuningStep):
+        where = "the present set-point" if step.setpoint is None else \
+            f"{step.setpoint:g} {'m' if step.axis == 'depth' else 'deg'}"
+        return f"guided tuning of {step.axis} around {where}"
     return step.type

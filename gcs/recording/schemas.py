@@ -175,6 +175,7 @@ SCHEMAS: dict[str, dict] = {
             "message": {"type": "string"},
             "mission": _FREE_OBJECT,
             "args": _FREE_OBJECT,
+            "result": _FREE_OBJECT,
         },
         "required": ["t", "mission_id", "name", "event", "message"],
     },

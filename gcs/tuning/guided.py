@@ -370,6 +370,7 @@ class GuidedSession:
     _target: float | None = None
     _pilot_missing_since: float | None = None
     _watchdog: asyncio.Task | None = None
+    final: AxisGains | None = None  # the gains kept, once finished
 
     # --- what the page shows ----------------------------------------------------------------
     def to_json(self) -> dict:
@@ -565,8 +566,9 @@ class GuidedSession:
         self.state = "ready"
         self.message = f"step {len(self.steps) + 1} undone"
 
-    async def abort(self) -> None:
-        """Stop any experiment and restore the gains in force before the session."""
+    async def abort(self, *, back_to_setpoint: bool = True) -> None:
+        """Stop any experiment and restore the gains in force before the session (and, with
+        ``back_to_setpoint``, its safe set-point: not when whoever stopped it has set their own)."""
         self._ended("abort")
         if self._task is not None and not self._task.done():
             self._task.cancel()
@@ -575,7 +577,8 @@ class GuidedSession:
         g = AxisGains.from_json(self.before[self.cfg.axis])
         try:
             await self._set_axis_gains(g)
-            await self._setpoint(self.cfg.setpoint)
+            if back_to_setpoint:
+                await self._setpoint(self.cfg.setpoint)
             self.message = "aborted: the gains in force before the session are restored"
         except Exception as exc:  # noqa: BLE001 - told to the pilot
             self.message = f"aborted, but the gains could not be restored: {exc}"
@@ -639,3 +642,32 @@ def setpoint_now(station, axis: str) -> float:
     sp = station.setpoint()
     return float(sp["depth_m"] if axis == "depth" else sp["yaw_deg"])
 
+
+
+async def start_session(station, axis: str, who: dict, *, setpoint: float | None = None, **given) -> GuidedSession:
+    """Start a session on ``axis`` as ``who`` (the caller identity its commands go out as): the
+    vehicle armed with the axis's auto mode on, no trajectory and no other session running.
+    Used by ``POST /api/v1/tuning/guided`` and by a mission's ``guided_tuning`` step. Raises
+    CommandRefused (409), RangeError (422) or LeaseConflict before anything changes."""
+    s = getattr(station, "guided", None)
+    if s is not None and s.state in ACTIVE:
+        raise CommandRefused(409, f"a guided session on {s.cfg.axis} is running: finish or abort it first")
+    state = station.state()
+    mode = AXIS_MODE.get(axis)
+    if mode is None:
+        raise RangeError("axis", axis, ", ".join(AXES), f"axis = {axis!r}: allowed: {', '.join(AXES)}")
+    if not state["armed"] or not state["modes"][mode]:
+        raise CommandRefused(409, f"arm the vehicle and engage {mode} before guided tuning of {axis}")
+    if state["trajectory"]["active"]:
+        raise CommandRefused(409, "a trajectory is running: cancel it first")
+    sp = setpoint if setpoint is not None else round(setpoint_now(station, axis), 3)
+    cfg = GuidedConfig.defaults(axis, sp, **given)
+    cfg.check(station.status().get("max_depth_m"))
+    station.gate(cmd.SetGains(), client_id=who.get("client_id"), name=who.get("name"),
+                 via=who.get("via", "rest"))  # the lease, before anything starts
+    session = GuidedSession(station, cfg, who, before=state["gains"])
+    station.guided = session
+    station.record_event("guided_tuning", f"{axis}: guided Case 2 tuning started around "
+                         f"{sp:g} with gains {state['gains'][axis]}")
+    await session.start()
+    return session
