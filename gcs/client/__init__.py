@@ -105,11 +105,41 @@ class _Base(Endpoints):
         base = "ws" + self.url[4:] if self.url.startswith("http") else self.url
         return f"{base}{API}/ws?name={quote(self.name)}"
 
+    def _connect_args(self) -> tuple[str, dict]:
+        """The telemetry websocket's URL and keyword arguments (the same for both clients)."""
+        return self._ws_url(), {"additional_headers": {"Authorization": f"Bearer {self.token}"},
+                                "max_size": MAX_MESSAGE_BYTES}
+
     @staticmethod
-    def _mission_done(state: dict, raise_on_failure: bool) -> dict:
-        if raise_on_failure and state.get("outcome") != "completed":
-            raise MissionFailed(state)
-        return state
+    def _rate_message(rate_hz: float | None) -> str | None:
+        return json.dumps({"type": "rate", "hz": rate_hz}) if rate_hz else None
+
+    @staticmethod
+    def _settled(depth_tol: float | None, yaw_tol: float | None, for_s: float) -> Callable[[TelemetrySample], bool]:
+        """The predicate of ``wait_settled``: |depth error| <= depth_tol (m) and |heading error|
+        <= yaw_tol (deg) have held for ``for_s`` seconds of vehicle time (None: not checked)."""
+        settle = Settle(depth_tol, yaw_tol, for_s)
+        return lambda s: settle.feed(s.t, s.depth_err_m, s.yaw_err_deg)
+
+    @staticmethod
+    def _mission_follower(timeout: float | None, on_progress, raise_on_failure: bool):
+        """``wait_mission``'s logic apart from its I/O: give it each state polled; it returns the
+        final state once the mission has ended (None: poll again) and raises on a timeout or, if
+        asked, on an outcome other than completed."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+
+        def follow(state: dict) -> dict | None:
+            if on_progress is not None:
+                on_progress(state)
+            if not state["active"]:
+                if raise_on_failure and state.get("outcome") != "completed":
+                    raise MissionFailed(state)
+                return state
+            if deadline is not None and time.monotonic() > deadline:
+                raise WaitTimeout("wait_mission", timeout, state)
+            return None
+
+        return follow
 
 
 class AsyncStation(_Base):
@@ -143,12 +173,12 @@ class AsyncStation(_Base):
         from websockets.asyncio.client import connect
 
         sock = _Socket()
-        async with connect(self._ws_url(), additional_headers={"Authorization": f"Bearer {self.token}"},
-                           max_size=MAX_MESSAGE_BYTES) as ws:
+        url, kw = self._connect_args()
+        async with connect(url, **kw) as ws:
             self._sockets.append(sock)
             try:
-                if rate_hz:
-                    await ws.send(json.dumps({"type": "rate", "hz": rate_hz}))
+                if (rate := self._rate_message(rate_hz)) is not None:
+                    await ws.send(rate)
                 async for text in ws:
                     s = sock.handle(text, live_only)
                     if s is not None:
@@ -172,25 +202,17 @@ class AsyncStation(_Base):
 
     async def wait_settled(self, depth_tol: float | None = 0.02, yaw_tol: float | None = 2.0,
                            for_s: float = 2.0, timeout: float = 60.0) -> TelemetrySample:
-        """Until |depth error| <= depth_tol (m) and |heading error| <= yaw_tol (deg) have held for
-        ``for_s`` seconds of vehicle time (None: that axis is not checked)."""
-        settle = Settle(depth_tol, yaw_tol, for_s)
-        return await self.wait_until(lambda s: settle.feed(s.t, s.depth_err_m, s.yaw_err_deg), timeout)
+        """Until the errors have stayed within the tolerances for ``for_s`` (:meth:`_settled`)."""
+        return await self.wait_until(self._settled(depth_tol, yaw_tol, for_s), timeout)
 
     async def wait_mission(self, mid: str = "current", *, timeout: float | None = None, poll_s: float = 0.2,
                            on_progress: Callable[[dict], None] | None = None,
                            raise_on_failure: bool = False) -> dict:
         """Follow a mission until it ends; its final state (``outcome``: completed, aborted...)."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while True:
-            state = await self.mission(mid)
-            if on_progress is not None:
-                on_progress(state)
-            if not state["active"]:
-                return self._mission_done(state, raise_on_failure)
-            if deadline is not None and time.monotonic() > deadline:
-                raise WaitTimeout("wait_mission", timeout, state)
+        follow = self._mission_follower(timeout, on_progress, raise_on_failure)
+        while (final := follow(await self.mission(mid))) is None:
             await asyncio.sleep(poll_s)
+        return final
 
     async def download(self, rid: str, path: str | Path, kind: str = "mcap") -> Path:
         """Save a dive's MCAP file (or its CSV, ``kind="csv"``) to ``path``."""
@@ -230,17 +252,22 @@ class Station(_Base):
     def telemetry(self, *, rate_hz: float | None = None, live_only: bool = True,
                   timeout: float | None = None) -> Iterator[TelemetrySample]:
         """Every telemetry sample from now on; ``timeout``: wall seconds to wait for each one."""
+        return self._stream(rate_hz, live_only, lambda: timeout)
+
+    def _stream(self, rate_hz: float | None, live_only: bool, recv_timeout: Callable[[], float | None]
+                ) -> Iterator[TelemetrySample]:
+        """The samples of one websocket, each awaited for at most ``recv_timeout()`` seconds."""
         from websockets.sync.client import connect
 
         sock = _Socket()
-        with connect(self._ws_url(), additional_headers={"Authorization": f"Bearer {self.token}"},
-                     max_size=MAX_MESSAGE_BYTES) as ws:
+        url, kw = self._connect_args()
+        with connect(url, **kw) as ws:
             self._sockets.append(sock)
             try:
-                if rate_hz:
-                    ws.send(json.dumps({"type": "rate", "hz": rate_hz}))
+                if (rate := self._rate_message(rate_hz)) is not None:
+                    ws.send(rate)
                 while True:
-                    s = sock.handle(ws.recv(timeout=timeout), live_only)
+                    s = sock.handle(ws.recv(timeout=recv_timeout()), live_only)
                     if s is not None:
                         yield s
             finally:
@@ -248,50 +275,32 @@ class Station(_Base):
 
     def wait_until(self, predicate: Callable[[TelemetrySample], bool], timeout: float = 30.0) -> TelemetrySample:
         """The first sample for which ``predicate`` holds; WaitTimeout after ``timeout`` wall seconds."""
-        from websockets.sync.client import connect
-
         deadline = time.monotonic() + timeout
         last = None
-        sock = _Socket()
-        with connect(self._ws_url(), additional_headers={"Authorization": f"Bearer {self.token}"},
-                     max_size=MAX_MESSAGE_BYTES) as ws:
-            self._sockets.append(sock)
-            try:
-                while True:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
-                        raise WaitTimeout("wait_until", timeout, last)
-                    try:
-                        s = sock.handle(ws.recv(timeout=left), True)
-                    except TimeoutError:
-                        raise WaitTimeout("wait_until", timeout, last) from None
-                    if s is not None:
-                        last = s
-                        if predicate(s):
-                            return s
-            finally:
-                self._sockets.remove(sock)
+        try:
+            with contextlib.closing(self._stream(None, True, lambda: max(0.0, deadline - time.monotonic()))) as it:
+                for s in it:
+                    last = s
+                    if predicate(s):
+                        return s
+                    if time.monotonic() >= deadline:
+                        break
+        except TimeoutError:
+            pass
+        raise WaitTimeout("wait_until", timeout, last)
 
     def wait_settled(self, depth_tol: float | None = 0.02, yaw_tol: float | None = 2.0, for_s: float = 2.0,
                      timeout: float = 60.0) -> TelemetrySample:
-        """Until |depth error| <= depth_tol (m) and |heading error| <= yaw_tol (deg) have held for
-        ``for_s`` seconds of vehicle time (None: that axis is not checked)."""
-        settle = Settle(depth_tol, yaw_tol, for_s)
-        return self.wait_until(lambda s: settle.feed(s.t, s.depth_err_m, s.yaw_err_deg), timeout)
+        """Until the errors have stayed within the tolerances for ``for_s`` (:meth:`_settled`)."""
+        return self.wait_until(self._settled(depth_tol, yaw_tol, for_s), timeout)
 
     def wait_mission(self, mid: str = "current", *, timeout: float | None = None, poll_s: float = 0.2,
                      on_progress: Callable[[dict], None] | None = None, raise_on_failure: bool = False) -> dict:
         """Follow a mission until it ends; its final state (``outcome``: completed, aborted...)."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while True:
-            state = self.mission(mid)
-            if on_progress is not None:
-                on_progress(state)
-            if not state["active"]:
-                return self._mission_done(state, raise_on_failure)
-            if deadline is not None and time.monotonic() > deadline:
-                raise WaitTimeout("wait_mission", timeout, state)
+        follow = self._mission_follower(timeout, on_progress, raise_on_failure)
+        while (final := follow(self.mission(mid))) is None:
             time.sleep(poll_s)
+        return final
 
     def download(self, rid: str, path: str | Path, kind: str = "mcap") -> Path:
         """Save a dive's MCAP file (or its CSV, ``kind="csv"``) to ``path``."""
