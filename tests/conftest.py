@@ -7,6 +7,7 @@ import os
 import pytest
 
 from sim.vehicle import load_vehicle
+from tests.stations import running
 
 
 @pytest.fixture(scope="session")
@@ -53,8 +54,4 @@ def folder(tmp_path_factory):
 @pytest.fixture(scope="module")
 def recording_station(folder):
     """A real `gcs run` recording into ``folder``, ten times faster than real time."""
-    from gcs.bench.launch import StationProcess
-
-    s = StationProcess("--recordings", str(folder), time_scale=10.0)
-    yield s
-    s.stop()
+    yield from running("--recordings", str(folder), time_scale=10.0)

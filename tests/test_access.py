@@ -11,13 +11,13 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from gcs.bench.launch import ROOT, StationProcess, free_port
+from tests.stations import running
+from tests.waiting import recv_type
 
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=10.0)
-    yield s
-    s.stop()
+    yield from running(time_scale=10.0)
 
 
 def anon(station, token=None, **headers):
@@ -25,15 +25,6 @@ def anon(station, token=None, **headers):
     if token:
         h["Authorization"] = f"Bearer {token}"
     return httpx.Client(base_url=station.url, timeout=5, headers=h)
-
-
-def recv_type(ws, kind, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        msg = json.loads(ws.recv(timeout=timeout))
-        if msg["type"] == kind:
-            return msg
-    raise AssertionError(f"no {kind} message")
 
 
 @pytest.mark.parametrize("method,path", [

@@ -4,16 +4,14 @@ calls carry its secret, and a request presenting its public id is refused and sh
 import pytest
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
+from tests.stations import running
 
 pytestmark = pytest.mark.browser
 
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
+    yield from running(time_scale=10.0, timeout=120)
 
 
 def test_a_borrowed_identity_is_refused_and_the_dashboard_is_told(browser, station):

@@ -13,27 +13,18 @@ from websockets.sync.client import connect
 
 from gcs.api.json_limits import MAX_DEPTH
 from gcs.bench.launch import ROOT, StationProcess
+from tests.stations import running
+from tests.waiting import recv_type
 
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=10.0)
-    yield s
-    s.stop()
+    yield from running(time_scale=10.0)
 
 
 def wrong(station, **headers):
     return httpx.Client(base_url=station.url, timeout=5,
                         headers={"Authorization": "Bearer guess-guess-guess-0", **headers})
-
-
-def recv_type(ws, kind, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        msg = json.loads(ws.recv(timeout=timeout))
-        if msg["type"] == kind:
-            return msg
-    raise AssertionError(f"no {kind} message")
 
 
 # --- the lockout ---------------------------------------------------------------------------------

@@ -5,6 +5,7 @@ import time
 import pytest
 
 from gcs.bench.launch import StationProcess
+from tests.stations import reset, running
 
 REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg", "pitch_deg",
             "depth_rate_mps", "yaw_rate_dps", "tau_heave_n", "tau_yaw_nm", "thrust_n", "armed",
@@ -13,21 +14,13 @@ REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg",
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=10.0)
-    yield s
-    s.stop()
+    yield from running(time_scale=10.0)
 
 
 @pytest.fixture()
 def api(station):
-    c = station.client
-    yield c
-    # leave the station as a new test expects it
-    c.post("/api/v1/disarm")
-    c.put("/api/v1/modes", json={"auto_depth": False, "auto_heading": False})
-    c.post("/api/v1/gains/preset", json={"name": "paper-case2"})
-    c.delete("/api/v1/trajectory")
-    c.post("/api/v1/sim/disturbance", json={})
+    yield station.client
+    reset(station.client)
 
 
 def test_status_shape(api):

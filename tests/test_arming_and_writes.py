@@ -10,6 +10,7 @@ from websockets.sync.client import connect
 
 from gcs.bench.launch import StationProcess
 from tests.recording_files import fly_a_dive
+from tests.stations import reset
 
 
 @pytest.fixture(scope="module")
@@ -22,13 +23,8 @@ def station(tmp_path_factory):
 
 @pytest.fixture()
 def api(station):
-    c = station.client
-    yield c
-    c.post("/api/v1/disarm")
-    c.put("/api/v1/modes", json={"auto_depth": False, "auto_heading": False})
-    c.delete("/api/v1/trajectory")
-    c.post("/api/v1/gains/preset", json={"name": "paper-case2"})
-    c.post("/api/v1/sim/disturbance", json={})
+    yield station.client
+    reset(station.client)
 
 
 class Samples:

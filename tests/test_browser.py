@@ -1,13 +1,14 @@
 """The dashboard end to end: a real `gcs run`, Debian's Chromium driven by Playwright."""
 
 import re
-import time
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
+from tests.pages import new_page, nobody_holds_control, open_dashboard
+from tests.stations import running
+from tests.waiting import wait_until
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
@@ -16,45 +17,19 @@ pytestmark = pytest.mark.browser
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(view=True, time_scale=10.0)
-    yield s
-    s.stop()
-
-
-def nobody_holds_control(station):
-    """The test's REST client lets go, and the pages of earlier tests are gone (a closed page's
-    websocket may take a moment to close on the station, and holds the lease until it does)."""
-    station.client.post("/api/v1/control/release")
-    wait_until(lambda: station.client.get("/api/v1/control").json()["holder"] is None,
-               "the earlier pages letting go of control")
+    yield from running(view=True, time_scale=10.0)
 
 
 @pytest.fixture()
 def page(browser, station):
-    ctx = browser.new_context(viewport={"width": 1500, "height": 950})
-    pg = ctx.new_page()
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    nobody_holds_control(station)
-    pg.goto(station.page_url("/"))
-    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
-    # the page is the only pilot: it holds control, so its command controls are live
-    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
-    yield pg
-    ctx.close()
-    assert errors == [], f"page errors: {errors}"
+    with new_page(browser) as pg:
+        open_dashboard(pg, station)
+        yield pg
 
 
 def readout_m(page) -> float:
     return float(re.match(r"\s*(-?[\d.]+)", page.locator("#depth-readout").inner_text()).group(1))
 
-
-def wait_until(predicate, what: str, timeout: float = 20.0, poll: float = 0.1) -> None:
-    """Poll until predicate() holds; not holding in ``timeout`` is a failure, not a measurement."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(poll)
 
 
 #: In the page: has a telemetry sample newer than ``seq0`` arrived?

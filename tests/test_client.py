@@ -11,21 +11,19 @@ import pytest
 from websockets.sync.client import connect
 
 from gcs.api.schemas import GainsIn
-from gcs.bench.launch import StationProcess
 from gcs.client import AsyncStation, ControlConflict, Refused, Station, StationError, WaitTimeout
 from gcs.client.endpoints import DEFAULT_URL, settings
 from gcs.control.gains import PAPER_CASE1
 from gcs.mission.settle import Settle
 from gcs.telemetry import FIELDS, TelemetrySample
 from tests.mission_station import client, finish_dive
+from tests.stations import running
 from tests.waiting import wait_until
 
 
 @pytest.fixture(scope="module")
 def station(folder):
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.3", time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
+    yield from running("--recordings", str(folder), "--initial-depth", "0.3", time_scale=10.0, timeout=120)
 
 
 @pytest.fixture

@@ -14,6 +14,7 @@ import time
 import pytest
 
 from gcs.bench.launch import StationProcess
+from tests.waiting import wait_until
 
 
 def alive(pid: int) -> bool:
@@ -23,15 +24,6 @@ def alive(pid: int) -> bool:
         return False
     return True
 
-
-def wait(predicate, timeout: float = 20.0, what: str = "condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"{what} not reached within {timeout} s")
 
 
 def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
@@ -54,7 +46,7 @@ def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
         assert {os.sched_getscheduler(t) for t in threads} == {os.sched_getscheduler(cp["pid"])}
     finally:
         st.stop()
-    wait(lambda: not alive(cp["pid"]), 10, "the control process's exit after the server's")
+    wait_until(lambda: not alive(cp["pid"]), "the control process's exit after the server's", 10)
 
 
 def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(tmp_path):
@@ -89,7 +81,7 @@ def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(t
             second.stop()
         else:
             first.stop()
-    wait(lambda: not alive(pid), 10, "the control process's exit once the new server stopped")
+    wait_until(lambda: not alive(pid), "the control process's exit once the new server stopped", 10)
 
 
 def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_vehicle(tmp_path):
@@ -114,7 +106,7 @@ def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_ve
     finally:
         first.stop()
         os.kill(pid, signal.SIGTERM)  # the way to stop one that no server tells to
-    wait(lambda: not alive(pid), 10, "the control process's exit on SIGTERM")
+    wait_until(lambda: not alive(pid), "the control process's exit on SIGTERM", 10)
 
 
 def test_the_death_of_the_control_process_raises_a_critical_alarm_at_once(tmp_path):
@@ -123,8 +115,8 @@ def test_the_death_of_the_control_process_raises_a_critical_alarm_at_once(tmp_pa
         c = st.client
         pid = c.get("/api/v1/status").json()["control_process"]["pid"]
         os.kill(pid, signal.SIGKILL)
-        s = wait(lambda: (lambda s: s if not s["control_process"]["up"] else None)(
-            c.get("/api/v1/status").json()), 10, "the server noticing")
+        s = wait_until(lambda: (lambda s: s if not s["control_process"]["up"] else None)(
+            c.get("/api/v1/status").json()), "the server noticing", 10)
         alarm = next(a for a in s["alarms"] if a["code"] == "control_lost")
         assert alarm["severity"] == "critical"
         assert "control_lost" in [e["code"] for e in c.get("/api/v1/events").json()]
@@ -144,7 +136,7 @@ def test_a_control_process_left_without_any_server_disarms_and_exits(tmp_path):
     try:
         time.sleep(0.3)
         assert alive(pid), "it flies on for the orphan timeout"
-        wait(lambda: not alive(pid), 15, "the orphaned control process's exit")
+        wait_until(lambda: not alive(pid), "the orphaned control process's exit", 15)
     finally:
         st.stop()
         if alive(pid):

@@ -10,9 +10,10 @@ import pytest
 from mcap.writer import Writer
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
 from gcs.recording import schemas
+from tests.pages import new_page
 from tests.recording_files import sample
+from tests.stations import running
 from tests.test_dive_damage_station import whole_dive
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
@@ -43,22 +44,15 @@ def station(tmp_path_factory):
     (folder / "dive-salvaged.mcap").write_bytes(bytes(data))
     (folder / "dive-empty.mcap").write_bytes(b"")
     bad_sample_dive(folder / "dive-badsample.mcap")
-    s = StationProcess("--recordings", str(folder), time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
+    yield from running("--recordings", str(folder), time_scale=10.0, timeout=120)
     shutil.rmtree(src, ignore_errors=True)
 
 
 @pytest.fixture()
 def page(browser, station):
-    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
-    pg = ctx.new_page()
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    yield pg
-    station.client.delete("/api/v1/replay")
-    ctx.close()
-    assert errors == [], f"page errors: {errors}"
+    with new_page(browser, width=1400, height=900) as pg:
+        yield pg
+        station.client.delete("/api/v1/replay")
 
 
 def test_the_dive_log_says_what_was_kept_and_what_cannot_be_used(page, station):

@@ -1,13 +1,14 @@
 """The dive log page and the dashboard's replay controls, in Debian's Chromium (Playwright)."""
 
 import re
-import time
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import expect
 
+from tests.pages import new_page
 from tests.recording_files import fly_a_dive
+from tests.waiting import wait_until
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
@@ -28,14 +29,9 @@ def dives(station):
 
 @pytest.fixture()
 def page(browser, station):
-    ctx = browser.new_context(viewport={"width": 1500, "height": 950}, accept_downloads=True)
-    pg = ctx.new_page()
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    yield pg
-    station.client.delete("/api/v1/replay")
-    ctx.close()
-    assert errors == [], f"page errors: {errors}"
+    with new_page(browser, accept_downloads=True) as pg:
+        yield pg
+        station.client.delete("/api/v1/replay")
 
 
 def signed_in(station, path: str) -> str:
@@ -52,13 +48,6 @@ def replay_state(station) -> dict:
 def loop_ticks(station) -> int:
     return station.client.get("/api/v1/status").json()["loop"]["ticks"]
 
-
-def wait_until(predicate, what: str, timeout: float = 20.0, poll: float = 0.05):
-    """Poll until predicate() holds; not holding in ``timeout`` is a failure, not a measurement."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(poll)
 
 
 #: In the page: the shown replay sample plays at ``speed`` and is past dive time ``after``.

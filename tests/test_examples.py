@@ -19,26 +19,27 @@ from pathlib import Path
 
 import pytest
 
-from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE2
 from gcs.paper.reproduce import DURATION_S, SCENARIOS, run_case
 from sim.overlay import nominal_values
 from sim.vehicle import load_vehicle
 from tests.mission_station import client, finish_dive
+from tests.stations import running
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-SEEDS = range(1, 13)
-#: How many standard deviations of the seed-to-seed spread count as "within noise".
-WITHIN = 4.0
+SEEDS = range(1, 25)
+#: "Within noise": inside the 99.99 % prediction interval of one more run, from the seeds' mean
+#: and standard deviation (Student's t with n - 1 degrees of freedom, times sqrt(1 + 1/n)): about
+#: 4.8 standard deviations, so that six such checks per run fail a correct station about once in
+#: 1,700 runs, while a mission path that added 5 % to the yaw RMSE (6 of them) fails them.
+COVERAGE = 0.9999
 
 
 @pytest.fixture(scope="module")
 def station(folder):
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.2", "--seed", "1", time_scale=10.0,
+    yield from running("--recordings", str(folder), "--initial-depth", "0.2", "--seed", "1", time_scale=10.0,
                        timeout=120)
-    yield s
-    s.stop()
 
 
 @pytest.fixture(scope="module")
@@ -50,8 +51,11 @@ def noise_band():
 
 
 def within_noise(value: float, band: tuple[float, float]) -> bool:
+    from scipy.stats import t
+
     mean, sd = band
-    return abs(value - mean) <= WITHIN * sd
+    n = len(SEEDS)
+    return abs(value - mean) <= t.ppf(0.5 + COVERAGE / 2, n - 1) * math.sqrt(1 + 1 / n) * sd
 
 
 def run(station, *args, timeout=300):

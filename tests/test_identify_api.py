@@ -13,20 +13,13 @@ from gcs.bench.launch import StationProcess
 from gcs.recording import schemas
 from sim.overlay import dump_overlay
 from tests.recording_files import read_dive, wait_for_dives
-
-
-def wait_until(predicate, what: str, timeout: float = 60.0, poll: float = 0.05):
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
-        time.sleep(poll)
+from tests.stations import running
+from tests.waiting import wait_until
 
 
 @pytest.fixture(scope="module")
 def station(folder):
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.6", time_scale=10.0)
-    yield s
-    s.stop()
+    yield from running("--recordings", str(folder), "--initial-depth", "0.6", time_scale=10.0)
 
 
 def complete_ids(c) -> set[str]:
@@ -60,7 +53,7 @@ def manoeuvre_dive(station):
     # the model cannot change under a running trajectory
     r = c.put("/api/v1/model", json={"overlay": {"heave": {"inertia": {"value": 70.0}}}})
     assert r.status_code == 409 and "trajectory" in r.json()["detail"]
-    wait_until(lambda: not c.get("/api/v1/trajectory").json()["active"], "manoeuvre over")
+    wait_until(lambda: not c.get("/api/v1/trajectory").json()["active"], "manoeuvre over", timeout=60.0)
     c.post("/api/v1/disarm")
     return new_dive(c, before)
 

@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
 from tests.mission_station import client
+from tests.pages import new_page, open_dashboard
+from tests.stations import running
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
@@ -32,24 +33,14 @@ steps:
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess("--initial-depth", "0.3", time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
+    yield from running("--initial-depth", "0.3", time_scale=10.0, timeout=120)
 
 
 @pytest.fixture()
 def page(browser, station):
-    station.client.post("/api/v1/control/release")
-    ctx = browser.new_context(viewport={"width": 1500, "height": 950})
-    pg = ctx.new_page()
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.goto(station.page_url("/"))
-    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
-    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
-    yield pg
-    ctx.close()
-    assert errors == [], f"page errors: {errors}"
+    with new_page(browser) as pg:
+        open_dashboard(pg, station)
+        yield pg
 
 
 def test_load_check_start_pause_resume_abort(page, station, tmp_path):

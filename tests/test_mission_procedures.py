@@ -13,16 +13,13 @@ import pytest
 
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
+from tests.stations import running
 from tests.waiting import wait_until
 
 
 @pytest.fixture(scope="module")
 def station(folder):
-    from gcs.bench.launch import StationProcess
-
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.5", time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
+    yield from running("--recordings", str(folder), "--initial-depth", "0.5", time_scale=10.0, timeout=120)
 
 
 @pytest.fixture

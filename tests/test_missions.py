@@ -24,16 +24,15 @@ from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from gcs.mission import spec
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
 from tests.recording_files import foxglove_compatible, validator
+from tests.stations import running
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.fixture(scope="module")
 def station(folder):
-    s = StationProcess("--recordings", str(folder), "--initial-depth", "0.3", "--pilot-lost-after", "1",
+    yield from running("--recordings", str(folder), "--initial-depth", "0.3", "--pilot-lost-after", "1",
                        time_scale=10.0, timeout=120)
-    yield s
-    s.stop()
 
 
 @pytest.fixture

@@ -1,13 +1,13 @@
 """The Tuning tab in Chromium, against a real `gcs run`: a tuning job from start to applied
 gains and a saved preset, and the guided Case 2 assistant driven to its end on the simulator."""
 
-import time
 from pathlib import Path
 
 import pytest
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
+from tests.pages import new_page, open_dashboard
+from tests.stations import running
 
 pytestmark = pytest.mark.browser
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
@@ -15,28 +15,14 @@ ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=10.0, timeout=180.0)
-    yield s
-    s.stop()
+    yield from running(time_scale=10.0, timeout=180.0)
 
 
 @pytest.fixture()
 def page(browser, station):
-    ctx = browser.new_context(viewport={"width": 1500, "height": 1000})
-    pg = ctx.new_page()
-    errors = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    station.client.post("/api/v1/control/release")
-    deadline = time.monotonic() + 20
-    while station.client.get("/api/v1/control").json()["holder"] is not None:
-        assert time.monotonic() < deadline, "earlier pages letting go of control"
-        time.sleep(0.1)
-    pg.goto(station.page_url("/"))
-    expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=30000)
-    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=10000)
-    yield pg
-    ctx.close()
-    assert errors == [], f"page errors: {errors}"
+    with new_page(browser, height=1000) as pg:
+        open_dashboard(pg, station, timeout_ms=30000)
+        yield pg
 
 
 def test_a_tuning_job_from_the_page_to_the_station(page, station):

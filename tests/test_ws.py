@@ -10,13 +10,12 @@ import pytest
 from websockets.sync.client import connect
 
 from gcs.bench.launch import StationProcess
+from tests.stations import running
 
 
 @pytest.fixture(scope="module")
 def station():
-    s = StationProcess(time_scale=20.0)
-    yield s
-    s.stop()
+    yield from running(time_scale=20.0)
 
 
 def ws_url(station, role="observer"):

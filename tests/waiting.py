@@ -3,6 +3,7 @@ not a measurement."""
 
 from __future__ import annotations
 
+import json
 import time
 
 
@@ -15,3 +16,13 @@ def wait_until(predicate, what: str, timeout: float = 20.0, poll: float = 0.05):
             return v
         assert time.monotonic() < deadline, f"{what}: not reached in {timeout} s"
         time.sleep(poll)
+
+
+def recv_type(ws, kind: str, timeout: float = 5.0) -> dict:
+    """The next message of type ``kind`` on a websocket (others are skipped); fail after ``timeout``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        msg = json.loads(ws.recv(timeout=timeout))
+        if msg["type"] == kind:
+            return msg
+    raise AssertionError(f"no {kind} message")
