@@ -204,6 +204,19 @@ class ControlProcess:
         return 0
 
 
+#: Modules a command can bring into this process when it is unpickled or applied (the MAVLink
+#: link's commands import pymavlink: about 70 ms). Imported before the first tick, whatever the
+#: link, so that no command imports anything on the loop's thread.
+COMMAND_IMPORTS = ("gcs.commands", "gcs.identify.command", "gcs.link.mavlink.commands", "gcs.link.mavlink.link")
+
+
+def warm_imports() -> None:
+    import importlib
+
+    for name in COMMAND_IMPORTS:
+        importlib.import_module(name)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="gcs.control_process")
     p.add_argument("--socket", required=True, type=Path)
@@ -212,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     from sim.dynamics import warm_up
 
     warm_up()
+    warm_imports()
     part = json.loads(sys.stdin.read())
     try:
         process = ControlProcess(part, args.socket)

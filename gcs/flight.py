@@ -199,7 +199,7 @@ class Flight:
                "depth_m": None, "yaw_deg": None, "t0": {}}
         for key, ref, conv in (("depth_m", core.depth_ref, float), ("yaw_deg", core.yaw_ref, to_deg)):
             if isinstance(ref, MinJerkTrajectory):
-                out[key] = [[t, conv(v)] for t, v in ref.points]
+                out[key] = ref.shown(conv)
                 out["duration_s"] = max(out["duration_s"], ref.duration)
                 out["elapsed_s"] = max(out["elapsed_s"], min(core.t - ref.t0, ref.duration))
                 out["t0"][key] = ref.t0

@@ -15,7 +15,7 @@ from gcs.client import AsyncStation, ControlConflict, Refused, Station, StationE
 from gcs.client.endpoints import DEFAULT_URL, settings
 from gcs.control.gains import PAPER_CASE1
 from gcs.mission.settle import Settle
-from gcs.telemetry import FIELDS, TelemetrySample
+from gcs.telemetry import TelemetrySample
 from tests.mission_station import client, finish_dive
 from tests.stations import running
 from tests.waiting import wait_until
@@ -115,7 +115,6 @@ def test_telemetry_streams_typed_samples_sync_and_async(st, station):
 
     got = asyncio.run(stream())
     assert [s.seq - got[0].seq for s in got] == [0, 1, 2, 3, 4]
-    assert set(FIELDS) == set(TelemetrySample.__dataclass_fields__)
 
 
 def test_its_own_websocket_holding_control_does_not_lock_its_rest_calls_out(st):

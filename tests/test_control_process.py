@@ -141,3 +141,27 @@ def test_a_control_process_left_without_any_server_disarms_and_exits(tmp_path):
         st.stop()
         if alive(pid):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_no_command_imports_anything_on_the_loops_thread():
+    """Every command the server can send, unpickled and its apply-time imports done, in a fresh
+    interpreter that has run the control process's start-up imports: no module is new after."""
+    import pickle
+
+    from gcs import commands as cmd
+    from gcs.link.mavlink.commands import SetVehicleMode, VehicleDisarmed
+
+    sent = pickle.dumps([cmd.Arm(), cmd.Hold(depth=True), cmd.StartIdentification(), cmd.SetModel(),
+                         SetVehicleMode(mode="ALT_HOLD"), VehicleDisarmed()])
+    child = (
+        "import sys, pickle\n"
+        "import gcs.control_process as cp\n"
+        "from sim.dynamics import warm_up\n"
+        "warm_up(); cp.warm_imports()\n"
+        "before = set(sys.modules)\n"
+        "pickle.loads(sys.stdin.buffer.read())\n"
+        "import gcs.link, gcs.identify.command, gcs.link.mavlink.link\n"  # what the apply()s import
+        "print(sorted(set(sys.modules) - before))\n")
+    r = subprocess.run([sys.executable, "-c", child], input=sent, capture_output=True, timeout=120)
+    assert r.returncode == 0, r.stderr.decode()
+    assert r.stdout.decode().strip() == "[]"

@@ -69,8 +69,10 @@ def intact_sequences(original, lo: int, hi: int) -> set[int]:
     return out
 
 
-def salvage_case(original, tmp_path, data: bytes, damaged: tuple[int, int]) -> dict:
-    """Write ``data`` as a dive, run the start-up salvage, check the promises; the new row."""
+def salvage_case(original, tmp_path, data: bytes, damaged: tuple[int, int] | None) -> dict:
+    """Write ``data`` as a dive, run the start-up salvage, check the promises; the new row.
+    ``damaged``: the bytes of the original dive that ``data`` lost (None: ``data`` is not the
+    dive at all, and nothing in it can be kept)."""
     folder = tmp_path / "rec"
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir()
@@ -88,10 +90,12 @@ def salvage_case(original, tmp_path, data: bytes, damaged: tuple[int, int]) -> d
     assert [r["id"] for r in rows] == ["dive-x"]  # listed once
     row = rows[0]
     if not path.exists():  # nothing in it at all
+        assert damaged is None or not intact_sequences(original, *damaged), "gave up on whole chunks"
         assert done == [] and row["state"] == "damaged" and "nothing in it can be salvaged" in row["damage"][0]
         assert json.loads((folder / "quarantine" / "dive-x.json").read_text())["salvaged"] is False
         assert lib.recover_all() == [] and kept.read_bytes() == data  # never tried again
         return row
+    assert damaged is not None, "salvaged something from a file that is not a dive"
     assert done == ["dive-x"] and row["state"] == "recovered" and row["complete"] is True
     got = messages_by_seq(path)
     for seq, msg in got.items():  # nothing invented, nothing changed
@@ -165,7 +169,7 @@ def test_garbled_summary_keeps_every_message(original, tmp_path):
 @pytest.mark.parametrize("data,reason", [(b"", "the file is empty"), (b"PK\x03\x04" + bytes(500), "not an MCAP file")],
                          ids=["empty", "foreign"])
 def test_files_with_no_dive_are_quarantined_once_with_the_reason(original, tmp_path, data, reason):
-    row = salvage_case(original, tmp_path, data, (0, 1))
+    row = salvage_case(original, tmp_path, data, None)
     assert row["damage"][0].startswith(reason)
     lib = DiveLibrary(tmp_path / "rec")
     with pytest.raises(DiveBusy, match="damaged beyond salvage"):
@@ -218,8 +222,10 @@ def test_csv_of_a_damaged_dive_names_the_gap_first_and_has_every_readable_row(or
     assert seqs == telemetry
 
 
-def test_replay_seeks_and_plays_across_the_damage(damaged_in_place):
+def test_replay_seeks_and_plays_across_the_damage(original, damaged_in_place):
     path, ref = damaged_in_place
+    readable = sorted(json.loads(d)["seq"] for t, ns, d in original["messages"].values()
+                      if t == schemas.TELEMETRY and not ref.start_ns <= ns <= ref.end_ns)
     events, shown = [], []
     reader = DiveReader(path)
     s = ReplaySession(reader, "dive-y", lambda sess, smp, data, rw: shown.append(data["seq"]),
@@ -234,9 +240,11 @@ def test_replay_seeks_and_plays_across_the_damage(damaged_in_place):
         assert abs(s.time_s - gap.end_s) < 1e-6 and s.state()["notice"].startswith("skipped damage")
         assert s.state()["error"] is None
         s.seek(0.0)
+        k = len(shown)
         s.step(1000)
-        s.step(1000)  # plays through: every readable sample once, the gap reported once more
-        assert [e[0] for e in events[n:]] == [] or all(e[0] == "replay_gap" for e in events[n:])
+        s.step(1000)  # plays through: every readable sample once, in order, nothing else
+        assert shown[k - 1:] == readable
+        assert all(e[0] == "replay_gap" for e in events[n:])
         assert s.state()["ended"] is True
     finally:
         s.close()

@@ -3,6 +3,8 @@ overlay, the nominal-model command, the bad-input messages, and the command line
 
 from __future__ import annotations
 
+import dataclasses
+
 import asyncio
 import json
 import math
@@ -297,6 +299,14 @@ def test_the_manoeuvre_needs_an_armed_vehicle_at_a_working_depth(l2rov):
     _tick(st, clock)
     assert out[-1][:3] == ("error", "range", "depth_m")
     assert not st.core.trajectory_active() and not st.core.auto_depth
+    # a yaw-only manoeuvre needs no depth: at the surface, where the depth noise reads a
+    # little above it (a negative depth), it flies at the surface
+    _tick(st, clock)
+    st.core.last = dataclasses.replace(st.core.last, depth_m=-0.002)
+    st.flight.submit(cmd.StartIdentification(axes=("yaw",), duration_s=20.0), "api", out.append)
+    _tick(st, clock)
+    assert out[-1][0] == "ok" and out[-1][1]["depth_m"] == 0.0 and out[-1][1]["axes"] == ["yaw"]
+    assert st.core.trajectory_active() and st.core.auto_heading
     asyncio.run(st.stop())
 
 

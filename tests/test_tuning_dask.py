@@ -11,8 +11,9 @@ from sim.errors import RangeError
 @pytest.fixture(scope="module")
 def cluster():
     with DaskCluster(workers=2, threads=1, numba_threads=1) as c:
+        procs = list(c.procs)  # the scheduler and the workers (stop() forgets them)
         yield c
-    assert all(p.poll() is not None for p in c.procs) or not c.procs
+    assert len(procs) == 3 and all(p.poll() is not None for p in procs)  # all stopped with the cluster
 
 
 def test_study_on_the_cluster_equals_local(cluster):

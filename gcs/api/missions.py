@@ -11,6 +11,8 @@ present depth and heading.
 
 from __future__ import annotations
 
+import asyncio
+
 from fastapi import APIRouter, FastAPI, HTTPException, Request
 from fastapi.responses import JSONResponse
 
@@ -46,6 +48,13 @@ def _limits(station) -> dict:
             "simulated": cfg.link == "sim"}
 
 
+async def _validated(request: Request, station) -> spec.Mission:
+    """The uploaded mission checked against this station, off the event loop: a long file checks a
+    scratch core per step (a 1000-step file takes a quarter of a second, more with identification
+    steps). Raises spec.MissionInvalid."""
+    return await asyncio.to_thread(spec.validate, await _document(request), **_limits(station))
+
+
 def install(app: FastAPI, station) -> None:
     r = APIRouter(prefix="/api/v1/missions", tags=["missions"])
     runner = station.missions
@@ -66,7 +75,7 @@ def install(app: FastAPI, station) -> None:
         """Validate a mission file against this station (its vehicle, maximum depth, link)
         without starting it: the mission as the station reads it, or 422."""
         try:
-            mission = spec.validate(await _document(request), **_limits(station))
+            mission = await _validated(request, station)
         except spec.MissionInvalid as exc:
             return unprocessable(exc.problems)
         return {"ok": True, "mission": mission.model_dump(mode="json"),
@@ -76,7 +85,7 @@ def install(app: FastAPI, station) -> None:
     async def start_mission(request: Request):
         """Validate the whole file, then start it; the mission's state (as GET shows it)."""
         try:
-            mission = spec.validate(await _document(request), **_limits(station))
+            mission = await _validated(request, station)
         except spec.MissionInvalid as exc:
             return unprocessable(exc.problems)
         if station.replay is not None:

@@ -90,7 +90,7 @@ def install(app: FastAPI, station) -> None:
             raise HTTPException(404, "this station keeps no recordings (started with gcs replay)")
         try:
             p = lib.path(rid)
-            lib.complete_facts(p)
+            await asyncio.to_thread(lib.complete_facts, p)  # a CRC pass over the dive: not on the event loop
         except UnknownDive:
             raise HTTPException(404, f"no dive {rid!r}") from None
         except DiveBusy as exc:

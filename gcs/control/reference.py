@@ -66,6 +66,14 @@ class MinJerkTrajectory:
     def done(self, t: float) -> bool:
         return t - self.t0 >= self.points[-1][0]
 
+    def shown(self, conv) -> list:
+        """The waypoints as ``[[t, conv(value)], ...]`` for the flight's state, built once: the
+        state is read several times a second and a manoeuvre can have thousands of waypoints."""
+        cached = getattr(self, "_shown", None)
+        if cached is None or cached[0] is not conv:
+            self._shown = cached = (conv, [[t, conv(v)] for t, v in self.points])
+        return cached[1]
+
     def sample(self, t: float) -> RefSample:
         out = self._out
         minjerk_sample(self._t, self._v, len(self.points), t - self.t0, out)
@@ -83,21 +91,27 @@ def minjerk_sample(ts, vs, n: int, tau: float, out):
     if tau >= ts[n - 1]:
         out[0], out[1], out[2] = vs[n - 1], 0.0, 0.0
         return
-    # segments are few (a handful of waypoints): a linear scan is cheapest
-    for i in range(1, n):
-        if tau <= ts[i]:
-            ta = ts[i - 1]
-            va = vs[i - 1]
-            T = ts[i] - ta
-            x = (tau - ta) / T
-            dv = vs[i] - va
-            s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
-            ds = 30.0 * x * x * (1.0 - x) * (1.0 - x)
-            dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
-            out[0] = va + dv * s
-            out[1] = dv * ds / T
-            out[2] = dv * dds / (T * T)
-            return
+    # the segment: the first waypoint at or after tau (binary search: an identification
+    # manoeuvre has thousands of waypoints)
+    lo, hi = 1, n - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if tau <= ts[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i = lo
+    ta = ts[i - 1]
+    va = vs[i - 1]
+    T = ts[i] - ta
+    x = (tau - ta) / T
+    dv = vs[i] - va
+    s = x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+    ds = 30.0 * x * x * (1.0 - x) * (1.0 - x)
+    dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+    out[0] = va + dv * s
+    out[1] = dv * ds / T
+    out[2] = dv * dds / (T * T)
 
 
 def moves(segments, hold_until: float | None = None):

@@ -25,13 +25,10 @@ def axis_models(core) -> tuple[mv.AxisModel, mv.AxisModel]:
     return heave, yaw
 
 
-def depth_limit(f) -> float:
+def depth_limit(max_depth_m: float, simulated: bool) -> float:
     """The deepest the manoeuvre may go: the station's depth limit, and on the simulator the
-    pool's floor less a margin."""
-    limit = f.core.max_depth_m
-    if f.link.simulated:
-        limit = min(limit, DEFAULT_FLOOR_M - FLOOR_MARGIN_M)
-    return limit
+    pool's floor less a margin (a mission file is checked against the same)."""
+    return min(max_depth_m, DEFAULT_FLOOR_M - FLOOR_MARGIN_M) if simulated else max_depth_m
 
 
 def start_manoeuvre(f, c) -> dict:
@@ -41,12 +38,14 @@ def start_manoeuvre(f, c) -> dict:
     if core.surfacing:
         raise CommandConflict("the vehicle is surfacing (failsafe): no manoeuvre until it is disarmed")
     heave, yaw = axis_models(core)
-    here_depth = core.last.depth_m if core.last is not None else 0.0
+    limit = depth_limit(core.max_depth_m, f.link.simulated)
+    # "where the vehicle is" is a measurement: at the surface its noise reads a little above it
+    here_depth = min(max(core.last.depth_m, 0.0), limit) if core.last is not None else 0.0
     here_yaw = core.last.yaw_deg if core.last is not None else 0.0
     p = mv.plan(axes=c.axes, depth_m=here_depth if c.depth_m is None else c.depth_m,
                 yaw_deg=here_yaw if c.yaw_deg is None else c.yaw_deg,
                 depth_amplitude_m=c.depth_amplitude_m, yaw_amplitude_deg=c.yaw_amplitude_deg,
-                duration_s=c.duration_s, seed=c.seed, depth_limit_m=depth_limit(f), heave=heave, yaw=yaw)
+                duration_s=c.duration_s, seed=c.seed, heave=heave, yaw=yaw, depth_limit_m=limit)
     refs = mv.references(p, core.t, heave, yaw)
     core.set_modes(auto_depth=True if "depth_ref" in refs else None,
                    auto_heading=True if "yaw_ref" in refs else None)

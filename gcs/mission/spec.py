@@ -334,12 +334,9 @@ def _check_identify(core, step: IdentifyStep, *, simulated: bool) -> None:
     the depth limit). Without a working depth it starts where the vehicle is: the depth is then
     only checked for a depth range that exists at all."""
     from gcs.identify import manoeuvre as mv
-    from gcs.identify.command import FLOOR_MARGIN_M, axis_models
-    from sim.simulator import DEFAULT_FLOOR_M
+    from gcs.identify.command import axis_models, depth_limit
 
-    limit = core.max_depth_m
-    if simulated:
-        limit = min(limit, DEFAULT_FLOOR_M - FLOOR_MARGIN_M)
+    limit = depth_limit(core.max_depth_m, simulated)
     heave, yaw = axis_models(core)
     depth = step.depth_m if step.depth_m is not None else (mv.SURFACE_MARGIN_M + limit) / 2.0
     try:

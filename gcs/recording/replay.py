@@ -64,11 +64,14 @@ class ReplayFailed(RuntimeError):
 class ReplaySession:
     """Plays one dive file. ``show(session, sample, data, rewound)`` receives each sample to
     display, on the caller's or the session's thread with the session lock held; it must be
-    quick and must not call back into the session. ``rewound`` says the position moved back."""
+    quick and must not call back into the session. ``rewound`` says the position moved back.
+    ``clock`` is the wall clock the dive is played against (a stepped one in the tests)."""
 
     def __init__(self, reader: DiveReader, recording: str, show: Callable[..., None], *,
-                 replay_only: bool = False, on_event: Callable[[str, str, str], None] | None = None):
+                 replay_only: bool = False, on_event: Callable[[str, str, str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic):
         self.reader = reader
+        self.clock = clock
         self.on_event = on_event or (lambda code, severity, message: None)
         #: why the replay thread stopped (None while it works)
         self.error: str | None = None
@@ -148,7 +151,7 @@ class ReplaySession:
         speed = check_speed(speed)
         with self._cv:
             if self.playing:
-                self._rebase(self._target(time.monotonic()))
+                self._rebase(self._target(self.clock()))
             self.speed = speed
             self._cv.notify_all()
             return self._state()
@@ -239,7 +242,7 @@ class ReplaySession:
 
     def _rebase(self, time_s: float) -> None:
         self._base_time = time_s
-        self._base_wall = time.monotonic()
+        self._base_wall = self.clock()
 
     def _target(self, now: float) -> float:
         return self._base_time + (now - self._base_wall) * self.speed
@@ -268,7 +271,7 @@ class ReplaySession:
                 if not self.playing:
                     self._cv.wait(0.5)
                     continue
-                target = self._target(time.monotonic())
+                target = self._target(self.clock())
                 shown = 0
                 while self._next is not None and self.reader.time_s(self._next) <= target and shown < BURST:
                     self._advance()
@@ -276,7 +279,7 @@ class ReplaySession:
                 if self._next is None:
                     self.playing = False
                     continue
-                wait = (self.reader.time_s(self._next) - self._target(time.monotonic())) / self.speed
+                wait = (self.reader.time_s(self._next) - self._target(self.clock())) / self.speed
                 if shown < BURST:
                     self._cv.wait(min(max(wait, 0.0), 0.25))
                 else:

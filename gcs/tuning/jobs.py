@@ -189,7 +189,9 @@ class JobManager:
             self.worker_nice[msg[1]] = msg[2]
             return
         job = self.jobs.get(msg[1])
-        if job is None:
+        if job is None or not job.active:
+            # progress crosses another pipe than the result and can come after it: the result
+            # has said how the job ended, and a late message must not wind it back
             return
         if kind == "started":
             job.worker_pid, job.started = msg[2], msg[3]
@@ -247,24 +249,12 @@ class JobManager:
             n = result.get("evaluations", result.get("runs"))
             if isinstance(n, int):
                 job.done = n
-                if job.state == "done":
-                    # a job faster than its progress messages (they cross another pipe than the
-                    # result) still ends at n of n
-                    job.total = max(job.total, n)
+                if job.state == "done":  # it ran all it was to run
+                    job.total = n
             if result.get("best") is not None:
                 job.best = {k: result["best"].get(k) for k in ("trial", "objective", "gains")}
-        await self._drain()
         job.ended = time.time()
         self._publish(job, force=True)
-
-    async def _drain(self) -> None:
-        """Apply the progress messages still queued when the result came back."""
-        while True:
-            try:
-                msg = self._queue.get_nowait()
-            except (queue_mod.Empty, OSError, EOFError):
-                return
-            self._on_message(msg)
 
     def cancel(self, job: Job) -> Job:
         if job.active:

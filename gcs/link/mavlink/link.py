@@ -61,6 +61,7 @@ PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones
 SURFACE_WINDOW_S = 1.0
 STREAMS_SETTLE_S = 1.0
 LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
+LATENCY_EVERY_S = 1.0  # how stale the status's latency percentiles may be
 #: the reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
 #: above the loop, so a sample is parsed before the tick that flies on it)
 IO_PRIORITY = 11
@@ -669,10 +670,19 @@ class MavlinkLink:
 
     # --- views -------------------------------------------------------------------------------
     def latency(self) -> dict:
+        """Percentiles of the kept latencies, recomputed at most every LATENCY_EVERY_S: the status
+        that shows them is built on the loop's thread four times a second, and sorting 20,000
+        samples each time would cost it about 1.6 ms."""
+        now = self.clock()
+        cached = getattr(self, "_latency_view", None)
+        if cached is not None and now - cached[0] < LATENCY_EVERY_S:
+            return cached[1]
         a = np.fromiter(self._latency, float, len(self._latency)) * 1e3
         pct = (lambda q: round(float(np.percentile(a, q)), 3)) if a.size else (lambda q: None)
-        return {"n": int(a.size), "p50_ms": pct(50), "p99_ms": pct(99),
+        view = {"n": int(a.size), "p50_ms": pct(50), "p99_ms": pct(99),
                 "max_ms": round(float(a.max()), 3) if a.size else None}
+        self._latency_view = (now, view)
+        return view
 
     def health(self) -> dict:
         conn = self._conn
