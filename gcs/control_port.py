@@ -72,7 +72,11 @@ class _Port:
 
         self.submit(command, source, answer)
         try:
-            reply = await asyncio.wait_for(fut, ANSWER_TIMEOUT_S)
+            # asyncio.timeout, not wait_for: on Python 3.11 a wait_for whose future is answered
+            # as its task is cancelled swallows the cancellation (an abort would not stop the
+            # task that sent the command)
+            async with asyncio.timeout(ANSWER_TIMEOUT_S):
+                reply = await fut
         except TimeoutError:
             raise CommandRefused(503, f"{command.name}: the control loop did not answer within "
                                       f"{ANSWER_TIMEOUT_S:g} s") from None

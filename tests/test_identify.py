@@ -3,9 +3,8 @@ overlay, the nominal-model command, the bad-input messages, and the command line
 
 from __future__ import annotations
 
-import dataclasses
-
 import asyncio
+import dataclasses
 import json
 import math
 import subprocess

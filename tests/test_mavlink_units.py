@@ -20,7 +20,7 @@ from gcs.flight import Flight
 from gcs.link.mavlink import ardusub, parse_mavlink_url
 from gcs.link.mavlink.ardusub import mav
 from gcs.link.mavlink.commands import VehicleDisarmed
-from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, MavlinkLink
+from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, MavlinkLink, plausible_header
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
 from sim.errors import RangeError
@@ -251,15 +251,33 @@ def test_a_truncated_packet_or_a_false_start_costs_only_itself(rov, scheme):
     false_start = bytes([mav.PROTOCOL_MARKER_V2, 200, 0, 0, 7])  # claims a 200-byte payload
     truncated = att[2][:20]  # the parser completes it with the next packet's first 20 bytes
     got = []
-    for chunk in [att[0] + false_start, att[1], truncated] + att[3:]:  # datagrams, or reads of a stream
-        got += [m.time_boot_ms for m in link._parse(conn, chunk) if m.get_type() == "ATTITUDE"]
-    assert got == [t for t in times if t != 60], "only the truncated packet is lost"
+    chunks = [att[0] + false_start, att[1], truncated] + att[3:]  # datagrams, or reads of a stream
+    for i, chunk in enumerate(chunks):
+        got += [(i, m.time_boot_ms) for m in link._parse(conn, chunk) if m.get_type() == "ATTITUDE"]
+    # only the truncated packet is lost, and every other one comes out of the read that brought
+    # its last byte: nothing waits behind the false start or the truncated packet
+    assert got == [(i, t) for i, t in enumerate(times) if t != 60]
     if scheme == "udpin":  # each ends at its datagram's end
         assert link.datagrams_cut == 2 and link.rescans == 0
     else:
-        # on a stream the false start holds the packets behind it until its 212 bytes have come,
-        # then fails its CRC; the failed frames' bytes are scanned again and the packets found
+        # on a stream: the false start's header, once read (unknown message id 7 << 16 ...), is no
+        # real frame's and is skipped at once; the truncated packet fails its CRC once completed by
+        # the next one's bytes, which are scanned again
         assert link.datagrams_cut == 0 and link.rescans >= 2
+
+
+@pytest.mark.parametrize("header,plausible", [
+    (bytes([0xFD, 28, 0, 0, 0, 1, 1, 30, 0, 0]), True),   # ATTITUDE: 28 bytes at most
+    (bytes([0xFD, 29, 0, 0, 0, 1, 1, 30, 0, 0]), False),  # longer than ATTITUDE can be
+    (bytes([0xFD, 10, 0, 0, 0, 1, 1, 0x55, 0x55, 0x55]), False),  # no such message
+    (bytes([0xFD, 28, 2, 0, 0, 1, 1, 30, 0, 0]), False),  # an incompatibility flag nobody defines
+    (bytes([0xFD, 28, 1, 0, 0, 1, 1, 30, 0, 0]), True),   # signed: allowed
+    (bytes([0xFD, 200, 0, 0]), True),                     # too little read to say
+    (bytes([0xFE, 28, 0, 1, 1, 30]), True),               # MAVLink 1 ATTITUDE
+    (bytes([0xFE, 200, 0, 1, 1, 30]), False),
+])
+def test_a_start_marker_is_believed_only_with_a_header_some_message_could_have(header, plausible):
+    assert plausible_header(bytearray(b"\x00\x00" + header), 2) is plausible
 
 
 def test_no_heartbeat_for_three_seconds_is_the_link_down(rov):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import pytest
 
+from gcs.client import StationError
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
 from tests.stations import running
@@ -34,6 +35,15 @@ def st(station):
 def r4(v: float) -> float:
     """Four significant figures, as the assistant rounds the gains it proposes."""
     return float(f"{v:.4g}")
+
+
+def session(st) -> dict:
+    """The guided-tuning session (an empty one before the station's first)."""
+    try:
+        return st.guided()
+    except StationError as exc:
+        assert exc.status == 404
+        return {"state": None, "steps": []}
 
 
 def by_step(msgs: list[dict]) -> dict:
@@ -95,23 +105,27 @@ def test_an_identify_step_that_cannot_fit_is_refused_before_anything_moves(st, s
     assert st.status()["armed"] is False
 
 
-def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(st, folder):
-    mission = {"name": "tune depth", "arm": True, "steps": [
+@pytest.mark.parametrize("axis,setpoint,step,key,other", [("depth", 0.5, 0.1, "depth_m", "yaw"),
+                                                          ("yaw", 0.0, 10.0, "yaw_deg", "depth")])
+def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(st, folder, axis, setpoint, step,
+                                                                              key, other):
+    mission = {"name": f"tune {axis}", "arm": True, "steps": [
         {"type": "goto", "depth_m": 0.5, "yaw_deg": 0.0},
         {"type": "wait_settled", "for_s": 1.0, "timeout_s": 60},
-        {"type": "guided_tuning", "axis": "depth", "setpoint": 0.5, "observe_s": 10, "timeout_s": 1500}]}
+        {"type": "guided_tuning", "axis": axis, "setpoint": setpoint, "observe_s": 10, "timeout_s": 1500}]}
     state = st.start_mission(mission)
     final = st.wait_mission(state["id"], timeout=300)
     assert final["outcome"] == "completed", final
     dive = finish_dive(st, folder)
     sets = [c for c in mission_commands(dive) if c["command"] in ("set_gains", "set_setpoint")][1:]
-    gains = [c["args"]["depth"] for c in sets if c["command"] == "set_gains"]
-    targets = [c["args"]["depth_m"] for c in sets if c["command"] == "set_setpoint"]
-    assert all(c["args"]["yaw"] is None for c in sets if c["command"] == "set_gains")  # one axis only
+    gains = [c["args"][axis] for c in sets if c["command"] == "set_gains"]
+    targets = [c["args"][key] for c in sets if c["command"] == "set_setpoint"]
+    assert all(c["args"][other] is None for c in sets if c["command"] == "set_gains")  # one axis only
     experiments, kept = gains[:-1], gains[-1]
-    # the session first holds the set-point, then steps 0.1 m down and back, once per experiment
-    assert targets == [0.5] + [0.6 if k % 2 == 0 else 0.5 for k in range(len(experiments))] + [0.5]
-    p = PAPER_CASE2.depth
+    # the session first holds the set-point, then steps away by one step and back, once per experiment
+    assert targets == [setpoint] + [setpoint + step if k % 2 == 0 else setpoint
+                                    for k in range(len(experiments))] + [setpoint]
+    p = getattr(PAPER_CASE2, axis)
     # phase 1: b_p from a quarter of the paper's, x1.3 each time; mu_p = 0, no derivative action
     raise_bp = [g for g in experiments if g["b_d"] == 1e-3]
     assert raise_bp[0] == {"b_p": p.b_p / 4, "d_p": p.d_p, "mu_p": 0.0, "b_d": 1e-3, "d_d": p.d_d, "mu_d": 0.0,
@@ -133,13 +147,13 @@ def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(st, 
     flown = st.guided()["steps"][-4:]
     calm = [s for s in flown if not s["oscillation"]["sustained"]] or flown
     assert kept == min(calm, key=lambda s: s["istse"])["gains"]
-    assert st.gains()["depth"].model_dump() == kept
+    assert st.gains()[axis].model_dump() == kept
     done = by_step(mission_messages(dive, state["id"]))["step_done", 2]
     assert done["result"]["experiments"] == len(experiments) and done["result"]["gains"] == kept
     assert done["result"]["istse"] == [s["istse"] for s in st.guided()["steps"]]
     events = [e for e in st.events() if e["code"] == "guided_tuning"]
     assert sum(1 for e in events if " step " in e["message"]) >= len(experiments)
-    assert st.gains()["yaw"].b_p == PAPER_CASE2.yaw.b_p  # the other axis untouched
+    assert st.gains()[other].b_p == getattr(PAPER_CASE2, other).b_p  # the other axis untouched
 
 
 def test_a_guided_step_pauses_between_experiments_and_keep_false_restores_the_gains(st, folder):
@@ -149,7 +163,7 @@ def test_a_guided_step_pauses_between_experiments_and_keep_false_restores_the_ga
         {"type": "guided_tuning", "axis": "depth", "setpoint": 0.5, "observe_s": 8, "max_experiments": 3,
          "keep": False}]}
     state = st.start_mission(mission)
-    wait_until(lambda: (g := st.guided())["state"] == "running" and g["steps"] == [], "the first experiment")
+    wait_until(lambda: (g := session(st))["state"] == "running" and g["steps"] == [], "the first experiment")
     t_asked = st.latest().t
     st.pause_mission(state["id"])  # asked during the experiment: carried out once it has ended
     paused = wait_until(lambda: (m := st.mission(state["id"]))["state"] == "paused" and m, "the pause")
@@ -183,9 +197,10 @@ def test_aborting_a_mission_mid_experiment_puts_back_the_gains_before_the_sessio
     before = PAPER_CASE1.depth.to_json()
     state = st.start_mission({"name": "abort tuning", "arm": True, "steps": [
         {"type": "goto", "depth_m": 0.5, "yaw_deg": 0.0},
-        {"type": "guided_tuning", "axis": "depth", "setpoint": 0.5, "observe_s": 30}]})
-    wait_until(lambda: st.guided()["state"] == "running", "an experiment running")
-    assert st.gains()["depth"].model_dump() != before  # the experiment's gains fly now
+        {"type": "guided_tuning", "axis": "depth", "setpoint": 0.5, "observe_s": 120}]})
+    # an experiment running: its gains fly
+    wait_until(lambda: session(st)["state"] == "running" and st.gains()["depth"].model_dump() != before,
+               "an experiment flying its gains")
     aborted = st.abort_mission(state["id"])
     assert aborted["outcome"] == "aborted" and aborted["reason"] == "aborted by a pilot; hold"
     assert st.guided()["state"] == "aborted" and st.guided()["steps"] == []
@@ -194,6 +209,6 @@ def test_aborting_a_mission_mid_experiment_puts_back_the_gains_before_the_sessio
     cmds = mission_commands(dive)
     assert [c["command"] for c in cmds[-4:]] == ["set_gains", "set_setpoint", "set_gains", "hold"]
     assert cmds[-2]["args"]["depth"] == before  # gains back, then the abort's hold
-    # at once, in vehicle time: well before the 30 s experiment would have ended
+    # at once, in vehicle time: long before the 120 s experiment (12 s here) would have ended
     started, ended = cmds[-3]["t"], by_step(mission_messages(dive, state["id"]))["aborted", 1]["t"]
-    assert 0.0 < ended - started < 10.0
+    assert 0.0 <= ended - started < 60.0

@@ -82,7 +82,8 @@ def install(app: FastAPI, station) -> None:
             while True:
                 timeout = max(0.0, next_status - loop.time())
                 try:
-                    text = await asyncio.wait_for(client.sub.queue.get(), timeout=timeout)
+                    async with asyncio.timeout(timeout):  # not wait_for: it can swallow a cancel (3.11)
+                        text = await client.sub.queue.get()
                     await websocket.send_text(text)
                 except TimeoutError:
                     pass

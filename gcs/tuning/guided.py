@@ -446,7 +446,11 @@ class GuidedSession:
         try:
             while True:
                 try:
-                    tel = await asyncio.wait_for(q.get(), timeout=5.0)
+                    # asyncio.timeout, not wait_for: on Python 3.11 a wait_for whose queue get
+                    # completes as the task is cancelled swallows the cancellation, and an abort
+                    # would wait for the whole experiment (telemetry comes every tick)
+                    async with asyncio.timeout(5.0):
+                        tel = await q.get()
                 except TimeoutError:
                     raise GuidedError("no telemetry for 5 s: the experiment stopped") from None
                 self._check_pilot()

@@ -52,6 +52,29 @@ from sim.vehicle import Vehicle, forces_from_commands
 
 log = logging.getLogger(__name__)
 
+
+def plausible_header(buf, i: int) -> bool:
+    """Could the frame that starts at ``buf[i]`` be a real one, as far as its header is read?
+    A known message id, a payload no longer than that message's, no unknown incompatibility
+    flag (MAVLink 2: only signing). True while too little of the header has arrived to say."""
+    n = len(buf) - i
+    stx = buf[i]
+    if stx == mav.PROTOCOL_MARKER_V2:
+        if n < mav.HEADER_LEN_V2:
+            return True
+        length, flags = buf[i + 1], buf[i + 2]
+        msgid = buf[i + 7] | buf[i + 8] << 8 | buf[i + 9] << 16
+        if flags & ~mav.MAVLINK_IFLAG_SIGNED:
+            return False
+    elif stx == mav.PROTOCOL_MARKER_V1:
+        if n < mav.HEADER_LEN_V1:
+            return True
+        length, msgid = buf[i + 1], buf[i + 5]
+    else:
+        return True  # not a start marker: the parser skips it as a bad prefix
+    cls = mav.mavlink_map.get(msgid)
+    return cls is not None and length <= cls.unpacker.size
+
 HEARTBEAT_S = 1.0
 HEARTBEAT_LOST_S = 3.0
 COMMAND_TIMEOUT_S = 1.0  # no COMMAND_ACK this long: sent again
@@ -398,7 +421,18 @@ class MavlinkLink:
         p = conn.mav
         out = []
         m = p.parse_char(data)
-        while m is not None:
+        while True:
+            if m is None:
+                if p.buf_len() == 0 or plausible_header(p.buf, p.buf_index):
+                    break
+                # a start marker whose header no real frame has (an unknown message, a length
+                # beyond the message's): skip it now rather than wait for the bytes it claims,
+                # which would hold up every real frame behind it (a stream has no datagrams)
+                p.buf_index += 1
+                p.expected_length = mav.HEADER_LEN_V1 + 2
+                self.rescans += 1
+                m = p.parse_char(b"")
+                continue
             if m.get_type() == "BAD_DATA" and m.reason != "Bad prefix" and len(m.data) > 1:
                 p.buf = bytearray(m.data[1:]) + p.buf[p.buf_index:]
                 p.buf_index, p.expected_length = 0, mav.HEADER_LEN_V1 + 2
