@@ -92,3 +92,23 @@ def sample(i: int, armed: bool = True) -> TelemetrySample:
                            yaw_ref_deg=0.0, yaw_err_deg=0.0, yaw_rate_dps=0.0, yaw_rate_ref_dps=0.0, roll_deg=0.0,
                            pitch_deg=0.0, tau_surge_n=0.0, tau_sway_n=0.0, tau_heave_n=1.0, tau_roll_nm=0.0,
                            tau_pitch_nm=0.0, tau_yaw_nm=0.0, armed=armed, auto_depth=True)
+
+
+def synthetic_dive(folder, ticks: int, *, note_every: int = 0, note=None):
+    """A dive of ``ticks`` armed ticks (1 .. ticks, 20 Hz) recorded into ``folder`` as the live
+    recorder writes one (a chunk per 0.25 s flush), between two disarmed ticks; ``note(i)`` is
+    called every ``note_every`` ticks with the recorder and i (an event to record, say). Its path."""
+    from gcs.recording.writer import Recorder
+
+    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
+                   compact=False)
+    rec.on_tick(sample(0, armed=False))
+    for i in range(1, ticks + 1):
+        rec.on_tick(sample(i))
+        if note_every and i % note_every == 0:
+            note(rec, i)
+        rec.pump(now=i * 0.05)
+    rec.on_tick(sample(ticks + 1, armed=False))
+    rec.close()
+    (path,) = folder.glob("*.mcap")
+    return path

@@ -22,26 +22,14 @@ from gcs.recording.library import DiveBusy, DiveLibrary
 from gcs.recording.reader import DiveReader
 from gcs.recording.replay import ReplayFailed, ReplaySession
 from gcs.recording.scan import inspect
-from tests.recording_files import sample
+from tests.recording_files import sample, synthetic_dive
 
 
 @pytest.fixture(scope="module")
 def original(tmp_path_factory):
     """A 400-tick dive as the live recorder writes it, with its chunks and every message."""
-    from gcs.recording.writer import Recorder
-
-    folder = tmp_path_factory.mktemp("original")
-    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
-                   compact=False)
-    rec.on_tick(sample(0, armed=False))
-    for i in range(1, 401):
-        rec.on_tick(sample(i))
-        if i % 50 == 0:
-            rec.note(schemas.EVENTS, {"t": i * 0.05, "code": "test", "severity": "info", "message": f"e{i}"})
-        rec.pump(now=i * 0.05)
-    rec.on_tick(sample(401, armed=False))
-    rec.close()
-    (path,) = folder.glob("*.mcap")
+    path = synthetic_dive(tmp_path_factory.mktemp("original"), 400, note_every=50, note=lambda rec, i: rec.note(
+        schemas.EVENTS, {"t": i * 0.05, "code": "test", "severity": "info", "message": f"e{i}"}))
     check = inspect(path)
     assert check.state == "complete" and len(check.chunks) > 70
     chunks = []

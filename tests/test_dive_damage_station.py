@@ -12,22 +12,11 @@ import pytest
 
 from gcs.bench.launch import ROOT, StationProcess, free_port
 from gcs.recording.scan import inspect
-from tests.recording_files import sample
+from tests.recording_files import synthetic_dive
 
 
 def whole_dive(folder):
-    from gcs.recording.writer import Recorder
-
-    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
-                   compact=False)
-    rec.on_tick(sample(0, armed=False))
-    for i in range(1, 301):
-        rec.on_tick(sample(i))
-        rec.pump(now=i * 0.05)
-    rec.on_tick(sample(301, armed=False))
-    rec.close()
-    (path,) = folder.glob("*.mcap")
-    return path
+    return synthetic_dive(folder, 300)
 
 
 def variants(data: bytes, chunks) -> dict[str, bytes]:

@@ -12,24 +12,13 @@ from gcs.recording.library import DiveLibrary
 from gcs.recording.recovery import salvage
 from gcs.recording.scan import inspect
 from gcs.station import Station
-from tests.recording_files import read_dive, sample
+from tests.recording_files import read_dive, synthetic_dive
 
 
 @pytest.fixture(scope="module")
 def original(tmp_path_factory):
     """A 400-tick dive written as the live recorder writes it (a flush every 0.25 s)."""
-    from gcs.recording.writer import Recorder
-
-    folder = tmp_path_factory.mktemp("original")
-    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
-                   compact=False)  # as a live dive is written: one chunk per flush
-    rec.on_tick(sample(0, armed=False))
-    for i in range(1, 401):
-        rec.on_tick(sample(i))
-        rec.pump(now=i * 0.05)
-    rec.on_tick(sample(401, armed=False))
-    rec.close()
-    (path,) = folder.glob("*.mcap")
+    path = synthetic_dive(tmp_path_factory.mktemp("original"), 400)
     tel = [m for _, _, m in read_dive(path)["messages"][schemas.TELEMETRY]]
     assert len(tel) == 400
     return path, tel

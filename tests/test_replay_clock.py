@@ -12,7 +12,7 @@ import pytest
 
 from gcs.recording.reader import DiveReader
 from gcs.recording.replay import ReplaySession
-from tests.recording_files import sample
+from tests.recording_files import synthetic_dive
 from tests.waiting import wait_until
 
 
@@ -32,20 +32,8 @@ class SteppedClock:
 
 @pytest.fixture(scope="module")
 def dive(tmp_path_factory):
-    """A 200-tick dive (t = 0 ... 9.95 s at 20 Hz) written by the recorder."""
-    from gcs.recording.writer import Recorder
-
-    folder = tmp_path_factory.mktemp("paced")
-    rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": 20.0}, thread=False,
-                   compact=False)
-    rec.on_tick(sample(0, armed=False))
-    for i in range(1, 200):
-        rec.on_tick(sample(i))
-        rec.pump(now=i * 0.05)
-    rec.on_tick(sample(200, armed=False))
-    rec.close()
-    (path,) = folder.glob("*.mcap")
-    return path
+    """A 199-tick dive written by the recorder."""
+    return synthetic_dive(tmp_path_factory.mktemp("paced"), 199)
 
 
 def test_the_position_follows_the_stepped_clock_times_the_speed(dive):
