@@ -58,6 +58,7 @@ class MinJerkTrajectory:
         self._t = np.array([p[0] for p in pts])
         self._v = np.array([p[1] for p in pts])
         self._out = np.zeros(3)
+        self._shown: tuple | None = None  # (conv, [[t, conv(v)], ...]) once shown
 
     @property
     def duration(self) -> float:
@@ -69,7 +70,7 @@ class MinJerkTrajectory:
     def shown(self, conv) -> list:
         """The waypoints as ``[[t, conv(value)], ...]`` for the flight's state, built once: the
         state is read several times a second and a manoeuvre can have thousands of waypoints."""
-        cached = getattr(self, "_shown", None)
+        cached = self._shown
         if cached is None or cached[0] is not conv:
             self._shown = cached = (conv, [[t, conv(v)] for t, v in self.points])
         return cached[1]

@@ -190,6 +190,7 @@ class MavlinkLink:
         self.connects = 0
         self.losses = 0
         self._latency: deque[float] = deque(maxlen=LATENCY_KEEP)
+        self._latency_view: tuple[float, dict] | None = None  # (when, percentiles) last computed
         self.stale_periods = 0  # MANUAL_CONTROL sent from a sample already used
         self._last_used_rx: float | None = None
         self._read_rx: float | None = None
@@ -708,7 +709,7 @@ class MavlinkLink:
         that shows them is built on the loop's thread four times a second, and sorting 20,000
         samples each time would cost it about 1.6 ms."""
         now = self.clock()
-        cached = getattr(self, "_latency_view", None)
+        cached = self._latency_view
         if cached is not None and now - cached[0] < LATENCY_EVERY_S:
             return cached[1]
         a = np.fromiter(self._latency, float, len(self._latency)) * 1e3
