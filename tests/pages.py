@@ -37,3 +37,14 @@ def open_dashboard(pg, station, *, timeout_ms: int = 15000) -> None:
     pg.goto(station.page_url("/"))
     expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=timeout_ms)
     expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=timeout_ms)
+
+
+def arm_and_hold_depth(pg, depth_m: float, *, timeout_ms: int = 10000) -> None:
+    """What a pilot does first: arm through the dialog, engage auto depth and send a depth
+    set-point, each with the dashboard's own controls."""
+    pg.locator("#arm-button").click()
+    pg.locator("#arm-confirm").click()
+    expect(pg.locator("#status-armed")).to_have_attribute("data-armed", "true", timeout=timeout_ms)
+    pg.locator("#auto-depth-toggle").check()
+    pg.locator("#setpoint-depth").fill(str(depth_m))
+    pg.locator("#setpoint-depth-send").click()

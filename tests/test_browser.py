@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from tests.pages import new_page, nobody_holds_control, open_dashboard
+from tests.pages import arm_and_hold_depth, new_page, nobody_holds_control, open_dashboard
 from tests.stations import running
 from tests.waiting import wait_until
 
@@ -50,12 +50,7 @@ def test_page_loads_and_the_numbers_move(page):
 
 
 def test_auto_depth_settles_at_the_setpoint(page, station):
-    page.locator("#arm-button").click()
-    page.locator("#arm-confirm").click()
-    expect(page.locator("#status-armed")).to_have_attribute("data-armed", "true", timeout=5000)
-    page.locator("#auto-depth-toggle").check()
-    page.locator("#setpoint-depth").fill("0.5")
-    page.locator("#setpoint-depth-send").click()
+    arm_and_hold_depth(page, 0.5)
     page.wait_for_function(READOUT_AT, arg=[0.5, 0.005], timeout=20000)
     # settled: a further 5 s of vehicle time later it is still there
     t_settled = station.client.get("/api/v1/telemetry").json()["t"]

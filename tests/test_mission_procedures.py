@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.client import StationError
+from gcs.client import Refused, StationError
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
 from tests.stations import running
@@ -212,3 +212,40 @@ def test_aborting_a_mission_mid_experiment_puts_back_the_gains_before_the_sessio
     # at once, in vehicle time: long before the 120 s experiment (12 s here) would have ended
     started, ended = cmds[-3]["t"], by_step(mission_messages(dive, state["id"]))["aborted", 1]["t"]
     assert 0.0 <= ended - started < 60.0
+
+
+def test_a_mission_is_checked_against_the_model_the_station_flies(st):
+    """A lighter, less damped heave model moves the multi-sine further for the same force, so
+    the deepest working depth an identify step may ask for is shallower on it than on the
+    vehicle file. A depth between the two is accepted on the file's model and refused while the
+    overlay is in use."""
+    from gcs.core import StationCore
+    from gcs.identify import manoeuvre as mv
+    from gcs.identify.command import axis_models, depth_limit, use_overlay
+    from sim.vehicle import load_vehicle
+
+    overlay = {"overlay": {"base": "l2rov"},
+               "heave": {"linear_damping": {"value": 30.0}, "inertia": {"value": 60.0}}}
+    vehicle = load_vehicle("l2rov")
+
+    def deepest(ov) -> float:
+        core = StationCore(vehicle)
+        if ov is not None:
+            use_overlay(core, vehicle, ov)
+        heave, _ = axis_models(core)
+        return depth_limit(core.max_depth_m, True) - 0.2 - float(mv.sine_amplitudes(heave).sum())
+
+    on_file, on_overlay = deepest(None), deepest(overlay)
+    assert on_file - on_overlay > 0.005  # the overlay's reach is measurably longer
+    depth = round((on_file + on_overlay) / 2.0, 4)
+    mission = {"name": "edge", "steps": [{"type": "identify", "axes": ["heave"], "depth_m": depth,
+                                          "depth_amplitude_m": 0.2, "duration_s": 20}]}
+    assert st.check_mission(mission)["ok"] is True
+    st.set_model(overlay)
+    try:
+        with pytest.raises(Refused) as err:
+            st.check_mission(mission)
+        assert err.value.field == "steps[0].depth_m" and err.value.value == depth
+    finally:
+        st.reset_model()
+    assert st.check_mission(mission)["ok"] is True

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from tests.pages import new_page, open_dashboard
+from tests.pages import arm_and_hold_depth, new_page, open_dashboard
 from tests.stations import running
 
 pytestmark = pytest.mark.browser
@@ -74,12 +74,7 @@ def test_the_guided_assistant_driven_to_its_end(page, station):
     c = station.client
     c.post("/api/v1/gains/preset", json={"name": "paper-case2"})
     station.client.post("/api/v1/control/release")
-    page.locator("#arm-button").click()
-    page.locator("#arm-confirm").click()
-    expect(page.locator("#status-armed")).to_have_attribute("data-armed", "true", timeout=10000)
-    page.locator("#auto-depth-toggle").check()
-    page.locator("#setpoint-depth").fill("0.5")
-    page.locator("#setpoint-depth-send").click()
+    arm_and_hold_depth(page, 0.5)
     station.wait_for(lambda t: abs(t["depth_m"] - 0.5) < 0.01, timeout=60)
     page.locator("#tab-tuning").click()
     page.locator("#guided-setpoint").fill("0.5")

@@ -28,7 +28,6 @@ from gcs.api.errors import problem, unprocessable
 from gcs.api.schemas import IdentificationIn, ModelIn
 from gcs.identify import manoeuvre as mv
 from gcs.recording.library import DiveBusy, UnknownDive
-from sim.overlay import apply_overlay
 
 IDENTIFY_TIMEOUT_S = 300.0
 IDENTIFY_NICE = 19
@@ -72,7 +71,6 @@ def install(app: FastAPI, station) -> None:
 
     @r.put("/model")
     async def put_model(request: Request, body: ModelIn):
-        apply_overlay(station.vehicle, body.overlay)  # refused here with its field, before the loop
         _, state = await command(request, cmd.SetModel(overlay=body.overlay))
         return state["model"]
 

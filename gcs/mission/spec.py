@@ -351,10 +351,13 @@ def _check_identify(core, step: IdentifyStep, *, simulated: bool) -> None:
         raise
 
 
-def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: bool = True) -> Mission:
-    """The whole mission checked: types, then every step against the station's own validators.
+def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: bool = True,
+             overlay: dict | None = None) -> Mission:
+    """The whole mission checked: types, then every step against the station's own validators,
+    on the nominal model the station flies (``overlay``: an identified one in use).
     Raises MissionInvalid listing every problem (all steps are checked, not only the first bad one)."""
     from gcs.core import StationCore
+    from gcs.identify.command import use_overlay
     from sim.vehicle import load_vehicle
 
     mission = parse(doc)
@@ -362,6 +365,8 @@ def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: 
     problems = []
     for i, step in enumerate(mission.steps):
         core = StationCore(vehicle, max_depth_m=max_depth_m)  # a scratch core: nothing flies
+        if overlay is not None:
+            use_overlay(core, vehicle, overlay)
         try:
             _check_step(core, step, simulated=simulated)
         except RangeError as exc:
