@@ -191,6 +191,7 @@ class Flight:
             "trajectory": self.trajectory(),
             "environment": env,
             "model": self.model_view,
+            "model_overlay": self.model_overlay,  # as given: what a mission upload is checked on
         }
 
     def trajectory(self) -> dict:

@@ -50,7 +50,7 @@ def test_page_loads_and_the_numbers_move(page):
 
 
 def test_auto_depth_settles_at_the_setpoint(page, station):
-    arm_and_hold_depth(page, 0.5)
+    arm_and_hold_depth(page, 0.5, timeout_ms=5000)
     page.wait_for_function(READOUT_AT, arg=[0.5, 0.005], timeout=20000)
     # settled: a further 5 s of vehicle time later it is still there
     t_settled = station.client.get("/api/v1/telemetry").json()["t"]

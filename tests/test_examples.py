@@ -201,9 +201,6 @@ def test_tune_then_identify_from_one_mission(station, folder):
                 lo, hi = p["ci95"]
                 assert lo <= truth[(axis, name)] <= hi, (axis, name, p)
                 checked += 1
-    # a 90 s manoeuvre after a tuning session usually determines 7 within 5 % (inertia, linear
-    # damping and lag of both axes, the buoyancy); now and then one or two come out wider (a
-    # clean-clone run once had 5) and are not checked: the verdicts say which
     verdicts = {f"{a}.{n}": p["verdict"].split(":")[0] for a in ("heave", "yaw")
                 for n, p in report["axes"][a]["parameters"].items()}
-    assert checked >= 5, verdicts
+    assert checked >= 6, verdicts  # inertia, linear damping and thruster lag of both axes at least

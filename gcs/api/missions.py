@@ -20,7 +20,6 @@ from gcs.api.control import caller_identity
 from gcs.api.errors import unprocessable
 from gcs.api.security import TEXT_BODY_TYPES
 from gcs.control_port import CommandRefused
-from gcs.identify.command import overlay_in_use
 from gcs.mission import spec
 from gcs.station import REPLAY_REFUSAL
 
@@ -47,7 +46,7 @@ def _limits(station) -> dict:
     """What a mission is checked against: this station's vehicle, with the model it flies now."""
     cfg = station.config
     return {"vehicle": station.vehicle, "max_depth_m": cfg.failsafe.max_depth_for(station.vehicle.max_depth_m),
-            "simulated": cfg.link == "sim", "overlay": overlay_in_use(station.state()["model"])}
+            "simulated": cfg.link == "sim", "overlay": station.state()["model_overlay"]}
 
 
 async def _validated(request: Request, station) -> spec.Mission:

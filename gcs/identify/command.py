@@ -80,20 +80,6 @@ def use_overlay(core, vehicle, overlay: dict | None) -> None:
     core.set_model(model, lead_s=(vals.get(("heave", "time_constant"), 0.0), vals.get(("yaw", "time_constant"), 0.0)))
 
 
-def overlay_in_use(view: dict) -> dict | None:
-    """The overlay the station flies, rebuilt from its model state (what :func:`model_state`
-    made of it): what the server checks a mission against, since the overlay itself stays with
-    the control loop."""
-    if view.get("origin") != "overlay":
-        return None
-    out: dict = {"overlay": dict(view.get("overlay") or {})}
-    for axis, table in view["parameters"].items():
-        for name, p in table.items():
-            if p["source"] != "vehicle file":
-                out.setdefault(axis, {})[name] = {"value": p["value"]}
-    return out
-
-
 def model_state(vehicle, overlay: dict | None) -> dict:
     """The nominal model in use: per axis and parameter, the vehicle file's value, the value in
     use, and the overlay's interval and source."""

@@ -357,16 +357,16 @@ def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: 
     on the nominal model the station flies (``overlay``: an identified one in use).
     Raises MissionInvalid listing every problem (all steps are checked, not only the first bad one)."""
     from gcs.core import StationCore
-    from gcs.identify.command import use_overlay
+    from sim.overlay import apply_overlay
     from sim.vehicle import load_vehicle
 
     mission = parse(doc)
     vehicle = vehicle or load_vehicle("l2rov")
+    if overlay is not None:  # the station flies the vehicle with the overlay's parameters
+        vehicle = apply_overlay(vehicle, overlay)
     problems = []
     for i, step in enumerate(mission.steps):
         core = StationCore(vehicle, max_depth_m=max_depth_m)  # a scratch core: nothing flies
-        if overlay is not None:
-            use_overlay(core, vehicle, overlay)
         try:
             _check_step(core, step, simulated=simulated)
         except RangeError as exc:
