@@ -156,7 +156,12 @@ def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(r
     # SCALED_PRESSURE2 are the only differences, which cost at most half as much again
     assert max(ez) <= 1.5 * bz, (max(ez), bz)
     assert max(ey) <= 1.5 * by, (max(ey), by)
-    assert not [e for e in rig.events("link_lost")], "held without a link loss"
+    lk = rig.link()
+    # a failure says where the time went: the vehicle's own late wake-ups, and the longest wait
+    # between two ATTITUDEs at the station's reader
+    assert not [e for e in rig.events("link_lost")], ("held without a link loss", rig.events("link_lost"),
+                                                      rig.device.late_wakeups(), lk["attitude_gap_max_ms"],
+                                                      lk["attitude_gap_at_t"])
 
 
 def test_the_vehicles_own_depth_hold_is_a_separate_choice(rig):

@@ -20,7 +20,7 @@ from gcs.flight import Flight
 from gcs.link.mavlink import ardusub, parse_mavlink_url
 from gcs.link.mavlink.ardusub import mav
 from gcs.link.mavlink.commands import VehicleDisarmed
-from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, MavlinkLink, plausible_header
+from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, STREAMS_SETTLE_S, MavlinkLink, plausible_header
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
 from sim.errors import RangeError
@@ -301,6 +301,28 @@ def test_the_failsafe_timeout_on_this_link_is_three_control_periods(rov):
     assert f.failsafes.monitor.link_timeout_s == pytest.approx(3 * 0.02)
 
 
+def test_the_longest_wait_between_attitudes_is_reported_once_the_streams_run(rov):
+    """What the link-lost timeout is up against: the longest interval between two ATTITUDEs at
+    the reader, counted from STREAMS_SETTLE_S after the streams were set (before, they still
+    run at the vehicle's default rates)."""
+    r = Rig(rov)
+    r.connect()
+    r.link.streams_ready_at = r.clock.now()
+
+    def attitude(ms, wait_s):
+        r.clock.advance(wait_s)
+        r.feed(r.v(mav.MAVLink_attitude_message(ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
+
+    attitude(1000, 0.0)
+    attitude(1020, 0.5)  # within the settling second: not counted
+    attitude(1040, STREAMS_SETTLE_S)  # the first one after it, but the one before it was not
+    assert r.link.health()["attitude_gap_max_ms"] == 0.0
+    for k, wait_s in enumerate((0.020, 0.054, 0.006, 0.020, 0.031)):
+        attitude(1060 + 20 * k, wait_s)
+    h = r.link.health()
+    assert h["attitude_gap_max_ms"] == 54.0 and h["attitude_gap_at_t"] == 1.08
+
+
 # --- arming through the vehicle ------------------------------------------------------------------
 
 
@@ -566,3 +588,41 @@ def test_garbage_costs_only_itself_to_pymavlinks_parser(sub):
     assert p.total_receive_errors > 0
     atts = [m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE"]
     assert good and atts[-3:] == [160, 180, 200], "the stream carries on after the garbage"
+
+
+def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
+    """``serve`` in real time, with an endpoint whose one read returns 80 ms after its deadline
+    (a vehicle process the OS left asleep): that wake-up is logged with its lateness, and the
+    messages that fell due meanwhile still leave, in vehicle-time order."""
+    import threading
+    import time
+
+    from gcs.ardusub.endpoint import LATE_WAKEUP_S, serve
+    from sim.dynamics import warm_up
+
+    class Endpoint:
+        def __init__(self):
+            self.reads = 0
+            self.out = []
+
+        def read(self, timeout):
+            self.reads += 1
+            time.sleep(timeout + (0.08 if self.reads == 30 else 0.0))
+            if self.reads >= 60:
+                stop.set()
+            return b""
+
+        def write(self, data):
+            self.out.append(data)
+
+    warm_up()  # as `gcs device` does before it serves: the first step compiles
+    vv = VirtualArduSub(rov, initial_depth_m=0.5)
+    vv.advance(0.0)
+    ep, stop, lines = Endpoint(), threading.Event(), []
+    serve(ep, vv, stop, log=lines.append)
+    injected = [(t, late) for t, late in vv.late if late >= 0.08]
+    assert len(injected) == 1 and all(late > LATE_WAKEUP_S for _, late in vv.late), vv.late
+    assert any(ln.startswith(f"woke {1e3 * injected[0][1]:.0f} ms after a message fell due") for ln in lines)
+    assert vv.summary()["late_max_ms"] >= 80.0
+    times = [m.time_boot_ms for m in decode(b"".join(ep.out)) if m.get_type() == "ATTITUDE"]
+    assert times == sorted(times) and len(times) >= 2

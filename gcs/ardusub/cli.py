@@ -48,7 +48,7 @@ def main(args) -> int:
     log(f"virtual ArduSub {vehicle.name} (system {args.sysid}, frame {vehicle.ardusub.frame_config}) on "
         f"{args.mavlink}")
     try:
-        serve(endpoint, vv, stop)
+        serve(endpoint, vv, stop, log=log)
     finally:
         endpoint.close()
         print(json.dumps(vv.summary()), flush=True)

@@ -159,9 +159,16 @@ def open_endpoint(spec: str):
     return TcpEndpoint(host, port) if scheme == "tcp" else UdpEndpoint(scheme, host, port)
 
 
-def serve(endpoint, vv: VirtualArduSub, stop: threading.Event, *, inject=None) -> None:
+#: a wake-up this late (s) is logged: the vehicle's messages left late, whatever the station does
+LATE_WAKEUP_S = 0.02
+
+
+def serve(endpoint, vv: VirtualArduSub, stop: threading.Event, *, inject=None, log=None) -> None:
     """Run ``vv`` in real time until ``stop`` is set. ``inject()`` may return raw bytes to write
-    as well (the tests' garbage)."""
+    as well (the tests' garbage). The vehicle's own lateness (how long after a message fell due
+    the process woke to send it) goes to ``vv.late``, and each wake-up later than LATE_WAKEUP_S
+    to ``log``: a station that saw a gap in the vehicle's stream can then tell whether the
+    vehicle sent late or the transport and the station's side held it back."""
     t0 = time.monotonic() - vv.t
     while not stop.is_set():
         pending = [d for d in vv.due.values() if d > vv.t]
@@ -170,6 +177,11 @@ def serve(endpoint, vv: VirtualArduSub, stop: threading.Event, *, inject=None) -
         if data:
             endpoint.write(vv.receive(data))
         now = time.monotonic() - t0
+        if pending and now - nxt > LATE_WAKEUP_S:
+            vv.late.append((round(nxt, 3), round(now - nxt, 4)))
+            if log is not None:
+                log(f"woke {1e3 * (now - nxt):.0f} ms after a message fell due (vehicle time {nxt:.3f} s)")
+        vv.late_max_s = max(vv.late_max_s, now - nxt) if pending else vv.late_max_s
         if now - vv.t > 1.0:  # the process was suspended: carry on from here
             t0 += now - vv.t
             now = vv.t

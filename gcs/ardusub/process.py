@@ -10,6 +10,7 @@ import json
 import signal
 import subprocess
 import sys
+import threading
 
 from gcs.bench.launch import ROOT
 
@@ -27,17 +28,36 @@ class ArduSubProcess:
         self.port = None if self.path else int(line.rsplit(":", 1)[1])
         self.summary: dict | None = None
         self.log = ""
+        # its log is read as it is written: a pipe nobody reads would block the vehicle once
+        # full, and a test can look at what the vehicle said while it still runs
+        self.lines: list[str] = []
+        self._out: list[str] = []
+        self._readers = [threading.Thread(target=self._read, args=(f, into), name="device-output", daemon=True)
+                         for f, into in ((self.proc.stderr, self.lines), (self.proc.stdout, self._out))]
+        for t in self._readers:
+            t.start()
+
+    @staticmethod
+    def _read(stream, into: list[str]) -> None:
+        for line in stream:
+            into.append(line.rstrip("\n"))
+
+    def late_wakeups(self) -> list[str]:
+        """The vehicle's own "woke N ms after a message fell due" lines so far."""
+        return [ln for ln in list(self.lines) if "after a message fell due" in ln]
 
     def stop(self, timeout: float = 10.0) -> dict:
         """SIGINT, wait, and return the device's summary of what it received."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
         try:
-            out, err = self.proc.communicate(timeout=timeout)
+            self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            out, err = self.proc.communicate()
-        self.log = err
-        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+            self.proc.wait()
+        for t in self._readers:
+            t.join(timeout=2.0)
+        self.log = "\n".join(self.lines)
+        lines = [ln for ln in self._out if ln.startswith("{")]
         self.summary = json.loads(lines[-1]) if lines else None
         return self.summary

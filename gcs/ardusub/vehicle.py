@@ -93,6 +93,9 @@ class VirtualArduSub:
         self.garbage_every_s = garbage_every_s
         self._garbage_due = garbage_every_s or 0.0
         self.garbage_sent = 0
+        # wake-ups of the serving process later than endpoint.LATE_WAKEUP_S: (vehicle time, seconds late)
+        self.late: list[tuple[float, float]] = []
+        self.late_max_s = 0.0
         self._rng = np.random.default_rng(seed + 1)
         self.message_interval = message_interval
         self.log = log or (lambda msg: None)
@@ -428,7 +431,8 @@ class VirtualArduSub:
                 "manual_control_gaps": r.gaps, "gap_times": r.gap_times[-1000:],
                 "arm_commands": [[round(t, 3), a, res] for t, a, res in r.arm_commands],
                 "last_manual": list(r.manual[-1][1]) if r.manual else None,
-                "manual_after_last_disarm": self._after_disarm(), "garbage_sent": self.garbage_sent}
+                "manual_after_last_disarm": self._after_disarm(), "garbage_sent": self.garbage_sent,
+                "late_wakeups": self.late[-1000:], "late_max_ms": round(1e3 * self.late_max_s, 1)}
 
     def _after_disarm(self):
         """The MANUAL_CONTROL inputs received since the last disarm command (stop: neutral)."""

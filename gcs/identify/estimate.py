@@ -53,6 +53,8 @@ WINDOW_S = {"heave": 3.0, "yaw": 1.0}
 #: sums over samples stay accurate for the jerk column
 POWER = 7
 LAG_BOUNDS_S = (0.002, 1.0)
+#: how far from the full fit's lag a fit with one block left out may look (see Regression.fit)
+LAG_FOLD_FACTOR = 2.0
 #: least usable data per axis
 MIN_USABLE_S = 30.0
 #: above this fraction of saturated ticks the data describe the thrusters' limits, not the vehicle
@@ -264,13 +266,21 @@ class Regression:
         theta = linalg.solve(A, b, assume_a="pos")
         return Fit(theta, T, float(yy - 2.0 * theta @ b + theta @ A @ theta))
 
-    def fit(self, leave_out: int | None = None) -> Fit:
+    def fit(self, leave_out: int | None = None, near: float | None = None) -> Fit:
+        """The least-squares fit, lag included. The residual is smooth in log T: a grid over
+        the whole lag range finds the basin and a bounded search the optimum in it. ``near``
+        (a lag already found) searches only within a factor LAG_FOLD_FACTOR of it: a fit with
+        one block left out is a small change of the full fit, and must stay in its basin for
+        the spread of such fits to measure the estimate's uncertainty (a fold that jumped to a
+        far lag, where inertia trades against the lag, would make the interval meaningless)."""
         lo, hi = LAG_BOUNDS_S
-        # the residual is smooth in log T; a grid finds the basin, a bounded search the optimum
-        grid = np.geomspace(lo, hi, 41)
-        sse = [self.solve(T, leave_out).sse for T in grid]
-        k = int(np.argmin(sse))
-        a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        if near is None:
+            grid = np.geomspace(lo, hi, 41)
+            sse = [self.solve(T, leave_out).sse for T in grid]
+            k = int(np.argmin(sse))
+            a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        else:
+            a, b = max(lo, near / LAG_FOLD_FACTOR), min(hi, near * LAG_FOLD_FACTOR)
         res = optimize.minimize_scalar(lambda lt: self.solve(math.exp(lt), leave_out).sse,
                                        bounds=(math.log(a), math.log(b)), method="bounded",
                                        options={"xatol": 1e-5})
@@ -297,7 +307,7 @@ class AxisResult:
 
 
 def _jackknife(reg: Regression, full: Fit, folds: int) -> tuple[np.ndarray, list[Fit]]:
-    fits = [reg.fit(leave_out=k) for k in range(folds)]
+    fits = [reg.fit(leave_out=k, near=full.T) for k in range(folds)]
     P = np.array([np.concatenate([f.theta, [f.T]]) for f in fits])
     var = (folds - 1) / folds * ((P - P.mean(0)) ** 2).sum(0)
     return np.sqrt(var), fits

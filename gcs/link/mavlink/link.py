@@ -170,6 +170,7 @@ class MavlinkLink:
         self._att = None
         self._att_rx = -math.inf
         self.attitude_msgs = 0
+        self.attitude_gap = (0.0, None)  # (longest interval between ATTITUDEs at the reader, vehicle time)
         self._pressure_pa = math.nan
         self._water_temp = math.nan
         self._pressure_rx = -math.inf
@@ -638,8 +639,15 @@ class MavlinkLink:
                          r=m.yawspeed, water_temp_c=self._water_temp, battery_v=self._battery_v,
                          internal_pressure_pa=math.nan, internal_temp_c=math.nan)
         with self._lock:
+            prev_rx = self._latest_rx if self._latest is not None else None
             self._latest, self._latest_rx = s, now
             self.attitude_msgs += 1
+        ready = self.streams_ready_at
+        if prev_rx is not None and ready is not None and prev_rx >= ready + STREAMS_SETTLE_S \
+                and now - prev_rx > self.attitude_gap[0]:
+            # the longest wait between two ATTITUDEs at the reader, once the streams run at the
+            # control rate: what the link-lost timeout is up against on this link
+            self.attitude_gap = (now - prev_rx, s.t)
 
     def _on_command_ack(self, m) -> None:
         p = self._pending_cmd
@@ -745,6 +753,7 @@ class MavlinkLink:
             "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
             "attitude_msgs": n_att,
             "attitude_t": None if latest is None else latest.t,
+            "attitude_gap_max_ms": round(1e3 * self.attitude_gap[0], 1), "attitude_gap_at_t": self.attitude_gap[1],
             "manual_control_sent": self.manual_sent,
             "stale_periods": self.stale_periods,
             "latency": self.latency(),
