@@ -30,8 +30,9 @@ def main() -> int:
         st.set_modes(auto_depth=True, auto_heading=True)
         st.set_setpoint(depth_m=reference["depth_m"][0][1], yaw_deg=reference["yaw_deg"][0][1])
         st.wait_settled(depth_tol=0.005, yaw_tol=0.5, for_s=3.0, timeout=120)
-        t0 = st.latest().t
-        st.set_trajectory(depth_m=reference["depth_m"], yaw_deg=reference["yaw_deg"])
+        # the window starts at the tick the trajectory started on, whenever the command got there
+        started = st.set_trajectory(depth_m=reference["depth_m"], yaw_deg=reference["yaw_deg"])["started_t"]
+        t0 = min(started.values())
         st.wait_until(lambda s: s.t >= t0 + DURATION_S + 0.1, timeout=300)
         dive = st.status()["recording"]["active"]
         st.disarm()  # the dive ends here and its file is completed

@@ -376,10 +376,13 @@ class Station:
         return state["setpoint"]
 
     def trajectory(self, tr: dict | None = None) -> dict:
-        """The trajectory in effect (as last answered), its progress at the newest time known."""
+        """The trajectory in effect (as last answered), its progress at the newest time known, and
+        the vehicle time each axis's trajectory started at (``started_t``: a script measures its
+        window from there, not from when it sent the command)."""
         tr = dict(tr or self.state()["trajectory"])
         t0 = tr.pop("t0", {})
         if t0:
+            tr["started_t"] = dict(t0)
             now = self._now_t()
             tr["elapsed_s"] = max(min(now - t, tr["duration_s"]) for t in t0.values())
             tr["active"] = tr["elapsed_s"] < tr["duration_s"]

@@ -101,9 +101,14 @@ def test_trajectory_progress_and_cancel(station, api):
     tr = r.json()
     assert tr["active"] is True and tr["duration_s"] == 10.0
     assert tr["yaw_deg"][-1] == [5.0, pytest.approx(90.0)]
-    t0 = api.get("/api/v1/telemetry").json()["t"]
-    s = station.wait_for(lambda s: s["t"] > t0 + 5.0)
-    assert 0.45 < s["depth_ref_m"] < 0.8 and s["yaw_ref_deg"] == pytest.approx(90.0)
+    # both axes started on the tick that applied the command: the reference follows the
+    # minimum-jerk law 0.2 + 0.6 (10 x^3 - 15 x^4 + 6 x^5), x = (t - started) / 10, from there
+    started = tr["started_t"]
+    assert set(started) == {"depth_m", "yaw_deg"} and started["depth_m"] == started["yaw_deg"]
+    s = station.wait_for(lambda s: s["t"] > started["depth_m"] + 5.0)
+    x = (s["t"] - started["depth_m"]) / 10.0
+    assert s["depth_ref_m"] == pytest.approx(0.2 + 0.6 * (10 * x**3 - 15 * x**4 + 6 * x**5), abs=1e-9)
+    assert 0.5 < s["depth_ref_m"] < 0.8 and s["yaw_ref_deg"] == pytest.approx(90.0)
     mid = api.get("/api/v1/trajectory").json()
     assert 5.0 <= mid["elapsed_s"] < 10.0
     held = api.delete("/api/v1/trajectory").json()

@@ -150,6 +150,36 @@ def test_the_modulating_window_moves_derivatives_onto_itself():
     assert w.zoh.sum() == pytest.approx(1.0) and w.zoh_rows(np.full(100, 5.0)) == pytest.approx(5.0)
 
 
+def test_the_lag_is_the_faster_time_constant_of_two_that_fit_equally():
+    """A first-order thruster (lag T) driving a first-order axis (M v' + D v = thrust) responds
+    exactly as one with the two time constants swapped: lag M/D, inertia T D. With rows built
+    from that model, noise-free, both fit with zero residual; the swapped one is put on a grid
+    point of the lag search, where a grid alone would prefer it. The fit takes the physical one
+    (lag below M/D), and every fit with a block left out stays in its basin."""
+    from types import SimpleNamespace
+
+    from gcs.identify.estimate import LAG_BOUNDS_S, Regression
+
+    grid = np.geomspace(*LAG_BOUNDS_S, 41)
+    D, T = 80.0, 0.0745
+    M = grid[38] * D  # the vehicle's time constant M/D on the grid: 0.733 s
+    t = np.arange(0.0, 120.0, 0.05)
+    v = sum(a * np.sin(w * t + p) for a, w, p in ((0.05, 0.31, 0.0), (0.03, 1.1, 1.0), (0.02, 2.9, 2.0)))
+    acc = np.gradient(v, t)
+    jerk = np.gradient(acc, t)
+    X, Xd = np.column_stack([acc, v]), np.column_stack([jerk, acc])
+    y = X @ [M, D] + T * Xd @ [M, D]
+    s = SimpleNamespace(t=t, X=X, Xd=Xd, y=y, names=("inertia", "linear_damping"))
+    reg = Regression(s, [0, 1], folds=10)
+    swapped = reg.solve(M / D)
+    assert swapped.theta == pytest.approx([T * D, D], rel=1e-9) and swapped.sse < 1e-12 * (y @ y)
+    full = reg.fit()
+    assert full.T == pytest.approx(T, rel=1e-4) and full.theta == pytest.approx([M, D], rel=1e-4)
+    for k in range(10):
+        f = reg.fit(leave_out=k, near=full)
+        assert f.T == pytest.approx(T, rel=1e-4) and f.theta == pytest.approx([M, D], rel=1e-4), k
+
+
 # --- the manoeuvre --------------------------------------------------------------------------------
 
 

@@ -53,7 +53,7 @@ WINDOW_S = {"heave": 3.0, "yaw": 1.0}
 #: sums over samples stay accurate for the jerk column
 POWER = 7
 LAG_BOUNDS_S = (0.002, 1.0)
-#: how far from the full fit's lag a fit with one block left out may look (see Regression.fit)
+#: how far (a factor) from the full fit's lag a fit with one block left out may look (Regression.fit)
 LAG_FOLD_FACTOR = 2.0
 #: least usable data per axis
 MIN_USABLE_S = 30.0
@@ -266,25 +266,43 @@ class Regression:
         theta = linalg.solve(A, b, assume_a="pos")
         return Fit(theta, T, float(yy - 2.0 * theta @ b + theta @ A @ theta))
 
-    def fit(self, leave_out: int | None = None, near: float | None = None) -> Fit:
-        """The least-squares fit, lag included. The residual is smooth in log T: a grid over
-        the whole lag range finds the basin and a bounded search the optimum in it. ``near``
-        (a lag already found) searches only within a factor LAG_FOLD_FACTOR of it: a fit with
-        one block left out is a small change of the full fit, and must stay in its basin for
-        the spread of such fits to measure the estimate's uncertainty (a fold that jumped to a
-        far lag, where inertia trades against the lag, would make the interval meaningless)."""
-        lo, hi = LAG_BOUNDS_S
-        if near is None:
-            grid = np.geomspace(lo, hi, 41)
-            sse = [self.solve(T, leave_out).sse for T in grid]
-            k = int(np.argmin(sse))
-            a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-        else:
-            a, b = max(lo, near / LAG_FOLD_FACTOR), min(hi, near * LAG_FOLD_FACTOR)
+    def vehicle_time_constant(self, f: Fit) -> float:
+        """The axis's own time constant, inertia over linear damping (s)."""
+        names = [self.s.names[c] for c in self.cols]
+        d = f.theta[names.index("linear_damping")]
+        return math.inf if d <= 0.0 else max(0.0, f.theta[names.index("inertia")]) / d
+
+    def _refine(self, a: float, b: float, leave_out: int | None) -> Fit:
         res = optimize.minimize_scalar(lambda lt: self.solve(math.exp(lt), leave_out).sse,
                                        bounds=(math.log(a), math.log(b)), method="bounded",
                                        options={"xatol": 1e-5})
         return self.solve(math.exp(res.x), leave_out)
+
+    def fit(self, leave_out: int | None = None, near: Fit | None = None) -> Fit:
+        """The least-squares fit, lag included (docs/identification.md, "Estimation").
+
+        The residual is smooth in log T. A thruster lag in series with the axis's own first-order
+        response (time constant inertia over damping) gives the same command-to-speed response
+        with the two time constants swapped, so the residual has a second basin, where the lag
+        is M/D and the inertia T D, often within a few per cent of the first. The thruster is the faster of the two: of the grid's basins, the
+        lowest one whose lag is below the vehicle's time constant is taken.
+
+        ``near`` (the full fit) searches only between half its lag and the lesser of twice it and
+        the midpoint (in log) between it and its swapped partner: a fit with one block left out
+        is a small change of the full fit and must stay in its basin, or the spread of such fits
+        would measure the jump between basins instead of the estimate's uncertainty."""
+        lo, hi = LAG_BOUNDS_S
+        if near is not None:
+            tau = self.vehicle_time_constant(near)
+            top = min(hi, near.T * LAG_FOLD_FACTOR, math.sqrt(near.T * tau) if tau > near.T else hi)
+            return self._refine(max(lo, near.T / LAG_FOLD_FACTOR), max(top, near.T), leave_out)
+        grid = np.geomspace(lo, hi, 41)
+        sse = np.array([self.solve(T, leave_out).sse for T in grid])
+        basins = [k for k in range(len(grid))
+                  if (k == 0 or sse[k] <= sse[k - 1]) and (k == len(grid) - 1 or sse[k] <= sse[k + 1])]
+        fits = [self._refine(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)], leave_out) for k in basins]
+        physical = [f for f in fits if f.T < self.vehicle_time_constant(f)]
+        return min(physical or fits, key=lambda f: f.sse)
 
     def residual(self, f: Fit) -> np.ndarray:
         return self.s.y - (self.X + f.T * self.Xd) @ f.theta
@@ -307,7 +325,7 @@ class AxisResult:
 
 
 def _jackknife(reg: Regression, full: Fit, folds: int) -> tuple[np.ndarray, list[Fit]]:
-    fits = [reg.fit(leave_out=k, near=full.T) for k in range(folds)]
+    fits = [reg.fit(leave_out=k, near=full) for k in range(folds)]
     P = np.array([np.concatenate([f.theta, [f.T]]) for f in fits])
     var = (folds - 1) / folds * ((P - P.mean(0)) ** 2).sum(0)
     return np.sqrt(var), fits
