@@ -34,6 +34,8 @@ SEEDS = range(1, 25)
 #: 4.8 standard deviations, so that six such checks per run fail a correct station about once in
 #: 1,700 runs, while a mission path that added 5 % to the yaw RMSE (6 of them) fails them.
 COVERAGE = 0.9999
+#: how long the band's runs hold the start reference: the shortest settling the missions ask for
+SETTLE_S = 3.0
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +46,10 @@ def station(folder):
 
 @pytest.fixture(scope="module")
 def noise_band():
-    """(mean, sd) of scenario 1's RMSE (depth m, yaw deg) over noise seeds, Case 2 gains."""
-    runs = [run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=k).metrics() for k in SEEDS]
+    """(mean, sd) of scenario 1's RMSE (depth m, yaw deg) over noise seeds, Case 2 gains, from a
+    settled start: the missions and scripts wait for the vehicle to settle (for at least 3 s)
+    before the moves, and a run from rest pays 0.2 mm more depth RMSE (docs/paper.md §10)."""
+    runs = [run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=k, settle_s=SETTLE_S).metrics() for k in SEEDS]
     return {k: (statistics.mean(r[k] for r in runs), statistics.stdev(r[k] for r in runs))
             for k in ("rmse_z_m", "rmse_yaw_deg")}
 

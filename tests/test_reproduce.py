@@ -55,6 +55,30 @@ def test_scenario2_steady_errors_solve_up_e_equals_delta(results):
     assert lit["case2"]["ss_err_z_m"] == pytest.approx(0.7, abs=0.01)
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_a_settled_start_records_the_same_moves_and_pays_less_in_the_first_seconds(seed):
+    """``settle_s`` holds the start reference before the moves and does not record it: the run
+    still starts at t = 0 on the start reference (0.2 m) with 601 ticks to 30 s. From rest the
+    thrusters and the depth-rate estimate start from zero, which costs depth error in the first
+    seconds (about 4.9 mm RMS over 0-2 s from rest, 3.3 mm settled, 0.3 mm of noise between
+    seeds); from 2 s on the two runs are alike (docs/paper.md §10)."""
+    import numpy as np
+
+    from gcs.control.gains import PAPER_CASE2
+    from gcs.paper.reproduce import SCENARIOS, run_case
+
+    rest = run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=seed)
+    settled = run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=seed, settle_s=3.0)
+    assert len(settled.t) == len(rest.t) == 601 and settled.t[0] == 0.0 and settled.t[-1] == pytest.approx(30.0)
+    assert settled.z_ref[0] == 0.2 and settled.z_ref == pytest.approx(rest.z_ref, abs=1e-12)
+
+    def rms(r, a, b):
+        return float(np.sqrt(np.mean(r.e_z[(r.t >= a) & (r.t < b)] ** 2)))
+
+    assert rms(settled, 0.0, 2.0) < rms(rest, 0.0, 2.0) - 0.8e-3
+    assert rms(settled, 2.0, 31.0) == pytest.approx(rms(rest, 2.0, 31.0), rel=0.1)
+
+
 def test_figures_written(results):
     _, plots = results
     names = sorted(p.name for p in plots.iterdir())

@@ -111,10 +111,18 @@ def run_case(
     duration_s: float = DURATION_S,
     plant: Vehicle | None = None,
     overlay: dict | None = None,
+    settle_s: float = 0.0,
 ) -> Run:
     """One run; ``vehicle`` is the controller's model (with ``overlay``, a vehicle overlay of
     identified parameters, laid over it as ``gcs run --model`` does), ``plant`` the simulated
-    vehicle when it differs from ``vehicle``."""
+    vehicle when it differs from ``vehicle``.
+
+    ``settle_s`` holds the start reference this long before the moves begin (not recorded). The
+    paper's runs, and the default, start from rest with the thrusters still off: the first second
+    costs some tracking error a settled vehicle does not pay. A mission or script on the station
+    waits until the vehicle has settled before it starts the moves, so it is compared with a
+    settled run (scenario 1, Case 2: RMSE_z 2.64 mm settled for 1 s or more, 2.83 mm from rest,
+    docs/paper.md §10)."""
     vehicle = vehicle or load_vehicle("l2rov")
     sim = Simulator(plant or vehicle, seed=seed, noise=noise, coriolis=coriolis,
                     initial_depth_m=DEPTH_MOVES[0][2], initial_yaw=math.radians(YAW_MOVES[0][2]))
@@ -128,18 +136,27 @@ def run_case(
     first = sim.sense()
     core.tick(first, now=0.0)  # initialise the estimator at the start state
     core.set_modes(auto_depth=True, auto_heading=True)
+    period = 1.0 / rate_hz
+    if settle_s > 0.0:
+        core.set_setpoint(depth_m=DEPTH_MOVES[0][2], yaw_deg=YAW_MOVES[0][2])
+        for _ in range(int(round(settle_s * rate_hz))):
+            s = sim.sense()
+            cmd, _ = core.tick(s, now=s.t)
+            sim.step(cmd, period)
+        s = sim.sense()
+        core.tick(s, now=s.t)  # as the start: the moves begin on the tick of this sample
+    t0 = core.t
     core.set_trajectory(
         depth_m=[list(p) for p in moves(DEPTH_MOVES, duration_s)],
         yaw_deg=[list(p) for p in moves(YAW_MOVES, duration_s)],
     )
-    period = 1.0 / rate_hz
     n = int(round(duration_s * rate_hz)) + 1
     rows = np.zeros((n, 9))
     thrust = np.zeros((n, 6))
     for k in range(n):
         s = sim.sense()
         cmd, tel = core.tick(s, now=s.t)
-        rows[k] = (tel.t, tel.depth_m, tel.depth_ref_m, tel.yaw_deg, tel.yaw_ref_deg,
+        rows[k] = (tel.t - t0, tel.depth_m, tel.depth_ref_m, tel.yaw_deg, tel.yaw_ref_deg,
                    tel.depth_err_m, tel.yaw_err_deg, tel.tau_heave_n, tel.tau_yaw_nm)
         thrust[k] = tel.thrust_n
         sim.step(cmd, period)
