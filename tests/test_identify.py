@@ -178,6 +178,13 @@ def test_the_lag_is_the_faster_time_constant_of_two_that_fit_equally():
     for k in range(10):
         f = reg.fit(leave_out=k, near=full)
         assert f.T == pytest.approx(T, rel=1e-4) and f.theta == pytest.approx([M, D], rel=1e-4), k
+    # a fit told to stay near another searches from half to twice its lag, never past the
+    # log-midpoint towards its swapped partner (lag M/D of that fit; for these fits near
+    # sqrt(T M/D) = 0.32 s): from 0.2 and 0.3 s the exact 0.0745 s is out of reach and the
+    # search ends on the lower edge (0.1, 0.15 s); a fit at 0.4 s is past the midpoint (its
+    # M/D is 0.245 s), so it stays on its own side and finds the swapped solution at 0.733 s
+    for start, expected in ((0.2, 0.1), (0.3, 0.15), (0.4, M / D)):
+        assert reg.fit(leave_out=0, near=reg.solve(start)).T == pytest.approx(expected, rel=1e-3), start
 
 
 # --- the manoeuvre --------------------------------------------------------------------------------

@@ -621,8 +621,11 @@ def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
     ep, stop, lines = Endpoint(), threading.Event(), []
     serve(ep, vv, stop, log=lines.append)
     injected = [(t, late) for t, late in vv.late if late >= 0.08]
-    assert len(injected) == 1 and all(late > LATE_WAKEUP_S for _, late in vv.late), vv.late
+    assert len(injected) == 1, vv.late
+    # one line per recorded wake-up, and none recorded below the threshold
+    assert len(lines) == len(vv.late) and min(late for _, late in vv.late) > LATE_WAKEUP_S
     assert any(ln.startswith(f"woke {1e3 * injected[0][1]:.0f} ms after a message fell due") for ln in lines)
-    assert vv.summary()["late_max_ms"] >= 80.0
+    # the latest wake-up of all is a recorded one (it is above the threshold)
+    assert vv.summary()["late_max_ms"] == pytest.approx(1e3 * max(late for _, late in vv.late), abs=0.1)
     times = [m.time_boot_ms for m in decode(b"".join(ep.out)) if m.get_type() == "ATTITUDE"]
     assert times == sorted(times) and len(times) >= 2

@@ -177,11 +177,13 @@ def serve(endpoint, vv: VirtualArduSub, stop: threading.Event, *, inject=None, l
         if data:
             endpoint.write(vv.receive(data))
         now = time.monotonic() - t0
-        if pending and now - nxt > LATE_WAKEUP_S:
-            vv.late.append((round(nxt, 3), round(now - nxt, 4)))
-            if log is not None:
-                log(f"woke {1e3 * (now - nxt):.0f} ms after a message fell due (vehicle time {nxt:.3f} s)")
-        vv.late_max_s = max(vv.late_max_s, now - nxt) if pending else vv.late_max_s
+        if pending:
+            late = now - nxt
+            vv.late_max_s = max(vv.late_max_s, late)
+            if late > LATE_WAKEUP_S:
+                vv.late.append((round(nxt, 3), round(late, 4)))
+                if log is not None:
+                    log(f"woke {1e3 * late:.0f} ms after a message fell due (vehicle time {nxt:.3f} s)")
         if now - vv.t > 1.0:  # the process was suspended: carry on from here
             t0 += now - vv.t
             now = vv.t

@@ -23,6 +23,7 @@ RC channels, camera and lights, gimbal, logging, signing.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +33,9 @@ from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav
 from sim.simulator import Simulator
 from sim.vehicle import Vehicle, commands_from_forces
+
+#: late wake-ups kept for the summary (the newest)
+LATE_KEEP = 1000
 
 MAX_PHYSICS_STEP_S = 0.01
 BATTERY_V = 15.8  # a charged 4S lithium battery, what a BlueROV2 carries
@@ -94,7 +98,7 @@ class VirtualArduSub:
         self._garbage_due = garbage_every_s or 0.0
         self.garbage_sent = 0
         # wake-ups of the serving process later than endpoint.LATE_WAKEUP_S: (vehicle time, seconds late)
-        self.late: list[tuple[float, float]] = []
+        self.late: deque[tuple[float, float]] = deque(maxlen=LATE_KEEP)
         self.late_max_s = 0.0
         self._rng = np.random.default_rng(seed + 1)
         self.message_interval = message_interval
@@ -432,7 +436,7 @@ class VirtualArduSub:
                 "arm_commands": [[round(t, 3), a, res] for t, a, res in r.arm_commands],
                 "last_manual": list(r.manual[-1][1]) if r.manual else None,
                 "manual_after_last_disarm": self._after_disarm(), "garbage_sent": self.garbage_sent,
-                "late_wakeups": self.late[-1000:], "late_max_ms": round(1e3 * self.late_max_s, 1)}
+                "late_wakeups": list(self.late), "late_max_ms": round(1e3 * self.late_max_s, 1)}
 
     def _after_disarm(self):
         """The MANUAL_CONTROL inputs received since the last disarm command (stop: neutral)."""

@@ -284,18 +284,21 @@ class Regression:
         The residual is smooth in log T. A thruster lag in series with the axis's own first-order
         response (time constant inertia over damping) gives the same command-to-speed response
         with the two time constants swapped, so the residual has a second basin, where the lag
-        is M/D and the inertia T D, often within a few per cent of the first. The thruster is the faster of the two: of the grid's basins, the
-        lowest one whose lag is below the vehicle's time constant is taken.
+        is M/D and the inertia T D, often within a few per cent of the first. The thruster is
+        the faster of the two: of the grid's basins, the lowest one whose lag is below the
+        vehicle's time constant is taken.
 
-        ``near`` (the full fit) searches only between half its lag and the lesser of twice it and
-        the midpoint (in log) between it and its swapped partner: a fit with one block left out
+        ``near`` (the full fit) searches only between half and twice its lag, and never past the
+        midpoint (in log) between it and its swapped partner (lag M/D of that fit): a fit with one block left out
         is a small change of the full fit and must stay in its basin, or the spread of such fits
-        would measure the jump between basins instead of the estimate's uncertainty."""
+        would measure the jump between basins instead of the estimate's uncertainty. It is also
+        what makes the ten of them cheap: no grid each."""
         lo, hi = LAG_BOUNDS_S
         if near is not None:
-            tau = self.vehicle_time_constant(near)
-            top = min(hi, near.T * LAG_FOLD_FACTOR, math.sqrt(near.T * tau) if tau > near.T else hi)
-            return self._refine(max(lo, near.T / LAG_FOLD_FACTOR), max(top, near.T), leave_out)
+            T, tau = near.T, self.vehicle_time_constant(near)
+            mid = math.sqrt(T * tau)  # never past it, on whichever side the partner (lag tau) is
+            return self._refine(max(lo, T / LAG_FOLD_FACTOR, mid if tau < T else lo),
+                                min(hi, T * LAG_FOLD_FACTOR, mid if tau > T else hi), leave_out)
         grid = np.geomspace(lo, hi, 41)
         sse = np.array([self.solve(T, leave_out).sse for T in grid])
         basins = [k for k in range(len(grid))

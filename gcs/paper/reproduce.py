@@ -137,12 +137,17 @@ def run_case(
     core.tick(first, now=0.0)  # initialise the estimator at the start state
     core.set_modes(auto_depth=True, auto_heading=True)
     period = 1.0 / rate_hz
+
+    def step():
+        s = sim.sense()
+        cmd, tel = core.tick(s, now=s.t)
+        sim.step(cmd, period)
+        return tel
+
     if settle_s > 0.0:
         core.set_setpoint(depth_m=DEPTH_MOVES[0][2], yaw_deg=YAW_MOVES[0][2])
         for _ in range(int(round(settle_s * rate_hz))):
-            s = sim.sense()
-            cmd, _ = core.tick(s, now=s.t)
-            sim.step(cmd, period)
+            step()
         s = sim.sense()
         core.tick(s, now=s.t)  # as the start: the moves begin on the tick of this sample
     t0 = core.t
@@ -154,12 +159,10 @@ def run_case(
     rows = np.zeros((n, 9))
     thrust = np.zeros((n, 6))
     for k in range(n):
-        s = sim.sense()
-        cmd, tel = core.tick(s, now=s.t)
+        tel = step()
         rows[k] = (tel.t - t0, tel.depth_m, tel.depth_ref_m, tel.yaw_deg, tel.yaw_ref_deg,
                    tel.depth_err_m, tel.yaw_err_deg, tel.tau_heave_n, tel.tau_yaw_nm)
         thrust[k] = tel.thrust_n
-        sim.step(cmd, period)
     return Run(*rows.T, thrust=thrust)
 
 
