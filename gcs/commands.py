@@ -68,13 +68,17 @@ class Command:
 
 @dataclass(frozen=True)
 class Arm(Command):
+    """``accept_vehicle_failsafes``: arm a vehicle whose own failsafe parameters are not what the
+    station requires (docs/mavlink.md, "Arming"); the pilot's explicit choice, recorded."""
+
     name: ClassVar[str] = "arm"
+    accept_vehicle_failsafes: bool = False
 
     def apply(self, f):
         from gcs.link import ArmingLink
 
         if isinstance(f.link, ArmingLink):  # the vehicle arms itself: it must say yes first
-            return f.link.arming(f, arm=True)
+            return f.link.arming(f, arm=True, accept_vehicle_failsafes=self.accept_vehicle_failsafes)
         f.core.arm()
 
 
@@ -102,8 +106,11 @@ class SetModes(Command):
     def apply(self, f):
         from gcs.link import ModeLink
 
-        if self.auto_depth and isinstance(f.link, ModeLink) and (why := f.link.depth_held_by_vehicle()):
-            raise CommandConflict(why)
+        if isinstance(f.link, ModeLink):
+            if self.auto_depth and (why := f.link.depth_held_by_vehicle() or f.link.auto_refusal("depth")):
+                raise CommandConflict(why)
+            if self.auto_heading and (why := f.link.heading_held_by_vehicle() or f.link.auto_refusal("heading")):
+                raise CommandConflict(why)
         f.core.set_modes(auto_depth=self.auto_depth, auto_heading=self.auto_heading)
 
 

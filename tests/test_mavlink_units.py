@@ -20,7 +20,14 @@ from gcs.flight import Flight
 from gcs.link.mavlink import ardusub, parse_mavlink_url
 from gcs.link.mavlink.ardusub import mav
 from gcs.link.mavlink.commands import VehicleDisarmed
-from gcs.link.mavlink.link import ARM_TIMEOUT_S, HEARTBEAT_LOST_S, STREAMS_SETTLE_S, MavlinkLink, plausible_header
+from gcs.link.mavlink.link import (
+    ARM_TIMEOUT_S,
+    HEARTBEAT_LOST_S,
+    PREARM_TEXTS_S,
+    STREAMS_SETTLE_S,
+    MavlinkLink,
+    plausible_header,
+)
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
 from sim.errors import RangeError
@@ -79,6 +86,15 @@ class Rig:
         self.feed(self.v.heartbeat())
         self.link._upkeep(self.clock.now())
 
+    def read_params(self, **values):
+        """The vehicle's parameter list as a fresh ArduSub 4.1 sends it (its defaults), with ``values``."""
+        p = {"SYSID_MYGCS": 255.0, "FS_GCS_ENABLE": 2.0, "FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 3.0,
+             "JS_GAIN_DEFAULT": 0.5, "JS_GAIN_MAX": 1.0, "JS_GAIN_MIN": 0.25, "JS_GAIN_STEPS": 4.0,
+             "JS_THR_GAIN": 1.0, "BTN11_FUNCTION": 42.0, "FRAME_CONFIG": 1.0, **values}
+        for i, (name, value) in enumerate(p.items()):
+            self.feed(self.v(mav.MAVLink_param_value_message(name.encode(), value, mav.MAV_PARAM_TYPE_REAL32,
+                                                             len(p), i)))
+
 
 # --- URLs ------------------------------------------------------------------------------------
 
@@ -124,6 +140,10 @@ def test_the_link_sends_the_wrench_the_loops_commands_apply(rov):
     r = Rig(rov)
     m = Allocator(rov).axis_max
     tau = np.array([0.2 * m[0], 0.0, 0.3 * m[2], 0.0, 0.0, -0.1 * m[5]])
+    r.link.send(Allocator(rov).allocate(tau).commands)
+    # the vehicle's gain not known yet: ArduSub's default 0.5 assumed, each axis divided by it
+    assert r.link._manual[:4] == (400, 0, 200, -200)
+    r.link.authority.named_value("PilotGain", 1.0)
     r.link.send(Allocator(rov).allocate(tau).commands)
     assert r.link._manual[:4] == (200, 0, 350, -100)
     r.link.send(np.full(6, math.nan))  # never a NaN on the wire: neutral
@@ -223,7 +243,7 @@ def test_depth_is_the_pressure_over_rho_g_from_a_surface_pressure_taken_while_di
     r.feed(r.v(mav.MAVLink_scaled_pressure2_message(0, 1062.3, 0.0, 1790)))  # armed: not the surface
     r.feed(r.v(mav.MAVLink_attitude_message(12_340, 0.1, -0.2, 1.5, 0.01, 0.02, 0.03)))
     s = r.link.read()
-    assert r.link.surface_pressure_pa == pytest.approx(101_325.0)
+    assert r.link.depth.surface_pressure_pa == pytest.approx(101_325.0)
     assert s.depth_m == pytest.approx((106_230.0 - 101_325.0) / (1000.0 * 9.81))  # 0.5000 m
     assert (s.t, s.roll, s.pitch, s.yaw, s.p, s.q, s.r) == pytest.approx((12.34, 0.1, -0.2, 1.5, 0.01, 0.02, 0.03))
     assert s.water_temp_c == pytest.approx(17.9)
@@ -335,6 +355,7 @@ def flight_of(r):
 def test_arming_waits_for_the_vehicles_ack_and_a_refusal_says_what_it_answered(rov):
     r = Rig(rov)
     r.connect()
+    r.read_params()
     f, out = flight_of(r)
     replies = []
     r.feed(r.v.ack(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_UNSUPPORTED))  # streams settled
@@ -345,11 +366,16 @@ def test_arming_waits_for_the_vehicles_ack_and_a_refusal_says_what_it_answered(r
     arm = [m for m in r.sent() if m.get_type() == "COMMAND_LONG"]
     assert (mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 1) in [(m.command, m.param1, m.target_system) for m in arm]
     assert replies == [] and not f.core.armed
+    # the firmware answers FAILED, and queues its PreArm texts: they arrive after the ACK
+    r.feed(r.v.ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_FAILED))
+    f.apply_pending()
+    assert replies == [], "the texts that follow a refusal are waited for"
+    r.clock.advance(0.1)
     r.feed(r.v(mav.MAVLink_statustext_message(mav.MAV_SEVERITY_CRITICAL, b"PreArm: Leak detected")))
-    r.feed(r.v.ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_DENIED))
+    r.clock.advance(PREARM_TEXTS_S)
     f.apply_pending()
     assert replies == [("error", "conflict", None, None, None,
-                        "the vehicle refused to arm: MAV_RESULT_DENIED: PreArm: Leak detected")]
+                        "the vehicle refused to arm: MAV_RESULT_FAILED: PreArm: Leak detected")]
     assert not f.core.armed
     assert not [p for t, p in out if t == "command"], "a refused arm is not recorded as done"
 
@@ -357,6 +383,7 @@ def test_arming_waits_for_the_vehicles_ack_and_a_refusal_says_what_it_answered(r
 def test_an_accepted_arm_arms_the_station_and_is_recorded_once(rov):
     r = Rig(rov)
     r.connect()
+    r.read_params()
     f, out = flight_of(r)
     replies = []
     f.submit(Arm(), "api", replies.append)
@@ -371,6 +398,7 @@ def test_an_accepted_arm_arms_the_station_and_is_recorded_once(rov):
 def test_an_arm_without_answer_is_refused_after_the_timeout(rov):
     r = Rig(rov)
     r.connect()
+    r.read_params()
     f, _ = flight_of(r)
     (d,) = [f.link.arming(f, arm=True)]
     r.clock.advance(ARM_TIMEOUT_S)
@@ -424,10 +452,11 @@ def test_auto_depth_is_refused_while_the_vehicle_holds_depth_itself(rov):
     r.feed(r.v.heartbeat(mode=ardusub.MODE_NUMBERS["ALT_HOLD"]))
     with pytest.raises(CommandConflict, match="the vehicle is in ALT_HOLD"):
         SetModes(auto_depth=True).apply(f)
-    SetModes(auto_heading=True).apply(f)
-    assert f.core.auto_heading and not f.core.auto_depth
-    Hold(depth=True, heading=True).apply(f)  # the no-pilot failsafe: the vehicle holds depth already
-    assert f.core.auto_heading and not f.core.auto_depth
+    # ALT_HOLD turns the yaw stick into a rate with the firmware's own heading hold
+    with pytest.raises(CommandConflict, match="its own autopilot holds heading"):
+        SetModes(auto_heading=True).apply(f)
+    assert r.link.holds() == {"depth": "vehicle", "heading": "vehicle", "attitude": "vehicle"}
+    assert not f.core.auto_heading and not f.core.auto_depth
 
 
 # --- the loop locks onto the vehicle's samples --------------------------------------------------

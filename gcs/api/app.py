@@ -110,8 +110,10 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         return tel.to_dict()
 
     @app.post("/api/v1/arm")
-    async def arm(request: Request):
-        await command(request, cmd.Arm())
+    async def arm(request: Request, accept_vehicle_failsafes: bool = False):
+        """``accept_vehicle_failsafes``: arm a MAVLink vehicle whose failsafe parameters are not
+        what the station requires (docs/mavlink.md)."""
+        await command(request, cmd.Arm(accept_vehicle_failsafes=accept_vehicle_failsafes))
         return station.status()
 
     @app.post("/api/v1/disarm")

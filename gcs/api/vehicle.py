@@ -17,7 +17,7 @@ from fastapi import APIRouter, FastAPI, Request
 
 from gcs.api.control import caller_identity
 from gcs.api.schemas import _Body
-from gcs.link.mavlink.commands import SetVehicleMode
+from gcs.link.mavlink.commands import SetVehicleAuthority, SetVehicleMode
 
 
 class VehicleModeIn(_Body):
@@ -31,5 +31,12 @@ def install(app: FastAPI, station) -> None:
     async def put_mode(request: Request, body: VehicleModeIn):
         _, state = await station.command(SetVehicleMode(mode=body.mode), **caller_identity(request))
         return {"requested": body.mode, "modes": state["modes"]}
+
+    @r.post("/authority")
+    async def full_authority(request: Request):
+        """Bring the vehicle to pilot gain 1: answers what is written and pressed; the vehicle's
+        PilotGain then shows in ``GET /api/v1/status`` (``link.authority``)."""
+        result, _ = await station.command(SetVehicleAuthority(), **caller_identity(request))
+        return result
 
     app.include_router(r)

@@ -45,6 +45,9 @@ class Vitals:
     #: the net push of the last tick on the heave and yaw axes, as fractions of each axis's
     #: maximum: thrust less what holds the vehicle at rest (its net buoyancy on heave)
     push: tuple[float, float] = (0.0, 0.0)
+    #: the period the vehicle's samples arrive at, as the link measures it (0: the configured
+    #: one): a stream slowed by another ground station stretches the link timeout with it
+    sample_period_s: float = 0.0
 
 
 @dataclass
@@ -97,6 +100,7 @@ class FailsafeMonitor:
         self.config = config
         self.period_s = period_s
         self.link_timeout_s = config.link_lost_periods * max(period_s, sensor_period_s)
+        self.timeout_in_force_s = self.link_timeout_s
         self.stale_s = config.sensor_stale_periods * max(period_s, sensor_period_s)
         # Ticks fall on a grid of periods, give or take the loop's jitter: timeouts counted in
         # periods are met by the tick closest to them, not by the one after if that tick woke
@@ -151,7 +155,9 @@ class FailsafeMonitor:
         if fresh:
             self._last_t, self._fresh_at = s.t, now
         age = math.inf if self._fresh_at is None else now - self._fresh_at
-        up = v.link_ok and s is not None and age < self.link_timeout_s - self._tol
+        timeout = max(self.link_timeout_s, self.config.link_lost_periods * v.sample_period_s)
+        self.timeout_in_force_s = timeout
+        up = v.link_ok and s is not None and age < timeout - self._tol
         if up and not self.link_up:
             d.act(REHOLD)
             on = [m for m, was in self.suspended.items() if was]
@@ -357,6 +363,7 @@ class FailsafeMonitor:
         return {
             "link_up": self.link_up,
             "link_timeout_s": self.link_timeout_s,
+            "link_timeout_in_force_s": round(self.timeout_in_force_s, 4),
             "last_frame_age_s": None if self._fresh_at is None else max(0.0, now - self._fresh_at),
             "suspended": dict(self.suspended),
             "depth_stale": self.depth_stale,

@@ -23,6 +23,7 @@ from gcs.failsafe.config import (
 )
 from gcs.failsafe.monitor import FailsafeMonitor, Vitals
 from gcs.failsafe.watchdog import LoopWatchdog
+from gcs.link import WatchedLink
 from sim.sensors import SensorSample
 
 #: The command each monitor action stands for.
@@ -36,6 +37,10 @@ ACTIONS = {
     HEADING_OFF: cmd.SetModes(auto_heading=False),
 }
 
+
+#: What a link's condition does when it rises (gcs.link.WatchedLink.conditions).
+LINK_ACTIONS = {"depth_off": cmd.SetModes(auto_depth=False), "heading_off": cmd.SetModes(auto_heading=False),
+                "auto_off": cmd.SetModes(auto_depth=False, auto_heading=False)}
 
 #: The link's note that the vehicle board rebooted (gcs.link.serial_link).
 VEHICLE_RESTARTED = "vehicle_restarted"
@@ -71,9 +76,13 @@ class FlightFailsafes:
                 self.monitor.suspended = {}
                 if core.auto_depth or core.auto_heading:
                     f.apply_now(cmd.SetModes(auto_depth=False, auto_heading=False), source="failsafe")
+        watched = isinstance(link, WatchedLink)
+        if watched:
+            self._link_conditions(link)
         v = Vitals(armed=core.armed, auto_depth=core.auto_depth, auto_heading=core.auto_heading,
                    surfacing=core.surfacing, pilot=core.pilot, pilot_connected=f.pilot_connected,
-                   link_ok=bool(link.ok), link_problem=link.problem, push=self.push())
+                   link_ok=bool(link.ok), link_problem=link.problem, push=self.push(),
+                   sample_period_s=link.sample_period_s() if watched else 0.0)
         d = self.monitor.update(now, sample, v)
         for a in d.actions:
             f.apply_now(ACTIONS[a], source="failsafe")
@@ -90,6 +99,20 @@ class FlightFailsafes:
         f.alarms.set("loop_stall", now - self._stall_logged_at < self.STALL_ALARM_S,
                      "control loop stalled: the watchdog commanded neutral", "critical")
         return d.sample
+
+    def _link_conditions(self, link) -> None:
+        """The link's own alarms (another driver, streams overridden, depth disagreeing, the
+        vehicle's gain or mode): raised and cleared as the link says; the action of one that
+        rises (an auto mode off) applied once, as a failsafe command."""
+        f = self.flight
+        for code, (active, severity, message, action) in link.conditions(f.core.armed).items():
+            rising = active and code not in f.alarms
+            f.alarms.set(code, active, message, severity)
+            if rising and action is not None and action in LINK_ACTIONS:
+                c = LINK_ACTIONS[action]
+                if (c.auto_depth is False and f.core.auto_depth) or (c.auto_heading is False and f.core.auto_heading):
+                    f.apply_now(c, source="failsafe")
+                    f.record_event(code, message, severity)
 
     def push(self) -> tuple[float, float]:
         """The last tick's net push on heave and yaw, fractions of each axis's maximum: the

@@ -58,7 +58,7 @@ class ArmingLink(VehicleLink, Protocol):
     def attach(self, flight) -> None:
         """Called once by the flight: the link may then submit what the vehicle reports."""
 
-    def arming(self, flight, *, arm: bool):
+    def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
         """Ask the vehicle to arm or disarm; a :class:`gcs.commands.Deferred` answered by it."""
 
 
@@ -69,6 +69,23 @@ class PacedLink(VehicleLink, Protocol):
 
 
 @runtime_checkable
+class WatchedLink(VehicleLink, Protocol):
+    def conditions(self, station_armed: bool) -> dict[str, tuple[bool, str, str, str | None]]:
+        """The link's own alarms, each tick: code -> (active, severity, message, action), the
+        action (``"depth_off"``, ``"heading_off"``, ``"auto_off"`` or None) taken when it rises."""
+
+    def sample_period_s(self) -> float:
+        """The period the link-lost timeout counts: the samples' as they arrive, floored at the
+        control period."""
+
+
+@runtime_checkable
 class ModeLink(VehicleLink, Protocol):
     def depth_held_by_vehicle(self) -> str | None:
         """Why the station's auto-depth may not engage (the vehicle holds depth itself), or None."""
+
+    def heading_held_by_vehicle(self) -> str | None:
+        """Why the station's auto-heading may not engage (the vehicle holds heading itself), or None."""
+
+    def auto_refusal(self, axis: str) -> str | None:
+        """Why an auto mode on ``axis`` ("depth", "heading") may not engage on this vehicle now."""

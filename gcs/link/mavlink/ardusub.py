@@ -41,11 +41,18 @@ GCS_SYSTEM, GCS_COMPONENT = 255, mav.MAV_COMP_ID_MISSIONPLANNER
 ARMING_DISARM_CODE = 0
 
 
-def manual_control(tau, axis_max) -> tuple[int, int, int, int]:
-    """(x, y, z, r) of MANUAL_CONTROL for the wrench ``tau`` (6, N and N m)."""
+def normalised(tau, axis_max) -> np.ndarray:
+    """(surge, sway, heave down, yaw) of the wrench ``tau`` (6, N and N m) as fractions of
+    each axis' maximum, in [-1, 1]."""
     t = np.asarray(tau, dtype=float)[list(AXES)]
     m = np.asarray(axis_max, dtype=float)[list(AXES)]
-    n = np.clip(np.divide(t, m, out=np.zeros(4), where=m > 0.0), -1.0, 1.0)
+    return np.clip(np.divide(t, m, out=np.zeros(4), where=m > 0.0), -1.0, 1.0)
+
+
+def manual_control(tau, axis_max) -> tuple[int, int, int, int]:
+    """(x, y, z, r) of MANUAL_CONTROL for the wrench ``tau`` at pilot gain 1 (the vehicle's gain
+    in force is :class:`gcs.link.mavlink.authority.Authority`'s)."""
+    n = normalised(tau, axis_max)
     return (int(round(1000.0 * n[0])), int(round(1000.0 * n[1])), int(round(500.0 - 500.0 * n[2])),
             int(round(1000.0 * n[3])))
 

@@ -52,3 +52,18 @@ class SetVehicleMode(Command):
             if self.mode == "STABILIZE":
                 f.core.set_modes(auto_heading=False)
         f.link.request_mode(self.mode)
+
+
+@dataclass(frozen=True)
+class SetVehicleAuthority(Command):
+    """Bring the vehicle to pilot gain 1 (the pilot's explicit choice; the link says what it
+    writes: JS_GAIN_MAX, JS_GAIN_DEFAULT, and gain_inc presses)."""
+
+    name: ClassVar[str] = "set_vehicle_authority"
+
+    def apply(self, f):
+        from gcs.link.mavlink.link import MavlinkLink
+
+        if not isinstance(f.link, MavlinkLink):
+            raise CommandConflict("the pilot gain exists only on a MAVLink link")
+        return f.link.request_full_authority()

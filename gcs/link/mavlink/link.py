@@ -44,9 +44,14 @@ import numpy as np
 
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav, mavutil
+from gcs.link.mavlink.authority import GAIN_INC, Authority, gain_button, presses_to_full
+from gcs.link.mavlink.authority import WATCHED as AUTHORITY_PARAMS
+from gcs.link.mavlink.depth import DepthSource
+from gcs.link.mavlink.drivers import OtherDrivers
+from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid_problem
+from gcs.link.mavlink.streams import StreamWatch
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
-from gcs.link.samples import depth_from_pressure
 from sim.sensors import SensorSample
 from sim.vehicle import Vehicle, forces_from_commands
 
@@ -81,14 +86,18 @@ COMMAND_TIMEOUT_S = 1.0  # no COMMAND_ACK this long: sent again
 COMMAND_TRIES = 3
 ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
 PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones
-SURFACE_WINDOW_S = 1.0
 STREAMS_SETTLE_S = 1.0
 LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
 LATENCY_EVERY_S = 1.0  # how stale the status's latency percentiles may be
 #: the reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
 #: above the loop, so a sample is parsed before the tick that flies on it)
 IO_PRIORITY = 11
-WATCHED_PARAMS = ("FRAME_CONFIG", "FS_GCS_ENABLE", "FS_PILOT_INPUT", "FS_PILOT_TIMEOUT", "SYSID_MYGCS")
+WATCHED_PARAMS = ("FRAME_CONFIG", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_PILOT_INPUT", "FS_PILOT_TIMEOUT",
+                  *GCS_SYSID_PARAMS, *AUTHORITY_PARAMS)
+#: a refused arm's PreArm texts follow its COMMAND_ACK (the firmware queues them): wait this long for them
+PREARM_TEXTS_S = 0.3
+#: a gain button press: held for one MANUAL_CONTROL, released for the next (the firmware acts on edges)
+BUTTON_MESSAGES = 2
 
 
 class MavlinkLinkError(RuntimeError):
@@ -103,6 +112,7 @@ class ArmRequest:
     sent_at: float
     result: int | None = None  # MAV_RESULT_*
     why: str = ""  # what the vehicle said about it (STATUSTEXT)
+    acked_at: float | None = None  # when its COMMAND_ACK came
 
     @property
     def done(self) -> bool:
@@ -171,11 +181,6 @@ class MavlinkLink:
         self._att_rx = -math.inf
         self.attitude_msgs = 0
         self.attitude_gap = (0.0, None)  # (longest interval between ATTITUDEs at the reader, vehicle time)
-        self._pressure_pa = math.nan
-        self._water_temp = math.nan
-        self._pressure_rx = -math.inf
-        self._surface: deque[tuple[float, float]] = deque()
-        self.surface_pressure_pa: float | None = None
         self._gpi_depth = math.nan
         self._hud_depth = math.nan
         self._battery_v = math.nan
@@ -198,6 +203,17 @@ class MavlinkLink:
         self.io_realtime = False
         self.datagrams_cut = 0  # UDP datagrams that ended inside a packet
         self.rescans = 0  # failed frames whose bytes were given back to the parser
+        # what the vehicle does with what it is sent, and who else drives it
+        self.own = (url.sysid, ardusub.GCS_COMPONENT)
+        self.streams = StreamWatch(ardusub.streams(rate_hz), floor_period_s=1.0 / rate_hz)
+        self.drivers = OtherDrivers(self.own)
+        self.depth = DepthSource(self.rho_g, water_baro=url.baro, asked_period_s=1.0 / rate_hz)
+        self.authority = Authority()
+        self._buttons: deque[int] = deque()  # button masks for the next MANUAL_CONTROLs
+        self.authority_request: dict | None = None
+        self.armed_elsewhere = False  # the vehicle armed while the station was disarmed
+        self.station_armed = False  # set by the flight's core each tick (conditions)
+        self.full_list_while_armed = 0  # PARAM_REQUEST_LIST sent while the vehicle was armed (must stay 0)
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -224,7 +240,7 @@ class MavlinkLink:
             self.manual_invalid += 1
             c = np.zeros(6)
         tau = self.T @ forces_from_commands(c, self.lo, self.hi)
-        x, y, z, r = ardusub.manual_control(tau, self.axis_max)
+        x, y, z, r = self.authority.manual_control(ardusub.normalised(tau, self.axis_max))
         with self._lock:
             self._manual = (x, y, z, r, self._read_rx)
             self._lock.notify()
@@ -239,7 +255,7 @@ class MavlinkLink:
         """What the vehicle reports that changes the station's state goes in as commands."""
         self.report = lambda command: flight.submit(command, "vehicle")
 
-    def arming(self, flight, *, arm: bool):
+    def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
         """Arm or disarm the vehicle; answered by its COMMAND_ACK. On an accepted arm the
         station arms too; a refusal is a CommandConflict (409) with the vehicle's answer."""
         from gcs.commands import WAITING, CommandConflict, Deferred
@@ -248,6 +264,10 @@ class MavlinkLink:
             if not arm:
                 return None  # nothing to tell; the station is disarmed already (never refused)
             raise CommandConflict(f"no vehicle on {self.url} yet: nothing to arm")
+        if arm:
+            problems = self.arm_problems(accept_vehicle_failsafes=accept_vehicle_failsafes)
+            if problems:
+                raise CommandConflict("arming refused before asking the vehicle: " + "; ".join(problems))
         req = self.request_arming(arm)
 
         def poll():
@@ -255,6 +275,11 @@ class MavlinkLink:
                 if self.clock() - req.sent_at <= ARM_TIMEOUT_S:
                     return WAITING
                 req.result, req.why = mav.MAV_RESULT_FAILED, f"no COMMAND_ACK within {ARM_TIMEOUT_S:g} s"
+            if req.result != mav.MAV_RESULT_ACCEPTED and req.acked_at is not None \
+                    and self.clock() - req.acked_at < PREARM_TEXTS_S:
+                return WAITING  # the PreArm texts follow the ACK
+            if req.result != mav.MAV_RESULT_ACCEPTED and req.acked_at is not None:
+                req.why = "; ".join(self._texts_since)
             if req.result != mav.MAV_RESULT_ACCEPTED:
                 what = "arm" if arm else "disarm"
                 raise CommandConflict(f"the vehicle refused to {what}: {req.answer()}"
@@ -265,6 +290,23 @@ class MavlinkLink:
 
         return Deferred(poll)
 
+    def arm_problems(self, *, accept_vehicle_failsafes: bool = False) -> list[str]:
+        """Why the station will not ask the vehicle to arm (empty: it may ask)."""
+        now = self.clock()
+        out = []
+        if self._param_state != "done" and not self.params:
+            out.append("the vehicle's parameters are not read yet")
+        if (why := gcs_sysid_problem(self.params, self.own[0])) is not None:
+            out.append(why)
+        if not accept_vehicle_failsafes:
+            out += [p + " (or arm with accept_vehicle_failsafes)" for p in failsafe_problems(self.params)]
+        for d in self.drivers.streaming(now):
+            out.append(f"another driver streams inputs to the vehicle as its GCS ({d.name}, {d.inputs} "
+                       "MANUAL_CONTROL/RC_CHANNELS_OVERRIDE seen): close it or give it another system id")
+        if (why := self.depth.at_arming(now)) is not None:
+            out.append(why)
+        return out
+
     def request_arming(self, arm: bool) -> ArmRequest:
         """Send MAV_CMD_COMPONENT_ARM_DISARM; the request is answered by the COMMAND_ACK."""
         req = ArmRequest(arm, self.clock())
@@ -273,6 +315,42 @@ class MavlinkLink:
         # at once, not behind the session's other commands; its own timeout (ARM_TIMEOUT_S)
         self._queue(self._command_msg(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0))
         return req
+
+    def request_full_authority(self) -> dict:
+        """Bring the vehicle to pilot gain 1, on the pilot's explicit choice: JS_GAIN_MAX = 1 if
+        lower and JS_GAIN_DEFAULT = 1 (the gain the vehicle boots with), then the gain_inc button
+        (the one whose BTNn_FUNCTION is 42) pressed until the gain is JS_GAIN_MAX. Each press is
+        one MANUAL_CONTROL with the button's bit, then one without: the firmware acts on the
+        edge. Done when the vehicle reports PilotGain 1. Refused while the vehicle is armed (the
+        gain would jump under the station's wrench)."""
+        from gcs.commands import CommandConflict
+
+        if self.target is None or self._param_state not in ("done", "watched"):
+            raise CommandConflict("no vehicle parameters yet: the gain's parameters are not known")
+        if self.vehicle_armed:
+            raise CommandConflict("the vehicle is armed: change its pilot gain while it is disarmed")
+        p = dict(self.params)
+        writes = {}
+        if p.get("JS_GAIN_MAX", 1.0) < 1.0:
+            writes["JS_GAIN_MAX"] = 1.0
+        if p.get("JS_GAIN_DEFAULT", 0.5) != 1.0:
+            writes["JS_GAIN_DEFAULT"] = 1.0
+        for name, value in writes.items():
+            self._queue(mav.MAVLink_param_set_message(self.target, self.target_component, name.encode(), value,
+                                                      mav.MAV_PARAM_TYPE_REAL32))
+        button = gain_button(p, GAIN_INC)
+        gain = self.authority.gain if self.authority.gain is not None else 0.5
+        presses = 0 if button is None else presses_to_full(gain, {**p, **writes})
+        with self._lock:
+            # two neutral messages first: the parameter writes go out before the first press
+            self._buttons.extend([0, 0] + [1 << button, 0] * presses if button is not None else [])
+        self.authority_request = {"writes": writes, "button": button, "presses": presses,
+                                  "from_gain": gain, "asked_at": round(self.clock(), 3)}
+        self.notes.append(("vehicle_authority_requested", "info",
+                           f"bringing the vehicle to pilot gain 1: writes {writes or 'nothing'}, "
+                           + (f"{presses} press(es) of button {button} (gain_inc)" if button is not None
+                              else "no button has gain_inc (BTNn_FUNCTION = 42): the gain changes at the next boot")))
+        return self.authority_request
 
     def depth_held_by_vehicle(self) -> str | None:
         if self.mode in ("ALT_HOLD", "SURFACE"):
@@ -360,7 +438,9 @@ class MavlinkLink:
             if conn is not None:
                 try:
                     if manual is not None and self.target is not None:
-                        conn.mav.send(mav.MAVLink_manual_control_message(self.target, *manual[:4], 0))
+                        with self._lock:
+                            buttons = self._buttons.popleft() if self._buttons else 0
+                        conn.mav.send(mav.MAVLink_manual_control_message(self.target, *manual[:4], buttons))
                         self.manual_sent += 1
                         self._account(manual[4])
                     for m in out:
@@ -499,6 +579,8 @@ class MavlinkLink:
             else:
                 self._pending_cmd = (command, params, now, tries + 1)
                 self._queue(self._command_msg(command, *params))
+        if self.streams_ready_at is not None and now - self.streams_ready_at > STREAMS_SETTLE_S:
+            self._reassert(now)
         if self._pending_cmd is None and self._cmd_queue:
             command, params = self._cmd_queue.popleft()
             self._pending_cmd = (command, params, now, 1)
@@ -511,10 +593,78 @@ class MavlinkLink:
             else:
                 self._param_last = now
                 if self.param_count is None:
-                    self._queue(mav.MAVLink_param_request_list_message(self.target, self.target_component))
+                    self._request_list()
                 for i in missing[:20]:
                     self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
                                                                        b"", i))
+
+    def _reassert(self, now: float) -> None:
+        """Ask again for the rate of each stream that another client changed (StreamWatch)."""
+        due = self.streams.due(now)
+        if not due:
+            return
+        names = ", ".join(mav.mavlink_map[m].msgname for m in due if m in mav.mavlink_map)
+        self.notes.append(("mavlink_streams_reasserted", "warning",
+                           f"stream rate changed by another client ({names}): asked again"))
+        if self.stream_method == "SET_MESSAGE_INTERVAL":
+            for msg_id in due:
+                hz = self.streams.streams[msg_id].want_hz
+                # at once, not behind the queue: a slowed ATTITUDE stretches every period
+                self._queue(self._command_msg(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz))
+        else:
+            groups = ardusub.data_streams(self.rate_hz)
+            for stream, ids in ardusub.STREAM_GROUPS.items():
+                if any(m in due for m in ids) and stream in groups:
+                    self._queue(mav.MAVLink_request_data_stream_message(
+                        self.target, self.target_component, stream, max(1, round(groups[stream])), 1))
+
+    # --- the link's own conditions (alarms), read on the loop's thread each tick ---------------
+    def conditions(self, station_armed: bool) -> dict[str, tuple[bool, str, str, str | None]]:
+        now = self.clock()
+        out: dict[str, tuple[bool, str, str, str | None]] = {}
+        why = self.streams.overridden() if self.target is not None else None
+        out["streams_overridden"] = (why is not None, "warning", why or "", None)
+        why = self.drivers.alarm(now)
+        out["other_driver"] = (why is not None, "warning", why or "", None)
+        why = self.depth.check(now) if self.target is not None else None
+        out["depth_disagreement"] = (why is not None, "critical", why or "", "depth_off")
+        elsewhere = self.vehicle_armed and not station_armed and self.target is not None \
+            and (self.arm_request is None or not self.arm_request.arm or self.arm_request.done)
+        out["vehicle_armed_elsewhere"] = (elsewhere, "critical",
+                                          "the vehicle armed itself or was armed by another ground station while "
+                                          "the station is disarmed: the station sends neutral; disarm it, or arm "
+                                          "the station" if elsewhere else "", None)
+        a = self.authority
+        held = a.refusal("depth") if (a.input_hold or a.roll_pitch) else None
+        out["vehicle_input_hold"] = (held is not None, "critical", held or "", "auto_off")
+        low = a.refusal("depth") if a.gain is not None and not held else None
+        out["vehicle_authority"] = (low is not None, "warning", low or "", "auto_off")
+        holds = self.holds()
+        mode_heading = holds["heading"] == "vehicle"
+        out["vehicle_holds_heading"] = (mode_heading, "info",
+                                        f"the vehicle's {self.mode} holds its heading: the station's auto-heading is "
+                                        "off" if mode_heading else "", "heading_off")
+        return out
+
+    def sample_period_s(self) -> float:
+        return self.streams.sample_period_s()
+
+    def holds(self) -> dict[str, str]:
+        """Which loop holds which axis: the vehicle's own mode, or the station (its auto modes)."""
+        vehicle_depth = self.mode in ("ALT_HOLD", "SURFACE")
+        vehicle_heading = self.mode in ("ALT_HOLD", "STABILIZE", "SURFACE")
+        return {"depth": "vehicle" if vehicle_depth else "station", "heading": "vehicle" if vehicle_heading
+                else "station", "attitude": "vehicle" if self.mode in ("ALT_HOLD", "STABILIZE") else "none"}
+
+    def heading_held_by_vehicle(self) -> str | None:
+        if self.holds()["heading"] == "vehicle":
+            return (f"the vehicle is in {self.mode}: its own autopilot holds heading (the pilot's yaw is a rate "
+                    "there); set the vehicle mode to MANUAL to use the station's auto-heading")
+        return None
+
+    def auto_refusal(self, axis: str) -> str | None:
+        """Why the station's auto mode on ``axis`` may not engage on this vehicle now."""
+        return self.authority.refusal(axis)
 
     # --- what the vehicle says ---------------------------------------------------------------
     def _handle(self, m) -> None:
@@ -522,6 +672,8 @@ class MavlinkLink:
         if kind == "BAD_DATA":
             return  # counted by the parser (total_receive_errors)
         src = m.get_srcSystem()
+        if src == self.drivers.gcs_sysid and (src, m.get_srcComponent()) != self.own:
+            self._driver(kind, m)
         if self.target is None:
             if kind == "HEARTBEAT" and m.type == mav.MAV_TYPE_SUBMARINE:
                 self._on_vehicle(m)
@@ -532,22 +684,21 @@ class MavlinkLink:
             self._other(src, m)
             return
         now = self.clock()
+        self.streams.arrived(m.get_msgId(), now)
         if kind == "ATTITUDE":
             self._on_attitude(m, now)
-        elif kind == "SCALED_PRESSURE2":
-            self._pressure_pa = m.press_abs * 100.0
-            self._water_temp = m.temperature / 100.0
-            self._pressure_rx = now
-            if not self.vehicle_armed:
-                self._surface.append((now, self._pressure_pa))
-                while self._surface and now - self._surface[0][0] > SURFACE_WINDOW_S:
-                    self._surface.popleft()
-                self.surface_pressure_pa = sum(p for _, p in self._surface) / len(self._surface)
+        elif kind == self.depth.message:
+            self.depth.pressure(m.press_abs, m.temperature, now, armed=self.vehicle_armed)
         elif kind == "HEARTBEAT":
             if m.get_srcComponent() == self.target_component:
                 self._on_heartbeat(m, now)
         elif kind == "GLOBAL_POSITION_INT":
             self._gpi_depth = -m.relative_alt / 1000.0
+            self.depth.autopilot(self._gpi_depth, now)
+        elif kind == "NAMED_VALUE_FLOAT":
+            name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode(errors="replace").rstrip("\x00")
+            if self.authority.named_value(name, m.value):
+                self.notes.append(("vehicle_authority", "info", f"vehicle {name} = {m.value:g}"))
         elif kind == "VFR_HUD":
             self._hud_depth = -m.alt
         elif kind == "SYS_STATUS":
@@ -559,13 +710,30 @@ class MavlinkLink:
         elif kind == "STATUSTEXT":
             text = m.text.rstrip("\x00") if isinstance(m.text, str) else m.text.decode(errors="replace")
             self._texts_since.append(text)
+            self._gain_text(text)
             self.notes.append(("vehicle_text", ardusub.severity_of(m.severity), f"vehicle: {text}"))
         elif kind == "AUTOPILOT_VERSION":
             self.firmware = ardusub.firmware_version(m.flight_sw_version)
 
+    def _driver(self, kind: str, m) -> None:
+        """A message from a sender the vehicle takes for its GCS (other than the station)."""
+        hb = kind == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS
+        new = self.drivers.seen(kind, m.get_srcSystem(), m.get_srcComponent(), self.clock(), gcs_heartbeat=hb)
+        if new is not None:
+            self.notes.append(("other_driver", "warning",
+                               f"{new.name} sends {kind} as the vehicle's GCS (system id {self.drivers.gcs_sysid}): "
+                               "the vehicle takes its inputs and heartbeats as the station's"))
+
+    def _gain_text(self, text: str) -> None:
+        """ "#Gain is 75%" / "#Gain: 75%": the vehicle's pilot gain changed (any station's button)."""
+        if text.startswith("#Gain"):
+            digits = "".join(c for c in text.split("%")[0] if c.isdigit())
+            if digits and self.authority.named_value("PilotGain", int(digits) / 100.0):
+                self.notes.append(("vehicle_authority", "info", f"vehicle pilot gain {digits} % ({text})"))
+
     def _other(self, src: int, m) -> None:
-        if src == ardusub.GCS_SYSTEM and m.get_type() == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS:
-            return  # another ground station's heartbeat (ours, echoed by a router): not a vehicle
+        if m.get_type() == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS:
+            return  # a ground station's heartbeat (ours echoed by a router, or another's): not a vehicle
         if src not in self.others:
             self.notes.append(("mavlink_other_system", "warning",
                                f"system id {src} on the link ignored ({m.get_type()}); flying system "
@@ -594,9 +762,26 @@ class MavlinkLink:
         for msg_id, hz in self._stream_todo:
             self._command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz)
         self._command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
-        self.params, self._param_seen, self.param_count = {}, set(), None
-        self._param_state, self._param_last = "reading", self.clock()
+        self._param_last = self.clock()
+        self.streams = StreamWatch(ardusub.streams(self.rate_hz), floor_period_s=1.0 / self.rate_hz)
+        if not self.vehicle_armed:
+            self.params, self._param_seen, self.param_count = {}, set(), None
+        self._param_state = "reading"
+        self._request_list()
+
+    def _request_list(self) -> None:
+        if self.vehicle_armed:
+            # the vehicle flies: the whole list would slow every stream fourfold while it is
+            # sent (ArduPilot's stream slowdown); the watched parameters by name instead
+            self._param_state = "watched"
+            self._read_watched()
+            return
         self._queue(mav.MAVLink_param_request_list_message(self.target, self.target_component))
+
+    def _read_watched(self) -> None:
+        for name in WATCHED_PARAMS:
+            self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
+                                                               name.encode(), -1))
 
     def _on_heartbeat(self, m, now: float) -> None:
         was_lost = now - self._hb_rx >= HEARTBEAT_LOST_S and self.heartbeats > 0
@@ -622,21 +807,14 @@ class MavlinkLink:
             self._start_session()  # the vehicle may have rebooted: ask again
 
     def _on_attitude(self, m, now: float) -> None:
-        depth = math.nan
-        source = None
-        if now - self._pressure_rx < HEARTBEAT_LOST_S and self.surface_pressure_pa is not None:
-            depth = depth_from_pressure(self._pressure_pa, rho_g=self.rho_g,
-                                        surface_pressure_pa=self.surface_pressure_pa)
-            source = "SCALED_PRESSURE2"
-        elif math.isfinite(self._gpi_depth):
-            depth, source = self._gpi_depth, "GLOBAL_POSITION_INT"
+        depth, source = self.depth.depth(now)
         if source != self.depth_source and source is not None:
-            self.notes.append(("depth_source", "info" if source == "SCALED_PRESSURE2" else "warning",
+            self.notes.append(("depth_source", "info" if source == self.depth.message else "warning",
                                f"depth from {source}"))
             self.depth_source = source
-        s = SensorSample(t=m.time_boot_ms / 1000.0, pressure_pa=self._pressure_pa, depth_m=depth,
+        s = SensorSample(t=m.time_boot_ms / 1000.0, pressure_pa=self.depth.pressure_pa, depth_m=depth,
                          roll=m.roll, pitch=m.pitch, yaw=m.yaw, p=m.rollspeed, q=m.pitchspeed,
-                         r=m.yawspeed, water_temp_c=self._water_temp, battery_v=self._battery_v,
+                         r=m.yawspeed, water_temp_c=self.depth.water_temp_c, battery_v=self._battery_v,
                          internal_pressure_pa=math.nan, internal_temp_c=math.nan)
         with self._lock:
             prev_rx = self._latest_rx if self._latest is not None else None
@@ -674,6 +852,7 @@ class MavlinkLink:
             req = self.arm_request
             if req is not None and not req.done:
                 req.why = "; ".join(self._texts_since)
+                req.acked_at = self.clock()
                 req.result = mav.MAV_RESULT_FAILED if result is None else result
 
     def _fallback_streams(self, name: str, result: int | None) -> None:
@@ -693,6 +872,9 @@ class MavlinkLink:
     def _on_param(self, m, now: float) -> None:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
         self.params[name] = float(m.param_value)
+        if self._param_state == "watched" and name in WATCHED_PARAMS:
+            self.authority.from_params(self.params)
+            self._gcs_sysid_known()
         self.param_count = m.param_count
         if 0 <= m.param_index < m.param_count:
             self._param_seen.add(m.param_index)
@@ -701,7 +883,16 @@ class MavlinkLink:
             self._param_state = "done"
             self._params_done()
 
+    def _gcs_sysid_known(self) -> None:
+        from gcs.link.mavlink.preflight import gcs_sysid
+
+        g = gcs_sysid(self.params)
+        if g is not None:
+            self.drivers.gcs_sysid = int(g[1])
+
     def _params_done(self) -> None:
+        self.authority.from_params(self.params)
+        self._gcs_sysid_known()
         frame = self.params.get("FRAME_CONFIG")
         self.notes.append(("vehicle_params", "info", f"{len(self.params)} vehicle parameters read"))
         want = self.vehicle.ardusub.frame_config if self.vehicle.ardusub else None
@@ -748,7 +939,20 @@ class MavlinkLink:
                        **{k: self.params[k] for k in WATCHED_PARAMS if k in self.params}},
             "streams": {"method": self.stream_method, "acks": dict(self.stream_acks)},
             "depth_source": self.depth_source,
-            "surface_pressure_pa": self.surface_pressure_pa,
+            "surface_pressure_pa": self.depth.surface_pressure_pa,
+            "surface_from": self.depth.surface_from,
+            "water_baro": self.depth.instance,
+            "depth_disagreement_m": None if not math.isfinite(self.depth.disagreement_m)
+            else round(self.depth.disagreement_m, 3),
+            "holds": self.holds(),
+            "authority": self.authority.view(),
+            "authority_request": self.authority_request,
+            "measured_streams": self.streams.view(),
+            "sample_period_ms": round(1e3 * self.streams.sample_period_s(), 1),
+            "stream_reasserts": self.streams.total_overrides,
+            "other_drivers": self.drivers.view(now),
+            "station_sysid": self.own[0],
+            "full_list_while_armed": self.full_list_while_armed,
             "autopilot_depth_m": None if not math.isfinite(self._gpi_depth) else self._gpi_depth,
             "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
             "attitude_msgs": n_att,

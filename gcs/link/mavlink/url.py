@@ -10,12 +10,12 @@ prints it and exits with code 2).
 from __future__ import annotations
 
 import ipaddress
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from sim.errors import RangeError
 
 MAVLINK_FORMS = ("mavlink:udpin:HOST:PORT, mavlink:udpout:HOST:PORT, mavlink:tcp:HOST:PORT, "
-                 "mavlink:serial:PATH[?baud=N]")
+                 "mavlink:serial:PATH[?baud=N], each with [?baro=0|1|2][&sysid=N]")
 SCHEMES = ("udpin", "udpout", "tcp", "serial")
 MAVLINK_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1500000)
 DEFAULT_BAUD = 115200
@@ -30,6 +30,10 @@ class MavlinkUrl:
     port: int = 0
     path: str = ""
     baud: int = DEFAULT_BAUD
+    #: the barometer instance that is the water sensor (0, 1 or 2: SCALED_PRESSURE, 2, 3)
+    baro: int = 1
+    #: the station's system id; the vehicle's GCS id (SYSID_MYGCS / MAV_GCS_SYSID) must be it
+    sysid: int = 255
 
     @property
     def device(self) -> str:
@@ -38,9 +42,10 @@ class MavlinkUrl:
         return f"{self.scheme}:{self.host}:{self.port}"
 
     def __str__(self) -> str:
+        opts = [f"{k}={v}" for k, v, default in (("baro", self.baro, 1), ("sysid", self.sysid, 255)) if v != default]
         if self.scheme == "serial":
-            return f"serial:{self.path}?baud={self.baud}"
-        return self.device
+            return f"serial:{self.path}?" + "&".join([f"baud={self.baud}", *opts])
+        return self.device + ("?" + "&".join(opts) if opts else "")
 
 
 def _refuse(field: str, value, allowed: str, why: str):
@@ -74,17 +79,31 @@ def parse_mavlink_url(spec: str) -> MavlinkUrl:
     scheme, sep, rest = rest.partition(":")
     if scheme not in SCHEMES or not sep:
         _refuse("link", spec, MAVLINK_FORMS, f"uses an unknown MAVLink connection {scheme!r}")
+    rest, _, query = rest.partition("?")
+    opts = _options(query, serial=scheme == "serial")
     if scheme != "serial":
-        return _host_port(spec, rest, scheme)
-    path, _, query = rest.partition("?")
-    if not path:
+        if "baud" in opts:
+            _refuse("link.baud", opts["baud"], "baud=N only on mavlink:serial:", "is not an option of a network link")
+        return replace(_host_port(spec, rest, scheme), **opts)
+    if not rest:
         _refuse("link", spec, MAVLINK_FORMS, "names no serial port, e.g. mavlink:serial:/dev/ttyACM0")
-    baud = DEFAULT_BAUD
+    return MavlinkUrl("serial", path=rest, **opts)
+
+
+#: the options after ``?``: name -> (allowed values, in words)
+OPTIONS = {"baud": (MAVLINK_BAUDS, ", ".join(map(str, MAVLINK_BAUDS))), "baro": ((0, 1, 2), "0, 1 or 2"),
+           "sysid": (tuple(range(1, 256)), "1-255")}
+
+
+def _options(query: str, *, serial: bool) -> dict:
+    out = {}
     for item in filter(None, query.split("&")):
         key, eq, value = item.partition("=")
-        if key != "baud" or not eq:
-            _refuse(f"link.{key}", value, "baud=N", "is not a known option")
-        baud = int(value) if value.isdigit() else -1
-        if baud not in MAVLINK_BAUDS:
-            _refuse("baud", value, ", ".join(map(str, MAVLINK_BAUDS)), "is not an allowed baud")
-    return MavlinkUrl("serial", path=path, baud=baud)
+        if key not in OPTIONS or not eq:
+            _refuse(f"link.{key}", value, "baud=N, baro=N, sysid=N", "is not a known option")
+        allowed, words = OPTIONS[key]
+        n = int(value) if value.isdigit() else -1
+        if n not in allowed:
+            _refuse(key if key == "baud" else f"link.{key}", value, words, f"is not an allowed {key}")
+        out[key] = n
+    return out

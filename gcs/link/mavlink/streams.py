@@ -1,0 +1,124 @@
+"""The vehicle's streams as they arrive, and the station's rates kept in force.
+
+Behind a router (BlueOS's mavlink-router, MAVProxy) every ground station talks to the same
+autopilot channel, and ArduPilot keeps one set of message intervals per channel: whatever rate
+another client asks for (Cockpit's ATTITUDE at 16 Hz when it connects, MAVProxy's
+``REQUEST_DATA_STREAM`` for every group at 4 Hz on connect and every 15 s after) is the rate every
+client gets. So the station never trusts the rate it asked for: :class:`StreamWatch` measures the
+interval of each stream it needs from the arrivals, asks for its rate again when a stream runs
+slower or faster than asked (after :data:`REASSERT_AFTER_S`, then with a doubling back-off while
+the override keeps coming back), and raises an alarm when it has had to do so
+:data:`OVERRIDE_ALARM_COUNT` times within :data:`OVERRIDE_WINDOW_S`.
+
+``sample_period_s`` is what the link-lost timeout follows: the longest of the last few ATTITUDE
+intervals, never below the control period (the documented floor), so a stream slowed by someone
+else stretches the timeout instead of being called a lost link every period.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from gcs.link.mavlink.ardusub import mav
+
+#: intervals kept per stream (the observed period is over these)
+KEEP = 8
+#: a stream whose mean interval is off the asked one by more than this fraction is overridden
+TOLERANCE = 0.25
+#: how long a stream must be off before the station asks again (one slow interval is not an override)
+REASSERT_AFTER_S = 0.3
+BACKOFF_MAX_S = 8.0
+OVERRIDE_WINDOW_S = 60.0
+OVERRIDE_ALARM_COUNT = 3
+#: the observed period that stretches the link timeout is capped: beyond it the link is lost anyway
+PERIOD_CAP_S = 1.0
+
+
+@dataclass
+class _Stream:
+    want_hz: float
+    arrivals: deque = field(default_factory=lambda: deque(maxlen=KEEP + 1))
+    off_since: float | None = None
+    next_try: float = -math.inf
+    backoff_s: float = REASSERT_AFTER_S
+    reasserts: int = 0
+
+
+class StreamWatch:
+    """Measured intervals of the streams the station asked for; which to ask for again."""
+
+    def __init__(self, want: dict[int, float], floor_period_s: float):
+        self.floor_period_s = floor_period_s
+        self.streams = {msg_id: _Stream(hz) for msg_id, hz in want.items()}
+        self.overrides: deque[tuple[float, int]] = deque()  # (when, message id) of each re-assertion
+        self.total_overrides = 0
+
+    def arrived(self, msg_id: int, now: float) -> None:
+        s = self.streams.get(msg_id)
+        if s is not None:
+            s.arrivals.append(now)
+
+    def interval_s(self, msg_id: int) -> float | None:
+        """Mean interval of the last KEEP arrivals of a stream (None with fewer than two)."""
+        a = self.streams[msg_id].arrivals
+        return (a[-1] - a[0]) / (len(a) - 1) if len(a) >= 2 else None
+
+    def sample_period_s(self) -> float:
+        """What the link-lost timeout counts periods of: the longest of the last KEEP ATTITUDE
+        intervals (a gap still in progress does not stretch its own timeout), floored at the
+        control period and capped at PERIOD_CAP_S."""
+        s = self.streams.get(mav.MAVLINK_MSG_ID_ATTITUDE)
+        if s is None or len(s.arrivals) < 2:
+            return self.floor_period_s
+        a = list(s.arrivals)
+        longest = max(b - a_ for a_, b in zip(a, a[1:], strict=False))
+        return min(PERIOD_CAP_S, max(self.floor_period_s, longest))
+
+    def due(self, now: float) -> list[int]:
+        """The streams to ask for again now: off their rate for REASSERT_AFTER_S (or silent for
+        that long beyond two of their periods), each at most once per back-off."""
+        out = []
+        for msg_id, s in self.streams.items():
+            want = 1.0 / s.want_hz
+            mean = self.interval_s(msg_id)
+            silent = bool(s.arrivals) and now - s.arrivals[-1] > 2.0 * want + REASSERT_AFTER_S
+            off = silent or (mean is not None and len(s.arrivals) > KEEP // 2
+                             and abs(mean - want) > TOLERANCE * want)
+            if not off:
+                if s.off_since is not None and now - s.off_since > BACKOFF_MAX_S:
+                    s.backoff_s = REASSERT_AFTER_S  # it held: the next override starts afresh
+                s.off_since = None
+                continue
+            if s.off_since is None:
+                s.off_since = now
+            if now - s.off_since >= REASSERT_AFTER_S and now >= s.next_try:
+                s.next_try = now + s.backoff_s
+                s.backoff_s = min(BACKOFF_MAX_S, 2.0 * s.backoff_s)
+                s.reasserts += 1
+                s.arrivals.clear()  # measure the rate afresh from the answer on
+                self.overrides.append((now, msg_id))
+                self.total_overrides += 1
+                out.append(msg_id)
+        while self.overrides and now - self.overrides[0][0] > OVERRIDE_WINDOW_S:
+            self.overrides.popleft()
+        return out
+
+    def overridden(self) -> str | None:
+        """The alarm's message while another client keeps changing the station's rates."""
+        if len(self.overrides) < OVERRIDE_ALARM_COUNT:
+            return None
+        names = sorted({mav.mavlink_map[m].msgname if m in mav.mavlink_map else str(m) for _, m in self.overrides})
+        return (f"another client keeps changing the vehicle's stream rates ({', '.join(names)}): asked again "
+                f"{len(self.overrides)} times in {OVERRIDE_WINDOW_S:g} s; every ground station behind the "
+                "router shares them (set the other station's stream rates to leave them alone)")
+
+    def view(self) -> dict:
+        out = {}
+        for msg_id, s in self.streams.items():
+            name = mav.mavlink_map[msg_id].msgname if msg_id in mav.mavlink_map else str(msg_id)
+            iv = self.interval_s(msg_id)
+            out[name] = {"asked_hz": s.want_hz, "measured_hz": None if not iv else round(1.0 / iv, 2),
+                         "reasserted": s.reasserts}
+        return out
