@@ -100,6 +100,8 @@ class StationCore:
         self.vehicle = vehicle
         self.model = VehicleModel(vehicle, coriolis=coriolis)
         self.allocator = Allocator(vehicle)
+        #: what a vehicle with a mixer of its own applies of an allocation (gcs.link.WatchedLink.predict)
+        self.vehicle_applies = None
         self.depth_filter = DepthRateFilter(depth_filter_alpha)
         self._G = np.zeros(NG)
         self.gains = gains
@@ -307,6 +309,8 @@ class StationCore:
         if not self.armed:
             tau[:] = 0.0
         alloc = self.allocator.allocate(tau)
+        if self.vehicle_applies is not None:
+            alloc = self.vehicle_applies(alloc)
         if self.armed:
             self._integrate(s.t, e_z, e_yaw, tau, alloc.tau_applied)
         self.seq += 1

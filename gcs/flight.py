@@ -32,7 +32,7 @@ from gcs.control.reference import MinJerkTrajectory
 from gcs.core import StationCore
 from gcs.failsafe import FailsafeConfig, FlightFailsafes
 from gcs.identify.command import model_state
-from gcs.link import ArmingLink, PacedLink, VehicleLink
+from gcs.link import ArmingLink, PacedLink, VehicleLink, WatchedLink
 from gcs.loop import ControlLoop
 from gcs.telemetry import TelemetrySample
 from gcs.units import to_deg
@@ -99,6 +99,8 @@ class Flight:
             self.loop.pace = link.last_arrival
         if isinstance(link, ArmingLink):
             link.attach(self)
+        if isinstance(link, WatchedLink):
+            self.core.vehicle_applies = link.predict
         #: the nominal model's overlay (gcs.commands.SetModel; None: the vehicle file) and its view
         self.model_overlay: dict | None = None
         self.model_view = model_state(vehicle, None)

@@ -333,3 +333,25 @@ def test_the_wrench_is_the_stations_at_full_authority(rov):
     m = Allocator(rov).axis_max
     r.link.send(Allocator(rov).allocate(np.array([0.2 * m[0], 0, 0, 0, 0, 0])).commands)
     assert r.link._manual[:4] == (200, 0, 500, 0)
+
+
+def test_the_wrench_reported_is_what_ardusubs_mixer_applies_coupling_and_gain_included(rov):
+    r = Rig(rov)
+    r.connect()
+    r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"PilotGain", 1.0)))
+    a = Allocator(rov)
+    m = a.axis_max
+    # half forward and 0.8 up: MOT_FV_CPLNG_K 1 limits the rear pair's forward to 1 - 0.8 = 0.2,
+    # so surge is (0.5 + 0.5 + 0.2 + 0.2) / 4 of X_max; heave is untouched
+    got = r.link.predict(a.allocate(np.array([0.5 * m[0], 0, -0.8 * m[2], 0, 0, 0])))
+    assert got.tau_applied[0] == pytest.approx(0.35 * m[0], rel=1e-9)
+    assert got.tau_applied[2] == pytest.approx(-0.8 * m[2], rel=1e-9)
+    r.feed(r.v(mav.MAVLink_param_value_message(b"MOT_FV_CPLNG_K", 0.0, mav.MAV_PARAM_TYPE_REAL32, 1, 0)))
+    got = r.link.predict(a.allocate(np.array([0.5 * m[0], 0, -0.8 * m[2], 0, 0, 0])))
+    assert got.tau_applied[0] == pytest.approx(0.5 * m[0], rel=1e-9)
+    # at gain 0.5 the vehicle reaches half of each axis: 0.8 of heave is 0.5 of it, and saturated
+    r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"PilotGain", 0.5)))
+    got = r.link.predict(a.allocate(np.array([0, 0, 0.8 * m[2], 0, 0, 0])))
+    assert got.tau_applied[2] == pytest.approx(0.5 * m[2], rel=1e-9) and got.saturated.any()
+    got = r.link.predict(a.allocate(np.array([0, 0, 0.3 * m[2], 0, 0, 0])))
+    assert got.tau_applied[2] == pytest.approx(0.3 * m[2], rel=1e-9) and not got.saturated.any()

@@ -78,6 +78,10 @@ class WatchedLink(VehicleLink, Protocol):
         """The period the link-lost timeout counts: the samples' as they arrive, floored at the
         control period."""
 
+    def predict(self, alloc):
+        """What the vehicle applies of the loop's allocation (its own mixer and authority): the
+        :class:`gcs.control.allocation.Allocation` the telemetry reports; its commands unchanged."""
+
 
 @runtime_checkable
 class ModeLink(VehicleLink, Protocol):

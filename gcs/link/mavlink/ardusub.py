@@ -82,14 +82,49 @@ def data_streams(rate_hz: float) -> dict[int, float]:
             mav.MAV_DATA_STREAM_POSITION: 5.0}  # GLOBAL_POSITION_INT
 
 
-#: which messages each data stream group carries (the virtual vehicle's side of the fallback)
+#: which messages each REQUEST_DATA_STREAM group carries on ArduSub, as ArduPilot's stream tables
+#: list them (``STREAM_*_msgs[]`` in ``GCS_MAVLink_Parameters.cpp``, 4.7-dev, with Sub's ``#if``
+#: guards resolved; /work/notes/streams.md section 1.1), as MAVLink message ids, in the tables' order.
+#: Left out: optional entries (AIRSPEED, MCU_STATUS, RPM, GENERATOR/WINCH/EFI), SITL's SIMSTATE and
+#: WIND (Sub's sender for it does nothing). RAW_CONTROLLER is empty on Sub. The one definition the
+#: station (its REQUEST_DATA_STREAM fallback) and the virtual vehicle (:mod:`gcs.ardusub.channel`)
+#: share; the wire order inside a due group is :data:`gcs.ardusub.channel.AP_MESSAGE_ORDER`'s.
 STREAM_GROUPS: dict[int, tuple[int, ...]] = {
-    mav.MAV_DATA_STREAM_EXTRA1: (mav.MAVLINK_MSG_ID_ATTITUDE,),
-    mav.MAV_DATA_STREAM_RAW_SENSORS: (mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,),
-    mav.MAV_DATA_STREAM_EXTENDED_STATUS: (mav.MAVLINK_MSG_ID_SYS_STATUS,),
+    mav.MAV_DATA_STREAM_RAW_SENSORS: (
+        mav.MAVLINK_MSG_ID_RAW_IMU, mav.MAVLINK_MSG_ID_SCALED_IMU2, mav.MAVLINK_MSG_ID_SCALED_IMU3,
+        mav.MAVLINK_MSG_ID_SCALED_PRESSURE, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,
+        mav.MAVLINK_MSG_ID_SCALED_PRESSURE3),
+    mav.MAV_DATA_STREAM_EXTENDED_STATUS: (
+        mav.MAVLINK_MSG_ID_SYS_STATUS, mav.MAVLINK_MSG_ID_POWER_STATUS, mav.MAVLINK_MSG_ID_MEMINFO,
+        mav.MAVLINK_MSG_ID_MISSION_CURRENT, mav.MAVLINK_MSG_ID_GPS_RAW_INT, mav.MAVLINK_MSG_ID_GPS_RTK,
+        mav.MAVLINK_MSG_ID_GPS2_RAW, mav.MAVLINK_MSG_ID_GPS2_RTK, mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
+        mav.MAVLINK_MSG_ID_FENCE_STATUS, mav.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT,
+        mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT),  # Sub only: a burst of NAMED_VALUE_FLOATs
+    mav.MAV_DATA_STREAM_POSITION: (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED),
+    mav.MAV_DATA_STREAM_RAW_CONTROLLER: (),
+    mav.MAV_DATA_STREAM_RC_CHANNELS: (
+        mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_RC_CHANNELS,
+        mav.MAVLINK_MSG_ID_RC_CHANNELS_RAW),  # RC_CHANNELS_RAW only on a MAVLink 1 link
+    mav.MAV_DATA_STREAM_EXTRA1: (
+        mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_AHRS2, mav.MAVLINK_MSG_ID_PID_TUNING,
+        mav.MAVLINK_MSG_ID_ESC_TELEMETRY_1_TO_4),
     mav.MAV_DATA_STREAM_EXTRA2: (mav.MAVLINK_MSG_ID_VFR_HUD,),
-    mav.MAV_DATA_STREAM_POSITION: (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,),
+    mav.MAV_DATA_STREAM_EXTRA3: (
+        mav.MAVLINK_MSG_ID_AHRS, mav.MAVLINK_MSG_ID_DISTANCE_SENSOR, mav.MAVLINK_MSG_ID_SYSTEM_TIME,
+        mav.MAVLINK_MSG_ID_TERRAIN_REPORT, mav.MAVLINK_MSG_ID_TERRAIN_REQUEST, mav.MAVLINK_MSG_ID_BATTERY_STATUS,
+        mav.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS, mav.MAVLINK_MSG_ID_OPTICAL_FLOW,
+        mav.MAVLINK_MSG_ID_MAG_CAL_REPORT, mav.MAVLINK_MSG_ID_MAG_CAL_PROGRESS,
+        mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, mav.MAVLINK_MSG_ID_VIBRATION),
 }
+#: the PARAMS group (SRn_PARAMS): no MAV_DATA_STREAM id reaches it, so it is not in STREAM_GROUPS
+#: (ArduPilot's table also lists AVAILABLE_MODES, which this pymavlink dialect lacks)
+PARAMS_GROUP: tuple[int, ...] = (mav.MAVLINK_MSG_ID_PARAM_VALUE,)
+#: the rate parameters' names (SRn_<name>, MAVn_<name> from 4.7) of each group
+STREAM_PARAM_NAMES: dict[int, str] = {
+    mav.MAV_DATA_STREAM_RAW_SENSORS: "RAW_SENS", mav.MAV_DATA_STREAM_EXTENDED_STATUS: "EXT_STAT",
+    mav.MAV_DATA_STREAM_RC_CHANNELS: "RC_CHAN", mav.MAV_DATA_STREAM_RAW_CONTROLLER: "RAW_CTRL",
+    mav.MAV_DATA_STREAM_POSITION: "POSITION", mav.MAV_DATA_STREAM_EXTRA1: "EXTRA1",
+    mav.MAV_DATA_STREAM_EXTRA2: "EXTRA2", mav.MAV_DATA_STREAM_EXTRA3: "EXTRA3"}
 
 
 def severity_of(mav_severity: int) -> str:

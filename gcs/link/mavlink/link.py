@@ -209,6 +209,12 @@ class MavlinkLink:
         self.drivers = OtherDrivers(self.own)
         self.depth = DepthSource(self.rho_g, water_baro=url.baro, asked_period_s=1.0 / rate_hz)
         self.authority = Authority()
+        try:
+            from gcs.link.mavlink.mixer import MotorMap
+
+            self.motor_map = MotorMap(vehicle)
+        except ValueError:
+            self.motor_map = None  # a frame other than the vectored one: no mixer model
         self._buttons: deque[int] = deque()  # button masks for the next MANUAL_CONTROLs
         self.authority_request: dict | None = None
         self.armed_elsewhere = False  # the vehicle armed while the station was disarmed
@@ -648,6 +654,33 @@ class MavlinkLink:
 
     def sample_period_s(self) -> float:
         return self.streams.sample_period_s()
+
+    def predict(self, alloc):
+        """What the vehicle applies of the loop's allocation (the telemetry reports this): the
+        MANUAL_CONTROL the commands become, within the authority the gain leaves, through
+        ArduSub's own mixer (``output_armed_stabilizing_vectored``: each motor clipped on its own,
+        forward thrust cut under heave by MOT_FV_CPLNG_K). The commands themselves go to
+        :meth:`send` unchanged. A frame the mixer model does not know: the allocation as it is."""
+        if self.motor_map is None:
+            return alloc
+        from gcs.control.allocation import Allocation
+        from gcs.link.mavlink.mixer import MotorInputs, vectored
+
+        tau = self.T @ forces_from_commands(alloc.commands, self.lo, self.hi)
+        n = ardusub.normalised(tau, self.axis_max)
+        frac = np.asarray(self.authority.fraction())
+        reached = np.clip(n, -frac, frac)
+        inputs = MotorInputs(roll=0.0, pitch=0.0, yaw=reached[3], thr01=0.5 - 0.5 * reached[2],
+                             forward=reached[0], lateral=reached[1])
+        # MOT_n_DIRECTION makes each motor push the way its factor says on a vehicle set up
+        # right: the prediction takes the frame as built, only the coupling from the parameters
+        out = vectored(inputs, {"MOT_FV_CPLNG_K": self.params.get("MOT_FV_CPLNG_K", 1.0)})
+        forces = self.motor_map.thruster_forces(out)
+        sat = np.zeros(6, dtype=bool)
+        sat[self.motor_map.index] = np.abs(out) >= 1.0 - 1e-9
+        if np.any(np.abs(n - reached) > 1e-9):  # beyond the gain's authority: the stick is full
+            sat |= np.abs(alloc.commands) > 0.0
+        return Allocation(forces=forces, commands=alloc.commands, tau_applied=self.T @ forces, saturated=sat)
 
     def holds(self) -> dict[str, str]:
         """Which loop holds which axis: the vehicle's own mode, or the station (its auto modes)."""
