@@ -77,6 +77,15 @@ def _build_parser() -> argparse.ArgumentParser:
     from gcs.vboard.cli import add_arguments as add_device_arguments
 
     add_device_arguments(d)
+    fw = d.add_argument_group("--mavlink firmware (virtual ArduSub)")
+    fw.add_argument("--firmware", choices=("4.1", "4.7"), default="4.1",
+                    help="the ArduSub generation to play: 4.1 (SYSID_MYGCS, fixed 2.5 s GCS failsafe; reports "
+                         "4.1.2) or 4.7 (MAV_GCS_SYSID, FS_GCS_TIMEOUT; reports 4.7.0-dev) (4.1)")
+    fw.add_argument("--gcs-sysid", type=int, default=None, metavar="N",
+                    help="the ground station's system id the vehicle obeys (SYSID_MYGCS / MAV_GCS_SYSID; 255)")
+    fw.add_argument("--js-gain", type=float, default=None, metavar="G",
+                    help="JS_GAIN_DEFAULT before boot: the joystick gain the vehicle starts with (0.5); "
+                         "outside JS_GAIN_MIN..JS_GAIN_MAX (0.25..1) the firmware starts mid-ladder instead")
 
     rp = sub.add_parser("replay", help="open a dive recording (.mcap) in the dashboard, replay only")
     rp.add_argument("file", help="the .mcap file of a dive")

@@ -13,7 +13,7 @@ import pytest
 
 from gcs.ardusub import VirtualArduSub
 from gcs.clock import SteppedClock
-from gcs.commands import WAITING, Arm, CommandConflict, Disarm, Hold, SetModes
+from gcs.commands import WAITING, Arm, CommandConflict, Disarm, SetModes
 from gcs.config import build_flight
 from gcs.control.allocation import Allocator
 from gcs.flight import Flight
@@ -521,13 +521,18 @@ def test_message_intervals_put_attitude_on_their_grid(sub):
     assert [(m.command, m.result) for m in ack] == [(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAV_RESULT_ACCEPTED)]
     msgs = decode(sub.advance(1.5))
     times = [m.time_boot_ms for m in msgs if m.get_type() == "ATTITUDE"]
-    assert times == list(range(500, 1501, 20))
+    # the firmware starts a new interval's bucket at the request (last_sent = now): the first
+    # ATTITUDE one interval after it, then on the 20 ms grid
+    assert times == list(range(520, 1501, 20))
 
 
 def test_depth_is_sent_as_ardusub_does_in_three_messages(sub):
     sub._set_interval(mav.MAVLINK_MSG_ID_VFR_HUD, 100_000)
-    msgs = decode(sub.advance(0.2))
+    msgs = decode(sub.advance(0.7))  # RAW_SENSORS at its default 2 Hz
     p2 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE2"][-1]
+    # barometer 0 is the enclosure's air sensor, 1 the Bar30 (a Pixhawk's layout)
+    p0 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE"][-1]
+    assert p0.press_abs == pytest.approx(1013.25, abs=0.2)
     hud = [m for m in msgs if m.get_type() == "VFR_HUD"][-1]
     gpi = [m for m in msgs if m.get_type() == "GLOBAL_POSITION_INT"][-1]
     depth = (p2.press_abs * 100.0 - 101_325.0) / (1000.0 * 9.81)
@@ -537,34 +542,46 @@ def test_depth_is_sent_as_ardusub_does_in_three_messages(sub):
 
 def test_arming_is_acknowledged_or_refused_with_a_prearm_text(rov):
     sub = VirtualArduSub(rov, prearm_failure="Leak detected")
+    sub.advance(0.001)
     msgs = decode(sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)))
-    assert [m.get_type() for m in msgs] == ["STATUSTEXT", "COMMAND_ACK"]
-    assert msgs[0].text == "PreArm: Leak detected" and msgs[1].result == mav.MAV_RESULT_DENIED
-    assert not sub.armed
+    # the firmware answers MAV_RESULT_FAILED at once; its "PreArm:" text is queued behind
+    assert [(m.get_type(), m.result) for m in msgs] == [("COMMAND_ACK", mav.MAV_RESULT_FAILED)]
+    texts = [m.text for m in decode(sub.advance(0.002)) if m.get_type() == "STATUSTEXT"]
+    assert texts == ["PreArm: Leak detected"] and not sub.armed
     ok = VirtualArduSub(rov)
     msgs = decode(ok.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)))
-    assert msgs[1].result == mav.MAV_RESULT_ACCEPTED and ok.armed
-    assert msgs[2].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    assert msgs[0].result == mav.MAV_RESULT_ACCEPTED and ok.armed
+    assert msgs[1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
 
 
 def test_the_vectored_mixer_by_hand(sub):
+    """RC1..RC6 (pitch, roll, throttle, yaw, forward, lateral) in MANUAL through ArduSub's vectored
+    mixer, as thruster commands of the file (motors 1 and 2 push against T1's and T2's direction)."""
     sub.armed = True
-    sub.inputs = ardusub.axis_inputs(1000, 0, 500, 0)  # full surge: all four horizontals forward
+    sub.rc = (1500, 1500, 1500, 1500, 1900, 1500)  # full surge: all four horizontals forward
     assert sub.mix() == pytest.approx([1, 1, 1, 1, 0, 0])
-    sub.inputs = ardusub.axis_inputs(0, 1000, 500, 0)  # full sway right
+    sub.rc = (1500, 1500, 1500, 1500, 1500, 1900)  # full sway right
     assert sub.mix() == pytest.approx([-1, 1, 1, -1, 0, 0])
-    sub.inputs = ardusub.axis_inputs(1000, 1000, 500, 0)  # both: 60 N on T2, T3, scaled by 2
+    sub.rc = (1500, 1500, 1500, 1500, 1900, 1900)  # both: motor sums 0, -2, 2, 0, each clipped on its own
     assert sub.mix() == pytest.approx([0, 1, 1, 0, 0, 0])
-    sub.inputs = ardusub.axis_inputs(0, 0, 250, 0)  # half down: the two verticals at +0.5
+    sub.rc = (1500, 1500, 1300, 1500, 1500, 1500)  # throttle 0.25: half down, the verticals at +0.5
     assert sub.mix() == pytest.approx([0, 0, 0, 0, 0.5, 0.5])
+    # half forward with 0.8 up: MOT_FV_CPLNG_K 1 cuts the rear pair's forward to 1 - 0.8 = 0.2
+    sub.rc = (1500, 1500, 1820, 1500, 1700, 1500)
+    assert sub.mix() == pytest.approx([0.5, 0.5, 0.2, 0.2, -0.8, -0.8])
+    # yaw 0.8 with half forward: 1.3 on two motors, each clipped to 1 alone (not scaled together)
+    sub.rc = (1500, 1500, 1500, 1820, 1700, 1500)
+    assert sub.mix() == pytest.approx([-0.3, 1.0, -0.3, 1.0, 0, 0])
     sub.armed = False
     assert sub.mix() == pytest.approx(np.zeros(6))
 
 
 def test_pilot_input_failsafe_disarms_after_fs_pilot_timeout(sub):
     sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
-    sub.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(GCS))
     sub.receive(mav.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0).pack(GCS))
+    for t in (1.0, 2.0):  # GCS heartbeats keep the GCS failsafe (2.5 s on 4.1) away
+        sub.advance(t)
+        sub.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(GCS))
     sub.advance(2.99)
     assert sub.armed
     texts = [m.text for m in decode(sub.advance(3.02)) if m.get_type() == "STATUSTEXT"]
@@ -576,17 +593,41 @@ def test_gcs_failsafe_action_follows_fs_gcs_enable(rov):
     sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_GCS_ENABLE", 3.0, 9).pack(GCS))
     sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_INPUT", 0.0, 9).pack(GCS))
     sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
-    sub.advance(4.99)
+    sub.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(GCS))  # the GCS seen once
+    sub.advance(2.6)  # 4.1: the fixed 2.5 s, checked at 3 Hz: 2.333 s is within it
     assert ardusub.MODES[sub.mode] == "MANUAL"
-    texts = [m.text for m in decode(sub.advance(5.02)) if m.get_type() == "STATUSTEXT"]
-    assert texts == ["Lost GCS heartbeat"] and ardusub.MODES[sub.mode] == "ALT_HOLD" and sub.armed
+    texts = [m.text for m in decode(sub.advance(2.7)) if m.get_type() == "STATUSTEXT"]
+    # the check at 2.667 s acts; its warning waits for 30 s of uptime
+    assert texts == [] and ardusub.MODES[sub.mode] == "ALT_HOLD" and sub.armed
+    texts = [(m.severity, m.text) for m in decode(sub.advance(61.0)) if m.get_type() == "STATUSTEXT"]
+    assert texts == [(mav.MAV_SEVERITY_WARNING, "MYGCS: 255, heartbeat lost")] * 2  # at 30.33 s and 60.67 s
+
+
+def test_gcs_failsafe_needs_the_gcs_seen_and_uses_fs_gcs_timeout_on_4_7(rov):
+    never = VirtualArduSub(rov, firmware="4.7")
+    never.params["FS_PILOT_INPUT"] = 0.0
+    never.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    never.advance(40.0)
+    assert never.armed and not never.gcs_failsafe, "no GCS ever seen: no GCS failsafe"
+    sub = VirtualArduSub(rov, firmware="4.7")
+    sub.params["FS_PILOT_INPUT"] = 0.0
+    sub.receive(command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    sub.receive(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(GCS))
+    sub.advance(4.9)
+    assert sub.armed  # 4.1 would have disarmed at 2.667 s
+    sub.advance(5.01)  # FS_GCS_TIMEOUT = 5 s, FS_GCS_ENABLE = 2: disarm
+    assert not sub.armed and sub.gcs_failsafe
 
 
 def test_parameters_list_read_and_set(sub):
+    t0 = sub.t
     msgs = decode(sub.receive(mav.MAVLink_param_request_list_message(1, 1).pack(GCS)))
     assert [m.text for m in msgs[:2]] == ["ArduSub V4.1.2 (virtual)", "Frame: VECTORED"]  # the banner
-    msgs = msgs[2:]
-    assert [m.param_index for m in msgs] == list(range(len(sub.params)))
+    # then the list, five every 100 ms (queued_param_send on a link without flow control)
+    n = len(sub.params)
+    msgs = [m for m in decode(sub.advance(t0 + n / 50.0 + 0.2)) if m.get_type() == "PARAM_VALUE"]
+    assert [m.param_index for m in msgs] == list(range(n))
+    assert not sub.channel.param_list_running
     assert {m.param_id: m.param_value for m in msgs}["FRAME_CONFIG"] == 1.0
     (m,) = decode(sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_TIMEOUT", 1.5, 9).pack(GCS)))
     assert (m.param_id, m.param_value) == ("FS_PILOT_TIMEOUT", 1.5)
@@ -597,7 +638,7 @@ def test_parameters_list_read_and_set(sub):
 def test_set_mode_uses_ardusubs_custom_mode_numbers(sub):
     msgs = decode(sub.receive(mav.MAVLink_set_mode_message(1, 1, 2).pack(GCS)))
     assert (msgs[0].command, msgs[0].result) == (mav.MAVLINK_MSG_ID_SET_MODE, mav.MAV_RESULT_ACCEPTED)
-    assert msgs[1].custom_mode == 2 and sub.hold_depth == pytest.approx(0.5)
+    assert msgs[1].custom_mode == 2
     assert decode(sub.receive(mav.MAVLink_set_mode_message(1, 1, 4).pack(GCS)))[0].result == mav.MAV_RESULT_DENIED
 
 

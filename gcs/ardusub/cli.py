@@ -24,7 +24,9 @@ def main(args) -> int:
         vehicle = load_vehicle(args.vehicle or "bluerov2")
         vv = VirtualArduSub(vehicle, seed=args.seed, initial_depth_m=args.initial_depth, sysid=args.sysid,
                             prearm_failure=args.prearm_failure, message_interval=not args.no_message_interval,
-                            log=log, silent_after_s=args.silent_after, garbage_every_s=args.garbage_every)
+                            log=log, silent_after_s=args.silent_after, garbage_every_s=args.garbage_every,
+                            firmware=getattr(args, "firmware", "4.1"), gcs_sysid=getattr(args, "gcs_sysid", None),
+                            js_gain=getattr(args, "js_gain", None))
         endpoint = open_endpoint(args.mavlink)
     except ValueError as exc:
         print(f"gcs device: {exc}", file=sys.stderr)
@@ -45,8 +47,9 @@ def main(args) -> int:
         signal.signal(sig, lambda signum, frame: stop.set())
     host, port = endpoint.address[:2]
     print(f"serial:{port}" if host == "serial" else f"{args.mavlink.split(':')[0]}:{host}:{port}", flush=True)
-    log(f"virtual ArduSub {vehicle.name} (system {args.sysid}, frame {vehicle.ardusub.frame_config}) on "
-        f"{args.mavlink}")
+    log(f"virtual ArduSub {vv.version} {vehicle.name} (system {args.sysid}, GCS "
+        f"{int(vv.params[vv.gcs_sysid_param])}, frame {vehicle.ardusub.frame_config}, joystick gain "
+        f"{vv.joystick.gain:g}) on {args.mavlink}")
     try:
         serve(endpoint, vv, stop, log=log)
     finally:

@@ -171,8 +171,9 @@ def serve(endpoint, vv: VirtualArduSub, stop: threading.Event, *, inject=None, l
     vehicle sent late or the transport and the station's side held it back."""
     t0 = time.monotonic() - vv.t
     while not stop.is_set():
-        pending = [d for d in vv.due.values() if d > vv.t]
-        nxt = min([vv.t + 0.01] + pending)
+        due = vv.next_due()
+        pending = vv.t < due <= vv.t + 0.01  # a message falls due within this wait
+        nxt = min(vv.t + 0.01, max(due, vv.t))
         data = endpoint.read(max(0.0, t0 + nxt - time.monotonic()))
         if data:
             endpoint.write(vv.receive(data))

@@ -17,7 +17,20 @@ ALT_HOLD, SURFACE); MANUAL_CONTROL through the vectored frame's mixer; the param
 MAV_CMD_REQUEST_MESSAGE for AUTOPILOT_VERSION; the GCS-heartbeat and pilot-input failsafes
 (FS_GCS_ENABLE, FS_PILOT_INPUT, FS_PILOT_TIMEOUT). What it does not: its EKF, the
 STABILIZE/ALT_HOLD controllers beyond a plain PD on roll/pitch and depth, missions, GUIDED,
-RC channels, camera and lights, gimbal, logging, signing.
+RC receivers, the camera mount and lights hardware, relays and servos, logging, signing.
+
+The pilot-input path follows ArduSub's firmware (docs/mavlink.md, section 10):
+MANUAL_CONTROL is accepted only from the GCS system id (``SYSID_MYGCS`` on 4.1,
+``MAV_GCS_SYSID``/``_HI`` on 4.7) addressed to this vehicle (target 0 is refused); it goes
+through :class:`gcs.ardusub.joystick.Joystick` (gain, trims, input hold, buttons) to RC PWM
+values, which reach the mixer as ``(pwm - 1500) / 400``. An accepted MANUAL_CONTROL is also a
+GCS heartbeat. The pilot-input failsafe runs as on a real vehicle (it is compiled out of SITL):
+``last_pilot_input`` starts at 0, so "Lost manual control" goes out about FS_PILOT_TIMEOUT after
+boot if no joystick input came, and its disarm does nothing to a disarmed vehicle. The GCS
+failsafe needs the GCS seen once, warns "MYGCS: <id>, heartbeat lost" every 30 s (not before
+30 s of uptime, armed or not) and acts only armed, after 2.5 s on 4.1 and FS_GCS_TIMEOUT on
+4.7. STATUSTEXTs raised while handling a message are queued and leave at the next
+``advance`` (after the COMMAND_ACK), as the firmware queues its texts.
 """
 
 from __future__ import annotations
@@ -28,37 +41,33 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gcs.ardusub.baro import ATMOSPHERE_PA, Barometers
+from gcs.ardusub.channel import Channel
+from gcs.ardusub.joystick import Joystick
+from gcs.ardusub.modes import OnboardModes, VehicleState
+from gcs.ardusub.params import GCS_SYSID_PARAM, GENERATIONS, default_params
 from gcs.control.allocation import Allocator
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.mixer import MotorMap, vectored
 from sim.simulator import Simulator
-from sim.vehicle import Vehicle, commands_from_forces
+from sim.vehicle import Vehicle
 
 #: late wake-ups kept for the summary (the newest)
 LATE_KEEP = 1000
 
 MAX_PHYSICS_STEP_S = 0.01
 BATTERY_V = 15.8  # a charged 4S lithium battery, what a BlueROV2 carries
-FS_GCS_TIMEOUT_S = 5.0  # ArduSub's FS_GCS_TIMEOUT default
+FS_GCS_TIMEOUT_FIXED_S = 2.5  # 4.1 (Gen A/B): FS_GCS_TIMEOUT_MS, a constant; 4.7 has the FS_GCS_TIMEOUT param
+GCS_WARN_EVERY_S = 30.0  # "MYGCS: <id>, heartbeat lost" at most this often
+PILOT_CHECK_S, GCS_CHECK_S = 1.0 / 50.0, 1.0 / 3.0  # fifty_hz_loop and three_hz_loop
+#: the version each generation reports
+FIRMWARE_VERSIONS = {"4.1": "4.1.2", "4.7": "4.7.0-dev"}
 #: ArduSub's FS_GCS_ENABLE and FS_PILOT_INPUT actions
 FS_DISABLED, FS_WARN, FS_DISARM, FS_DEPTH_HOLD, FS_SURFACE = 0, 1, 2, 3, 4
-#: the rates ArduSub streams at before any ground station asks (its SR0_* defaults, roughly)
-DEFAULT_INTERVALS_S = {mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0, mav.MAVLINK_MSG_ID_ATTITUDE: 0.25,
-                       mav.MAVLINK_MSG_ID_SCALED_PRESSURE2: 0.5, mav.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-                       mav.MAVLINK_MSG_ID_VFR_HUD: 0.5, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 0.5}
-ALT_HOLD_KP, ALT_HOLD_KD = 200.0, 80.0  # N/m, N s/m: the vehicle's own depth hold (a plain PD)
-STABILIZE_KP, STABILIZE_KD = 20.0, 4.0  # N m/rad, N m s/rad on roll
-PILOT_CLIMB_MPS = 0.5  # ALT_HOLD: full stick moves the held depth this fast
-
-
-def default_params(frame_config: int, sysid: int) -> dict[str, float]:
-    """The parameters the virtual vehicle serves: those the station reads and a few a ground
-    station shows. Defaults are ArduSub 4.1's."""
-    return {"SYSID_THISMAV": float(sysid), "SYSID_MYGCS": 255.0, "FRAME_CONFIG": float(frame_config),
-            "FS_GCS_ENABLE": float(FS_WARN), "FS_GCS_TIMEOUT": FS_GCS_TIMEOUT_S,
-            "FS_PILOT_INPUT": float(FS_DISARM), "FS_PILOT_TIMEOUT": 3.0,
-            "FS_LEAK_ENABLE": 1.0, "FS_PRESS_ENABLE": 0.0, "ARMING_CHECK": 1.0,
-            "PILOT_SPEED_UP": 50.0, "PILOT_SPEED_DN": 50.0, "BATT_MONITOR": 4.0}
+#: the SCALED_PRESSURE message of each barometer instance
+PRESSURE_IDS = (mav.MAVLINK_MSG_ID_SCALED_PRESSURE, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,
+                mav.MAVLINK_MSG_ID_SCALED_PRESSURE3)
 
 
 @dataclass
@@ -79,19 +88,37 @@ class VirtualArduSub:
     def __init__(self, vehicle: Vehicle, *, seed: int = 0, initial_depth_m: float = 0.0, sysid: int = 1,
                  prearm_failure: str | None = None, message_interval: bool = True, log=None,
                  keep_manual: int = 100_000, silent_after_s: float | None = None,
-                 garbage_every_s: float | None = None):
+                 garbage_every_s: float | None = None, firmware: str = "4.1", gcs_sysid: int | None = None,
+                 js_gain: float | None = None, water_baro: int = 1):
         if vehicle.ardusub is None:
             raise ValueError(f"vehicle = {vehicle.name!r} has no [ardusub] table: not an ArduSub frame")
         if not 1 <= sysid <= 254:
             raise ValueError(f"sysid = {sysid} is outside the allowed range [1, 254]")
+        if firmware not in GENERATIONS:
+            raise ValueError(f"firmware = {firmware!r} is not one of {', '.join(GENERATIONS)}")
+        if gcs_sysid is not None and not 1 <= gcs_sysid <= 255:
+            raise ValueError(f"gcs_sysid = {gcs_sysid} is outside the allowed range [1, 255]")
+        if js_gain is not None and not 0.0 < js_gain <= 1.0:
+            raise ValueError(f"js_gain = {js_gain} is outside the allowed range (0, 1]")
+        self.generation = firmware
         self.vehicle = vehicle
         self.frame = vehicle.ardusub
         self.sim = Simulator(vehicle, seed=seed, initial_depth_m=initial_depth_m)
         self.sysid = sysid
         self.mav = mav.MAVLink(None, srcSystem=sysid, srcComponent=mav.MAV_COMP_ID_AUTOPILOT1)
         self.mav.robust_parsing = True
-        self.params = default_params(self.frame.frame_config, sysid)
+        self.params = default_params(firmware, self.frame.frame_config, sysid)
+        self.gcs_sysid_param = GCS_SYSID_PARAM[firmware]
+        if gcs_sysid is not None:
+            self.params[self.gcs_sysid_param] = float(gcs_sysid)
+        if js_gain is not None:
+            self.params["JS_GAIN_DEFAULT"] = js_gain
         self.param_names = list(self.params)
+        self.joystick = Joystick(self.params, firmware)  # init_joystick: the gain from JS_GAIN_*
+        if firmware == "4.1":
+            self.version = self.frame.firmware if self.frame.firmware.startswith("4.1.") else FIRMWARE_VERSIONS["4.1"]
+        else:
+            self.version = FIRMWARE_VERSIONS[firmware]
         self.prearm_failure = prearm_failure
         self.silent_after_s = silent_after_s
         self.garbage_every_s = garbage_every_s
@@ -106,24 +133,38 @@ class VirtualArduSub:
         self.keep_manual = keep_manual
         alloc = Allocator(vehicle)
         self.axis_max = alloc.axis_max
-        self.T_inv, self.lo, self.hi = alloc.T_inv, alloc.lo, alloc.hi
         # motor order: ArduSub's motor k is thruster self.motor_index[k]
         names = [t.name for t in vehicle.thrusters]
         self.motor_index = [names.index(n) for n in self.frame.motors]
         self.t = 0.0
         self.armed = False
         self.mode = ardusub.MODE_NUMBERS["MANUAL"]
-        self.intervals = dict(DEFAULT_INTERVALS_S)
-        self.due = {m: 0.0 for m in self.intervals}
-        self.inputs = np.zeros(4)  # normalised surge, sway, heave (down), yaw
+        #: the one MAVLink channel every ground station behind a router shares: its stream
+        #: groups and intervals, the parameter download and its slowdown (gcs.ardusub.channel)
+        self.channel = Channel(firmware)
+        self.baro = Barometers(water_baro, seed=seed + 2)
+        # it booted at the surface (the autopilot's ground pressure is the air's, Sub::init_ardupilot's
+        # calibrate) and was then put in the water at initial_depth_m
+        self.baro.update(0.0, ATMOSPHERE_PA, self.sim.sense().water_temp_c)
+        self.motors = MotorMap(vehicle)  # ArduSub's motor k -> the file's thruster, with its sign
+        self.modes = OnboardModes(self.params, firmware=self.version)
+        self.inputs = np.zeros(4)  # normalised surge, sway, heave (down), yaw: the mixer's input
+        self.rc = self.joystick.rc  # RC1..RC6 PWM (pitch, roll, throttle, yaw, forward, lateral)
         self.last_manual_t = -math.inf
         self.manual_period_s: float | None = None
-        self.last_gcs_heartbeat_t = -math.inf
+        #: sysid_mygcs_seen: the last HEARTBEAT, MANUAL_CONTROL (or 4.7 RC override) from the GCS
+        self.gcs_seen_t: float | None = None
+        self.last_pilot_input_t = 0.0  # the firmware's last_pilot_input_ms starts at 0 (boot)
+        self._gcs_warn_t = 0.0
+        self._pilot_check_due = self._gcs_check_due = 0.0
+        self._pilot_checks = self._gcs_checks = 0
         self.gcs_failsafe = False
         self.pilot_failsafe = False
-        self.hold_depth: float | None = None
+        self._texts: list[tuple[int, str]] = []  # STATUSTEXTs queued for the next advance
+        self.applied_tau = np.zeros(6)  # the wrench the mixer applied at the latest step
+        self.peak_heave_n = 0.0  # max |applied tau_z| since arming
         self.received = Received()
-        self.boot_texts = [f"ArduSub V{self.frame.firmware} (virtual)",
+        self.boot_texts = [f"ArduSub V{self.version} (virtual)",
                            f"Frame: {ardusub.FRAMES.get(self.frame.frame_config, '?').upper()}"]
         self._booted = False
         self._armed_at = 0.0
@@ -141,6 +182,25 @@ class VirtualArduSub:
         self.log(text)
         return self._pack(mav.MAVLink_statustext_message(severity, text.encode()[:50]))
 
+    def _queue_text(self, severity: int, text: str) -> None:
+        """``gcs().send_text``: queued, it leaves with the next :meth:`advance`."""
+        self._texts.append((severity, text))
+
+    def is_gcs(self, sysid: int) -> bool:
+        """``GCS::sysid_is_gcs``: SYSID_MYGCS (4.1); MAV_GCS_SYSID, or the range up to
+        MAV_GCS_SYSID_HI when that is above it (4.7)."""
+        lo = int(self.params[self.gcs_sysid_param])
+        hi = int(self.params.get("MAV_GCS_SYSID_HI", 0)) if self.generation == "4.7" else 0
+        return lo <= sysid <= hi if hi > lo else sysid == lo
+
+    def _accept_packet(self, m) -> bool:
+        """``GCS_MAVLINK::accept_packet`` with MAV_OPTIONS bit 0 (4.7): only the GCS, ourselves
+        and radio messages."""
+        if self.generation != "4.7" or not int(self.params.get("MAV_OPTIONS", 0)) & 1:
+            return True
+        src = m.get_srcSystem()
+        return src == self.sysid or self.is_gcs(src) or m.get_type() in ("RADIO", "RADIO_STATUS")
+
     @property
     def time_boot_ms(self) -> int:
         return int(round(self.t * 1000.0))
@@ -155,6 +215,8 @@ class VirtualArduSub:
                 continue
             self.received.counts[kind] = self.received.counts.get(kind, 0) + 1
             self.first_contact_t = min(self.first_contact_t, self.t)
+            if not self._accept_packet(m):
+                continue
             target = getattr(m, "target_system", 0)
             if target not in (0, self.sysid):
                 continue
@@ -164,24 +226,59 @@ class VirtualArduSub:
         return b"".join(out)
 
     def _on_heartbeat(self, m) -> bytes:
-        if m.type == mav.MAV_TYPE_GCS:
-            self.last_gcs_heartbeat_t = self.t
-            if self.gcs_failsafe:
-                self.gcs_failsafe = False
-                return self._text(mav.MAV_SEVERITY_INFO, "GCS heartbeat regained")
+        # handle_heartbeat: any HEARTBEAT from the GCS sysid (its type and component unchecked)
+        if self.is_gcs(m.get_srcSystem()):
+            self.gcs_seen_t = self.t
         return b""
 
+    def _apply_rc(self, rc) -> None:
+        """RC1..RC6 (pitch, roll, throttle, yaw, forward, lateral), what the flight mode reads
+        each loop (:meth:`mix`). ``inputs`` keeps their normalised surge, sway, heave-down and
+        yaw for the summaries."""
+        self.rc = tuple(int(v) for v in rc)
+        n = [(self.rc[i] - 1500) / 400.0 for i in (4, 5, 2, 3)]
+        self.inputs = np.clip(np.array([n[0], n[1], -n[2], n[3]]), -1.0, 1.0)
+
     def _on_manual_control(self, m) -> bytes:
+        if not self.is_gcs(m.get_srcSystem()) or m.target != self.sysid:
+            return b""  # dropped silently: no timestamps, no answer
         if self.last_manual_t > -math.inf and self.manual_period_s is not None:
             if self.t - self.last_manual_t > 1.5 * self.manual_period_s:
                 self.received.gaps += 1
                 self.received.gap_times.append(round(self.t, 3))
         self.last_manual_t = self.t
-        self.inputs = ardusub.axis_inputs(m.x, m.y, m.z, m.r)
         if len(self.received.manual) < self.keep_manual:
             self.received.manual.append((self.t, (m.x, m.y, m.z, m.r)))
-        if self.pilot_failsafe:
-            self.pilot_failsafe = False
+        res = self.joystick.transform(m.x, m.y, m.z, m.r, m.buttons, getattr(m, "buttons2", 0) or 0,
+                                      getattr(m, "s", 0) or 0, getattr(m, "t", 0) or 0, armed=self.armed)
+        self._apply_rc(res.rc)
+        self.last_pilot_input_t = self.t
+        self.gcs_seen_t = self.t  # MANUAL_CONTROL counts as a GCS heartbeat
+        for severity, text in res.texts:
+            self._queue_text(severity, text)
+        out = b""
+        for action in res.actions:
+            if action[0] == "arm":
+                out += self._set_armed(True)
+            elif action[0] == "disarm":
+                out += self._set_armed(False)
+            elif action[0] == "mode" and action[1] != self.mode:  # the button repeats while held
+                if self._set_mode(action[1]) == mav.MAV_RESULT_ACCEPTED:
+                    out += self._heartbeat()
+        return out
+
+    def _on_rc_channels_override(self, m) -> bytes:
+        if not self.is_gcs(m.get_srcSystem()):
+            return b""
+        self.last_pilot_input_t = self.t
+        rc = list(self.rc)
+        for i in range(6):
+            v = getattr(m, f"chan{i + 1}_raw")
+            if v not in (0, 65535):  # UINT16_MAX: leave the channel; 0 (release): no receiver behind it
+                rc[i] = v
+        self._apply_rc(rc)
+        if self.generation == "4.7":
+            self.gcs_seen_t = self.t
         return b""
 
     def _ack(self, command: int, result: int) -> bytes:
@@ -203,56 +300,58 @@ class VirtualArduSub:
 
     def _arm(self, arm: bool) -> bytes:
         if arm and self.prearm_failure:
-            self.received.arm_commands.append((self.t, arm, mav.MAV_RESULT_DENIED))
-            return (self._text(mav.MAV_SEVERITY_CRITICAL, f"PreArm: {self.prearm_failure}")
-                    + self._ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_DENIED))
+            # the arming checks fail: MAV_RESULT_FAILED now, the "PreArm:" text queued behind it
+            self.received.arm_commands.append((self.t, arm, mav.MAV_RESULT_FAILED))
+            self._queue_text(mav.MAV_SEVERITY_CRITICAL, f"PreArm: {self.prearm_failure}")
+            return self._ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_FAILED)
         self.received.arm_commands.append((self.t, arm, mav.MAV_RESULT_ACCEPTED))
-        out = b""
-        if arm != self.armed:
-            self.armed = arm
-            self.hold_depth = self.depth() if arm else None
-            self._armed_at = self.t
-            out = self._text(mav.MAV_SEVERITY_INFO, "Arming motors" if arm else "Disarming motors")
-            if not arm:
-                self.sim.neutral()
+        self._set_armed(arm, heartbeat=False)
         # ArduPilot sends a HEARTBEAT right away when the armed state changes
-        return out + self._ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_ACCEPTED) + self._heartbeat()
+        return self._ack(mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_RESULT_ACCEPTED) + self._heartbeat()
+
+    def _set_armed(self, arm: bool, *, heartbeat: bool = True, text: str | None = None) -> bytes:
+        """Arm or disarm (a command, a joystick button, a failsafe); the texts are queued. A
+        button's arm runs the arming checks too; disarming a disarmed vehicle does nothing."""
+        if arm == self.armed:
+            return b""
+        if arm and self.prearm_failure:
+            self._queue_text(mav.MAV_SEVERITY_CRITICAL, f"PreArm: {self.prearm_failure}")
+            return b""
+        self.armed = arm
+        self._armed_at = self.t
+        self._queue_text(mav.MAV_SEVERITY_INFO if text is None else mav.MAV_SEVERITY_CRITICAL,
+                         text or ("Arming motors" if arm else "Disarming motors"))
+        if arm:
+            self.peak_heave_n = 0.0
+        else:
+            self.joystick.clear_input_hold()  # AP_Arming_Sub::disarm
+            self.sim.neutral()
+        return self._heartbeat() if heartbeat else b""
 
     def _set_interval(self, msg_id: int, interval_us: float) -> int:
-        if msg_id not in mav.mavlink_map:
-            return mav.MAV_RESULT_DENIED
-        if interval_us < 0:
-            self.intervals.pop(msg_id, None)
-        elif interval_us == 0:
-            self.intervals[msg_id] = DEFAULT_INTERVALS_S.get(msg_id, 1.0)
-        else:
-            self.intervals[msg_id] = max(interval_us * 1e-6, 0.0025)  # ArduSub's 400 Hz loop
-        self.due[msg_id] = self.t
-        return mav.MAV_RESULT_ACCEPTED
+        """MAV_CMD_SET_MESSAGE_INTERVAL on the shared channel (its refusals' texts queued)."""
+        result = self.channel.set_message_interval(msg_id, interval_us, t=self.t)
+        for severity, text in self.channel.pop_texts():
+            self._queue_text(severity, text)
+        return result
 
     def _on_request_data_stream(self, m) -> bytes:
-        groups = ardusub.STREAM_GROUPS if m.req_stream_id == mav.MAV_DATA_STREAM_ALL else {
-            m.req_stream_id: ardusub.STREAM_GROUPS.get(m.req_stream_id, ())}
-        for ids in groups.values():
-            for msg_id in ids:
-                if m.start_stop and m.req_message_rate > 0:
-                    self.intervals[msg_id] = 1.0 / m.req_message_rate
-                    self.due[msg_id] = self.t
-                else:
-                    self.intervals.pop(msg_id, None)
+        """A whole group's rate, for every client of the channel; no answer (the firmware's)."""
+        self.channel.request_data_stream(m.req_stream_id, m.req_message_rate, m.start_stop, t=self.t)
         return b""
 
     def _set_mode(self, custom_mode: int) -> int:
         if custom_mode not in ardusub.MODES or custom_mode not in (0, 2, 9, 19):
             return mav.MAV_RESULT_DENIED  # STABILIZE, ALT_HOLD, SURFACE, MANUAL only
-        if custom_mode == ardusub.MODE_NUMBERS["ALT_HOLD"]:
-            self.hold_depth = self.depth()
         self.mode = custom_mode
         return mav.MAV_RESULT_ACCEPTED
 
     def _on_set_mode(self, m) -> bytes:
+        """SET_MODE: older firmware answers a COMMAND_ACK (command 11), newer none; the
+        HEARTBEAT shows the mode either way."""
         result = self._set_mode(m.custom_mode)
-        return self._ack(mav.MAVLINK_MSG_ID_SET_MODE, result) + self._heartbeat()
+        ack = self.channel.set_mode_ack()
+        return (self._ack(ack, result) if ack is not None else b"") + self._heartbeat()
 
     def _param_value(self, name: str) -> bytes:
         i = self.param_names.index(name)
@@ -260,9 +359,10 @@ class VirtualArduSub:
                                                            mav.MAV_PARAM_TYPE_REAL32, len(self.param_names), i))
 
     def _on_param_request_list(self, m) -> bytes:
-        # ArduPilot sends its banner (version, frame) when a ground station asks for the list
-        banner = b"".join(self._text(mav.MAV_SEVERITY_INFO, t) for t in self.boot_texts)
-        return banner + b"".join(self._param_value(n) for n in self.param_names)
+        """The banner (version, frame) now; the list then goes out paced, five every 100 ms,
+        with every stream of the channel four times slower until it ends."""
+        texts = self.channel.start_param_list(len(self.param_names), self.boot_texts, t=self.t)
+        return b"".join(self._text(sev, text) for sev, text in texts)
 
     def _on_param_request_read(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
@@ -290,10 +390,12 @@ class VirtualArduSub:
                                                         base, self.mode, status, 3))
 
     def _autopilot_version(self) -> bytes:
-        major, minor, patch = (int(x) for x in self.frame.firmware.split("."))
+        number, _, kind = self.version.partition("-")
+        major, minor, patch = (int(x) for x in number.split("."))
         caps = mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        code = {"dev": 0, "alpha": 64, "beta": 128, "rc": 192}.get(kind, 255)
         return self._pack(mav.MAVLink_autopilot_version_message(
-            caps, ardusub.encode_version(major, minor, patch), 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8,
+            caps, ardusub.encode_version(major, minor, patch, code), 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8,
             0, 0, self.sysid))
 
     def depth(self) -> float:
@@ -305,17 +407,27 @@ class VirtualArduSub:
             return self._heartbeat()
         if msg_id == mav.MAVLINK_MSG_ID_ATTITUDE:
             return self._pack(mav.MAVLink_attitude_message(self.time_boot_ms, s.roll, s.pitch, s.yaw, s.p, s.q, s.r))
-        if msg_id == mav.MAVLINK_MSG_ID_SCALED_PRESSURE2:
-            return self._pack(mav.MAVLink_scaled_pressure2_message(
-                self.time_boot_ms, s.pressure_pa / 100.0, 0.0, int(round(s.water_temp_c * 100.0))))
+        if msg_id in PRESSURE_IDS:
+            # each barometer instance in its own message, no health flag
+            # (GCS_MAVLINK::send_scaled_pressure_instance); an instance that does not exist: none
+            instance = PRESSURE_IDS.index(msg_id)
+            if instance >= self.baro.count:
+                return b""
+            hpa, cdeg = self.baro.message_fields(instance)
+            cls = (mav.MAVLink_scaled_pressure_message, mav.MAVLink_scaled_pressure2_message,
+                   mav.MAVLink_scaled_pressure3_message)[instance]
+            return self._pack(cls(self.time_boot_ms, hpa, 0.0, cdeg))
+        if msg_id == mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
+            return self._named_floats()
         nu = self.sim.nu
         heading = math.degrees(s.yaw) % 360.0
+        depth = self.baro.autopilot_depth_m()  # the autopilot's estimate, from its primary barometer
         if msg_id == mav.MAVLINK_MSG_ID_VFR_HUD:
             thr = int(round(abs(self.inputs[2]) * 100.0))
             return self._pack(mav.MAVLink_vfr_hud_message(0.0, float(math.hypot(nu[0], nu[1])), int(heading),
-                                                          thr, -s.depth_m, float(-nu[2])))
+                                                          thr, -depth, float(-nu[2])))
         if msg_id == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            mm = int(round(-s.depth_m * 1000.0))
+            mm = int(round(-depth * 1000.0))
             return self._pack(mav.MAVLink_global_position_int_message(
                 self.time_boot_ms, 0, 0, mm, mm, int(nu[0] * 100), int(nu[1] * 100), int(nu[2] * 100),
                 int(round(heading * 100)) % 36000))
@@ -326,63 +438,101 @@ class VirtualArduSub:
                                                              -1, 90, 0, 0, 0, 0, 0, 0))
         return b""
 
+    def named_floats(self) -> list[tuple[str, float]]:
+        """``GCS_MAVLINK_Sub::send_info``'s values, in its order. The camera mount is not
+        simulated: CamTilt and CamPan report it centred (0.5); no tether counter (0)."""
+        js = self.joystick
+        values = [("CamTilt", 0.5), ("CamPan", 0.5), ("TetherTrn", 0.0),
+                  ("Lights1", js.lights_fraction(1)), ("Lights2", js.lights_fraction(2)),
+                  ("PilotGain", js.gain), ("InputHold", float(js.input_hold_engaged))]
+        if self.generation == "4.7":
+            values.append(("RollPitch", float(js.roll_pitch_flag)))
+        return values
+
+    def _named_floats(self) -> bytes:
+        """MSG_NAMED_FLOAT: one burst, a member of the EXTENDED_STATUS group."""
+        return b"".join(self._pack(mav.MAVLink_named_value_float_message(self.time_boot_ms, name.encode(), value))
+                        for name, value in self.named_floats())
+
     # --- physics and failsafes ---------------------------------------------------------------
     def mix(self) -> np.ndarray:
-        """Normalised axis inputs -> six thruster commands through the frame's mixer: each axis'
-        share of each motor is the column of the pseudo-inverse of the thruster matrix scaled to
-        the axis' maximum (what ArduSub's motor factors are for this geometry); when a motor
-        would exceed its range, all are scaled down together, as ArduSub does, so the direction
-        of the requested wrench is kept."""
-        tau = np.zeros(6)
-        if self.armed:
-            n = self.inputs.copy()
-            if self.pilot_failsafe:
-                n[:] = 0.0
-            mode = ardusub.MODES.get(self.mode)
-            if mode == "SURFACE" or (self.gcs_failsafe and self.params["FS_GCS_ENABLE"] == FS_SURFACE):
-                n[2] = -1.0
-            tau[list(ardusub.AXES)] = n * self.axis_max[list(ardusub.AXES)]
-            if mode == "ALT_HOLD" and self.hold_depth is not None:
-                if abs(n[2]) > 0.05:  # the stick moves the held depth
-                    self.hold_depth = max(0.0, self.hold_depth + n[2] * PILOT_CLIMB_MPS * self.dt_last)
-                w = float(self.sim.nu[2])
-                tau[2] = ALT_HOLD_KP * (self.hold_depth - self.depth()) - ALT_HOLD_KD * w + self.vehicle.net_buoyancy_n
-            if mode in ("STABILIZE", "ALT_HOLD"):
-                tau[3] = -STABILIZE_KP * float(self.sim.eta[3]) - STABILIZE_KD * float(self.sim.nu[3])
-        f = self.T_inv @ tau
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.max(np.where(f > 0, f / self.hi, np.where(f < 0, f / self.lo, 0.0)))
-        if ratio > 1.0:
-            f = f / ratio
-        return commands_from_forces(f, self.lo, self.hi)
+        """One loop of the flight mode and the mixer: the RC channels (``self.rc``) through the
+        mode ArduSub runs onboard (:class:`gcs.ardusub.modes.OnboardModes`: MANUAL passes them
+        through; STABILIZE and ALT_HOLD make yaw a rate with heading hold, ALT_HOLD the throttle a
+        climb rate), then ArduSub's vectored mixer (:func:`gcs.link.mavlink.mixer.vectored`: the
+        forward/vertical coupling, each motor clipped on its own), each motor mapped to its
+        thruster. Disarmed: every motor at 1500 µs. Records the applied wrench."""
+        if not self.armed:
+            self.applied_tau = np.zeros(6)
+            return np.zeros(6)
+        eta, nu = self.sim.eta, self.sim.nu
+        state = VehicleState(depth_m=self.baro.autopilot_depth_m(), heave_mps=float(nu[2]), yaw=float(eta[5]),
+                             yaw_rate=float(nu[5]), roll=float(eta[3]), roll_rate=float(nu[3]),
+                             pitch=float(eta[4]), pitch_rate=float(nu[4]))
+        inputs = self.modes.step(self.mode, self.rc, self.joystick.gain, state, self.dt_last, self.t, armed=True)
+        if self.modes.switch_to is not None:  # SURFACE reached the surface: ALT_HOLD
+            self._set_mode(ardusub.MODE_NUMBERS[self.modes.switch_to])
+            self.modes.switch_to = None
+        out = vectored(inputs, self.params)
+        self.applied_tau = self.motors.applied_wrench(out)
+        self.peak_heave_n = max(self.peak_heave_n, abs(float(self.applied_tau[2])))
+        return self.motors.thruster_commands(out)
+
+    def _failsafe_pilot_input(self) -> None:
+        """``failsafe_pilot_input_check`` (50 Hz; not gated on armed; once per loss)."""
+        p = self.params
+        if p["FS_PILOT_INPUT"] == FS_DISABLED or self.t < self.last_pilot_input_t + p["FS_PILOT_TIMEOUT"] - 1e-9:
+            self.pilot_failsafe = False
+            return
+        if self.pilot_failsafe:
+            return
+        self.pilot_failsafe = True
+        self._queue_text(mav.MAV_SEVERITY_CRITICAL, "Lost manual control")
+        self._apply_rc(self.joystick.set_neutral_controls())
+        if p["FS_PILOT_INPUT"] == FS_DISARM:
+            self._set_armed(False, heartbeat=False, text="Disarming motors (failsafe)")
+
+    def _failsafe_gcs(self) -> None:
+        """``failsafe_gcs_check`` (3 Hz)."""
+        p = self.params
+        if p["FS_GCS_ENABLE"] == FS_DISABLED or self.gcs_seen_t is None:
+            return
+        timeout = FS_GCS_TIMEOUT_FIXED_S if self.generation == "4.1" else max(0.0, p["FS_GCS_TIMEOUT"])
+        if self.t - self.gcs_seen_t < timeout - 1e-9:
+            self.gcs_failsafe = False  # resolved: logged only, no text, the mode is not restored
+            return
+        if round(1e3 * self.t) - round(1e3 * self._gcs_warn_t) > round(1e3 * GCS_WARN_EVERY_S):  # in ms
+            self._queue_text(mav.MAV_SEVERITY_WARNING,
+                             f"MYGCS: {int(p[self.gcs_sysid_param])}, heartbeat lost")
+            self._gcs_warn_t = self.t
+        if self.gcs_failsafe or not self.armed:
+            return
+        self.gcs_failsafe = True
+        action = p["FS_GCS_ENABLE"]
+        if action == FS_DISARM:
+            self._set_armed(False, heartbeat=False, text="Disarming motors (failsafe)")
+        elif action in (FS_DEPTH_HOLD, FS_SURFACE):
+            mode = ardusub.MODE_NUMBERS["ALT_HOLD" if action == FS_DEPTH_HOLD else "SURFACE"]
+            if self._set_mode(mode) != mav.MAV_RESULT_ACCEPTED:
+                self._set_armed(False, heartbeat=False, text="Disarming motors (failsafe)")
 
     def _failsafes(self) -> bytes:
-        out = b""
-        p = self.params
-        timeout = p["FS_PILOT_TIMEOUT"]
-        if (self.armed and p["FS_PILOT_INPUT"] != FS_DISABLED and not self.pilot_failsafe
-                and self.t - max(self.last_manual_t, self._armed_at) > timeout):
-            self.pilot_failsafe = True
-            out += self._text(mav.MAV_SEVERITY_CRITICAL, "Lost manual control")
-            if p["FS_PILOT_INPUT"] == FS_DISARM:
-                out += self._disarm_by_failsafe()
-        if (self.armed and p["FS_GCS_ENABLE"] != FS_DISABLED and not self.gcs_failsafe
-                and self.t - max(self.last_gcs_heartbeat_t, self._armed_at) > p["FS_GCS_TIMEOUT"]):
-            self.gcs_failsafe = True
-            out += self._text(mav.MAV_SEVERITY_CRITICAL, "Lost GCS heartbeat")
-            action = p["FS_GCS_ENABLE"]
-            if action == FS_DISARM:
-                out += self._disarm_by_failsafe()
-            elif action == FS_DEPTH_HOLD:
-                self._set_mode(ardusub.MODE_NUMBERS["ALT_HOLD"])
-            elif action == FS_SURFACE:
-                self._set_mode(ardusub.MODE_NUMBERS["SURFACE"])
-        return out
+        """The checks that fell due at this instant, on their loops' grids; what they say."""
+        was = (self.armed, self.mode)
+        while self._pilot_check_due <= self.t + 1e-9:
+            self._failsafe_pilot_input()
+            self._pilot_checks += 1
+            self._pilot_check_due = self._pilot_checks * PILOT_CHECK_S  # on the grid, no drift
+        while self._gcs_check_due <= self.t + 1e-9:
+            self._failsafe_gcs()
+            self._gcs_checks += 1
+            self._gcs_check_due = self._gcs_checks * GCS_CHECK_S
+        out = self._flush_texts()
+        return out + (self._heartbeat() if (self.armed, self.mode) != was else b"")
 
-    def _disarm_by_failsafe(self) -> bytes:
-        self.armed = False
-        self.sim.neutral()
-        return self._text(mav.MAV_SEVERITY_CRITICAL, "Disarming motors (failsafe)") + self._heartbeat()
+    def _flush_texts(self) -> bytes:
+        texts, self._texts = self._texts, []
+        return b"".join(self._text(sev, text) for sev, text in texts)
 
     def garbage(self) -> bytes:
         """Fault injection: line noise (random bytes that are not a MAVLink start marker), a
@@ -397,36 +547,49 @@ class VirtualArduSub:
         return noise.tobytes() + bad_crc + att[: len(att) // 2]
 
     def _emit_due(self, out: list) -> None:
-        for msg_id, interval in list(self.intervals.items()):
-            if self.due.get(msg_id, 0.0) <= self.t + 1e-9:
-                out.append(self._message(msg_id))
-                # on a grid of the interval, as ArduSub's scheduler keeps its streams
-                due = self.due.get(msg_id, 0.0) + interval
-                self.due[msg_id] = due if due > self.t else self.t + interval
-        if mav.MAVLINK_MSG_ID_ATTITUDE in self.intervals:
-            self.manual_period_s = self.intervals[mav.MAVLINK_MSG_ID_ATTITUDE]
+        """What the channel has due now: a parameter batch of a list download first, then the
+        streams' messages (the firmware's order inside one ``update_send``)."""
+        for i in self.channel.param_batch(self.t):
+            out.append(self._param_value(self.param_names[i]))
+        for msg_id in self.channel.due(self.t):
+            out.append(self._message(msg_id))
+        att = self.channel.interval_ms(mav.MAVLINK_MSG_ID_ATTITUDE)
+        self.manual_period_s = att / 1000.0 if att else None
+
+    def next_due(self) -> float:
+        """Vehicle time of the next message of the channel (the endpoint sleeps until then)."""
+        return self.channel.next_due()
 
     def advance(self, t: float) -> bytes:
         """Integrate to vehicle time ``t``; the messages that fell due on the way."""
         if self.silent_after_s is not None and t >= self.first_contact_t + self.silent_after_s:
-            self.sim.step(self.mix(), max(0.0, t - self.t))
+            self._step(max(0.0, t - self.t))
             self.t = max(self.t, t)
+            self._failsafes()  # it keeps running its failsafes too; what they say is lost
             return b""  # fault injection: the vehicle stops talking (it keeps running)
         out = [] if self._booted else [self.boot()]
+        out.append(self._flush_texts())  # what handling the ground station's messages said
         junk = b""
         if self.garbage_every_s and t >= self._garbage_due:
             self._garbage_due = t + self.garbage_every_s
             junk = self.garbage()
         self._emit_due(out)  # what fell due at this very instant (an interval just set)
         while self.t < t - 1e-12:
-            nxt = min([t, self.t + MAX_PHYSICS_STEP_S] + [d for d in self.due.values() if d > self.t])
-            self.dt_last = nxt - self.t
-            self.sim.step(self.mix(), self.dt_last)
+            nxt = min(t, self.t + MAX_PHYSICS_STEP_S, self._pilot_check_due, self._gcs_check_due,
+                      max(self.channel.next_due(), self.t + 1e-6))
+            self._step(nxt - self.t)
             self.t = nxt
             out.append(self._failsafes())
             self._emit_due(out)
         out.append(junk)  # after this instant's messages: they are not what the garbage costs
         return b"".join(out)
+
+    def _step(self, dt: float) -> None:
+        """Physics over ``dt`` on the mixer's commands, then the barometers' sample."""
+        self.dt_last = dt
+        self.sim.step(self.mix(), dt)
+        s = self.sim.sense()
+        self.baro.update(self.t + dt, s.pressure_pa, s.water_temp_c)
 
     def summary(self) -> dict:
         r = self.received
@@ -436,7 +599,11 @@ class VirtualArduSub:
                 "arm_commands": [[round(t, 3), a, res] for t, a, res in r.arm_commands],
                 "last_manual": list(r.manual[-1][1]) if r.manual else None,
                 "manual_after_last_disarm": self._after_disarm(), "garbage_sent": self.garbage_sent,
-                "late_wakeups": list(self.late), "late_max_ms": round(1e3 * self.late_max_s, 1)}
+                "late_wakeups": list(self.late), "late_max_ms": round(1e3 * self.late_max_s, 1),
+                "firmware": self.version, "pilot_gain": self.joystick.gain,
+                "input_hold": self.joystick.input_hold_engaged, "roll_pitch": self.joystick.roll_pitch_flag,
+                "rc_pwm": list(self.rc), "applied_tau": [round(float(v), 4) for v in self.applied_tau],
+                "peak_heave_n": round(self.peak_heave_n, 4)}
 
     def _after_disarm(self):
         """The MANUAL_CONTROL inputs received since the last disarm command (stop: neutral)."""

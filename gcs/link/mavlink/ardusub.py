@@ -84,7 +84,7 @@ def data_streams(rate_hz: float) -> dict[int, float]:
 
 #: which messages each REQUEST_DATA_STREAM group carries on ArduSub, as ArduPilot's stream tables
 #: list them (``STREAM_*_msgs[]`` in ``GCS_MAVLink_Parameters.cpp``, 4.7-dev, with Sub's ``#if``
-#: guards resolved; /work/notes/streams.md section 1.1), as MAVLink message ids, in the tables' order.
+#: guards resolved), as MAVLink message ids, in the tables' order.
 #: Left out: optional entries (AIRSPEED, MCU_STATUS, RPM, GENERATOR/WINCH/EFI), SITL's SIMSTATE and
 #: WIND (Sub's sender for it does nothing). RAW_CONTROLLER is empty on Sub. The one definition the
 #: station (its REQUEST_DATA_STREAM fallback) and the virtual vehicle (:mod:`gcs.ardusub.channel`)
