@@ -64,6 +64,15 @@ class Rig:
         return wait(lambda: (lk := self.link())["ok"] and lk["streams"]["acks"] and lk["params"]["state"] == "done"
                     and self.tel(), what="vehicle connected, streams set, parameters read")
 
+    def full_authority(self):
+        """A fresh vehicle flies at the firmware's pilot gain 0.5: bring it to 1, as the pilot
+        does with the dashboard's "Full authority" (the gain_inc button pressed by the station)."""
+        self.up()
+        if self.link()["authority"]["pilot_gain"] != 1.0:
+            r = self.api.post("/api/v1/vehicle/authority")
+            assert r.status_code == 200, r.text
+        return wait(lambda: self.link()["authority"]["pilot_gain"] == 1.0, what="the vehicle at pilot gain 1")
+
     def after(self, seconds):
         """The telemetry once ``seconds`` of vehicle time have passed from now."""
         t0 = self.tel()["t"]
@@ -89,7 +98,9 @@ def test_connects_reads_the_vehicle_and_sets_its_streams(rig):
     assert lk["kind"] == "mavlink" and lk["system_id"] == 1
     assert lk["autopilot"] == "MAV_AUTOPILOT_ARDUPILOTMEGA"
     assert (lk["firmware"], lk["frame"], lk["mode"]) == ("4.1.2-official", "Vectored", "MANUAL")
-    assert lk["params"]["count"] == 13 and lk["params"]["FS_PILOT_INPUT"] == 2.0
+    # the watched parameters, read by name, of the vehicle's whole table
+    assert lk["params"]["count"] == 880 and lk["params"]["FS_PILOT_INPUT"] == 2.0
+    assert lk["params"]["JS_GAIN_DEFAULT"] == 0.5 and lk["authority"]["pilot_gain"] == 0.5
     assert lk["streams"] == {"method": "SET_MESSAGE_INTERVAL", "acks": dict.fromkeys(
         ["ATTITUDE", "SCALED_PRESSURE2", "SYS_STATUS", "VFR_HUD", "GLOBAL_POSITION_INT"], "MAV_RESULT_ACCEPTED")}
     assert lk["depth_source"] == "SCALED_PRESSURE2"
@@ -136,7 +147,7 @@ def sim_bounds(seconds=(15.0, 25.0)):
 
 
 def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(rig):
-    rig.up()
+    rig.full_authority()
     r = rig.api.post("/api/v1/arm")
     assert r.status_code == 200, r.text
     assert rig.status()["armed"] is True
@@ -165,7 +176,7 @@ def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(r
 
 
 def test_the_vehicles_own_depth_hold_is_a_separate_choice(rig):
-    rig.up()
+    rig.full_authority()
     r = rig.api.put("/api/v1/vehicle/mode", json={"mode": "ALT_HOLD"})
     assert r.status_code == 200, r.text
     assert r.json()["modes"]["auto_depth"] is False, "the station's auto-depth is handed over, not doubled"
@@ -207,7 +218,8 @@ def test_a_refused_arm_garbage_and_old_firmware(transport):
         assert steps == pytest.approx(round(steps), abs=1e-6), "50 Hz through REQUEST_DATA_STREAM too"
         resp = r.api.post("/api/v1/arm")
         assert resp.status_code == 409
-        assert resp.json()["detail"] == "the vehicle refused to arm: MAV_RESULT_DENIED: PreArm: Leak detected"
+        # the firmware's FAILED, and its PreArm text, which comes after the ACK
+        assert resp.json()["detail"] == "the vehicle refused to arm: MAV_RESULT_FAILED: PreArm: Leak detected"
         assert r.status()["armed"] is False
         errors0 = r.link()["parser"]["errors"]
         lost0 = len(r.events("link_lost"))

@@ -346,7 +346,7 @@ def test_the_wrench_reported_is_what_ardusubs_mixer_applies_coupling_and_gain_in
     got = r.link.predict(a.allocate(np.array([0.5 * m[0], 0, -0.8 * m[2], 0, 0, 0])))
     assert got.tau_applied[0] == pytest.approx(0.35 * m[0], rel=1e-9)
     assert got.tau_applied[2] == pytest.approx(-0.8 * m[2], rel=1e-9)
-    r.feed(r.v(mav.MAVLink_param_value_message(b"MOT_FV_CPLNG_K", 0.0, mav.MAV_PARAM_TYPE_REAL32, 1, 0)))
+    r.read_params(MOT_FV_CPLNG_K=0.0)
     got = r.link.predict(a.allocate(np.array([0.5 * m[0], 0, -0.8 * m[2], 0, 0, 0])))
     assert got.tau_applied[0] == pytest.approx(0.5 * m[0], rel=1e-9)
     # at gain 0.5 the vehicle reaches half of each axis: 0.8 of heave is 0.5 of it, and saturated

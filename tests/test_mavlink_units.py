@@ -23,8 +23,10 @@ from gcs.link.mavlink.commands import VehicleDisarmed
 from gcs.link.mavlink.link import (
     ARM_TIMEOUT_S,
     HEARTBEAT_LOST_S,
+    PARAM_QUIET_S,
     PREARM_TEXTS_S,
     STREAMS_SETTLE_S,
+    WATCHED_PARAMS,
     MavlinkLink,
     plausible_header,
 )
@@ -91,9 +93,13 @@ class Rig:
         p = {"SYSID_MYGCS": 255.0, "FS_GCS_ENABLE": 2.0, "FS_PILOT_INPUT": 2.0, "FS_PILOT_TIMEOUT": 3.0,
              "JS_GAIN_DEFAULT": 0.5, "JS_GAIN_MAX": 1.0, "JS_GAIN_MIN": 0.25, "JS_GAIN_STEPS": 4.0,
              "JS_THR_GAIN": 1.0, "BTN11_FUNCTION": 42.0, "FRAME_CONFIG": 1.0, **values}
-        for i, (name, value) in enumerate(p.items()):
+        for name, value in p.items():  # answers to reads by name: index -1 (65535 on the wire)
             self.feed(self.v(mav.MAVLink_param_value_message(name.encode(), value, mav.MAV_PARAM_TYPE_REAL32,
-                                                             len(p), i)))
+                                                             880, 65535)))
+        for _ in range(2):  # the names the vehicle does not have are never answered: asked once more
+            self.clock.advance(PARAM_QUIET_S + 0.01)
+            self.link._upkeep(self.clock.now())
+        assert self.link._param_state == "done"
 
 
 # --- URLs ------------------------------------------------------------------------------------
@@ -203,29 +209,42 @@ def test_an_unanswered_command_is_sent_three_times_then_given_up(rov):
     assert r.link.stream_acks == {"ATTITUDE": "no answer"} and r.link.stream_method == "REQUEST_DATA_STREAM"
 
 
-def test_parameters_are_read_once_and_missing_ones_asked_by_index(rov):
+def test_the_watched_parameters_are_read_by_name_and_never_the_whole_list(rov):
     r = Rig(rov)
     r.connect()
-    assert any(m.get_type() == "PARAM_REQUEST_LIST" for m in r.sent())
-    for i, (name, value) in enumerate([("FRAME_CONFIG", 1.0), ("FS_GCS_ENABLE", 1.0), ("FS_PILOT_INPUT", 2.0)]):
-        if i == 1:
-            continue  # lost on the way
-        r.feed(r.v(mav.MAVLink_param_value_message(name.encode(), value, mav.MAV_PARAM_TYPE_REAL32, 3, i)))
-    r.clock.advance(1.01)
+    sent = r.sent()
+    assert not any(m.get_type() == "PARAM_REQUEST_LIST" for m in sent)
+    asked = [m.param_id for m in sent if m.get_type() == "PARAM_REQUEST_READ"]
+    assert asked == list(WATCHED_PARAMS) and all(m.param_index == -1 for m in sent
+                                                    if m.get_type() == "PARAM_REQUEST_READ")
+    for name in WATCHED_PARAMS:
+        if name not in ("FS_GCS_ENABLE", "MAV_GCS_SYSID", "MAV_GCS_SYSID_HI", "MAV_OPTIONS"):
+            r.feed(r.v(mav.MAVLink_param_value_message(name.encode(), 1.0, mav.MAV_PARAM_TYPE_REAL32, 880, 65535)))
+    r.clock.advance(PARAM_QUIET_S + 0.01)
     r.link._upkeep(r.clock.now())
-    (ask,) = [m for m in r.sent() if m.get_type() == "PARAM_REQUEST_READ"]
-    assert ask.param_index == 1
-    r.feed(r.v(mav.MAVLink_param_value_message(b"FS_GCS_ENABLE", 1.0, mav.MAV_PARAM_TYPE_REAL32, 3, 1)))
+    again = [m.param_id for m in r.sent() if m.get_type() == "PARAM_REQUEST_READ"]
+    assert again == ["FS_GCS_ENABLE", "MAV_GCS_SYSID", "MAV_GCS_SYSID_HI", "MAV_OPTIONS"]  # asked once more
+    r.feed(r.v(mav.MAVLink_param_value_message(b"FS_GCS_ENABLE", 2.0, mav.MAV_PARAM_TYPE_REAL32, 880, 65535)))
+    r.clock.advance(PARAM_QUIET_S + 0.01)
+    r.link._upkeep(r.clock.now())  # the 4.1 firmware has no MAV_GCS_SYSID: never answered, not there
     p = r.link.health()["params"]
-    assert p == {"received": 3, "count": 3, "state": "done", "FRAME_CONFIG": 1.0, "FS_GCS_ENABLE": 1.0,
-                 "FS_PILOT_INPUT": 2.0}
-    assert r.link.health()["frame"] == "Vectored"
+    assert (p["state"], p["count"], p["FS_GCS_ENABLE"]) == ("done", 880, 2.0) and "MAV_GCS_SYSID" not in p
+    assert r.link.health()["frame"] == "Vectored" and r.link.health()["param_lists_asked"] == 0
+
+
+def test_another_clients_list_download_pauses_the_stream_checks(rov):
+    r = Rig(rov)
+    r.connect()
+    r.feed(r.v(mav.MAVLink_param_value_message(b"AHRS_EKF_TYPE", 3.0, mav.MAV_PARAM_TYPE_REAL32, 880, 7)))
+    assert r.link.foreign_lists == 1 and "downloads the vehicle's parameter list" in r.link.notes[-1][2]
+    r.feed(r.v(mav.MAVLink_param_value_message(b"AHRS_GPS_GAIN", 1.0, mav.MAV_PARAM_TYPE_REAL32, 880, 8)))
+    assert r.link.foreign_lists == 1, "one download, one note"
 
 
 def test_a_frame_other_than_the_vehicle_files_is_a_critical_event(rov):
     r = Rig(rov)
     r.connect()
-    r.feed(r.v(mav.MAVLink_param_value_message(b"FRAME_CONFIG", 2.0, mav.MAV_PARAM_TYPE_REAL32, 1, 0)))
+    r.read_params(FRAME_CONFIG=2.0)
     (note,) = [n for n in r.link.notes if n[0] == "frame_mismatch"]
     assert note[1] == "critical" and "FRAME_CONFIG = 2 (Vectored 6DOF)" in note[2]
 

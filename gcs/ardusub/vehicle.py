@@ -294,6 +294,9 @@ class VirtualArduSub:
             return self._ack(c, self._set_interval(int(m.param1), m.param2))
         if c == mav.MAV_CMD_REQUEST_MESSAGE and int(m.param1) == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return self._ack(c, mav.MAV_RESULT_ACCEPTED) + self._autopilot_version()
+        if c == mav.MAV_CMD_DO_SEND_BANNER:  # the banner a parameter list starts with, on its own
+            return self._ack(c, mav.MAV_RESULT_ACCEPTED) + b"".join(
+                self._text(mav.MAV_SEVERITY_INFO, t) for t in self.boot_texts)
         if c == mav.MAV_CMD_DO_SET_MODE:
             return self._ack(c, self._set_mode(int(m.param2)))
         return self._ack(c, mav.MAV_RESULT_UNSUPPORTED)
@@ -353,8 +356,10 @@ class VirtualArduSub:
         ack = self.channel.set_mode_ack()
         return (self._ack(ack, result) if ack is not None else b"") + self._heartbeat()
 
-    def _param_value(self, name: str) -> bytes:
-        i = self.param_names.index(name)
+    def _param_value(self, name: str, *, by_name: bool = False) -> bytes:
+        """PARAM_VALUE; its index is −1 (65535 on the wire) in an answer to a read by name and in
+        a write's echo, as the firmware sends them."""
+        i = 0xFFFF if by_name else self.param_names.index(name)
         return self._pack(mav.MAVLink_param_value_message(name.encode(), self.params[name],
                                                            mav.MAV_PARAM_TYPE_REAL32, len(self.param_names), i))
 
@@ -367,15 +372,15 @@ class VirtualArduSub:
     def _on_param_request_read(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
         if 0 <= m.param_index < len(self.param_names):
-            name = self.param_names[m.param_index]
-        return self._param_value(name) if name in self.params else b""
+            return self._param_value(self.param_names[m.param_index])
+        return self._param_value(name, by_name=True) if name in self.params else b""  # unknown: silence
 
     def _on_param_set(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
         if name not in self.params:
             return b""
         self.params[name] = float(m.param_value)
-        return self._param_value(name)
+        return self._param_value(name, by_name=True)
 
     # --- outgoing ----------------------------------------------------------------------------
     def boot(self) -> bytes:

@@ -85,7 +85,9 @@ HEARTBEAT_LOST_S = 3.0
 COMMAND_TIMEOUT_S = 1.0  # no COMMAND_ACK this long: sent again
 COMMAND_TRIES = 3
 ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
-PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones
+PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones (once), then done
+#: a PARAM_VALUE of a list download the station did not ask for keeps "someone downloads" this long
+FOREIGN_LIST_S = 0.5
 STREAMS_SETTLE_S = 1.0
 LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
 LATENCY_EVERY_S = 1.0  # how stale the status's latency percentiles may be
@@ -93,7 +95,8 @@ LATENCY_EVERY_S = 1.0  # how stale the status's latency percentiles may be
 #: above the loop, so a sample is parsed before the tick that flies on it)
 IO_PRIORITY = 11
 WATCHED_PARAMS = ("FRAME_CONFIG", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_PILOT_INPUT", "FS_PILOT_TIMEOUT",
-                  *GCS_SYSID_PARAMS, *AUTHORITY_PARAMS)
+                  *GCS_SYSID_PARAMS, *AUTHORITY_PARAMS, "MOT_FV_CPLNG_K", "MAV_OPTIONS",
+                  *(f"BTN{i}_FUNCTION" for i in range(16)))
 #: a refused arm's PreArm texts follow its COMMAND_ACK (the firmware queues them): wait this long for them
 PREARM_TEXTS_S = 0.3
 #: a gain button press: held for one MANUAL_CONTROL, released for the next (the firmware acts on edges)
@@ -163,9 +166,11 @@ class MavlinkLink:
         self.firmware: str | None = None
         self.params: dict[str, float] = {}
         self.param_count: int | None = None
-        self._param_seen: set[int] = set()
         self._param_last = -math.inf
         self._param_state = "none"  # none | reading | done
+        self._param_retried = False
+        self.foreign_list_until = -math.inf  # another client's list download under way until then
+        self.foreign_lists = 0  # list downloads by other clients seen
         self.others: dict[int, int] = {}  # other system ids seen -> messages ignored
         self._hb_rx = -math.inf
         self.heartbeats = 0
@@ -219,7 +224,7 @@ class MavlinkLink:
         self.authority_request: dict | None = None
         self.armed_elsewhere = False  # the vehicle armed while the station was disarmed
         self.station_armed = False  # set by the flight's core each tick (conditions)
-        self.full_list_while_armed = 0  # PARAM_REQUEST_LIST sent while the vehicle was armed (must stay 0)
+        self.param_lists_asked = 0  # PARAM_REQUEST_LIST the station sent (it never does: stays 0)
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -300,7 +305,7 @@ class MavlinkLink:
         """Why the station will not ask the vehicle to arm (empty: it may ask)."""
         now = self.clock()
         out = []
-        if self._param_state != "done" and not self.params:
+        if self._param_state != "done":
             out.append("the vehicle's parameters are not read yet")
         if (why := gcs_sysid_problem(self.params, self.own[0])) is not None:
             out.append(why)
@@ -331,7 +336,7 @@ class MavlinkLink:
         gain would jump under the station's wrench)."""
         from gcs.commands import CommandConflict
 
-        if self.target is None or self._param_state not in ("done", "watched"):
+        if self.target is None or self._param_state != "done":
             raise CommandConflict("no vehicle parameters yet: the gain's parameters are not known")
         if self.vehicle_armed:
             raise CommandConflict("the vehicle is armed: change its pilot gain while it is disarmed")
@@ -586,23 +591,23 @@ class MavlinkLink:
                 self._pending_cmd = (command, params, now, tries + 1)
                 self._queue(self._command_msg(command, *params))
         if self.streams_ready_at is not None and now - self.streams_ready_at > STREAMS_SETTLE_S:
-            self._reassert(now)
+            if now <= self.foreign_list_until:
+                self.streams.pause(now)  # a list download slows every stream: not an override
+            else:
+                self._reassert(now)
         if self._pending_cmd is None and self._cmd_queue:
             command, params = self._cmd_queue.popleft()
             self._pending_cmd = (command, params, now, 1)
             self._queue(self._command_msg(command, *params))
         if self._param_state == "reading" and now - self._param_last > PARAM_QUIET_S:
-            missing = [] if self.param_count is None else sorted(set(range(self.param_count)) - self._param_seen)
-            if not missing and self.param_count is not None:
+            missing = [n for n in WATCHED_PARAMS if n not in self.params]
+            if missing and not self._param_retried:
+                self._param_retried = True
+                self._param_last = now
+                self._read_watched(missing)
+            else:  # the firmware drops unknown names silently: what did not come is not there
                 self._param_state = "done"
                 self._params_done()
-            else:
-                self._param_last = now
-                if self.param_count is None:
-                    self._request_list()
-                for i in missing[:20]:
-                    self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
-                                                                       b"", i))
 
     def _reassert(self, now: float) -> None:
         """Ask again for the rate of each stream that another client changed (StreamWatch)."""
@@ -795,24 +800,19 @@ class MavlinkLink:
         for msg_id, hz in self._stream_todo:
             self._command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz)
         self._command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
+        # the firmware's banner (version, frame) as STATUSTEXTs, without a parameter list
+        self._command(mav.MAV_CMD_DO_SEND_BANNER)
         self._param_last = self.clock()
         self.streams = StreamWatch(ardusub.streams(self.rate_hz), floor_period_s=1.0 / self.rate_hz)
-        if not self.vehicle_armed:
-            self.params, self._param_seen, self.param_count = {}, set(), None
-        self._param_state = "reading"
-        self._request_list()
+        # The parameters the station uses, by name: never the whole list, armed or not. ArduPilot
+        # sends a list five parameters every 100 ms (several hundred: many seconds) and slows
+        # every stream of the channel fourfold until it ends (GCS_MAVLINK::get_reschedule_interval_ms).
+        self.params, self.param_count = {}, None
+        self._param_state, self._param_retried = "reading", False
+        self._read_watched(WATCHED_PARAMS)
 
-    def _request_list(self) -> None:
-        if self.vehicle_armed:
-            # the vehicle flies: the whole list would slow every stream fourfold while it is
-            # sent (ArduPilot's stream slowdown); the watched parameters by name instead
-            self._param_state = "watched"
-            self._read_watched()
-            return
-        self._queue(mav.MAVLink_param_request_list_message(self.target, self.target_component))
-
-    def _read_watched(self) -> None:
-        for name in WATCHED_PARAMS:
+    def _read_watched(self, names) -> None:
+        for name in names:
             self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
                                                                name.encode(), -1))
 
@@ -903,16 +903,26 @@ class MavlinkLink:
                                                                 stream, max(1, round(hz)), 1))
 
     def _on_param(self, m, now: float) -> None:
+        """A PARAM_VALUE: the answer to one of the station's reads by name (index −1), a write's
+        echo, or one of another client's list download (index ≥ 0: the station never asks by
+        index), during which the vehicle's streams run four times slower."""
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
-        self.params[name] = float(m.param_value)
-        if self._param_state == "watched" and name in WATCHED_PARAMS:
-            self.authority.from_params(self.params)
-            self._gcs_sysid_known()
         self.param_count = m.param_count
-        if 0 <= m.param_index < m.param_count:
-            self._param_seen.add(m.param_index)
+        if m.param_index >= 0 and m.param_index != 0xFFFF:
+            if now > self.foreign_list_until:
+                self.foreign_lists += 1
+                self.notes.append(("vehicle_params_listed", "info",
+                                   "another ground station downloads the vehicle's parameter list: every stream "
+                                   "runs four times slower until it ends (ArduPilot's stream slowdown)"))
+            self.foreign_list_until = now + FOREIGN_LIST_S
+        if name not in WATCHED_PARAMS:
+            return
+        self.params[name] = float(m.param_value)
         self._param_last = now
-        if self._param_state == "reading" and len(self._param_seen) >= m.param_count:
+        if self._param_state == "done":
+            self.authority.from_params(self.params)  # a write's echo, or another client's change
+            self._gcs_sysid_known()
+        elif all(n in self.params for n in WATCHED_PARAMS):
             self._param_state = "done"
             self._params_done()
 
@@ -927,7 +937,8 @@ class MavlinkLink:
         self.authority.from_params(self.params)
         self._gcs_sysid_known()
         frame = self.params.get("FRAME_CONFIG")
-        self.notes.append(("vehicle_params", "info", f"{len(self.params)} vehicle parameters read"))
+        self.notes.append(("vehicle_params", "info", f"{len(self.params)} vehicle parameters read by name "
+                                                     f"(of {self.param_count} the vehicle has)"))
         want = self.vehicle.ardusub.frame_config if self.vehicle.ardusub else None
         if frame is not None and want is not None and int(frame) != want:
             self.notes.append(("frame_mismatch", "critical",
@@ -985,7 +996,8 @@ class MavlinkLink:
             "stream_reasserts": self.streams.total_overrides,
             "other_drivers": self.drivers.view(now),
             "station_sysid": self.own[0],
-            "full_list_while_armed": self.full_list_while_armed,
+            "param_lists_asked": self.param_lists_asked,
+            "foreign_param_lists": self.foreign_lists,
             "autopilot_depth_m": None if not math.isfinite(self._gpi_depth) else self._gpi_depth,
             "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
             "attitude_msgs": n_att,

@@ -44,6 +44,7 @@ class _Stream:
     next_try: float = -math.inf
     backoff_s: float = REASSERT_AFTER_S
     reasserts: int = 0
+    judged_from: float = -math.inf  # its rate is judged on arrivals after this (a pause, a re-assertion)
 
 
 class StreamWatch:
@@ -60,9 +61,11 @@ class StreamWatch:
         if s is not None:
             s.arrivals.append(now)
 
-    def interval_s(self, msg_id: int) -> float | None:
-        """Mean interval of the last KEEP arrivals of a stream (None with fewer than two)."""
-        a = self.streams[msg_id].arrivals
+    def interval_s(self, msg_id: int, *, judged: bool = False) -> float | None:
+        """Mean interval of the last KEEP arrivals of a stream (None with fewer than two);
+        ``judged``: only those since the stream was last re-asserted or paused."""
+        s = self.streams[msg_id]
+        a = [t for t in s.arrivals if t > s.judged_from] if judged else list(s.arrivals)
         return (a[-1] - a[0]) / (len(a) - 1) if len(a) >= 2 else None
 
     def sample_period_s(self) -> float:
@@ -76,16 +79,25 @@ class StreamWatch:
         longest = max(b - a_ for a_, b in zip(a, a[1:], strict=False))
         return min(PERIOD_CAP_S, max(self.floor_period_s, longest))
 
+    def pause(self, now: float) -> None:
+        """While something slows every stream for a reason that is not an override (another
+        client's parameter download): no stream counts as off, and the rates are measured afresh
+        when it ends."""
+        for s in self.streams.values():
+            s.off_since = None
+            s.judged_from = now
+
     def due(self, now: float) -> list[int]:
         """The streams to ask for again now: off their rate for REASSERT_AFTER_S (or silent for
         that long beyond two of their periods), each at most once per back-off."""
         out = []
         for msg_id, s in self.streams.items():
             want = 1.0 / s.want_hz
-            mean = self.interval_s(msg_id)
-            silent = bool(s.arrivals) and now - s.arrivals[-1] > 2.0 * want + REASSERT_AFTER_S
-            off = silent or (mean is not None and len(s.arrivals) > KEEP // 2
-                             and abs(mean - want) > TOLERANCE * want)
+            mean = self.interval_s(msg_id, judged=True)
+            fresh = sum(1 for t in s.arrivals if t > s.judged_from)
+            last = s.arrivals[-1] if s.arrivals else None
+            silent = last is not None and now - max(last, s.judged_from) > 2.0 * want + REASSERT_AFTER_S
+            off = silent or (mean is not None and fresh > KEEP // 2 and abs(mean - want) > TOLERANCE * want)
             if not off:
                 if s.off_since is not None and now - s.off_since > BACKOFF_MAX_S:
                     s.backoff_s = REASSERT_AFTER_S  # it held: the next override starts afresh
@@ -97,7 +109,7 @@ class StreamWatch:
                 s.next_try = now + s.backoff_s
                 s.backoff_s = min(BACKOFF_MAX_S, 2.0 * s.backoff_s)
                 s.reasserts += 1
-                s.arrivals.clear()  # measure the rate afresh from the answer on
+                s.judged_from = now  # judge the rate afresh from the answer on
                 self.overrides.append((now, msg_id))
                 self.total_overrides += 1
                 out.append(msg_id)
