@@ -118,15 +118,17 @@ class RouterRig(_Rig):
     ``device_args`` go to ``gcs device`` unchanged; ``station_args`` are added to `gcs run`'s.
 
     ``cockpit``: start a :class:`Cockpit` on its own endpoint once the station answers its health
-    check (``cockpit_manual=False``: heartbeats only; ``cockpit_first=True``: before the station).
+    check (``cockpit_manual=False``: heartbeats only; ``cockpit_first=True``: before the station);
+    ``cockpit_later``: make its endpoint only, for :meth:`join_cockpit` mid-dive.
     """
 
     def __init__(self, *device_args: str, cockpit: bool = False, cockpit_manual: bool = True,
-                 cockpit_first: bool = False, station_args: tuple[str, ...] = (), timeout: float = 120.0):
+                 cockpit_first: bool = False, cockpit_later: bool = False, station_args: tuple[str, ...] = (),
+                 timeout: float = 120.0):
         super().__init__()
         self.cockpit: Cockpit | None = None
         self.router: Router | None = None
-        self.names = ["vehicle", "station"] + (["cockpit"] if cockpit else [])
+        self.names = ["vehicle", "station"] + (["cockpit"] if cockpit or cockpit_later else [])
 
         def build():
             self.router = Router(["udpin:127.0.0.1:0"] * len(self.names))
@@ -144,6 +146,10 @@ class RouterRig(_Rig):
                 self._start_cockpit(cockpit_manual)
 
         self._fail_safe_init(build)
+
+    def join_cockpit(self, manual: bool = True) -> None:
+        """The Cockpit-like client connects now (``cockpit_later=True`` made its endpoint)."""
+        self._start_cockpit(manual)
 
     def _start_cockpit(self, manual: bool) -> None:
         self.cockpit = Cockpit(f"udpout:127.0.0.1:{self.port['cockpit']}", manual=manual)

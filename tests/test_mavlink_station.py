@@ -202,11 +202,14 @@ def test_another_sender_with_the_gcs_id_is_an_alarm_and_blocks_arming_while_it_s
     assert [n for n in r.link.notes if n[0] == "other_driver"][0][2].startswith("system 255 component 240")
     f.failsafes.guard(r.clock.now(), None)
     assert "other_driver" in f.alarms and "component 240 (heartbeats)" in f.alarms._active["other_driver"].message
+    # its heartbeats alone block arming (a router does not show the station the other's sticks)
+    with pytest.raises(CommandConflict, match=r"another driver sends GCS heartbeats \(1 seen\).*component 240"):
+        Arm().apply(f)
     r.feed(cockpit(mav.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0)))
     with pytest.raises(CommandConflict, match="another driver streams inputs.*component 240"):
         Arm().apply(f)
-    r.clock.advance(2.5)  # its inputs stopped
-    Arm(accept_vehicle_failsafes=False).apply(f)
+    r.clock.advance(5.1)  # gone: nothing heard for 5 s
+    Arm().apply(f)
 
 
 def test_a_vehicle_taking_another_gcs_id_or_with_weak_failsafes_is_refused_naming_the_parameter(rov):
@@ -355,3 +358,19 @@ def test_the_wrench_reported_is_what_ardusubs_mixer_applies_coupling_and_gain_in
     assert got.tau_applied[2] == pytest.approx(0.5 * m[2], rel=1e-9) and got.saturated.any()
     got = r.link.predict(a.allocate(np.array([0, 0, 0.3 * m[2], 0, 0, 0])))
     assert got.tau_applied[2] == pytest.approx(0.3 * m[2], rel=1e-9) and not got.saturated.any()
+
+
+def test_a_silent_stream_is_asked_for_at_once_and_a_lost_packet_is_not_counted_an_override():
+    att = mav.MAVLINK_MSG_ID_ATTITUDE
+    w = StreamWatch({att: 50.0}, floor_period_s=0.02)
+    for i in range(9):
+        w.arrived(att, i * 0.02)
+    last = 0.16
+    assert w.due(last + 0.049) == []  # 2.45 periods quiet
+    assert w.due(last + 0.051) == [att]  # 2.55: at once, no 0.3 s wait (the pressure would go stale)
+    assert len(w.overrides) == 0, "a silence of under 4 periods is packet loss, not another client"
+    for i in range(9):
+        w.arrived(att, 0.25 + i * 0.02)
+    last = 0.25 + 8 * 0.02  # 0.41
+    assert w.due(last + 0.051) == [], "within the back-off: 0.3 s after the first, at 0.511 s"
+    assert w.due(last + 0.11) == [att] and len(w.overrides) == 1  # 5.5 periods quiet: an override

@@ -204,13 +204,15 @@ class FailsafeMonitor:
                 self._depth_at = now
             if self._held.attitude_valid:
                 self._attitude_at = now
-        depth_stale = self._depth_at is None or now - self._depth_at >= self.stale_s - self._tol
+        # counted in sample periods as the link measures them, as the link timeout is
+        stale_s = max(self.stale_s, self.config.sensor_stale_periods * v.sample_period_s)
+        depth_stale = self._depth_at is None or now - self._depth_at >= stale_s - self._tol
         self._stale_edge(d, "depth", depth_stale, self.depth_stale, now, self._depth_at)
         self.depth_stale = depth_stale
         if depth_stale and v.auto_depth:
             d.act(DEPTH_OFF)
             d.events.append(Event("auto_depth_off", "warning", "auto-depth disengaged: depth sensor stale"))
-        att_stale = self._attitude_at is None or now - self._attitude_at >= self.stale_s - self._tol
+        att_stale = self._attitude_at is None or now - self._attitude_at >= stale_s - self._tol
         self._stale_edge(d, "attitude", att_stale, self.attitude_stale, now, self._attitude_at)
         self.attitude_stale = att_stale
         if att_stale and v.auto_heading:

@@ -15,8 +15,10 @@ estimate (GLOBAL_POSITION_INT, relative to the autopilot's surface):
 * **Agreement.** The station's depth and the autopilot's disagreeing by more than
   :func:`tolerance_m` for :data:`DISAGREE_HOLD_S` is the ``depth_disagreement`` condition:
   an alarm, auto-depth switched off, arming refused.
-* **Staleness.** A pressure sample older than :data:`STALE_PERIODS` of its own asked period is
-  not used: the depth is NaN (the failsafes' stale-depth rule then acts).
+* **Staleness.** A pressure sample older than :data:`STALE_PERIODS` of its period is not used:
+  the depth is NaN (the failsafes' stale-depth rule then acts). The period is the asked one, or
+  the longest of the last few intervals as they arrived when that is longer (another client
+  slowed the stream), as the link timeout counts.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ class DepthSource:
         self.pressure_pa = math.nan
         self.water_temp_c = math.nan
         self.pressure_rx = -math.inf
+        self._intervals: deque[float] = deque(maxlen=8)
         self.autopilot_depth_m = math.nan
         self.autopilot_rx = -math.inf
         self._surface: deque[tuple[float, float]] = deque()
@@ -64,6 +67,8 @@ class DepthSource:
     def pressure(self, press_abs_hpa: float, temperature_cdeg: int, now: float, *, armed: bool) -> None:
         self.pressure_pa = press_abs_hpa * 100.0
         self.water_temp_c = temperature_cdeg / 100.0
+        if math.isfinite(self.pressure_rx):
+            self._intervals.append(now - self.pressure_rx)
         self.pressure_rx = now
         if armed:
             return
@@ -87,7 +92,8 @@ class DepthSource:
     def depth(self, now: float) -> tuple[float, str | None]:
         """(depth m, source) for a sample taken now: the water sensor's while fresh, else the
         autopilot's estimate while that is fresh, else NaN."""
-        fresh = now - self.pressure_rx <= STALE_PERIODS * self.asked_period_s + 1e-9
+        period = max([self.asked_period_s, *self._intervals])
+        fresh = now - self.pressure_rx <= STALE_PERIODS * period + 1e-9
         if fresh and self.surface_pressure_pa is not None:
             return depth_from_pressure(self.pressure_pa, rho_g=self.rho_g,
                                        surface_pressure_pa=self.surface_pressure_pa), self.message

@@ -10,7 +10,9 @@ endpoint; what it forwards of the other sender's inputs depends on the router.
 
 :class:`OtherDrivers` keeps every sender the station sees, other than itself, that the vehicle
 would take for its GCS: heartbeats of type GCS, MANUAL_CONTROL and RC_CHANNELS_OVERRIDE from the
-vehicle's GCS system id. One that sent inputs within :data:`INPUTS_RECENT_S` blocks arming.
+vehicle's GCS system id. One heard within :data:`GONE_S` blocks arming: mavlink-router sends another
+station's MANUAL_CONTROL to the vehicle only (it carries a target), so its heartbeats are often all
+the station sees of a driver that streams its sticks.
 """
 
 from __future__ import annotations

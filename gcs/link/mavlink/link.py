@@ -47,7 +47,7 @@ from gcs.link.mavlink.ardusub import mav, mavutil
 from gcs.link.mavlink.authority import GAIN_INC, Authority, gain_button, presses_to_full
 from gcs.link.mavlink.authority import WATCHED as AUTHORITY_PARAMS
 from gcs.link.mavlink.depth import DepthSource
-from gcs.link.mavlink.drivers import OtherDrivers
+from gcs.link.mavlink.drivers import INPUTS_RECENT_S, OtherDrivers
 from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid_problem
 from gcs.link.mavlink.streams import StreamWatch
 from gcs.link.mavlink.url import MavlinkUrl
@@ -88,6 +88,9 @@ ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
 PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones (once), then done
 #: a PARAM_VALUE of a list download the station did not ask for keeps "someone downloads" this long
 FOREIGN_LIST_S = 0.5
+#: how much slower ArduPilot sends every stream while it sends a parameter list
+#: (GCS_MAVLINK::get_reschedule_interval_ms while _queued_parameter is set)
+LIST_SLOWDOWN = 4.0
 STREAMS_SETTLE_S = 1.0
 LATENCY_KEEP = 20_000  # samples kept for the percentiles (5 min at 50 Hz and more)
 LATENCY_EVERY_S = 1.0  # how stale the status's latency percentiles may be
@@ -311,9 +314,13 @@ class MavlinkLink:
             out.append(why)
         if not accept_vehicle_failsafes:
             out += [p + " (or arm with accept_vehicle_failsafes)" for p in failsafe_problems(self.params)]
-        for d in self.drivers.streaming(now):
-            out.append(f"another driver streams inputs to the vehicle as its GCS ({d.name}, {d.inputs} "
-                       "MANUAL_CONTROL/RC_CHANNELS_OVERRIDE seen): close it or give it another system id")
+        for d in self.drivers.present(now):
+            # a router sends another station's MANUAL_CONTROL to the vehicle only (it has a
+            # target): its heartbeats are what the station sees of a driver that may be streaming
+            what = (f"streams inputs ({d.inputs} MANUAL_CONTROL/RC_CHANNELS_OVERRIDE seen)"
+                    if now - d.last_input_t < INPUTS_RECENT_S else f"sends GCS heartbeats ({d.heartbeats} seen)")
+            out.append(f"another driver {what} as the vehicle's GCS ({d.name}): the vehicle takes its sticks and "
+                       "buttons as the station's; close it, or fly under a system id of the station's own (?sysid=N)")
         if (why := self.depth.at_arming(now)) is not None:
             out.append(why)
         return out
@@ -591,10 +598,8 @@ class MavlinkLink:
                 self._pending_cmd = (command, params, now, tries + 1)
                 self._queue(self._command_msg(command, *params))
         if self.streams_ready_at is not None and now - self.streams_ready_at > STREAMS_SETTLE_S:
-            if now <= self.foreign_list_until:
-                self.streams.pause(now)  # a list download slows every stream: not an override
-            else:
-                self._reassert(now)
+            self._compensate(now <= self.foreign_list_until, now)
+            self._reassert(now)
         if self._pending_cmd is None and self._cmd_queue:
             command, params = self._cmd_queue.popleft()
             self._pending_cmd = (command, params, now, 1)
@@ -609,6 +614,21 @@ class MavlinkLink:
                 self._param_state = "done"
                 self._params_done()
 
+    def _compensate(self, slowed: bool, now: float) -> None:
+        """Another client's parameter download makes ArduPilot send every stream four times
+        slower until it ends: the station asks for its streams four times faster for as long
+        (within the firmware's fastest, MIN_INTERVAL_S), so they keep arriving at its rate, and
+        back when it ends."""
+        factor = LIST_SLOWDOWN if slowed else 1.0
+        if factor == self.streams.boost:
+            return
+        self.streams.boosted(factor, now)
+        if self.stream_method != "SET_MESSAGE_INTERVAL":
+            return
+        for msg_id in self.streams.streams:
+            self._queue(self._command_msg(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id),
+                                          1e6 / self.streams.ask_hz(msg_id)))
+
     def _reassert(self, now: float) -> None:
         """Ask again for the rate of each stream that another client changed (StreamWatch)."""
         due = self.streams.due(now)
@@ -619,9 +639,9 @@ class MavlinkLink:
                            f"stream rate changed by another client ({names}): asked again"))
         if self.stream_method == "SET_MESSAGE_INTERVAL":
             for msg_id in due:
-                hz = self.streams.streams[msg_id].want_hz
                 # at once, not behind the queue: a slowed ATTITUDE stretches every period
-                self._queue(self._command_msg(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id), 1e6 / hz))
+                self._queue(self._command_msg(mav.MAV_CMD_SET_MESSAGE_INTERVAL, float(msg_id),
+                                              1e6 / self.streams.ask_hz(msg_id)))
         else:
             groups = ardusub.data_streams(self.rate_hz)
             for stream, ids in ardusub.STREAM_GROUPS.items():

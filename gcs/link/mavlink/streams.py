@@ -27,13 +27,19 @@ from gcs.link.mavlink.ardusub import mav
 KEEP = 8
 #: a stream whose mean interval is off the asked one by more than this fraction is overridden
 TOLERANCE = 0.25
-#: how long a stream must be off before the station asks again (one slow interval is not an override)
+#: how long a stream's measured rate must be off before the station asks again
 REASSERT_AFTER_S = 0.3
+#: a stream silent this many of its asked periods is asked for again at once
+SILENT_PERIODS = 2.5
+#: a silence this long (in asked periods) is an override, not packet loss
+CONFIRM_SILENT_PERIODS = 4.0
 BACKOFF_MAX_S = 8.0
 OVERRIDE_WINDOW_S = 60.0
 OVERRIDE_ALARM_COUNT = 3
 #: the observed period that stretches the link timeout is capped: beyond it the link is lost anyway
 PERIOD_CAP_S = 1.0
+#: the shortest interval ArduSub grants (``cap_message_interval`` at its 400 Hz loop: 3 ms)
+MIN_INTERVAL_S = 0.003
 
 
 @dataclass
@@ -45,6 +51,7 @@ class _Stream:
     backoff_s: float = REASSERT_AFTER_S
     reasserts: int = 0
     judged_from: float = -math.inf  # its rate is judged on arrivals after this (a pause, a re-assertion)
+    on_since: float | None = None  # on its rate since
 
 
 class StreamWatch:
@@ -55,6 +62,7 @@ class StreamWatch:
         self.streams = {msg_id: _Stream(hz) for msg_id, hz in want.items()}
         self.overrides: deque[tuple[float, int]] = deque()  # (when, message id) of each re-assertion
         self.total_overrides = 0
+        self.boost = 1.0  # how much faster than wanted the station asks (boosted())
 
     def arrived(self, msg_id: int, now: float) -> None:
         s = self.streams.get(msg_id)
@@ -79,39 +87,59 @@ class StreamWatch:
         longest = max(b - a_ for a_, b in zip(a, a[1:], strict=False))
         return min(PERIOD_CAP_S, max(self.floor_period_s, longest))
 
-    def pause(self, now: float) -> None:
-        """While something slows every stream for a reason that is not an override (another
-        client's parameter download): no stream counts as off, and the rates are measured afresh
-        when it ends."""
+    def boosted(self, factor: float, now: float) -> None:
+        """The station now asks for every stream ``factor`` times faster than it wants it, to
+        make up for the vehicle's own slowdown (another client's parameter download): the rates
+        arriving are still judged against the wanted ones, measured afresh from now."""
+        self.boost = factor
         for s in self.streams.values():
             s.off_since = None
             s.judged_from = now
 
+    def ask_hz(self, msg_id: int) -> float:
+        """The rate to ask the vehicle for: the wanted one, times the boost in force, within the
+        firmware's fastest interval."""
+        return min(self.streams[msg_id].want_hz * self.boost, 1.0 / MIN_INTERVAL_S)
+
     def due(self, now: float) -> list[int]:
-        """The streams to ask for again now: off their rate for REASSERT_AFTER_S (or silent for
-        that long beyond two of their periods), each at most once per back-off."""
+        """The streams to ask for again now, each at most once per back-off:
+
+        * **silent** for SILENT_PERIODS of its asked period: at once. Another client's slower
+          rate shows first as a silence, and a silence costs the link its samples (the pressure
+          goes stale after three periods), so it is not waited on; a lost packet or two costs one
+          command that asks for the rate the stream already has.
+        * **off its rate** (the mean of the kept intervals more than TOLERANCE from the asked
+          one) for REASSERT_AFTER_S.
+
+        A re-assertion counts as an override (for the alarm) when the rate was measured off or
+        the silence lasted CONFIRM_SILENT_PERIODS, more than packet loss makes."""
         out = []
         for msg_id, s in self.streams.items():
             want = 1.0 / s.want_hz
             mean = self.interval_s(msg_id, judged=True)
             fresh = sum(1 for t in s.arrivals if t > s.judged_from)
             last = s.arrivals[-1] if s.arrivals else None
-            silent = last is not None and now - max(last, s.judged_from) > 2.0 * want + REASSERT_AFTER_S
-            off = silent or (mean is not None and fresh > KEEP // 2 and abs(mean - want) > TOLERANCE * want)
-            if not off:
-                if s.off_since is not None and now - s.off_since > BACKOFF_MAX_S:
-                    s.backoff_s = REASSERT_AFTER_S  # it held: the next override starts afresh
+            quiet = -math.inf if last is None else now - max(last, s.judged_from)
+            silent = quiet > SILENT_PERIODS * want
+            rate_off = mean is not None and fresh > KEEP // 2 and abs(mean - want) > TOLERANCE * want
+            if not (silent or rate_off):
                 s.off_since = None
+                if s.on_since is None:
+                    s.on_since = now
+                elif now - s.on_since > BACKOFF_MAX_S:
+                    s.backoff_s = REASSERT_AFTER_S  # it held: the next override starts afresh
                 continue
+            s.on_since = None
             if s.off_since is None:
                 s.off_since = now
-            if now - s.off_since >= REASSERT_AFTER_S and now >= s.next_try:
+            if (silent or now - s.off_since >= REASSERT_AFTER_S) and now >= s.next_try:
                 s.next_try = now + s.backoff_s
                 s.backoff_s = min(BACKOFF_MAX_S, 2.0 * s.backoff_s)
                 s.reasserts += 1
                 s.judged_from = now  # judge the rate afresh from the answer on
-                self.overrides.append((now, msg_id))
                 self.total_overrides += 1
+                if rate_off or quiet > CONFIRM_SILENT_PERIODS * want:
+                    self.overrides.append((now, msg_id))
                 out.append(msg_id)
         while self.overrides and now - self.overrides[0][0] > OVERRIDE_WINDOW_S:
             self.overrides.popleft()
