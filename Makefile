@@ -11,6 +11,10 @@ $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[test,paper,tuning,client]'
+	# MAVProxy (a real router in the ArduSub tests), headless: its declared dependencies include
+	# VTK and OpenCV (over 600 MB) for GUI modules a headless router never loads
+	$(BIN)/pip install -q --no-deps 'MAVProxy==1.8.75'
+	$(BIN)/pip install -q pillow pynmeagps defusedxml
 	touch $@
 
 web/node_modules/.installed: web/package.json web/package-lock.json

@@ -86,6 +86,9 @@ def _build_parser() -> argparse.ArgumentParser:
     fw.add_argument("--js-gain", type=float, default=None, metavar="G",
                     help="JS_GAIN_DEFAULT before boot: the joystick gain the vehicle starts with (0.5); "
                          "outside JS_GAIN_MIN..JS_GAIN_MAX (0.25..1) the firmware starts mid-ladder instead")
+    fw.add_argument("--water-baro", type=int, choices=(0, 1, 2), default=1, metavar="N",
+                    help="the barometer instance that is the water sensor (Bar30): 0 SCALED_PRESSURE, "
+                         "1 SCALED_PRESSURE2 (a Pixhawk's external I2C, the default), 2 SCALED_PRESSURE3")
 
     rp = sub.add_parser("replay", help="open a dive recording (.mcap) in the dashboard, replay only")
     rp.add_argument("file", help="the .mcap file of a dive")

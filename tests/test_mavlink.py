@@ -313,9 +313,20 @@ def test_the_dashboard_shows_the_ardusub_and_offers_its_depth_hold_as_a_labelled
         assert labels == ["MANUAL: the station flies (NLPD+ topside)", "ALT_HOLD: the vehicle's own depth hold",
                           "STABILIZE: the vehicle levels itself"]
         expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
+        # the firmware's default pilot gain in force, and the pilot's explicit way to full authority
+        expect(pg.locator("#mavlink-gain")).to_have_text("50 %", timeout=10000)
+        expect(pg.locator("#mavlink-holds")).to_have_text("depth station · heading station")
+        pg.locator("#mavlink-authority").click()
+        expect(pg.locator("#authority-dialog-text")).to_have_text(
+            "Writes JS_GAIN_DEFAULT = 1 (the gain at the next boot), then presses button 11 (gain_inc) 2 times. "
+            "The gain is now 50 %.")
+        pg.locator("#authority-confirm").click()
+        expect(pg.locator("#mavlink-gain")).to_have_text("100 %", timeout=10000)
+        expect(pg.locator("#mavlink-authority")).to_be_hidden()
         pg.locator("#mavlink-mode").select_option("ALT_HOLD")
         wait(lambda: r.link()["mode"] == "ALT_HOLD", what="the vehicle in ALT_HOLD")
         expect(pg.locator("#mavlink-facts")).to_contain_text("· ALT_HOLD ·", timeout=10000)
+        expect(pg.locator("#mavlink-holds")).to_have_text("depth vehicle · heading vehicle", timeout=10000)
         ctx.close()
         assert errors == []
     finally:

@@ -718,3 +718,12 @@ def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
     assert vv.summary()["late_max_ms"] == pytest.approx(1e3 * max(late for _, late in vv.late), abs=0.1)
     times = [m.time_boot_ms for m in decode(b"".join(ep.out)) if m.get_type() == "ATTITUDE"]
     assert times == sorted(times) and len(times) >= 2
+
+
+def test_the_water_barometer_may_be_instance_0_and_the_air_one_reads_the_enclosure(rov):
+    sub = VirtualArduSub(rov, initial_depth_m=0.5, water_baro=0)
+    msgs = decode(sub.advance(0.7))  # RAW_SENSORS at its default 2 Hz: both instances
+    p0 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE"][-1]
+    p1 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE2"][-1]
+    assert (p0.press_abs * 100.0 - 101_325.0) / (1000.0 * 9.81) == pytest.approx(0.5, abs=0.01)
+    assert p1.press_abs == pytest.approx(1013.25, abs=0.2)  # the enclosure's air barometer

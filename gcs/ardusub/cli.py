@@ -26,7 +26,8 @@ def main(args) -> int:
                             prearm_failure=args.prearm_failure, message_interval=not args.no_message_interval,
                             log=log, silent_after_s=args.silent_after, garbage_every_s=args.garbage_every,
                             firmware=getattr(args, "firmware", "4.1"), gcs_sysid=getattr(args, "gcs_sysid", None),
-                            js_gain=getattr(args, "js_gain", None))
+                            js_gain=getattr(args, "js_gain", None),
+                            water_baro=getattr(args, "water_baro", 1))
         endpoint = open_endpoint(args.mavlink)
     except ValueError as exc:
         print(f"gcs device: {exc}", file=sys.stderr)
