@@ -142,6 +142,8 @@ def _build_parser() -> argparse.ArgumentParser:
     b.add_argument("--duration", type=float, default=600.0, metavar="S",
                    help="loop --stress: seconds per configuration (default 600); mavlink: measured "
                         "seconds (default 300 there)")
+    b.add_argument("--direct", action="store_true",
+                   help="mavlink: the virtual vehicle sending straight to the station, without the router")
     b.add_argument("--dask", type=int, default=0, metavar="N",
                    help="tune: also time an N-run study on a 2-worker local Dask cluster against in-process")
     return p
