@@ -42,20 +42,10 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-class _Rig:
-    """The station-side helpers, and a stop() that runs every stopper it was given."""
+class StationView:
+    """What a test asks of a station flying a MAVLink vehicle (``self.station``), over its REST API."""
 
     station: StationProcess
-    device: ArduSubProcess
-
-    def __init__(self):
-        self._stoppers: list[tuple[str, object]] = []  # (name, callable), stopped in reverse order
-        self.summary: dict | None = None
-        self.stop_errors: list[str] = []
-        self._stopped = False
-
-    def _started(self, name: str, stopper) -> None:
-        self._stoppers.append((name, stopper))
 
     @property
     def api(self):
@@ -83,6 +73,33 @@ class _Rig:
         t0 = self.tel()["t"]
         return wait(lambda: (s := self.tel())["t"] >= t0 + seconds - 1e-6 and s, timeout=seconds * 4 + 10,
                     what=f"{seconds} s of vehicle time")
+
+    def full_authority(self) -> dict | None:
+        """A fresh vehicle flies at the firmware's pilot gain 0.5: bring it to 1, as the pilot does
+        with the dashboard's "Full authority" (the station presses gain_inc); the plan it answered."""
+        self.up()
+        plan = None
+        if self.link()["authority"]["pilot_gain"] != 1.0:
+            r = self.api.post("/api/v1/vehicle/authority")
+            assert r.status_code == 200, r.text
+            plan = r.json()
+        wait(lambda: self.link()["authority"]["pilot_gain"] == 1.0, what="the vehicle at pilot gain 1")
+        return plan
+
+
+class _Rig(StationView):
+    """The station-side helpers, and a stop() that runs every stopper it was given."""
+
+    device: ArduSubProcess
+
+    def __init__(self):
+        self._stoppers: list[tuple[str, object]] = []  # (name, callable), stopped in reverse order
+        self.summary: dict | None = None
+        self.stop_errors: list[str] = []
+        self._stopped = False
+
+    def _started(self, name: str, stopper) -> None:
+        self._stoppers.append((name, stopper))
 
     def stop(self) -> dict | None:
         """Stop everything started (last started first); return the vehicle's summary. Errors of

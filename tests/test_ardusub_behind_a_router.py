@@ -15,14 +15,6 @@ from tests.mavlink_rigs import MavproxyRig, RouterRig
 from tests.test_serial_link import wait
 
 
-def full_authority(rig):
-    r = rig.api.post("/api/v1/vehicle/authority")
-    assert r.status_code == 200, r.text
-    plan = r.json()
-    wait(lambda: rig.link()["authority"]["pilot_gain"] == 1.0, what="the vehicle at pilot gain 1")
-    return plan
-
-
 def arm_and_hold(rig, depth_m=0.5, yaw_deg=0.0):
     assert (r := rig.api.post("/api/v1/arm")).status_code == 200, r.text
     wait(lambda: rig.link()["vehicle_armed"], what="the vehicle armed")
@@ -57,7 +49,7 @@ def test_at_the_firmware_defaults_the_wrench_the_vehicle_applies_is_the_one_the_
         # a fresh BlueROV2 applies half of what the station computes: auto-depth is refused, naming it
         r = rig.api.put("/api/v1/modes", json={"auto_depth": True})
         assert r.status_code == 409 and "pilot gain 0.50" in r.json()["detail"], r.text
-        plan = full_authority(rig)
+        plan = rig.full_authority()
         assert plan["writes"] == {"JS_GAIN_DEFAULT": 1.0} and (plan["button"], plan["presses"]) == (11, 2)
         arm_and_hold(rig, 0.5)
         rig.after(6.0)

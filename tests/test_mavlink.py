@@ -21,6 +21,7 @@ from gcs.core import StationCore
 from gcs.link.mavlink.ardusub import mav
 from sim.simulator import Simulator
 from sim.vehicle import load_vehicle
+from tests.mavlink_rigs import StationView
 from tests.test_serial_link import wait
 
 RATE = 50.0
@@ -28,7 +29,7 @@ PERIOD = 1.0 / RATE
 TRANSPORTS = ["tcp", "udp"]
 
 
-class Rig:
+class Rig(StationView):
     """A virtual ArduSub and a station flying it over ``transport``."""
 
     def __init__(self, transport, *device_args):
@@ -46,38 +47,6 @@ class Rig:
         # a generous start-up bound: it only bounds a broken test (two processes start per rig)
         self.station = StationProcess("--vehicle", "bluerov2", "--link", url, "--rate", f"{RATE:g}",
                                       "--battery-min", "14", timeout=120.0)
-        self.api = self.station.client
-
-    def status(self):
-        return self.api.get("/api/v1/status").json()
-
-    def link(self):
-        return self.status()["link"]
-
-    def tel(self):
-        return self.api.get("/api/v1/telemetry").json()
-
-    def events(self, code=None):
-        return [e for e in self.api.get("/api/v1/events").json() if code is None or e["code"] == code]
-
-    def up(self):
-        return wait(lambda: (lk := self.link())["ok"] and lk["streams"]["acks"] and lk["params"]["state"] == "done"
-                    and self.tel(), what="vehicle connected, streams set, parameters read")
-
-    def full_authority(self):
-        """A fresh vehicle flies at the firmware's pilot gain 0.5: bring it to 1, as the pilot
-        does with the dashboard's "Full authority" (the gain_inc button pressed by the station)."""
-        self.up()
-        if self.link()["authority"]["pilot_gain"] != 1.0:
-            r = self.api.post("/api/v1/vehicle/authority")
-            assert r.status_code == 200, r.text
-        return wait(lambda: self.link()["authority"]["pilot_gain"] == 1.0, what="the vehicle at pilot gain 1")
-
-    def after(self, seconds):
-        """The telemetry once ``seconds`` of vehicle time have passed from now."""
-        t0 = self.tel()["t"]
-        return wait(lambda: (s := self.tel())["t"] >= t0 + seconds - 1e-6 and s, timeout=seconds * 4 + 10,
-                    what=f"{seconds} s of vehicle time")
 
     def stop(self):
         self.station.stop()

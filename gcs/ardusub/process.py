@@ -61,3 +61,27 @@ class ArduSubProcess:
         lines = [ln for ln in self._out if ln.startswith("{")]
         self.summary = json.loads(lines[-1]) if lines else None
         return self.summary
+
+
+class RouterProcess:
+    """``python -m gcs.ardusub.router`` with ``endpoints``: its bound ports, and stop()."""
+
+    def __init__(self, *endpoints: str, timeout: float = 30.0):
+        cmd = [sys.executable, "-m", "gcs.ardusub.router", *endpoints]
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.addresses = [self.proc.stdout.readline().strip() for _ in endpoints]
+        if not all(self.addresses):
+            self.proc.kill()
+            raise RuntimeError(f"the router did not start: {self.proc.stderr.read()}")
+        self.ports = [int(a.rsplit(":", 1)[1]) for a in self.addresses]
+
+    def stop(self, timeout: float = 10.0) -> dict | None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            out, _ = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, _ = self.proc.communicate()
+        lines = [ln for ln in out.splitlines() if ln.startswith("{")]
+        return json.loads(lines[-1]) if lines else None

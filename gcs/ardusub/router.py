@@ -25,12 +25,15 @@ Endpoints, as mavlink-router's UDP endpoints:
 
 ``python -m gcs.ardusub.router udpin:127.0.0.1:0 udpout:127.0.0.1:14550`` prints the bound
 address of each endpoint (``udpin:127.0.0.1:PORT``), one a line in the order given, serves until
-SIGINT or SIGTERM, then prints one JSON line of per-endpoint counts.
+SIGINT or SIGTERM, then prints one JSON line of per-endpoint counts. As a process it asks for
+SCHED_FIFO at :data:`ROUTER_PRIORITY` where allowed, as ``gcs device`` does: the router on a
+vehicle's companion computer does not share the topside's CPU.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import select
 import signal
 import socket
@@ -149,8 +152,18 @@ class Router:
     def addresses(self) -> list[str]:
         return [e.address for e in self.endpoints]
 
-    def start(self) -> Router:
-        self._thread = threading.Thread(target=self.serve, name="mavlink-router", daemon=True)
+    def start(self, priority: int | None = None) -> Router:
+        """Serve in a thread; ``priority``: ask SCHED_FIFO at it first (a router on a companion
+        computer has a CPU of its own; here it must not queue behind the station's work)."""
+        def run():
+            if priority is not None:
+                try:
+                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+                except (OSError, AttributeError):
+                    pass
+            self.serve()
+
+        self._thread = threading.Thread(target=run, name="mavlink-router", daemon=True)
         self._thread.start()
         return self
 
@@ -219,6 +232,10 @@ class Router:
             self.unroutable += 1
 
 
+#: the router process's real-time priority: the virtual vehicle's, below the station's loop
+ROUTER_PRIORITY = 5
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) < 2 or any(a in ("-h", "--help") for a in argv):
@@ -234,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, lambda signum, frame: stop.set())
     for a in router.addresses:
         print(a, flush=True)
-    router.start()
+    router.start(priority=ROUTER_PRIORITY)
     while not stop.wait(0.2):
         pass
     router.stop()

@@ -1,8 +1,9 @@
 """`gcs bench mavlink`: from an ATTITUDE arriving to the MANUAL_CONTROL it causes leaving.
 
 Starts ``gcs device --mavlink udpout:...`` (the virtual ArduSub at its firmware's defaults) behind
-a router that forwards as BlueOS's mavlink-router does (:class:`gcs.ardusub.router.Router`, in
-this process; ``--direct``: no router, the vehicle sending straight to the station as before) and
+a router that forwards as BlueOS's mavlink-router does (:mod:`gcs.ardusub.router`, a process of
+its own, as on the vehicle's companion computer; ``--direct``: no router, the vehicle sending
+straight to the station) and
 ``gcs run --link mavlink:udpout:... --rate 50``, brings the vehicle to full authority (its pilot
 gain starts at 0.5), arms, holds depth and heading with NLPD+, and flies for ``--duration``
 seconds (300 unless given). The station measures each
@@ -16,8 +17,7 @@ from __future__ import annotations
 
 import time
 
-from gcs.ardusub.process import ArduSubProcess
-from gcs.ardusub.router import Router
+from gcs.ardusub.process import ArduSubProcess, RouterProcess
 from gcs.bench.launch import StationProcess, free_port
 
 RATE_HZ = 50.0
@@ -34,8 +34,7 @@ def main(args) -> int:
         device = ArduSubProcess(f"udpout:127.0.0.1:{port}")
         link = f"mavlink:udpin:127.0.0.1:{port}"
     else:
-        router = Router(["udpin:127.0.0.1:0", "udpin:127.0.0.1:0"])
-        router.start()
+        router = RouterProcess("udpin:127.0.0.1:0", "udpin:127.0.0.1:0")
         vehicle_port, station_port = router.ports
         device = ArduSubProcess(f"udpout:127.0.0.1:{vehicle_port}")
         link = f"mavlink:udpout:127.0.0.1:{station_port}"
