@@ -727,3 +727,29 @@ def test_the_water_barometer_may_be_instance_0_and_the_air_one_reads_the_enclosu
     p1 = [m for m in msgs if m.get_type() == "SCALED_PRESSURE2"][-1]
     assert (p0.press_abs * 100.0 - 101_325.0) / (1000.0 * 9.81) == pytest.approx(0.5, abs=0.01)
     assert p1.press_abs == pytest.approx(1013.25, abs=0.2)  # the enclosure's air barometer
+
+
+def test_newer_firmware_answers_set_mode_with_its_heartbeat_only(rov):
+    old, new = VirtualArduSub(rov), VirtualArduSub(rov, firmware="4.7")
+    for sub in (old, new):
+        sub.advance(0.001)
+    kinds_old = [m.get_type() for m in decode(old.receive(mav.MAVLink_set_mode_message(1, 1, 2).pack(GCS)))]
+    kinds_new = [m.get_type() for m in decode(new.receive(mav.MAVLink_set_mode_message(1, 1, 2).pack(GCS)))]
+    assert kinds_old == ["COMMAND_ACK", "HEARTBEAT"] and kinds_new == ["HEARTBEAT"]
+    # MAV_CMD_DO_SET_MODE is acknowledged by both generations
+    (ack,) = decode(new.receive(command(mav.MAV_CMD_DO_SET_MODE, 1, 19)))
+    assert (ack.command, ack.result) == (mav.MAV_CMD_DO_SET_MODE, mav.MAV_RESULT_ACCEPTED)
+
+
+def test_a_read_by_name_is_answered_with_index_minus_one_and_an_unknown_name_not_at_all(rov):
+    sub = VirtualArduSub(rov)
+    (m,) = decode(sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"JS_GAIN_DEFAULT", -1).pack(GCS)))
+    assert (m.param_id, m.param_value, m.param_index, m.param_count) == ("JS_GAIN_DEFAULT", 0.5, 65535, 880)
+    assert sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1).pack(GCS)) == b""
+
+
+def test_the_banner_comes_on_its_own_command(rov):
+    sub = VirtualArduSub(rov)
+    msgs = decode(sub.receive(command(mav.MAV_CMD_DO_SEND_BANNER)))
+    assert (msgs[0].command, msgs[0].result) == (mav.MAV_CMD_DO_SEND_BANNER, mav.MAV_RESULT_ACCEPTED)
+    assert [m.text for m in msgs[1:]] == ["ArduSub V4.1.2 (virtual)", "Frame: VECTORED"]

@@ -68,11 +68,15 @@ class OtherDrivers:
             s.heartbeats += 1
         return s if new else None
 
+    def _all(self) -> list[Sender]:
+        """A snapshot: the reader thread adds senders while the loop's thread reads them."""
+        return list(self.senders.values())
+
     def present(self, now: float) -> list[Sender]:
-        return [s for s in self.senders.values() if now - s.last_t < GONE_S]
+        return [s for s in self._all() if now - s.last_t < GONE_S]
 
     def streaming(self, now: float) -> list[Sender]:
-        return [s for s in self.senders.values() if now - s.last_input_t < INPUTS_RECENT_S]
+        return [s for s in self._all() if now - s.last_input_t < INPUTS_RECENT_S]
 
     def alarm(self, now: float) -> str | None:
         """The alarm's message while another driver is there, naming it."""
@@ -88,4 +92,4 @@ class OtherDrivers:
     def view(self, now: float) -> list[dict]:
         return [{"system": s.sysid, "component": s.compid, "heartbeats": s.heartbeats, "inputs": s.inputs,
                  "last_seen_s": round(now - s.last_t, 2), "present": now - s.last_t < GONE_S}
-                for s in self.senders.values()]
+                for s in self._all()]

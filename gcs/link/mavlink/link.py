@@ -887,6 +887,10 @@ class MavlinkLink:
             self._on_ack(m.command, m.result)
         elif m.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
             self._on_ack(m.command, m.result)
+        elif m.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL and m.result != mav.MAV_RESULT_ACCEPTED:
+            # the answer to a rate asked again (not behind the session's queue)
+            self.notes.append(("mavlink_streams", "warning", "the vehicle refused a stream rate asked again: "
+                               f"{mav.enums['MAV_RESULT'][m.result].name}"))
         elif m.command in (mav.MAVLINK_MSG_ID_SET_MODE, mav.MAV_CMD_DO_SET_MODE) and m.result:
             self.notes.append(("vehicle_mode_refused", "warning",
                                f"the vehicle refused the mode change: {mav.enums['MAV_RESULT'][m.result].name}"))

@@ -73,7 +73,9 @@ class StreamWatch:
         """Mean interval of the last KEEP arrivals of a stream (None with fewer than two);
         ``judged``: only those since the stream was last re-asserted or paused."""
         s = self.streams[msg_id]
-        a = [t for t in s.arrivals if t > s.judged_from] if judged else list(s.arrivals)
+        a = list(s.arrivals)  # a snapshot: the reader thread appends while the status reads
+        if judged:
+            a = [t for t in a if t > s.judged_from]
         return (a[-1] - a[0]) / (len(a) - 1) if len(a) >= 2 else None
 
     def sample_period_s(self) -> float:
