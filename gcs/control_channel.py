@@ -2,9 +2,13 @@
 
 A Unix ``SOCK_SEQPACKET`` socket: reliable, ordered, and message-preserving, so a send either
 hands over one whole message or fails at once with ``EAGAIN`` (no partial writes, no framing
-to resynchronise). Messages are pickled tuples; both ends are the same program on the same
-machine, started by the same user, and the socket file is private to that user (0600 in a 0700
-runtime directory).
+to resynchronise). Messages are pickled tuples, and unpickling runs code: so nothing is read from
+a socket before two checks. The folder holding the socket must be a real directory (not a link)
+owned by this user with no access for anyone else (:func:`private_dir`): in a shared temporary
+directory another user could otherwise create it first and listen there. And the peer's
+credentials, from the kernel (``SO_PEERCRED``), must be this user's (:func:`check_peer`), on both
+ends: a server never unpickles a hello from a process of another user, and the control process
+never takes commands from one.
 
 The control side never waits on it: :meth:`Channel.send` drops telemetry when the server is not
 reading (a slow server costs samples, never a tick) and keeps other messages (replies, events,
@@ -16,6 +20,8 @@ from __future__ import annotations
 import os
 import pickle
 import socket
+import stat
+import struct
 from collections import deque
 from pathlib import Path
 
@@ -25,8 +31,51 @@ BACKLOG = 10_000
 DROPPABLE = frozenset({"telemetry", "status"})
 
 
+class Untrusted(RuntimeError):
+    """The socket's folder or the process at the other end is not this user's own."""
+
+
+def private_dir(folder: Path) -> Path:
+    """Create ``folder`` (mode 0700) if it is not there, then check it, without following a link:
+    a directory, owned by this user, no permission for group or others. Untrusted otherwise,
+    naming what is wrong and what is required."""
+    try:
+        folder.mkdir(parents=True, mode=0o700)
+    except FileExistsError:
+        pass
+    st = os.lstat(folder)
+    uid = os.getuid()
+    if stat.S_ISLNK(st.st_mode):
+        raise Untrusted(f"control socket folder {folder} is a symbolic link; required: a directory of its own "
+                        "(remove it, or give --control-socket a path in a folder only you can write)")
+    if not stat.S_ISDIR(st.st_mode):
+        raise Untrusted(f"control socket folder {folder} is not a directory")
+    if st.st_uid != uid:
+        raise Untrusted(f"control socket folder {folder} is owned by uid {st.st_uid}, not by this user "
+                        f"(uid {uid}): another user may have created it to listen there; remove it or "
+                        "give --control-socket a path in a folder only you can write")
+    if st.st_mode & 0o077:
+        raise Untrusted(f"control socket folder {folder} has mode {stat.S_IMODE(st.st_mode):04o}; required: "
+                        "0700 (no access for group or others)")
+    return folder
+
+
+def peer_uid(sock: socket.socket) -> int:
+    """The user id of the process at the other end of a Unix socket, as the kernel says."""
+    creds = sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, struct.calcsize("3i"))
+    return struct.unpack("3i", creds)[1]
+
+
+def check_peer(sock: socket.socket) -> None:
+    """Untrusted unless the peer runs as this user (root's peer may be root only)."""
+    uid = peer_uid(sock)
+    if uid != os.getuid():
+        raise Untrusted(f"the process at the other end of the control socket runs as uid {uid}, not as this "
+                        f"user (uid {os.getuid()}): nothing from it is read")
+
+
 def listen(path: Path) -> socket.socket:
-    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    private_dir(path.parent)
     try:
         path.unlink()
     except FileNotFoundError:
@@ -45,10 +94,12 @@ def listen(path: Path) -> socket.socket:
 def connect(path: Path) -> socket.socket:
     """A connected, non-blocking socket (ConnectionRefusedError / FileNotFoundError if nobody
     listens there)."""
+    private_dir(path.parent)
     s = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     try:
         s.connect(str(path))
-    except OSError:
+        check_peer(s)
+    except (OSError, Untrusted):
         s.close()
         raise
     tune(s)

@@ -99,6 +99,12 @@ class ControlProcess:
             sock, _ = self.listener.accept()
         except (BlockingIOError, InterruptedError):
             return
+        try:
+            chan.check_peer(sock)  # before anything is read from it
+        except chan.Untrusted as exc:
+            log.warning("%s", exc)
+            sock.close()
+            return
         chan.tune(sock)
         new = chan.Channel(sock)
         if self.channel is not None:
