@@ -26,6 +26,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import ClassVar
 
+import numpy as np
+
 from gcs.control.gains import AxisGains, GainSet, preset
 from sim.environment import AXES as ENV_AXES
 from sim.environment import Environment
@@ -80,6 +82,10 @@ class Arm(Command):
         if isinstance(f.link, ArmingLink):  # the vehicle arms itself: it must say yes first
             return f.link.arming(f, arm=True, accept_vehicle_failsafes=self.accept_vehicle_failsafes)
         f.core.arm()
+
+    def args(self) -> dict:
+        """Recorded as before the override existed, unless it was used (then it shows)."""
+        return {"accept_vehicle_failsafes": True} if self.accept_vehicle_failsafes else {}
 
 
 @dataclass(frozen=True)
@@ -153,14 +159,31 @@ class SetSetpoint(Command):
 
 @dataclass(frozen=True)
 class SetTrajectory(Command):
-    """Waypoints ``[[t, value], ...]`` per axis, t relative to when the loop applies it."""
+    """Waypoints ``[[t, value], ...]`` per axis, t relative to when the loop applies it.
+
+    They are checked and turned into arrays where the command is made (the server, or a
+    mission), not on the control loop: a legal trajectory has tens of thousands of waypoints,
+    and everything the loop then does with it (the depth limit, the start from the present
+    reference, the trajectory itself) costs it the same whatever their number. The arrays cross
+    to the control process as they are (a memory copy to unpickle)."""
 
     name: ClassVar[str] = "set_trajectory"
-    depth_m: tuple | list | None = None
-    yaw_deg: tuple | list | None = None
+    depth_m: tuple | list | np.ndarray | None = None
+    yaw_deg: tuple | list | np.ndarray | None = None
+
+    def __post_init__(self):
+        from gcs.control.reference import waypoint_array
+
+        for name, lo, hi, unit in (("depth_m", 0.0, 11_000.0, " m"), ("yaw_deg", -3600.0, 3600.0, " deg")):
+            pts = getattr(self, name)
+            if pts is not None and not isinstance(pts, np.ndarray):
+                object.__setattr__(self, name, waypoint_array(name, pts, lo, hi, unit))
 
     def apply(self, f):
         f.core.set_trajectory(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
+
+    def args(self) -> dict:
+        return {k: None if v is None else v.tolist() for k, v in (("depth_m", self.depth_m), ("yaw_deg", self.yaw_deg))}
 
 
 @dataclass(frozen=True)

@@ -211,32 +211,33 @@ class StationCore:
             self.yaw_ref = Setpoint(wrap_pi(deg(y)))
 
     def set_trajectory(self, depth_m=None, yaw_deg=None) -> None:
-        """Waypoints ``[[t, value], ...]`` with t relative to now. If the first waypoint is
-        later than now, the move starts from the present reference."""
+        """Waypoints ``[[t, value], ...]`` (or the (n, 2) arrays :func:`gcs.control.reference.waypoint_array`
+        made of them where the command was received) with t relative to now. If the first
+        waypoint is later than now, the move starts from the present reference. On arrays, the
+        work here does not grow with the number of waypoints but by numpy's vectorised steps."""
+        from gcs.control.reference import waypoint_array
+
         new = {}
-        for name, pts, conv in (("depth_m", depth_m, float), ("yaw_deg", yaw_deg, deg)):
+        for name, pts in (("depth_m", depth_m), ("yaw_deg", yaw_deg)):
             if pts is None:
                 continue
-            if not isinstance(pts, (list, tuple)) or not pts:
+            a = pts if isinstance(pts, np.ndarray) else waypoint_array(
+                name, pts, *((0.0, 11_000.0, " m") if name == "depth_m" else (-3600.0, 3600.0, " deg")))
+            if a.ndim != 2 or a.shape[1] != 2 or not len(a):
                 raise CommandError(name, pts, "a non-empty list of [t, value]", None)
-            rows = []
-            for i, row in enumerate(pts):
-                if not isinstance(row, (list, tuple)) or len(row) != 2:
-                    raise CommandError(f"{name}[{i}]", row, "[t, value]",
-                                       f"{name}[{i}] = {row!r} must be a pair [t, value]")
-                t = _finite(f"{name}[{i}][0]", row[0], 0.0, 86_400.0, " s")
-                if name == "depth_m":
-                    v = self.check_depth(f"{name}[{i}][1]", row[1])
-                else:
-                    v = _finite(f"{name}[{i}][1]", row[1], -3600.0, 3600.0, " deg")
-                rows.append((t, conv(v)))
+            t, v = a[:, 0], a[:, 1]
+            if name == "depth_m":
+                i = int(np.argmax(v))
+                if v[i] > self.max_depth_m:
+                    allowed = f"[0.0, {self.max_depth_m}] m"
+                    raise CommandError(f"{name}[{i}][1]", float(v[i]), allowed,
+                                       f"{name}[{i}][1] = {v[i]:g} is outside the allowed range {allowed}")
+            else:
+                v = v * (math.pi / 180.0)
             current = (self.depth_ref if name == "depth_m" else self.yaw_ref).sample(self.t).pos
-            if rows[0][0] > 0.0:
-                rows.insert(0, (0.0, current))
-            try:
-                new[name] = MinJerkTrajectory(rows, t0=self.t, field=name)
-            except ValueError as exc:
-                raise CommandError(name, pts, "strictly increasing times", str(exc)) from None
+            if t[0] > 0.0:
+                t, v = np.concatenate(([0.0], t)), np.concatenate(([current], v))
+            new[name] = MinJerkTrajectory.from_arrays(t, v, t0=self.t)
         # an axis left out keeps its reference; a finished trajectory there becomes its hold
         # value, so the trajectory shown is only the one just sent
         for name, attr in (("depth_m", "depth_ref"), ("yaw_deg", "yaw_ref")):

@@ -7,11 +7,14 @@ import asyncio
 from dataclasses import dataclass
 from typing import ClassVar
 
+import pytest
+
 from gcs import commands as cmd
 from gcs.clock import SteppedClock
 from gcs.failsafe import FailsafeConfig
 from gcs.recording import schemas
 from gcs.station import Station
+from sim.errors import RangeError
 from tests.recording_files import read_dive
 
 
@@ -67,10 +70,12 @@ def test_a_refused_command_changes_nothing_at_all(l2rov):
     out = []
     # the depth is valid, the heading is not: neither is applied
     st.flight.submit(cmd.SetSetpoint(depth_m=0.5, yaw_deg=400.0), "api", out.append)
-    st.flight.submit(cmd.SetTrajectory(depth_m=[[0, 0.2], [5, 0.4]], yaw_deg=[[0, 0], [0, 5]]), "api", out.append)
+    # a trajectory is checked where it is made (the server), before it reaches the loop
+    with pytest.raises(RangeError) as e:
+        cmd.SetTrajectory(depth_m=[[0, 0.2], [5, 0.4]], yaw_deg=[[0, 0], [0, 5]])
+    assert (e.value.field, e.value.value) == ("yaw_deg", [[0, 0], [0, 5]])
     tick(st, clock)
-    assert [r[:4] for r in out] == [("error", "range", "yaw_deg", 400.0),
-                                    ("error", "range", "yaw_deg", [[0, 0], [0, 5]])]
+    assert [r[:4] for r in out] == [("error", "range", "yaw_deg", 400.0)]
     assert st.flight.state()["setpoint"] == before["setpoint"]
     assert st.flight.state()["trajectory"]["depth_m"] is None
 

@@ -18,6 +18,7 @@ import asyncio
 import json
 import shutil
 import tempfile
+import threading
 import time
 
 import numpy as np
@@ -70,16 +71,47 @@ def _start_job(station, spec: dict, timeout: float = 300.0) -> int:
     return job_id
 
 
-def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job: dict | None = None) -> dict:
+def largest_trajectory() -> tuple[bytes, int]:
+    """The largest legal ``POST /trajectory`` body (just under the API's body limit): a depth
+    trajectory of as many waypoints as fit, 10 ms apart, between 0.4 and 0.6 m."""
+    from gcs.api.security import MAX_BODY_BYTES
+
+    pts, size = [], len(b'{"depth_m":[]}')
+    while True:
+        i = len(pts)
+        row = f"[{(i + 1) * 0.01:.2f},{0.5 + 0.1 * ((i % 20) - 10) / 10:.2f}]"
+        if size + len(row) + 1 > MAX_BODY_BYTES - 64:
+            break
+        pts.append(row)
+        size += len(row) + 1
+    return ('{"depth_m":[' + ",".join(pts) + "]}").encode(), len(pts)
+
+
+def _flood(station, body: bytes, stop, sent: list) -> None:
+    """Post ``body`` to /trajectory as fast as the station answers, until ``stop`` is set."""
+    while not stop.is_set():
+        r = station.client.post("/api/v1/trajectory", content=body, headers={"content-type": "application/json"})
+        sent.append(r.status_code)
+
+
+def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job: dict | None = None,
+            flood: bool = False) -> dict:
     recordings = tempfile.mkdtemp(prefix="gcs-bench-")
     try:
         station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True)
     except BaseException:
         shutil.rmtree(recordings, ignore_errors=True)
         raise
+    flooding, sent = threading.Event(), []
     try:
         job_id = _start_job(station, job) if job else None
+        if flood:  # armed, holding, and the largest legal trajectory sent as fast as it is answered
+            station.client.post("/api/v1/arm").raise_for_status()
+            station.client.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True}).raise_for_status()
+            body, n_points = largest_trajectory()
+            threading.Thread(target=_flood, args=(station, body, flooding, sent), daemon=True).start()
         lat = asyncio.run(_clients(station.ws_url("pilot"), clients, warmup, seconds))
+        flooding.set()
         # the loop's own view of the window: jitter percentiles over the last ticks
         window = int(seconds * rate)
         status = station.client.get("/api/v1/status", params={"window_ticks": min(window, 4000)}).json()["loop"]
@@ -88,6 +120,7 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
             evaluations = station.client.get(f"/api/v1/tuning/jobs/{job_id}").json()["done"]
             station.client.delete(f"/api/v1/tuning/jobs/{job_id}")
     finally:
+        flooding.set()
         station.stop()
         station.log_path.unlink(missing_ok=True)
         shutil.rmtree(recordings, ignore_errors=True)
@@ -104,8 +137,9 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
         "latency_p50_ms": float(np.percentile(lat_ms, 50)) if lat_ms.size else float("nan"),
         "latency_p99_ms": float(np.percentile(lat_ms, 99)) if lat_ms.size else float("nan"),
         "messages": int(lat_ms.size),
-        "job": "tune" if job else "-",
+        "job": "tune" if job else "traj" if flood else "-",
         "job_evaluations": evaluations,
+        "trajectories": (len(sent), sum(1 for c in sent if c == 200), n_points) if flood else None,
     }
 
 
@@ -118,6 +152,8 @@ def main(args) -> int:
     rows = [measure(rate, n, seconds) for rate in (20.0, 50.0) for n in (0, 20)]
     # the loop at 20 Hz while a tuning job computes in the station's low-priority worker
     rows.insert(1, measure(20.0, 0, seconds, job=TUNING_JOB))
+    # the loop at 50 Hz while the largest legal trajectory arrives as fast as the server answers
+    rows.append(measure(50.0, 0, seconds, flood=True))
     if getattr(args, "soak", 0):
         rows.append(measure(20.0, 1, float(args.soak)))
     print(f"{'rate':>6} {'clients':>7} {'jit p50':>8} {'jit p99':>8} {'jit max':>8} {'overrun':>7} "
@@ -127,6 +163,10 @@ def main(args) -> int:
               f"{r['jitter_max_ms']:>8.3f} {r['overruns']:>7d} {r['missed_deadlines']:>6d} "
               f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d} {r['job']:>5}")
     for r in rows:
+        if r["trajectories"] is not None:
+            n, ok, pts = r["trajectories"]
+            print(f"  traj: {n} trajectories of {pts} waypoints (the largest legal body) posted during the "
+                  f"window, {ok} accepted")
         if r["job_evaluations"] is not None:
             print(f"  job: a Case 2 depth tune over 16 Monte-Carlo vehicles in the station's worker (nice "
                   f"+10), {r['job_evaluations']} candidates evaluated by the end of the window")

@@ -53,32 +53,75 @@ class MinJerkTrajectory:
                 raise ValueError(
                     f"{field}[{i}].t = {t} must be greater than the previous time {pts[i - 1][0]}"
                 )
-        self.points = pts
+        self._init(np.array([p[0] for p in pts], dtype=float), np.array([p[1] for p in pts], dtype=float), t0)
+
+    def _init(self, t, v, t0) -> None:
+        self._t, self._v = t, v
         self.t0 = float(t0)
-        self._t = np.array([p[0] for p in pts])
-        self._v = np.array([p[1] for p in pts])
         self._out = np.zeros(3)
         self._shown: tuple | None = None  # (conv, [[t, conv(v)], ...]) once shown
 
+    @classmethod
+    def from_arrays(cls, t: np.ndarray, v: np.ndarray, t0: float = 0.0) -> MinJerkTrajectory:
+        """From waypoints already checked (:func:`waypoint_array`, in the server): no loop over
+        them, so a trajectory of any legal size costs the control loop the same."""
+        self = cls.__new__(cls)
+        self._init(np.ascontiguousarray(t, dtype=float), np.ascontiguousarray(v, dtype=float), t0)
+        return self
+
+    @property
+    def points(self) -> list[tuple[float, float]]:
+        return list(zip(self._t.tolist(), self._v.tolist(), strict=True))
+
     @property
     def duration(self) -> float:
-        return self.points[-1][0]
+        return float(self._t[-1])
 
     def done(self, t: float) -> bool:
-        return t - self.t0 >= self.points[-1][0]
+        return t - self.t0 >= self._t[-1]
 
     def shown(self, conv) -> list:
-        """The waypoints as ``[[t, conv(value)], ...]`` for the flight's state, built once: the
-        state is read several times a second and a manoeuvre can have thousands of waypoints."""
+        """The waypoints as ``[[t, conv(value)], ...]`` for the flight's state, built once (by
+        numpy, not a Python loop): the state is read several times a second and a manoeuvre can
+        have thousands of waypoints. ``conv`` takes an array (float: as they are)."""
         cached = self._shown
         if cached is None or cached[0] is not conv:
-            self._shown = cached = (conv, [[t, conv(v)] for t, v in self.points])
+            v = self._v if conv is float else conv(self._v)
+            self._shown = cached = (conv, np.column_stack([self._t, v]).tolist())
         return cached[1]
 
     def sample(self, t: float) -> RefSample:
         out = self._out
-        minjerk_sample(self._t, self._v, len(self.points), t - self.t0, out)
+        minjerk_sample(self._t, self._v, len(self._t), t - self.t0, out)
         return RefSample(float(out[0]), float(out[1]), float(out[2]))
+
+
+def waypoint_array(field: str, pts, lo: float, hi: float, unit: str) -> np.ndarray:
+    """``[[t, value], ...]`` checked (pairs of finite numbers, t in [0, 86400] s, value in
+    [lo, hi], times strictly increasing) into an (n, 2) array; a RangeError names the first
+    element that is wrong, its value and what is allowed. Run where a trajectory is received
+    (the server), never on the control loop: it is proportional to the trajectory's size."""
+    from sim.errors import RangeError
+
+    if not isinstance(pts, (list, tuple)) or not pts:
+        raise RangeError(field, pts, "a non-empty list of [t, value]",
+                         f"{field} must be a non-empty list of [t, value]")
+    out = np.empty((len(pts), 2))
+    for i, row in enumerate(pts):
+        if not isinstance(row, (list, tuple)) or len(row) != 2:
+            raise RangeError(f"{field}[{i}]", row, "[t, value]", f"{field}[{i}] = {row!r} must be a pair [t, value]")
+        for j, (x, a, b, u) in enumerate(((row[0], 0.0, 86_400.0, " s"), (row[1], lo, hi, unit))):
+            name = f"{field}[{i}][{j}]"
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise RangeError(name, x, f"[{a}, {b}]{u}", f"{name} = {x} is not a finite number")
+            if not a <= x <= b:
+                raise RangeError(name, x, f"[{a}, {b}]{u}")
+            out[i, j] = x
+        if i and out[i, 0] <= out[i - 1, 0]:
+            raise RangeError(field, pts, "strictly increasing times",
+                             f"{field}[{i}].t = {out[i, 0]:g} must be greater than the previous time "
+                             f"{out[i - 1, 0]:g}")
+    return out
 
 
 @njit(cache=True)
