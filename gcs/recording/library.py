@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import re
+import stat
 from pathlib import Path
 
 from gcs.recording import schemas
@@ -55,6 +57,14 @@ def default_folder() -> Path:
     return platformdirs.user_data_path("l2rov-gcs") / "recordings"
 
 
+def regular_file(p: Path) -> bool:
+    """A regular file itself, not a symbolic link to one (``os.lstat``), nor a device or a pipe."""
+    try:
+        return stat.S_ISREG(os.lstat(p).st_mode)
+    except OSError:
+        return False
+
+
 def check_id(value: str) -> str:
     if not isinstance(value, str) or not ID_RE.fullmatch(value):
         raise InvalidId(value)
@@ -83,13 +93,17 @@ class DiveLibrary:
     # --- files ---------------------------------------------------------------------------------
     def path(self, rid: str) -> Path:
         """The file of dive ``rid``; InvalidId for a malformed id, UnknownDive if absent. A dive
-        that holds nothing is its quarantined file."""
+        that holds nothing is its quarantined file. Only regular files directly in the folder
+        (or its quarantine) count: a symbolic link named like a dive, whatever it points at,
+        is no dive (it could lead out of the folder)."""
         p = self.folder / f"{check_id(rid)}.mcap"
-        if p.is_file():
+        if regular_file(p):
             return p
         note = self._note(rid)
-        if note is not None and (self.folder / note["file"]).is_file():
-            return self.folder / note["file"]
+        if note is not None:
+            q = self.folder / str(note.get("file", ""))
+            if q.parent == self.folder / QUARANTINE and regular_file(q):
+                return q
         raise UnknownDive(rid)
 
     def _note(self, rid: str) -> dict | None:
@@ -109,7 +123,7 @@ class DiveLibrary:
     def _files(self) -> list[Path]:
         try:
             return [p for p in self.folder.iterdir()
-                    if p.suffix == ".mcap" and p.is_file() and ID_RE.fullmatch(p.stem)]
+                    if p.suffix == ".mcap" and ID_RE.fullmatch(p.stem) and regular_file(p)]
         except OSError:
             return []
 
