@@ -49,17 +49,31 @@ def test_page_loads_and_the_numbers_move(page):
     page.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # a newer sample is shown
 
 
-def test_auto_depth_settles_at_the_setpoint(page, station):
-    arm_and_hold_depth(page, 0.5, timeout_ms=5000)
-    page.wait_for_function(READOUT_AT, arg=[0.5, 0.005], timeout=20000)
-    # settled: a further 5 s of vehicle time later it is still there
-    t_settled = station.client.get("/api/v1/telemetry").json()["t"]
-    station.wait_for(lambda s: s["t"] > t_settled + 5.0)
-    assert readout_m(page) == pytest.approx(0.5, abs=0.005)
-    api = station.client.get("/api/v1/telemetry").json()
-    assert api["auto_depth"] is True and api["depth_ref_m"] == 0.5
-    ARTIFACTS.mkdir(exist_ok=True)
-    page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
+@pytest.fixture(scope="module")
+def station_2d():
+    """A station without the 3D view: on this machine's software WebGL the embedded view can
+    starve the page (its websocket then drops and the readout goes stale), which made the
+    settling test below fail in clean-clone runs; what it tests is the controls and the readout."""
+    yield from running(view=False, time_scale=10.0)
+
+
+def test_auto_depth_settles_at_the_setpoint(browser, station_2d):
+    station = station_2d
+    with new_page(browser) as page:
+        open_dashboard(page, station)
+        arm_and_hold_depth(page, 0.5, timeout_ms=5000)
+        # the vehicle settles on vehicle time, then the page shows it
+        station.wait_for(lambda s: s["auto_depth"] and abs(s["depth_m"] - 0.5) <= 0.002, timeout=60)
+        page.wait_for_function(READOUT_AT, arg=[0.5, 0.005], timeout=20000)
+        # settled: a further 5 s of vehicle time later it is still there
+        t_settled = station.client.get("/api/v1/telemetry").json()["t"]
+        station.wait_for(lambda s: s["t"] > t_settled + 5.0)
+        page.wait_for_function(NEWER_SAMPLE, arg=page.evaluate("window.gcs.store.latest.seq"), timeout=10000)
+        assert readout_m(page) == pytest.approx(0.5, abs=0.005)
+        api = station.client.get("/api/v1/telemetry").json()
+        assert api["auto_depth"] is True and api["depth_ref_m"] == 0.5
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
 
 
 def test_editing_a_gain_changes_the_station(page, station):

@@ -251,6 +251,7 @@ def test_through_mavproxy_with_its_defaults_the_station_connects():
     finally:
         summary = r.stop()
     assert r.stop_errors == [] and r.mavproxy.returncode is not None
-    assert summary["received"]["MANUAL_CONTROL"] > 0 and summary["received"]["PARAM_REQUEST_LIST"] >= 1
+    # the station's MANUAL_CONTROL and its parameter reads by name went through
+    assert summary["received"]["MANUAL_CONTROL"] > 0 and summary["received"]["PARAM_REQUEST_READ"] >= 1
     assert mavproxy_files() == before, "MAVProxy wrote nothing in the repository"
     assert not r.tmp.exists()
