@@ -374,3 +374,25 @@ def test_a_silent_stream_is_asked_for_at_once_and_a_lost_packet_is_not_counted_a
     last = 0.25 + 8 * 0.02  # 0.41
     assert w.due(last + 0.051) == [], "within the back-off: 0.3 s after the first, at 0.511 s"
     assert w.due(last + 0.11) == [att] and len(w.overrides) == 1  # 5.5 periods quiet: an override
+
+
+def test_a_silent_flying_stream_is_asked_for_one_message_before_the_link_timeout():
+    att = mav.MAVLINK_MSG_ID_ATTITUDE
+    w = StreamWatch({att: 50.0}, floor_period_s=0.02)
+    w.arrived(att, 0.0)
+    assert w.nudges(0.031, [att]) == []  # 1.55 periods
+    assert w.nudges(0.033, [att]) == [att]  # 1.65: one message now, before 2.5 periods (the timeout)
+    assert w.nudges(0.040, [att]) == [], "one at a time: the next after another 1.6 periods"
+    assert w.nudges(0.066, [att]) == [att]
+
+
+def test_the_vehicle_sends_one_message_on_request_and_fails_one_it_cannot(rov):
+    from gcs.ardusub import VirtualArduSub
+    from tests.test_mavlink_units import command, decode
+
+    sub = VirtualArduSub(rov)
+    sub.advance(0.001)
+    msgs = decode(sub.receive(command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_ATTITUDE)))
+    assert [m.get_type() for m in msgs] == ["COMMAND_ACK", "ATTITUDE"] and msgs[0].result == mav.MAV_RESULT_ACCEPTED
+    (ack,) = decode(sub.receive(command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_RAW_IMU)))
+    assert ack.result == mav.MAV_RESULT_FAILED

@@ -65,6 +65,11 @@ PILOT_CHECK_S, GCS_CHECK_S = 1.0 / 50.0, 1.0 / 3.0  # fifty_hz_loop and three_hz
 FIRMWARE_VERSIONS = {"4.1": "4.1.2", "4.7": "4.7.0-dev"}
 #: ArduSub's FS_GCS_ENABLE and FS_PILOT_INPUT actions
 FS_DISABLED, FS_WARN, FS_DISARM, FS_DEPTH_HOLD, FS_SURFACE = 0, 1, 2, 3, 4
+#: what MAV_CMD_REQUEST_MESSAGE can ask for (besides AUTOPILOT_VERSION): what _message builds
+REQUESTABLE = frozenset({mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_SYS_STATUS,
+                         mav.MAVLINK_MSG_ID_VFR_HUD, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+                         mav.MAVLINK_MSG_ID_SCALED_PRESSURE, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,
+                         mav.MAVLINK_MSG_ID_SCALED_PRESSURE3, mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT})
 #: the SCALED_PRESSURE message of each barometer instance
 PRESSURE_IDS = (mav.MAVLINK_MSG_ID_SCALED_PRESSURE, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,
                 mav.MAVLINK_MSG_ID_SCALED_PRESSURE3)
@@ -292,8 +297,14 @@ class VirtualArduSub:
             if not self.message_interval:
                 return self._ack(c, mav.MAV_RESULT_UNSUPPORTED)
             return self._ack(c, self._set_interval(int(m.param1), m.param2))
-        if c == mav.MAV_CMD_REQUEST_MESSAGE and int(m.param1) == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return self._ack(c, mav.MAV_RESULT_ACCEPTED) + self._autopilot_version()
+        if c == mav.MAV_CMD_REQUEST_MESSAGE:
+            # one message now, its stream's interval untouched (GCS_MAVLINK's pushed messages go
+            # out in the next pass, after the ACK); one it cannot send: FAILED
+            msg_id = int(m.param1)
+            if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                return self._ack(c, mav.MAV_RESULT_ACCEPTED) + self._autopilot_version()
+            one = self._message(msg_id) if msg_id in REQUESTABLE else b""
+            return self._ack(c, mav.MAV_RESULT_ACCEPTED if one else mav.MAV_RESULT_FAILED) + one
         if c == mav.MAV_CMD_DO_SEND_BANNER:  # the banner a parameter list starts with, on its own
             return self._ack(c, mav.MAV_RESULT_ACCEPTED) + b"".join(
                 self._text(mav.MAV_SEVERITY_INFO, t) for t in self.boot_texts)

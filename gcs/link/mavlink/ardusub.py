@@ -65,10 +65,11 @@ def axis_inputs(x: int, y: int, z: int, r: int) -> np.ndarray:
     return np.clip(np.array([x / 1000.0, y / 1000.0, (500.0 - z) / 500.0, r / 1000.0]), -1.0, 1.0)
 
 
-def streams(rate_hz: float) -> dict[int, float]:
-    """Message id -> rate (Hz) the station needs: ATTITUDE and the pressure at the control rate
-    (one fresh sample per tick), the rest for the status and what other ground stations show."""
-    return {mav.MAVLINK_MSG_ID_ATTITUDE: rate_hz, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2: rate_hz,
+def streams(rate_hz: float, pressure: int = mav.MAVLINK_MSG_ID_SCALED_PRESSURE2) -> dict[int, float]:
+    """Message id -> rate (Hz) the station needs: ATTITUDE and the water barometer's pressure
+    message (``pressure``) at the control rate (one fresh sample per tick), the rest for the status
+    and what other ground stations show."""
+    return {mav.MAVLINK_MSG_ID_ATTITUDE: rate_hz, pressure: rate_hz,
             mav.MAVLINK_MSG_ID_SYS_STATUS: 2.0, mav.MAVLINK_MSG_ID_VFR_HUD: 5.0,
             mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0}
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
+from gcs.link.mavlink.ardusub import mav
 from gcs.link.samples import depth_from_pressure
 
 SURFACE_WINDOW_S = 1.0
@@ -35,6 +36,8 @@ DISAGREE_HOLD_S = 1.0
 STALE_PERIODS = 3.0
 #: the pressure messages, by barometer instance
 PRESSURE_MESSAGES = ("SCALED_PRESSURE", "SCALED_PRESSURE2", "SCALED_PRESSURE3")
+PRESSURE_IDS = (mav.MAVLINK_MSG_ID_SCALED_PRESSURE, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2,
+                mav.MAVLINK_MSG_ID_SCALED_PRESSURE3)
 
 
 def tolerance_m(depth_m: float) -> float:
@@ -51,6 +54,7 @@ class DepthSource:
         self.rho_g = rho_g
         self.instance = water_baro
         self.message = PRESSURE_MESSAGES[water_baro]
+        self.message_id = PRESSURE_IDS[water_baro]
         self.asked_period_s = asked_period_s
         self.pressure_pa = math.nan
         self.water_temp_c = math.nan

@@ -213,9 +213,9 @@ class MavlinkLink:
         self.rescans = 0  # failed frames whose bytes were given back to the parser
         # what the vehicle does with what it is sent, and who else drives it
         self.own = (url.sysid, ardusub.GCS_COMPONENT)
-        self.streams = StreamWatch(ardusub.streams(rate_hz), floor_period_s=1.0 / rate_hz)
         self.drivers = OtherDrivers(self.own)
         self.depth = DepthSource(self.rho_g, water_baro=url.baro, asked_period_s=1.0 / rate_hz)
+        self.streams = StreamWatch(ardusub.streams(rate_hz, self.depth.message_id), floor_period_s=1.0 / rate_hz)
         self.authority = Authority()
         try:
             from gcs.link.mavlink.mixer import MotorMap
@@ -599,6 +599,8 @@ class MavlinkLink:
                 self._queue(self._command_msg(command, *params))
         if self.streams_ready_at is not None and now - self.streams_ready_at > STREAMS_SETTLE_S:
             self._compensate(now <= self.foreign_list_until, now)
+            for msg_id in self.streams.nudges(now, (mav.MAVLINK_MSG_ID_ATTITUDE, self.depth.message_id)):
+                self._queue(self._command_msg(mav.MAV_CMD_REQUEST_MESSAGE, float(msg_id)))
             self._reassert(now)
         if self._pending_cmd is None and self._cmd_queue:
             command, params = self._cmd_queue.popleft()
@@ -811,7 +813,7 @@ class MavlinkLink:
 
     def _start_session(self) -> None:
         """What is asked once per vehicle session: streams, firmware version, parameters."""
-        self._stream_todo = list(ardusub.streams(self.rate_hz).items())
+        self._stream_todo = list(ardusub.streams(self.rate_hz, self.depth.message_id).items())
         self.stream_method = "SET_MESSAGE_INTERVAL"
         self.stream_acks = {}
         self.streams_ready_at = None
@@ -823,7 +825,8 @@ class MavlinkLink:
         # the firmware's banner (version, frame) as STATUSTEXTs, without a parameter list
         self._command(mav.MAV_CMD_DO_SEND_BANNER)
         self._param_last = self.clock()
-        self.streams = StreamWatch(ardusub.streams(self.rate_hz), floor_period_s=1.0 / self.rate_hz)
+        self.streams = StreamWatch(ardusub.streams(self.rate_hz, self.depth.message_id),
+                                   floor_period_s=1.0 / self.rate_hz)
         # The parameters the station uses, by name: never the whole list, armed or not. ArduPilot
         # sends a list five parameters every 100 ms (several hundred: many seconds) and slows
         # every stream of the channel fourfold until it ends (GCS_MAVLINK::get_reschedule_interval_ms).
@@ -887,6 +890,8 @@ class MavlinkLink:
             self._on_ack(m.command, m.result)
         elif m.command == mav.MAV_CMD_COMPONENT_ARM_DISARM:
             self._on_ack(m.command, m.result)
+        elif m.command == mav.MAV_CMD_REQUEST_MESSAGE:
+            pass  # a one-shot asked for a silent stream (StreamWatch.nudges): its message is the answer
         elif m.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL and m.result != mav.MAV_RESULT_ACCEPTED:
             # the answer to a rate asked again (not behind the session's queue)
             self.notes.append(("mavlink_streams", "warning", "the vehicle refused a stream rate asked again: "

@@ -33,6 +33,8 @@ REASSERT_AFTER_S = 0.3
 SILENT_PERIODS = 2.5
 #: a silence this long (in asked periods) is an override, not packet loss
 CONFIRM_SILENT_PERIODS = 4.0
+#: a stream the loop flies on, silent this many asked periods, is asked for one message at once
+NUDGE_PERIODS = 1.6
 BACKOFF_MAX_S = 8.0
 OVERRIDE_WINDOW_S = 60.0
 OVERRIDE_ALARM_COUNT = 3
@@ -52,6 +54,8 @@ class _Stream:
     reasserts: int = 0
     judged_from: float = -math.inf  # its rate is judged on arrivals after this (a pause, a re-assertion)
     on_since: float | None = None  # on its rate since
+    nudged_at: float = -math.inf  # one message last asked for (nudges())
+    nudges: int = 0
 
 
 class StreamWatch:
@@ -102,6 +106,26 @@ class StreamWatch:
         """The rate to ask the vehicle for: the wanted one, times the boost in force, within the
         firmware's fastest interval."""
         return min(self.streams[msg_id].want_hz * self.boost, 1.0 / MIN_INTERVAL_S)
+
+    def nudges(self, now: float, ids) -> list[int]:
+        """Of the streams ``ids`` (the ones the loop flies on), those silent for NUDGE_PERIODS of
+        their asked period: the link asks the vehicle for one of each at once
+        (``MAV_CMD_REQUEST_MESSAGE``, which ArduPilot sends in its next pass without touching the
+        stream's interval). A stream slowed by someone else thus keeps a sample arriving within
+        the link timeout (3 periods, less half a period) until its rate is asked back; a new
+        interval's first message would come only one interval after it is asked for."""
+        out = []
+        for msg_id in ids:
+            s = self.streams.get(msg_id)
+            if s is None or not s.arrivals:
+                continue
+            want = 1.0 / s.want_hz
+            since = max(s.arrivals[-1], s.nudged_at)
+            if now - since > NUDGE_PERIODS * want:
+                s.nudged_at = now
+                s.nudges += 1
+                out.append(msg_id)
+        return out
 
     def due(self, now: float) -> list[int]:
         """The streams to ask for again now, each at most once per back-off:
@@ -162,5 +186,5 @@ class StreamWatch:
             name = mav.mavlink_map[msg_id].msgname if msg_id in mav.mavlink_map else str(msg_id)
             iv = self.interval_s(msg_id)
             out[name] = {"asked_hz": s.want_hz, "measured_hz": None if not iv else round(1.0 / iv, 2),
-                         "reasserted": s.reasserts}
+                         "reasserted": s.reasserts, "nudged": s.nudges}
         return out
