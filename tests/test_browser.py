@@ -49,11 +49,12 @@ def test_page_loads_and_the_numbers_move(page):
     page.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # a newer sample is shown
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture()
 def station_2d():
     """A station without the 3D view: on this machine's software WebGL the embedded view can
     starve the page (its websocket then drops and the readout goes stale), which made the
-    settling test below fail in clean-clone runs; what it tests is the controls and the readout."""
+    settling test below fail in clean-clone runs; what it tests is the controls and the readout.
+    Stopped after the test: two stations beside a browser on two cores would starve the others."""
     yield from running(view=False, time_scale=10.0)
 
 

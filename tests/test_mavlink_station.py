@@ -380,10 +380,10 @@ def test_a_silent_flying_stream_is_asked_for_one_message_before_the_link_timeout
     att = mav.MAVLINK_MSG_ID_ATTITUDE
     w = StreamWatch({att: 50.0}, floor_period_s=0.02)
     w.arrived(att, 0.0)
-    assert w.nudges(0.031, [att]) == []  # 1.55 periods
-    assert w.nudges(0.033, [att]) == [att]  # 1.65: one message now, before 2.5 periods (the timeout)
-    assert w.nudges(0.040, [att]) == [], "one at a time: the next after another 1.6 periods"
-    assert w.nudges(0.066, [att]) == [att]
+    assert w.nudges(0.039, [att]) == []  # 1.95 periods
+    assert w.nudges(0.041, [att]) == [att]  # 2.05: one message now, before 2.5 periods (the timeout)
+    assert w.nudges(0.060, [att]) == [], "one at a time: the next after another 2 periods"
+    assert w.nudges(0.082, [att]) == [att]
 
 
 def test_the_vehicle_sends_one_message_on_request_and_fails_one_it_cannot(rov):

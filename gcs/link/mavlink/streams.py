@@ -34,7 +34,7 @@ SILENT_PERIODS = 2.5
 #: a silence this long (in asked periods) is an override, not packet loss
 CONFIRM_SILENT_PERIODS = 4.0
 #: a stream the loop flies on, silent this many asked periods, is asked for one message at once
-NUDGE_PERIODS = 1.6
+NUDGE_PERIODS = 2.0
 BACKOFF_MAX_S = 8.0
 OVERRIDE_WINDOW_S = 60.0
 OVERRIDE_ALARM_COUNT = 3
