@@ -228,6 +228,8 @@ class VirtualArduSub:
             handler = getattr(self, f"_on_{kind.lower()}", None)
             if handler is not None:
                 out.append(handler(m) or b"")
+        if self.silent_after_s is not None and self.t >= self.first_contact_t + self.silent_after_s:
+            return b""  # fault injection: the vehicle stops talking, answers included
         return b"".join(out)
 
     def _on_heartbeat(self, m) -> bytes:
