@@ -174,10 +174,10 @@ class SetTrajectory(Command):
     def __post_init__(self):
         from gcs.control.reference import waypoint_array
 
-        for name, lo, hi, unit in (("depth_m", 0.0, 11_000.0, " m"), ("yaw_deg", -3600.0, 3600.0, " deg")):
+        for name in ("depth_m", "yaw_deg"):
             pts = getattr(self, name)
             if pts is not None and not isinstance(pts, np.ndarray):
-                object.__setattr__(self, name, waypoint_array(name, pts, lo, hi, unit))
+                object.__setattr__(self, name, waypoint_array(name, pts))
 
     def apply(self, f):
         f.core.set_trajectory(depth_m=self.depth_m, yaw_deg=self.yaw_deg)

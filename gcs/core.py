@@ -221,10 +221,7 @@ class StationCore:
         for name, pts in (("depth_m", depth_m), ("yaw_deg", yaw_deg)):
             if pts is None:
                 continue
-            a = pts if isinstance(pts, np.ndarray) else waypoint_array(
-                name, pts, *((0.0, 11_000.0, " m") if name == "depth_m" else (-3600.0, 3600.0, " deg")))
-            if a.ndim != 2 or a.shape[1] != 2 or not len(a):
-                raise CommandError(name, pts, "a non-empty list of [t, value]", None)
+            a = pts if isinstance(pts, np.ndarray) else waypoint_array(name, pts)
             t, v = a[:, 0], a[:, 1]
             if name == "depth_m":
                 i = int(np.argmax(v))

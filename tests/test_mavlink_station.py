@@ -182,10 +182,12 @@ def test_no_full_parameter_list_is_asked_for_while_the_vehicle_is_armed(rov):
     r.link._check_heartbeat(r.clock.now())
     r.feed(r.v.heartbeat(armed=True))
     r.link._upkeep(r.clock.now())
-    kinds = [m.get_type() for m in r.sent()]
-    assert "PARAM_REQUEST_LIST" not in kinds
-    reads = [m.param_id for m in r.link._out] if r.link._out else []
-    assert kinds.count("PARAM_REQUEST_READ") >= 5 or "FS_GCS_ENABLE" in reads
+    sent = r.sent()
+    assert "PARAM_REQUEST_LIST" not in [m.get_type() for m in sent]
+    # the new session reads what the station watches, by name, and nothing else
+    from gcs.link.mavlink.link import WATCHED_PARAMS
+
+    assert [m.param_id for m in sent if m.get_type() == "PARAM_REQUEST_READ"] == list(WATCHED_PARAMS)
 
 
 # --- identity -----------------------------------------------------------------------------------

@@ -96,13 +96,21 @@ class MinJerkTrajectory:
         return RefSample(float(out[0]), float(out[1]), float(out[2]))
 
 
-def waypoint_array(field: str, pts, lo: float, hi: float, unit: str) -> np.ndarray:
+#: what a trajectory's waypoints may hold, per axis: (lowest, highest, unit) of their values (the
+#: depth is also held to the station's maximum depth where the loop takes it)
+WAYPOINT_RANGES = {"depth_m": (0.0, 11_000.0, " m"), "yaw_deg": (-3600.0, 3600.0, " deg")}
+
+
+def waypoint_array(field: str, pts, lo: float | None = None, hi: float | None = None,
+                   unit: str | None = None) -> np.ndarray:
     """``[[t, value], ...]`` checked (pairs of finite numbers, t in [0, 86400] s, value in
     [lo, hi], times strictly increasing) into an (n, 2) array; a RangeError names the first
     element that is wrong, its value and what is allowed. Run where a trajectory is received
     (the server), never on the control loop: it is proportional to the trajectory's size."""
     from sim.errors import RangeError
 
+    if lo is None:
+        lo, hi, unit = WAYPOINT_RANGES[field]
     if not isinstance(pts, (list, tuple)) or not pts:
         raise RangeError(field, pts, "a non-empty list of [t, value]",
                          f"{field} must be a non-empty list of [t, value]")

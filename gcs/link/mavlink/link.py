@@ -48,7 +48,7 @@ from gcs.link.mavlink.authority import GAIN_INC, Authority, gain_button, presses
 from gcs.link.mavlink.authority import WATCHED as AUTHORITY_PARAMS
 from gcs.link.mavlink.depth import DepthSource
 from gcs.link.mavlink.drivers import INPUTS_RECENT_S, OtherDrivers
-from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid_problem
+from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid, gcs_sysid_problem
 from gcs.link.mavlink.streams import StreamWatch
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
@@ -102,8 +102,6 @@ WATCHED_PARAMS = ("FRAME_CONFIG", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_PILOT_I
                   *(f"BTN{i}_FUNCTION" for i in range(16)))
 #: a refused arm's PreArm texts follow its COMMAND_ACK (the firmware queues them): wait this long for them
 PREARM_TEXTS_S = 0.3
-#: a gain button press: held for one MANUAL_CONTROL, released for the next (the firmware acts on edges)
-BUTTON_MESSAGES = 2
 
 
 class MavlinkLinkError(RuntimeError):
@@ -189,7 +187,6 @@ class MavlinkLink:
         self._att_rx = -math.inf
         self.attitude_msgs = 0
         self.attitude_gap = (0.0, None)  # (longest interval between ATTITUDEs at the reader, vehicle time)
-        self._gpi_depth = math.nan
         self._hud_depth = math.nan
         self._battery_v = math.nan
         self._latest: SensorSample | None = None
@@ -225,9 +222,8 @@ class MavlinkLink:
             self.motor_map = None  # a frame other than the vectored one: no mixer model
         self._buttons: deque[int] = deque()  # button masks for the next MANUAL_CONTROLs
         self.authority_request: dict | None = None
-        self.armed_elsewhere = False  # the vehicle armed while the station was disarmed
-        self.station_armed = False  # set by the flight's core each tick (conditions)
-        self.param_lists_asked = 0  # PARAM_REQUEST_LIST the station sent (it never does: stays 0)
+        self.param_lists_asked = 0  # PARAM_REQUEST_LIST the writer sent (the station never asks: must stay 0)
+        self._normalised: tuple | None = None  # (commands, their normalised wrench) of the last predict()
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -252,12 +248,19 @@ class MavlinkLink:
         c = np.asarray(commands, dtype=float)
         if c.shape != (6,) or not np.all(np.isfinite(c)):
             self.manual_invalid += 1
-            c = np.zeros(6)
-        tau = self.T @ forces_from_commands(c, self.lo, self.hi)
-        x, y, z, r = self.authority.manual_control(ardusub.normalised(tau, self.axis_max))
+            c, commands = np.zeros(6), None  # neutral, never what predict() made of them
+        x, y, z, r = self.authority.manual_control(self._normalise(commands, c))
         with self._lock:
             self._manual = (x, y, z, r, self._read_rx)
             self._lock.notify()
+
+    def _normalise(self, commands, c) -> np.ndarray:
+        """The wrench the thruster commands apply, as fractions of each axis' maximum; the one
+        :meth:`predict` computed this tick for the same commands is taken, not computed again."""
+        cached = self._normalised
+        if commands is not None and cached is not None and cached[0] is commands:
+            return cached[1]
+        return ardusub.normalised(self.T @ forces_from_commands(c, self.lo, self.hi), self.axis_max)
 
     def neutral(self) -> None:
         with self._lock:
@@ -462,6 +465,8 @@ class MavlinkLink:
                         self.manual_sent += 1
                         self._account(manual[4])
                     for m in out:
+                        if m.get_type() == "PARAM_REQUEST_LIST":
+                            self.param_lists_asked += 1  # what the tests check stays 0
                         conn.mav.send(m)
                 except OSError as exc:
                     self._fail(f"MAVLink write failed: {exc}")
@@ -693,8 +698,8 @@ class MavlinkLink:
         from gcs.control.allocation import Allocation
         from gcs.link.mavlink.mixer import MotorInputs, vectored
 
-        tau = self.T @ forces_from_commands(alloc.commands, self.lo, self.hi)
-        n = ardusub.normalised(tau, self.axis_max)
+        n = self._normalise(None, alloc.commands)
+        self._normalised = (alloc.commands, n)  # send() gets the same commands this tick
         frac = np.asarray(self.authority.fraction())
         reached = np.clip(n, -frac, frac)
         inputs = MotorInputs(roll=0.0, pitch=0.0, yaw=reached[3], thr01=0.5 - 0.5 * reached[2],
@@ -753,8 +758,7 @@ class MavlinkLink:
             if m.get_srcComponent() == self.target_component:
                 self._on_heartbeat(m, now)
         elif kind == "GLOBAL_POSITION_INT":
-            self._gpi_depth = -m.relative_alt / 1000.0
-            self.depth.autopilot(self._gpi_depth, now)
+            self.depth.autopilot(-m.relative_alt / 1000.0, now)
         elif kind == "NAMED_VALUE_FLOAT":
             name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode(errors="replace").rstrip("\x00")
             if self.authority.named_value(name, m.value):
@@ -937,7 +941,7 @@ class MavlinkLink:
         index), during which the vehicle's streams run four times slower."""
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
         self.param_count = m.param_count
-        if m.param_index >= 0 and m.param_index != 0xFFFF:
+        if m.param_index != 0xFFFF:  # uint16: 0xFFFF is the firmware's -1
             if now > self.foreign_list_until:
                 self.foreign_lists += 1
                 self.notes.append(("vehicle_params_listed", "info",
@@ -956,8 +960,6 @@ class MavlinkLink:
             self._params_done()
 
     def _gcs_sysid_known(self) -> None:
-        from gcs.link.mavlink.preflight import gcs_sysid
-
         g = gcs_sysid(self.params)
         if g is not None:
             self.drivers.gcs_sysid = int(g[1])
@@ -1027,7 +1029,8 @@ class MavlinkLink:
             "station_sysid": self.own[0],
             "param_lists_asked": self.param_lists_asked,
             "foreign_param_lists": self.foreign_lists,
-            "autopilot_depth_m": None if not math.isfinite(self._gpi_depth) else self._gpi_depth,
+            "autopilot_depth_m": (self.depth.autopilot_depth_m if math.isfinite(self.depth.autopilot_depth_m)
+                                  else None),
             "heartbeat_age_s": None if math.isinf(self._hb_rx) else round(now - self._hb_rx, 3),
             "attitude_msgs": n_att,
             "attitude_t": None if latest is None else latest.t,
