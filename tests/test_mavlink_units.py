@@ -305,6 +305,27 @@ def test_a_truncated_packet_or_a_false_start_costs_only_itself(rov, scheme):
         assert link.datagrams_cut == 0 and link.rescans >= 2
 
 
+@pytest.mark.parametrize("scheme", ["udpin", "tcp"])
+def test_a_whole_false_frame_of_an_unknown_id_or_system_0_is_dropped_not_taken_for_a_system(rov, scheme):
+    link = MavlinkLink(parse_mavlink_url(f"mavlink:{scheme}:127.0.0.1:5760"), rov, rate_hz=50.0)
+    link._conn = SimpleNamespace(mav=mav.MAVLink(None), mav_loss=0)
+    link._handle(Vehicle().heartbeat())
+    conn = SimpleNamespace(mav=mav.MAVLink(None))
+    conn.mav.robust_parsing = True
+    # noise holding a start marker whose whole "frame" has arrived: id 0x555555 is in no dialect,
+    # so pymavlink hands it out without a CRC check, as if system 7 had sent it
+    unknown = bytes([mav.PROTOCOL_MARKER_V2, 3, 0, 0, 9, 7, 1, 0x55, 0x55, 0x55, 1, 2, 3, 0xAB, 0xCD])
+    # a frame with a good CRC but system id 0, which no sender may use
+    zero = mav.MAVLink_attitude_message(20, 0, 0, 0, 0, 0, 0).pack(mav.MAVLink(None, srcSystem=0, srcComponent=1))
+    real = mav.MAVLink_attitude_message(40, 0, 0, 0, 0, 0, 0).pack(mav.MAVLink(None, srcSystem=1, srcComponent=1))
+    got = link._parse(conn, unknown + zero + real)
+    assert [m.get_type() for m in got] == ["UNKNOWN_5592405", "ATTITUDE", "ATTITUDE"]
+    for m in got:
+        link._handle(m)
+    assert link.others == {} and link.unverified == 2
+    assert link.health()["unverified"] == 2 and link.health()["other_systems"] == {}
+
+
 @pytest.mark.parametrize("header,plausible", [
     (bytes([0xFD, 28, 0, 0, 0, 1, 1, 30, 0, 0]), True),   # ATTITUDE: 28 bytes at most
     (bytes([0xFD, 29, 0, 0, 0, 1, 1, 30, 0, 0]), False),  # longer than ATTITUDE can be

@@ -173,6 +173,7 @@ class MavlinkLink:
         self.foreign_list_until = -math.inf  # another client's list download under way until then
         self.foreign_lists = 0  # list downloads by other clients seen
         self.others: dict[int, int] = {}  # other system ids seen -> messages ignored
+        self.unverified = 0  # frames dropped unread: unknown id (no CRC check possible) or system 0
         self._hb_rx = -math.inf
         self.heartbeats = 0
         # streams
@@ -737,6 +738,12 @@ class MavlinkLink:
         if kind == "BAD_DATA":
             return  # counted by the parser (total_receive_errors)
         src = m.get_srcSystem()
+        if isinstance(m, mav.MAVLink_unknown) or src == 0:
+            # pymavlink returns a frame of an unknown id without checking its CRC (it has no CRC
+            # extra to check it with), and no sender may use system id 0 (the broadcast address):
+            # either is line noise that happened to hold a start marker
+            self.unverified += 1
+            return
         if src == self.drivers.gcs_sysid and (src, m.get_srcComponent()) != self.own:
             self._driver(kind, m)
         if self.target is None:
@@ -1045,6 +1052,7 @@ class MavlinkLink:
             "seq_lost": 0 if conn is None else conn.mav_loss,
             "datagrams_cut": self.datagrams_cut,
             "rescans": self.rescans,
+            "unverified": self.unverified,
             "connects": self.connects,
             "losses": self.losses,
             "io_realtime": self.io_realtime,
