@@ -16,6 +16,7 @@ payload)`` (set by the station) receives telemetry, commands, events and alarms 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import json
 import logging
@@ -24,6 +25,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import time
 
 from gcs import bus
 from gcs import commands as cmd
@@ -35,6 +37,9 @@ log = logging.getLogger(__name__)
 #: How long a command may wait for the loop before the API answers 503.
 ANSWER_TIMEOUT_S = 3.0
 START_TIMEOUT_S = 60.0
+#: Pauses between attempts to start a control process again after one died and the first
+#: attempt failed (the first attempt is at once).
+RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0)
 
 
 class CommandRefused(Exception):
@@ -56,6 +61,9 @@ def decode(reply) -> tuple:
 
 class _Port:
     out = staticmethod(lambda topic, payload: None)
+    #: Is the flight reachable (its state and telemetry current)? If not, why not.
+    up = True
+    lost_why: str | None = None
 
     def __init__(self):
         self._aio: asyncio.AbstractEventLoop | None = None
@@ -160,6 +168,11 @@ class ControlProcessPort(_Port):
         self._flight: dict = {}
         self._stopping = False
         self._sock = None
+        #: control processes started again after one died, and the task doing it now
+        self.restarts = 0
+        self.lost_why: str | None = None
+        self._lost_at: float | None = None
+        self._restarting: asyncio.Task | None = None
 
     # --- life cycle ------------------------------------------------------------------------
     def launch(self) -> None:
@@ -211,12 +224,15 @@ class ControlProcessPort(_Port):
         self._aio = asyncio.get_running_loop()
         if self._sock is None:
             await asyncio.to_thread(self.launch)
+        self._attach()
+        if self.reattached:
+            log.warning("reattached to the control process %d, still flying on %s", self.pid, self.path)
+
+    def _attach(self) -> None:
         sock, self._sock = self._sock, None
         self.channel = chan.Channel(sock)
         self._aio.add_reader(sock.fileno(), self._readable)
         self.up = True
-        if self.reattached:
-            log.warning("reattached to the control process %d, still flying on %s", self.pid, self.path)
 
     def _try_connect(self):
         try:
@@ -227,6 +243,10 @@ class ControlProcessPort(_Port):
     async def stop(self) -> None:
         """Tell the control process to disarm, go neutral and exit; wait for it."""
         self._stopping = True
+        if self._restarting is not None and not self._restarting.done():
+            self._restarting.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await self._restarting
         if self.channel is not None and not self.channel.closed:
             self.channel.send("cmd", 0, cmd.Shutdown(), "station")
             self.channel.flush()
@@ -286,7 +306,46 @@ class ControlProcessPort(_Port):
         self._pending.clear()
         if was_up and not self._stopping:
             log.critical("control process %s lost: %s", self.pid, why)
-            self.out(bus.LINK_STATE, {"up": False, "why": why})
+            self.lost_why, self._lost_at = why, time.monotonic()
+            self.out(bus.LINK_STATE, {"up": False, "why": why, "pid": self.pid})
+            self._restarting = self._aio.create_task(self._restart(), name="control-restart")
+
+    async def _restart(self) -> None:
+        """A control process that died is replaced at once: a fresh one, which starts disarmed
+        (it never resumes the thrust of the one that died). A start that fails is tried again
+        after a growing pause (RESTART_BACKOFF_S), each failure reported."""
+        old_pid, old_proc = self.pid, self.proc
+        if old_proc is not None:  # ours: reap it (it is dead, or its channel broke: make sure)
+            if old_proc.poll() is None:
+                old_proc.send_signal(signal.SIGKILL)
+            await asyncio.to_thread(old_proc.wait)
+        elif pid_alive(old_pid):  # a reattached one whose channel broke: it must not fly on unseen
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.kill(old_pid, signal.SIGKILL)
+        for attempt in itertools.count():
+            if self._stopping:
+                return
+            self.proc, self.pid, self.reattached = None, None, False
+            try:
+                await asyncio.to_thread(self.launch)
+            except (RuntimeError, OSError, ValueError) as exc:
+                pause = RESTART_BACKOFF_S[min(attempt, len(RESTART_BACKOFF_S) - 1)]
+                log.error("control process restart %d failed: %s; trying again in %g s", attempt + 1, exc, pause)
+                self.out(bus.LINK_STATE, {"up": False, "why": f"restart failed: {exc}", "pid": None,
+                                          "retry_in_s": pause})
+                await asyncio.sleep(pause)
+                continue
+            if self._stopping:
+                self._kill()
+                return
+            self._attach()
+            self.restarts += 1
+            down_s = time.monotonic() - (self._lost_at or time.monotonic())
+            self.lost_why = None
+            log.warning("control process restarted (pid %d, was %s) after %.2f s", self.pid, old_pid, down_s)
+            self.out(bus.LINK_STATE, {"up": True, "restarted": True, "pid": self.pid, "old_pid": old_pid,
+                                      "down_s": down_s})
+            return
 
     def submit(self, command, source="api", reply=None) -> None:
         if not self.up or self.channel is None or self.channel.closed:
@@ -316,7 +375,7 @@ class ControlProcessPort(_Port):
 
     def describe(self) -> dict:
         return {"mode": "process", "up": self.up, "pid": self.pid, "socket": str(self.path),
-                "reattached": self.reattached,
+                "reattached": self.reattached, "restarts": self.restarts, "lost_why": self.lost_why,
                 "channel_dropped": self.channel.dropped if self.channel else 0}
 
     def describe_flight(self) -> dict:

@@ -210,7 +210,12 @@ class Station:
         if self.replay is not None:  # the dashboard is shown a recorded dive instead
             return
         data = tel.to_dict()
-        self.bus.publish(bus.SHOWN, bus.Shown(tel.t, json.dumps({"type": "telemetry", "data": data}), data))
+        back = tel.t < self._shown_t  # a control process started afresh: its time starts again
+        self._shown_t = tel.t
+        self.bus.publish(bus.SHOWN, bus.Shown(tel.t, json.dumps({"type": "telemetry", "data": data}), data,
+                                              rewound=back))
+
+    _shown_t = 0.0
 
     def _to_dashboards(self, shown: bus.Shown) -> None:
         if shown.rewound:
@@ -280,12 +285,33 @@ class Station:
         self.bus.publish(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), "api"))
 
     def _control_link(self, state: dict) -> None:
-        """The control process attached or went away: the pilot must know at once."""
-        lost = not state["up"]
-        self.alarms.set("control_lost", lost, "the control process is gone: the vehicle is not "
-                        "controlled (its link's own watchdog stops the thrusters)", "critical")
-        if lost:
-            self.record_event("control_lost", f"control process lost: {state.get('why')}", "critical")
+        """The control process went away or came back: the pilot must know at once.
+
+        Lost: the event goes into the dive, then the dive is closed (what the vehicle did from
+        here is unknown to the station), and every report says so (see :meth:`status`). Back (a
+        fresh control process the port started): disarmed, at its start-up gains; the pilot's
+        presence is told to it again."""
+        self._status_cache = None
+        if state["up"]:
+            self.alarms.clear("control_lost")
+            if state.get("restarted"):
+                self.last_telemetry = None  # the dead process's last sample says nothing of now
+                self.record_event("control_restarted", (
+                    f"control process restarted (pid {state['pid']}, {state['down_s']:.1f} s after pid "
+                    f"{state['old_pid']} was lost): disarmed, neutral thrust, start-up gains; arm again to fly"),
+                    "warning")
+            self._presence()
+            return
+        self.alarms.raise_("control_lost", "the control process is gone: the vehicle is not controlled "
+                           "(its link's own watchdog stops the thrusters); restarting it", "critical")
+        if "retry_in_s" in state:
+            self.record_event("control_restart_failed", f"{state['why']}; trying again in "
+                              f"{state['retry_in_s']:g} s", "critical")
+            return
+        self.record_event("control_lost", f"control process {state.get('pid')} lost: {state.get('why')}",
+                          "critical")
+        if self.recording.recorder is not None:
+            self.recording.recorder.end_dive()
 
     # --- pilots --------------------------------------------------------------------------------
     def pilot_connected(self) -> bool:
@@ -332,6 +358,10 @@ class Station:
         for k in ("armed", "modes"):  # as of the last command answered, not the last status sent
             if k in state:
                 f[k] = state[k]
+        if not self.port.up:  # what the loop last said is no longer true: nobody knows
+            f["armed"] = None
+            f["link"] = {**(f.get("link") or {}), "ok": False,
+                         "problem": "the control process is gone: nothing is known of the vehicle"}
         f.pop("last_telemetry", None)
         process = f.pop("process", {})
         return {

@@ -109,21 +109,53 @@ def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_ve
     wait_until(lambda: not alive(pid), "the control process's exit on SIGTERM", 10)
 
 
-def test_the_death_of_the_control_process_raises_a_critical_alarm_at_once(tmp_path):
-    st = StationProcess("--recordings", str(tmp_path))
+def test_a_control_process_killed_while_armed_is_reported_truthfully_then_replaced_disarmed(tmp_path):
+    st = StationProcess("--recordings", str(tmp_path), "--initial-depth", "0.5")
     try:
         c = st.client
+        assert c.post("/api/v1/arm").status_code == 200
+        c.put("/api/v1/modes", json={"auto_depth": True})
+        wait_until(lambda: c.get("/api/v1/status").json()["recording"]["active"], "the dive recording")
         pid = c.get("/api/v1/status").json()["control_process"]["pid"]
         os.kill(pid, signal.SIGKILL)
+        t_kill = time.monotonic()
+        # until a new one flies, nothing claims to know the vehicle's state
         s = wait_until(lambda: (lambda s: s if not s["control_process"]["up"] else None)(
             c.get("/api/v1/status").json()), "the server noticing", 10)
+        seen_lost = time.monotonic() - t_kill
+        assert s["armed"] is None and s["link"]["ok"] is False and "control process" in s["link"]["problem"]
         alarm = next(a for a in s["alarms"] if a["code"] == "control_lost")
         assert alarm["severity"] == "critical"
-        assert "control_lost" in [e["code"] for e in c.get("/api/v1/events").json()]
-        r = c.post("/api/v1/arm")
-        assert r.status_code == 503 and "control process" in r.json()["detail"]
+        r = c.get("/api/v1/telemetry")
+        assert r.status_code == 503 and "is not the vehicle's state" in r.json()["detail"]
+        h = c.get("/api/v1/health")
+        assert h.status_code == 503 and h.json()["ok"] is False
+        assert s["recording"]["active"] is None or wait_until(
+            lambda: c.get("/api/v1/status").json()["recording"]["active"] is None, "the dive closed")
+        # a fresh control process, disarmed, re-armable
+        s = wait_until(lambda: (lambda s: s if s["control_process"]["up"] else None)(
+            c.get("/api/v1/status").json()), "the restarted control process", 20)
+        flying_again = time.monotonic() - t_kill
+        cp = s["control_process"]
+        assert cp["pid"] != pid and alive(cp["pid"]) and not alive(pid) and cp["restarts"] == 1
+        assert s["armed"] is False and not any(a["code"] == "control_lost" for a in s["alarms"])
+        tel = wait_until(lambda: (lambda r: r.json() if r.status_code == 200 else None)(c.get("/api/v1/telemetry")),
+                         "telemetry from the new control process")
+        assert tel["armed"] is False and all(u == 0.0 for u in tel["thrust_n"])
+        assert c.get("/api/v1/health").status_code == 200
+        codes = [e["code"] for e in c.get("/api/v1/events").json()]
+        assert codes.index("control_lost") < codes.index("control_restarted")
+        assert c.post("/api/v1/arm").status_code == 200
+        print(f"kill -9 seen in {seen_lost:.2f} s, flying again in {flying_again:.2f} s")
     finally:
         st.stop()
+    # the dive that was cut is complete on disk, its last event the loss
+    from tests.recording_files import read_dive
+
+    files = sorted(tmp_path.glob("*.mcap"))
+    assert len(files) == 2, files  # the dive cut short, and the one armed after the restart
+    first = read_dive(files[0])["messages"]
+    assert [e["kind"] for _, _, e in first["/events"]][-1] == "control_lost"
 
 
 def test_a_control_process_left_without_any_server_disarms_and_exits(tmp_path):

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from gcs import commands as cmd
@@ -86,8 +87,13 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         _, state = await station.command(c, **caller_identity(request))
         return state
 
-    @app.get("/api/v1/health")
+    @app.get("/api/v1/health", responses={503: {"description": "the control loop is not running"}})
     async def health():
+        """200 while the control loop runs; 503 naming the problem while it does not (a health
+        check that said ok over a dead control process would hide a vehicle nobody controls)."""
+        if not station.port.up:
+            return JSONResponse(status_code=503, content={
+                "ok": False, "problem": f"the control process is gone ({station.port.lost_why}): restarting it"})
         return {"ok": True}
 
     @app.get("/api/v1/events")
@@ -107,6 +113,9 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         tel = station.last_telemetry
         if tel is None:
             raise HTTPException(503, "no telemetry yet: the loop has not ticked")
+        if not station.port.up:
+            raise HTTPException(503, f"the control process is gone ({station.port.lost_why}): the last "
+                                     f"sample (t = {tel.t:.2f} s) is not the vehicle's state")
         return tel.to_dict()
 
     @app.post("/api/v1/arm")

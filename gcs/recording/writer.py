@@ -211,6 +211,15 @@ class Recorder:
             self._pending.clear()
         self._sync_alarms()
 
+    def end_dive(self) -> None:
+        """Close the dive in progress now, not at the next disarmed tick: the control process
+        that flew it is gone, so no tick will come to end it (its last event is already in)."""
+        with self._lock:
+            if self._diving:
+                self._diving = False
+                self._q.append(("end",))
+            self._pending.clear()
+
     def note(self, topic: str, payload: dict) -> None:
         """A command, alarm or event (``payload["t"]`` = vehicle time of the last tick)."""
         item = ("msg", topic, payload, time.time())
