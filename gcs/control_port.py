@@ -315,6 +315,7 @@ class ControlProcessPort(_Port):
         (it never resumes the thrust of the one that died). A start that fails is tried again
         after a growing pause (RESTART_BACKOFF_S), each failure reported."""
         old_pid, old_proc = self.pid, self.proc
+        old_gains = self._state.get("gains")  # the pilot's tuning, handed to the new process
         if old_proc is not None:  # ours: reap it (it is dead, or its channel broke: make sure)
             if old_proc.poll() is None:
                 old_proc.send_signal(signal.SIGKILL)
@@ -344,7 +345,7 @@ class ControlProcessPort(_Port):
             self.lost_why = None
             log.warning("control process restarted (pid %d, was %s) after %.2f s", self.pid, old_pid, down_s)
             self.out(bus.LINK_STATE, {"up": True, "restarted": True, "pid": self.pid, "old_pid": old_pid,
-                                      "down_s": down_s})
+                                      "down_s": down_s, "gains": old_gains})
             return
 
     def submit(self, command, source="api", reply=None) -> None:

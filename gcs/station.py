@@ -35,6 +35,7 @@ from gcs.alarms import Alarms
 from gcs.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.clock import WallClock
 from gcs.config import StationConfig, build_flight
+from gcs.control.gains import load_gains
 from gcs.control_port import CommandRefused, InProcessControl
 from gcs.hub import TelemetryHub
 from gcs.mission.runner import MissionRunner
@@ -289,16 +290,17 @@ class Station:
 
         Lost: the event goes into the dive, then the dive is closed (what the vehicle did from
         here is unknown to the station), and every report says so (see :meth:`status`). Back (a
-        fresh control process the port started): disarmed, at its start-up gains; the pilot's
-        presence is told to it again."""
+        fresh control process the port started): disarmed, given the gains the lost one flew
+        with (a pilot's live tuning is not lost with it), and told of the pilot's presence."""
         self._status_cache = None
         if state["up"]:
             self.alarms.clear("control_lost")
             if state.get("restarted"):
                 self.last_telemetry = None  # the dead process's last sample says nothing of now
+                self._restore_gains(state.get("gains"))
                 self.record_event("control_restarted", (
                     f"control process restarted (pid {state['pid']}, {state['down_s']:.1f} s after pid "
-                    f"{state['old_pid']} was lost): disarmed, neutral thrust, start-up gains; arm again to fly"),
+                    f"{state['old_pid']} was lost): disarmed, neutral thrust, the gains it had; arm again to fly"),
                     "warning")
             self._presence()
             return
@@ -312,6 +314,13 @@ class Station:
                           "critical")
         if self.recording.recorder is not None:
             self.recording.recorder.end_dive()
+
+    def _restore_gains(self, gains: dict | None) -> None:
+        if not gains or gains == (self.state() or {}).get("gains"):
+            return
+        g = load_gains(gains)
+        # answered like any command, so the state mirror shows them as soon as they apply
+        self.port.submit(cmd.SetGains(depth=g.depth, yaw=g.yaw), source="station", reply=lambda r: None)
 
     # --- pilots --------------------------------------------------------------------------------
     def pilot_connected(self) -> bool:

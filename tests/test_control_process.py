@@ -115,6 +115,9 @@ def test_a_control_process_killed_while_armed_is_reported_truthfully_then_replac
         c = st.client
         assert c.post("/api/v1/arm").status_code == 200
         c.put("/api/v1/modes", json={"auto_depth": True})
+        tuned = {**c.get("/api/v1/gains").json()["depth"], "b_p": 7.25}  # the pilot's live tuning
+        assert c.put("/api/v1/gains/depth", json=tuned).status_code == 200
+        gains = c.get("/api/v1/gains").json()
         wait_until(lambda: c.get("/api/v1/status").json()["recording"]["active"], "the dive recording")
         pid = c.get("/api/v1/status").json()["control_process"]["pid"]
         os.kill(pid, signal.SIGKILL)
@@ -143,6 +146,7 @@ def test_a_control_process_killed_while_armed_is_reported_truthfully_then_replac
                          "telemetry from the new control process")
         assert tel["armed"] is False and all(u == 0.0 for u in tel["thrust_n"])
         assert c.get("/api/v1/health").status_code == 200
+        wait_until(lambda: c.get("/api/v1/gains").json() == gains, "the tuning handed to the new process", 5)
         codes = [e["code"] for e in c.get("/api/v1/events").json()]
         assert codes.index("control_lost") < codes.index("control_restarted")
         assert c.post("/api/v1/arm").status_code == 200
