@@ -310,16 +310,18 @@ class PilotPresence(Command):
 
 @dataclass(frozen=True)
 class QueryStatus(Command):
-    """The control side's status, with loop timing over the last ``window_ticks`` ticks."""
+    """The control side's status as of now, its loop timing as raw samples: the server
+    computes the percentiles over any window itself (gcs.control_port), so a flood of status
+    requests costs the tick no statistics, and it coalesces them to at most one in flight."""
 
     name: ClassVar[str] = "status"
     needs_control: ClassVar[bool] = False
     in_replay: ClassVar[bool] = True
     recorded: ClassVar[bool] = False
-    window_ticks: int | None = None
 
     def apply(self, f):
-        return f.status(self.window_ticks)
+        f.status_queries += 1
+        return f.status(raw=True)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ import time
 from gcs import bus
 from gcs import commands as cmd
 from gcs import control_channel as chan
+from gcs.loop import LoopStats
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -68,11 +69,14 @@ class _Port:
     def __init__(self):
         self._aio: asyncio.AbstractEventLoop | None = None
 
-    async def call(self, command: cmd.Command, source: str = "api") -> tuple:
+    async def call(self, command: cmd.Command, source: str = "api", on_reply=None) -> tuple:
+        """``on_reply(reply)``: called where the reply is read, before the caller resumes."""
         aio = asyncio.get_running_loop()
         fut = aio.create_future()
 
         def answer(r):
+            if on_reply is not None:
+                on_reply(r)
             def settle():
                 if not fut.done():
                     fut.set_result(r)
@@ -173,6 +177,9 @@ class ControlProcessPort(_Port):
         self.lost_why: str | None = None
         self._lost_at: float | None = None
         self._restarting: asyncio.Task | None = None
+        #: the server's copy of the loop's timing samples, and the status request on its way
+        self.timing = LoopStats()
+        self._query: asyncio.Future | None = None
 
     # --- life cycle ------------------------------------------------------------------------
     def launch(self) -> None:
@@ -215,8 +222,8 @@ class ControlProcessPort(_Port):
                                f"another configuration; stop it first (kill {hello['pid']})")
         self.pid = hello["pid"]
         self._flight = hello["describe"]
-        self._status = hello["status"]
-        self._state = self._status.get("state", {})
+        self.timing = LoopStats()  # a new process's ticks: a new copy
+        self._absorb(hello["status"])
         self._sock = sock
 
     async def start(self) -> None:
@@ -293,8 +300,7 @@ class ControlProcessPort(_Port):
                 if fn is not None:
                     fn(reply)
             elif kind == bus.STATUS:
-                self._status = m[1]
-                self._state = m[1].get("state", self._state)
+                self._absorb(m[1])
             else:
                 self.out(kind, m[1])
 
@@ -359,17 +365,38 @@ class ControlProcessPort(_Port):
             self._pending[rid] = reply
         self.channel.send("cmd", rid, command, source)
 
+    def _absorb(self, status: dict) -> None:
+        """A status from the control process: its loop timing samples go into the server's copy
+        (ticks counted once: each sample is sent once, in order); the rest is kept as sent."""
+        status = dict(status)
+        self.timing.absorb(status.pop("loop"))
+        self._status = status
+        self._state = status.get("state", self._state)
+
+    def _with_timing(self, window_ticks: int | None = None) -> dict:
+        st = self.timing.summary(window_ticks)
+        st["rate_hz"] = self.config.rate_hz
+        return {**self._status, "loop": st}
+
     def status(self) -> dict:
-        return self._status
+        return self._with_timing()
 
     async def query_status(self, window_ticks: int | None) -> dict:
+        """The status as of the next tick, its percentiles over ``window_ticks`` computed here.
+        Requests that arrive while one is on its way share it: however many clients ask, the
+        loop answers at most one status request at a time."""
         if self.up:
-            try:
-                result, _ = await self.call(cmd.QueryStatus(window_ticks), source="station")
-                return result
-            except CommandRefused:  # gone meanwhile: the last status it sent
-                pass
-        return self._status
+            if self._query is None or self._query.done():
+                self._query = asyncio.ensure_future(self._ask_status())
+            with contextlib.suppress(CommandRefused):  # gone meanwhile: the last status it sent
+                await asyncio.shield(self._query)
+        return self._with_timing(window_ticks)
+
+    async def _ask_status(self) -> None:
+        """One status request to the loop. Its answer is taken in as it is read, in order with
+        the periodic statuses around it (their timing samples follow on from each other)."""
+        await self.call(cmd.QueryStatus(), source="station",
+                        on_reply=lambda r: self._absorb(r[1]) if r[0] == "ok" else None)
 
     def state(self) -> dict:
         return self._state

@@ -115,7 +115,7 @@ class ControlProcess:
         self.orphan_since = None
         f = self.flight
         new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
-                           "status": f.status()})
+                           "status": f.status(raw=True)})
         while self.unsent:
             new.send(*self.unsent.popleft())
         if self._served:
@@ -166,7 +166,7 @@ class ControlProcess:
             if now >= self._next_status:
                 self._next_status = now + STATUS_PERIOD_S
                 f.realtime["telemetry_dropped"] = self.dropped + self.channel.dropped
-                self.channel.send(bus.STATUS, f.status())
+                self.channel.send(bus.STATUS, f.status(raw=True))
             self.channel.flush()
             if self.channel.closed:
                 self._server_gone("closed")

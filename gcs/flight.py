@@ -94,6 +94,7 @@ class Flight:
         self.pilot_connected = False
         #: what the control process obtained from the OS (gcs.control_process.realtime)
         self.realtime: dict = {"realtime": False, "why": "runs in the server process"}
+        self.status_queries = 0  # status requests the loop answered (gcs.commands.QueryStatus)
         self._saturated_since: float | None = None
         if isinstance(link, PacedLink):
             self.loop.pace = link.last_arrival
@@ -208,9 +209,11 @@ class Flight:
                 out["t0"][key] = ref.t0
         return out
 
-    def status(self, window_ticks: int | None = None) -> dict:
+    def status(self, window_ticks: int | None = None, *, raw: bool = False) -> dict:
+        """The control side's status. ``raw``: the loop's timing as the samples since the last
+        raw status (:meth:`LoopStats.take_new`), for the server to compute the percentiles."""
         loop, link = self.loop, self.link
-        st = loop.stats.summary(window_ticks)
+        st = loop.stats.take_new() if raw else loop.stats.summary(window_ticks)
         st["rate_hz"] = loop.rate_hz
         self.realtime.setdefault("telemetry_dropped", 0)
         return {
@@ -225,7 +228,7 @@ class Flight:
             "max_depth_m": self.core.max_depth_m,
             "floor_depth_m": DEFAULT_FLOOR_M if link.simulated else None,
             "simulated": bool(link.simulated),
-            "process": {**self.realtime, "pid": os.getpid()},
+            "process": {**self.realtime, "pid": os.getpid(), "status_queries": self.status_queries},
             "state": self.state(),
             "last_telemetry": None if self.core.last is None else self.core.last.to_dict(),
         }

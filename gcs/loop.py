@@ -36,6 +36,11 @@ PACE_MARGIN_S = 0.0015
 PACE_SLEW = 0.1
 
 
+def _tail(d: deque, n: int) -> list:
+    """The last ``n`` items of ``d``, reached from its end (a few per status, not the window)."""
+    return [d[i] for i in range(-n, 0)] if n < 64 else list(d)[len(d) - n:]
+
+
 class LoopStats:
     """Wake-up lateness (jitter) over a recent window, tick durations, overruns and misses."""
 
@@ -47,6 +52,24 @@ class LoopStats:
         self.missed = 0  # deadlines that passed while the loop was late (their ticks skipped)
         self.last_overrun_wall = -math.inf
         self.jitter_max_s = 0.0  # over the whole run, not just the window
+        self._taken = 0  # ticks whose samples take_new() has handed out
+
+    def take_new(self) -> dict:
+        """The counters, and the samples of the ticks since the last call (at most a window's):
+        what the control process sends the server, which keeps its own copy and computes the
+        percentiles there (:meth:`absorb`), never on the loop's thread."""
+        n = min(self.ticks - self._taken, len(self.tick_s))
+        self._taken = self.ticks
+        return {"ticks": self.ticks, "overruns": self.overruns, "missed_deadlines": self.missed,
+                "jitter_max_s": self.jitter_max_s, "jitter_s": _tail(self.jitter_s, n),
+                "tick_s": _tail(self.tick_s, n)}
+
+    def absorb(self, new: dict) -> None:
+        """The server's copy: take what :meth:`take_new` sent from the control process."""
+        self.jitter_s.extend(new["jitter_s"])
+        self.tick_s.extend(new["tick_s"])
+        self.ticks, self.overruns, self.missed = new["ticks"], new["overruns"], new["missed_deadlines"]
+        self.jitter_max_s = new["jitter_max_s"]
 
     def summary(self, window: int | None = None) -> dict:
         """Percentiles over the last ``window`` ticks (all that are kept when None)."""
@@ -174,7 +197,6 @@ class ControlLoop:
         clock, period = self.clock, self.wall_period_s
         woke = clock.now()
         late = max(0.0, woke - deadline)
-        self.stats.jitter_s.append(late)
         self.stats.jitter_max_s = max(self.stats.jitter_max_s, late)
         if late >= period:
             # woke after the next deadline too: those ticks are missed, not made up in a
@@ -186,6 +208,9 @@ class ControlLoop:
         self.tick()
         self.stats.ticks += 1
         done = clock.now()
+        # both samples once the tick is done: a status taken during a tick (a command's) sees
+        # whole ticks only, each tick's lateness beside its duration
+        self.stats.jitter_s.append(late)
         self.stats.tick_s.append(done - woke)
         if done - woke > period:
             self.stats.overruns += 1
