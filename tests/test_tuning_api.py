@@ -68,7 +68,12 @@ def test_a_bad_spec_is_422_naming_field_value_and_range(station):
              ({"kind": "optimise"}, "kind", "optimise", "tune, study"),
              ({"kind": "study", "n_vehicles": 0}, "n_vehicles", 0, "integers in [1, 100000]"),
              ({"kind": "study", "scenario": "/etc/passwd"}, "scenario", "/etc/passwd", None),
-             ({"kind": "tune", "axes": ["roll"]}, "axes", "roll", "depth, yaw")]
+             ({"kind": "tune", "axes": ["roll"]}, "axes", "roll", "depth, yaw"),
+             # 100,000 vehicles x 30 s = 3,000,000 vehicle-seconds > the 2,000,000 budget:
+             # at most 2,000,000 / 30 = 66,666 vehicles; a tune pays for every trial
+             ({"kind": "study", "n_vehicles": 100_000}, "n_vehicles", 100_000, "n_vehicles <= 66666"),
+             ({"kind": "tune", "n_trials": 1000, "n_vehicles": 100}, "n_vehicles", 100,
+              "1000 x 100 x 30 s = 3,000,000 vehicle-seconds is over the station's budget of 2,000,000")]
     for body, field, value, allowed in cases:
         r = c.post("/api/v1/tuning/jobs", json=body)
         assert r.status_code == 422, (body, r.text)
@@ -127,14 +132,14 @@ def test_a_tune_job_runs_in_a_lower_priority_worker_reports_progress_and_its_res
 
 def test_cancelling_a_job_stops_it_and_keeps_what_it_found(station):
     c = station.client
-    body = {**SMALL_TUNE, "n_trials": 100_000, "batch": 10}
+    body = {**SMALL_TUNE, "n_trials": 50_000, "batch": 10}  # within the station's job budget
     job_id = c.post("/api/v1/tuning/jobs", json=body).json()["id"]
     wait_until(lambda: job_state(station, job_id)["done"] >= 10, "a first batch")
     r = c.delete(f"/api/v1/tuning/jobs/{job_id}")
     assert r.status_code == 200 and r.json()["state"] in ("cancelling", "cancelled")
     j = wait_until(lambda: ended(station, job_id), "the job stopping", timeout=120)
     assert j["state"] == "cancelled" and j["result"]["status"] == "cancelled"
-    assert 10 <= j["result"]["evaluations"] < 100_000
+    assert 10 <= j["result"]["evaluations"] < 50_000
     assert c.delete("/api/v1/tuning/jobs/999").status_code == 404
     # the next job may start at once
     r = c.post("/api/v1/tuning/jobs", json={"kind": "study", "gains": "paper-case2", "n_vehicles": 4,

@@ -196,6 +196,7 @@ def checked_spec(station, body: dict) -> tuple[str, dict]:
     """(kind, spec JSON) with user presets resolved; RangeError (422) for anything refused."""
     from gcs.control.gains import PRESETS
     from gcs.tuning import StudySpec, TuneSpec
+    from gcs.tuning.spec import within_station_budget
 
     if not isinstance(body, dict):
         raise RangeError("body", body, "an object", "the body must be a JSON object")
@@ -216,5 +217,6 @@ def checked_spec(station, body: dict) -> tuple[str, dict]:
                 continue
             names = tuple(PRESETS) + tuple(user)
         api_value(f, spec[f], names)
-    (TuneSpec if kind == "tune" else StudySpec).from_json(spec)  # SpecError: 422 with the field
+    # SpecError: 422 with the field; the station runs jobs of a bounded size only
+    within_station_budget((TuneSpec if kind == "tune" else StudySpec).from_json(spec))
     return kind, spec

@@ -53,7 +53,7 @@ async def _clients(url: str, n: int, warmup: float, seconds: float) -> list[floa
 
 #: The tuning job of the "tuning job" row: a Case 2 depth tune far longer than the window
 #: (cancelled after it), over 16 Monte-Carlo vehicles as the tune benchmark.
-TUNING_JOB = {"kind": "tune", "axes": ["depth"], "law": "case2", "scenario": "paper1", "n_trials": 100_000,
+TUNING_JOB = {"kind": "tune", "axes": ["depth"], "law": "case2", "scenario": "paper1", "n_trials": 4_000,
               "n_vehicles": 16, "uncertainty": "default", "batch": 20, "seed": 1}
 
 

@@ -41,6 +41,36 @@ class SpecError(RangeError):
     """A study or tune spec refused: field, value and allowed range."""
 
 
+#: The most simulated time one job the station runs for its dashboard may ask for, in
+#: vehicle-seconds (runs x vehicles x scenario duration): about three minutes of both cores at
+#: the batch's measured 10,870 vehicle-s/s (README, `gcs bench tune`), longer in the worker's
+#: low priority beside a flying vehicle. Larger studies are for `gcs study` / `gcs tune`.
+STATION_JOB_BUDGET_VEHICLE_S = 2_000_000
+
+
+def job_cost_vehicle_s(spec: StudySpec | TuneSpec) -> float:
+    """Simulated vehicle-seconds a job will fly: every trial of a tune flies its N vehicles."""
+    runs = spec.n_trials if isinstance(spec, TuneSpec) else 1
+    return runs * spec.n_vehicles * spec.scenario.duration_s
+
+
+def within_station_budget(spec: StudySpec | TuneSpec, budget: float = STATION_JOB_BUDGET_VEHICLE_S):
+    """``spec``, or SpecError naming the field to shrink, the cost and the budget."""
+    cost = job_cost_vehicle_s(spec)
+    if cost > budget:
+        tune = isinstance(spec, TuneSpec)
+        what = (f"n_trials x n_vehicles x duration = {spec.n_trials} x {spec.n_vehicles} x "
+                f"{spec.scenario.duration_s:g} s" if tune else
+                f"n_vehicles x duration = {spec.n_vehicles} x {spec.scenario.duration_s:g} s")
+        most = max(1, int(budget // (spec.scenario.duration_s * (spec.n_trials if tune else 1))))
+        raise SpecError("n_vehicles", spec.n_vehicles, f"at most {most} here (a budget of {budget:,.0f} "
+                        "vehicle-seconds per job)",
+                        f"{what} = {cost:,.0f} vehicle-seconds is over the station's budget of {budget:,.0f} "
+                        f"per job (with these other fields, n_vehicles <= {most}); run larger jobs "
+                        "with `gcs study` / `gcs tune`")
+    return spec
+
+
 def _int(name: str, v, lo: int, hi: int) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
         raise SpecError(name, v, f"integers in [{lo}, {hi}]")
