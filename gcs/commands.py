@@ -375,8 +375,22 @@ class SetModel(Command):
 
     name: ClassVar[str] = "set_model"
     overlay: dict | None = None
+    #: the overlay laid over the vehicle and the model state it gives, built where the command
+    #: is made (:meth:`over`) so that the loop only swaps them in
+    prepared: object | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def over(cls, vehicle, overlay: dict | None) -> SetModel:
+        """The command for ``vehicle`` (the flight's), its model built here, off the loop;
+        RangeError for an overlay that does not fit the vehicle."""
+        from gcs.identify.command import prepare_model
+
+        return cls(overlay=overlay, prepared=prepare_model(vehicle, overlay))
 
     def apply(self, f):
         from gcs.identify.command import set_model
 
-        set_model(f, self.overlay)
+        set_model(f, self.overlay, self.prepared)
+
+    def args(self) -> dict:
+        return {"overlay": self.overlay}

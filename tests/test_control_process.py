@@ -186,8 +186,10 @@ def test_no_command_imports_anything_on_the_loops_thread():
 
     from gcs import commands as cmd
     from gcs.link.mavlink.commands import SetVehicleMode, VehicleDisarmed
+    from sim.vehicle import load_vehicle
 
     sent = pickle.dumps([cmd.Arm(), cmd.Hold(depth=True), cmd.StartIdentification(), cmd.SetModel(),
+                         cmd.SetModel.over(load_vehicle("l2rov"), {"heave": {"inertia": {"value": 30.0}}}),
                          SetVehicleMode(mode="ALT_HOLD"), VehicleDisarmed()])
     child = (
         "import sys, pickle\n"

@@ -55,3 +55,30 @@ def test_the_depth_limit_is_checked_on_the_loop_in_one_step(l2rov):
     c = cmd.SetTrajectory(depth_m=[[0, 0.5], [5, 0.9], [9, 1.2], [12, 0.8]])
     with pytest.raises(CommandError, match=r"depth_m\[2\]\[1\] = 1.2 is outside the allowed range \[0.0, 1.0\] m"):
         core.set_trajectory(depth_m=c.depth_m)
+
+
+def test_a_model_overlay_is_laid_over_the_vehicle_where_the_command_is_made(l2rov, monkeypatch):
+    from types import SimpleNamespace
+
+    from gcs.identify import command as idc
+
+    overlay = {"heave": {"inertia": {"value": 31.5}, "net_buoyancy": {"value": 2.0}},
+               "yaw": {"time_constant": {"value": 0.12}}}
+    c = pickle.loads(pickle.dumps(cmd.SetModel.over(l2rov, overlay)))  # built, then crossed over
+    with pytest.raises(RangeError) as bad:  # an overlay that does not fit is refused there too
+        cmd.SetModel.over(l2rov, {"heave": {"mass": {"value": 1.0}}})
+    assert bad.value.field.startswith("heave")
+
+    def again(*a, **k):
+        raise AssertionError("the loop built the model")
+
+    monkeypatch.setattr(idc, "apply_overlay", again)
+    monkeypatch.setattr(idc, "model_state", again)
+    core = StationCore(l2rov)
+    f = SimpleNamespace(core=core, vehicle=l2rov)
+    c.apply(f)
+    # the overlay's heave inertia is the model's M[2, 2]; the yaw time constant leads its feed-forward
+    assert core.model.M[2, 2] == pytest.approx(31.5)
+    assert core.ff_lead_s[5] == pytest.approx(0.12) and core.ff_lead_s[2] == 0.0
+    assert f.model_view["parameters"]["heave"]["inertia"]["value"] == pytest.approx(31.5)
+    assert f.model_overlay == overlay and c.args() == {"overlay": overlay}

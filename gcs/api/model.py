@@ -71,12 +71,12 @@ def install(app: FastAPI, station) -> None:
 
     @r.put("/model")
     async def put_model(request: Request, body: ModelIn):
-        _, state = await command(request, cmd.SetModel(overlay=body.overlay))
+        _, state = await command(request, cmd.SetModel.over(station.vehicle, body.overlay))
         return state["model"]
 
     @r.delete("/model")
     async def delete_model(request: Request):
-        _, state = await command(request, cmd.SetModel(overlay=None))
+        _, state = await command(request, cmd.SetModel.over(station.vehicle, None))
         return state["model"]
 
     @r.post("/recordings/{rid}/identify", responses={404: {"description": "no recording with this id"}})

@@ -7,6 +7,8 @@ they refuse (RangeError naming the field: 422; CommandConflict: 409).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from gcs.commands import CommandConflict
 from gcs.identify import manoeuvre as mv
 from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
@@ -58,26 +60,45 @@ def start_manoeuvre(f, c) -> dict:
             "t0": core.t}
 
 
-def set_model(f, overlay: dict | None) -> None:
+@dataclass(frozen=True)
+class PreparedModel:
+    """An overlay laid over a vehicle: the model vehicle, the feed-forward lead, and the state
+    the station shows, built off the loop (gcs.commands.SetModel.over)."""
+
+    vehicle_name: str
+    model: object
+    lead_s: tuple[float, float]
+    view: dict
+
+
+def prepare_model(vehicle, overlay: dict | None) -> PreparedModel:
+    """``vehicle`` with ``overlay`` as a nominal model. An identified thruster time constant
+    also leads the feed-forward by that much (the vehicle file's is a guess, docs/paper.md §11,
+    and is not acted on)."""
+    if overlay is None:
+        return PreparedModel(vehicle.name, vehicle, (0.0, 0.0), model_state(vehicle, None))
+    vals = values_of(overlay)
+    return PreparedModel(vehicle.name, apply_overlay(vehicle, overlay),
+                         (vals.get(("heave", "time_constant"), 0.0), vals.get(("yaw", "time_constant"), 0.0)),
+                         model_state(vehicle, overlay))
+
+
+def set_model(f, overlay: dict | None, prepared: PreparedModel | None = None) -> None:
     core = f.core
     if core.trajectory_active():
         raise CommandConflict("the model cannot change while a trajectory runs (its feed-forward would jump): "
                               "wait for it to end or DELETE /api/v1/trajectory")
-    use_overlay(core, f.vehicle, overlay)
+    if prepared is None or prepared.vehicle_name != f.vehicle.name:
+        prepared = prepare_model(f.vehicle, overlay)  # made without the flight's vehicle at hand
+    core.set_model(prepared.model, lead_s=prepared.lead_s)
     f.model_overlay = overlay
-    f.model_view = model_state(f.vehicle, overlay)
+    f.model_view = prepared.view
 
 
 def use_overlay(core, vehicle, overlay: dict | None) -> None:
-    """Make ``vehicle`` with ``overlay`` the core's nominal model. An identified thruster time
-    constant also leads the feed-forward by that much (the vehicle file's is a guess,
-    docs/paper.md §11, and is not acted on)."""
-    if overlay is None:
-        core.set_model(vehicle)
-        return
-    model = apply_overlay(vehicle, overlay)
-    vals = values_of(overlay)
-    core.set_model(model, lead_s=(vals.get(("heave", "time_constant"), 0.0), vals.get(("yaw", "time_constant"), 0.0)))
+    """Make ``vehicle`` with ``overlay`` the core's nominal model (at start-up)."""
+    p = prepare_model(vehicle, overlay)
+    core.set_model(p.model, lead_s=p.lead_s)
 
 
 def model_state(vehicle, overlay: dict | None) -> dict:
