@@ -19,6 +19,7 @@ COPY web ./web
 RUN python -c "from sim.dynamics import warm_up; warm_up()"
 
 ENV GCS_WEB_DIR=/app/web
-EXPOSE 8000 8080
-# Inside the container the station must listen on all interfaces for the published ports.
-CMD ["gcs", "run", "--host", "0.0.0.0", "--port", "8000", "--viser-port", "8080"]
+EXPOSE 8000
+# Inside the container the station must listen on all interfaces for the published port; the
+# 3D view is served on it (/view3d/), viser itself listens on the container's loopback only.
+CMD ["gcs", "run", "--host", "0.0.0.0", "--port", "8000"]

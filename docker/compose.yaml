@@ -5,8 +5,7 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
     ports:
-      - "127.0.0.1:8000:8000"   # dashboard and REST API
-      - "127.0.0.1:8080:8080"   # 3D view (viser)
+      - "127.0.0.1:8000:8000"   # dashboard, REST API and the 3D view (/view3d/)
     environment:
       # the pilot token; unset, the station generates one and prints the login URL in its log
       GCS_TOKEN: ${GCS_TOKEN:-}

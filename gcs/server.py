@@ -31,10 +31,12 @@ from sim.simulator import DEFAULT_FLOOR_M
 log = logging.getLogger("gcs")
 
 
-def make_view(vehicle, host: str, port: int):
+def make_view(vehicle, port: int):
+    """The viser 3D view, on the loopback address whatever ``--host`` is: viser checks no token,
+    so browsers reach it only through the station's ``/view3d/`` (gcs/api/view3d_proxy.py)."""
     from gcs.view3d import VehicleView, ViewGeometry
 
-    return VehicleView(ViewGeometry.from_vehicle(vehicle, DEFAULT_FLOOR_M), host=host, port=port)
+    return VehicleView(ViewGeometry.from_vehicle(vehicle, DEFAULT_FLOOR_M), host="127.0.0.1", port=port)
 
 
 def build_station(config: StationConfig, tokens) -> Station:
@@ -56,7 +58,7 @@ def build_station(config: StationConfig, tokens) -> Station:
         warm_up()
     view = None
     try:
-        view = make_view(vehicle, config.host, config.viser_port) if config.view else None
+        view = make_view(vehicle, config.viser_port) if config.view else None
         station = Station(vehicle, config=config, view=view, tokens=tokens, port=port)
     except Exception:
         if view is not None:
@@ -97,7 +99,8 @@ def run(config: StationConfig, tokens) -> int:
           flush=True)
     print(f"gcs: dashboard {base}  (API docs /docs; REST needs Authorization: Bearer <token>)", flush=True)
     if station.view is not None:
-        print(f"gcs: 3D view http://{config.host}:{station.view.port}/", flush=True)
+        print(f"gcs: 3D view {base}view3d/?token={tokens.observer}  (either token; viser itself on "
+              f"127.0.0.1:{station.view.port} only)", flush=True)
     where = "in the server process" if config.single_process else (
         f"in the control process on {station.port.path}" + (" (reattached)" if station.port.reattached else ""))
     print(f"gcs: vehicle {station.vehicle.name} over {config.link}, {config.rate_hz:g} Hz, "

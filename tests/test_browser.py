@@ -139,12 +139,17 @@ def test_keyboard_input_is_live_then_stale(page):
 def test_the_3d_view_renders_a_canvas(page, station):
     frame = page.locator("#viewer-frame")
     expect(frame).to_be_visible(timeout=20000)
-    port = station.client.get("/api/v1/status").json()["viser_port"]
-    assert frame.get_attribute("src").endswith(f":{port}/")
+    # the station's own port and token, not viser's port: viser listens on loopback only
+    assert frame.get_attribute("src") == f"/view3d/?token={station.token}"
     canvas = page.frame_locator("#viewer-frame").locator("canvas").first
     expect(canvas).to_be_visible(timeout=20000)
     box = canvas.bounding_box()
     assert box["width"] > 100 and box["height"] > 100
+    # connected through the relay: the viewer's own "Follow vehicle" (in viser's panel, folded
+    # away in the dashboard) comes only over viser's websocket, once this browser's camera reached it
+    view = page.frame_locator("#viewer-frame")
+    view.get_by_text("Vehicle 3D").click()
+    expect(view.get_by_text("Follow vehicle")).to_be_visible(timeout=20000)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard-3d.png"))
 

@@ -1,5 +1,6 @@
 """The 3D view's scene: drawn from the vehicle file, thrust arrows, the 30 s trail, the depth
-scale, the rate cap, and the follow camera with a real browser connected to viser."""
+scale, the rate cap, and the follow camera with a real browser connected to viser (each
+viewer's own; tests/test_view3d_access.py has two viewers through the station's relay)."""
 
 from __future__ import annotations
 
@@ -100,6 +101,13 @@ def test_the_camera_follows_the_vehicle_in_a_browser(view, browser):
         wait_for(lambda: len(view.server.get_clients()) == 1, "the browser connecting to viser")
         client = next(iter(view.server.get_clients().values()))
         wait_for(lambda: client.camera.update_timestamp > 0, "the browser's camera")
+        wait_for(lambda: view.follow_box(client.client_id) is not None, "the viewer's own checkbox")
+        box = view.follow_box(client.client_id)
+        assert box.value is False  # off until this viewer asks for it
+        view.update({"t": 0.5, "depth_m": 0.6})
+        wait_for(lambda: np.isclose(view.vehicle.position[2], -0.6), "the vehicle drawn")
+        assert not np.allclose(client.camera.look_at, (0, 0, -0.6), atol=1e-3), "followed unasked"
+        box.value = True
         view.update({"t": 1.0, "depth_m": 0.1})
         wait_for(lambda: np.allclose(client.camera.look_at, (0, 0, -0.1), atol=1e-3), "camera on the vehicle")
         p0 = np.asarray(client.camera.position, dtype=float)
@@ -107,7 +115,7 @@ def test_the_camera_follows_the_vehicle_in_a_browser(view, browser):
         wait_for(lambda: np.allclose(client.camera.look_at, (0, 0, -0.9), atol=1e-3), "camera follows")
         # the camera kept its angle and distance: it moved by the vehicle's displacement
         assert np.allclose(np.asarray(client.camera.position) - p0, (0, 0, -0.8), atol=1e-3)
-        view.follow.value = False
+        box.value = False
         view.update({"t": 3.0, "depth_m": 0.4})
         wait_for(lambda: np.isclose(view.vehicle.position[2], -0.4), "the vehicle drawn")
         assert np.allclose(client.camera.look_at, (0, 0, -0.9), atol=1e-3), "no longer following"

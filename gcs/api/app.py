@@ -37,6 +37,7 @@ from gcs.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointI
 from gcs.api.security import SecurityMiddleware
 from gcs.api.tuning import install as install_tuning_api
 from gcs.api.vehicle import install as install_vehicle_api
+from gcs.api.view3d_proxy import install as install_view3d
 from gcs.api.ws import install as install_websocket
 from gcs.control.gains import PRESETS, AxisGains, preset
 from gcs.control_port import CommandRefused
@@ -210,6 +211,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_alarm_api(app, station)  # /api/v1/alarms (gcs/api/alarms.py)
     install_mission_api(app, station)  # /api/v1/missions (gcs/api/missions.py)
     install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/api/model.py)
+    install_view3d(app, station)  # /view3d/: the viser 3D view behind the tokens (gcs/api/view3d_proxy.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():

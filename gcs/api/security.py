@@ -1,8 +1,8 @@
 """The REST and websocket gate: tokens and roles, login throttling, body size, Origin.
 
 A pure ASGI middleware, so it sees websocket handshakes as well as HTTP requests and can refuse
-either before any route runs. Everything under ``/api/`` needs a token, except the health
-check; the dashboard's static files and the API docs do not (they hold no vehicle data). The
+either before any route runs. Everything under ``/api/`` and the 3D view (``/view3d``) needs a
+token, except the health check; the dashboard's static files and the API docs do not (they hold no vehicle data). The
 token comes in ``Authorization: Bearer ...`` or, for browsers' websockets and download links,
 a ``token`` query parameter. Observers may only read: any other method is 403.
 
@@ -27,6 +27,8 @@ from gcs.api.json_limits import check as check_json
 from gcs.auth import LoginThrottle, Role, Tokens
 
 OPEN_PATHS = {"/api/v1/health"}
+#: what needs a token: the API, and the 3D view relayed from viser (gcs/api/view3d_proxy.py)
+GUARDED_PREFIXES = ("/api/", "/view3d")
 READ_METHODS = {"GET", "HEAD", "OPTIONS"}
 MAX_BODY_BYTES = 256 * 1024
 #: bodies that are not JSON (mission files in YAML); their routes parse and bound them
@@ -94,7 +96,7 @@ class SecurityMiddleware:
         if kind not in ("http", "websocket"):
             return await self.app(scope, receive, send)
         path = scope["path"]
-        if not path.startswith("/api/") or path in OPEN_PATHS:
+        if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS:
             return await self.app(scope, receive, send)
         who = client_address(scope)
         token = presented_token(scope)

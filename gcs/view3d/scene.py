@@ -13,7 +13,9 @@ assignment, so it must be given as three ints in 0..255.
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
+from collections.abc import Callable, Iterable
 
 import numpy as np
 import viser
@@ -111,7 +113,14 @@ class Scene:
         self._trail_min_step = float(trail_min_step_m)
         #: (vehicle time, viser position) of the last TRAIL_S, at most trail_length points
         self._trail: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=int(trail_length))
-        self.follow = None  # the "follow vehicle" checkbox, added by the view with its GUI
+        #: The viewers whose camera follows the vehicle (viser client handles), asked for on
+        #: every draw; the view keeps this list per viewer (gcs.view3d.view). None: nobody.
+        self.followers: Callable[[], Iterable[viser.ClientHandle]] | None = None
+        #: The vehicle's viser position as last drawn, for a viewer who turns following on
+        #: between two samples.
+        self.last_position: tuple[float, float, float] | None = None
+        #: Held while cameras are written (the view shares it with its checkbox callbacks).
+        self.camera_lock = threading.Lock()
         self._build()
 
     def _build(self) -> None:
@@ -300,8 +309,11 @@ class Scene:
                 if len(pts) >= 2:
                     self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
                 self.trail.visible = len(pts) >= 2
-        if self.follow is not None and self.follow.value:
-            self._follow(pos)
+        self.last_position = pos
+        if self.followers is not None:
+            with self.camera_lock:
+                for client in self.followers():
+                    follow_camera(client, pos)
 
     def _extend_trail(self, sample: dict, pos) -> bool:
         """Add ``pos`` to the trail of the last TRAIL_S of vehicle time; a step back in time
@@ -322,21 +334,23 @@ class Scene:
                 changed = True
         return changed
 
-    def _follow(self, pos) -> None:
-        """Follow camera: every browser's camera looks at the vehicle and keeps the offset from
-        its point of view that the viewer chose (orbit and zoom stay theirs). A browser that has
-        not reported its camera yet is left alone; the camera moves once the vehicle is
-        FOLLOW_DEADBAND_M from where it looks, so sensor noise neither shakes the picture nor
-        sends a message per draw."""
-        target = np.asarray(pos, dtype=float)
-        for client in self.server.get_clients().values():
-            cam = client.camera
-            if not cam.update_timestamp:
-                continue
-            look = np.asarray(cam.look_at, dtype=float)
-            shift = target - look
-            if float(np.linalg.norm(shift)) < FOLLOW_DEADBAND_M:
-                continue
-            with client.atomic():
-                cam.position = tuple(np.asarray(cam.position, dtype=float) + shift)
-                cam.look_at = tuple(target)
+
+def follow_camera(client: viser.ClientHandle, pos) -> None:
+    """Point one viewer's camera at the vehicle, keeping the offset from its point of view that
+    the viewer chose (orbit and zoom stay theirs).
+
+    Only the camera of ``client`` is written: each browser's camera is its own
+    (``client.camera`` is per connection in viser), so one viewer following never moves
+    another's picture. viser lists a client only once its camera has reported, so the camera
+    read here is the browser's. The camera moves once the vehicle is FOLLOW_DEADBAND_M from
+    where it looks, so sensor noise neither shakes the picture nor sends a message per draw.
+    """
+    cam = client.camera
+    target = np.asarray(pos, dtype=float)
+    look = np.asarray(cam.look_at, dtype=float)
+    shift = target - look
+    if float(np.linalg.norm(shift)) < FOLLOW_DEADBAND_M:
+        return
+    with client.atomic():
+        cam.position = tuple(np.asarray(cam.position, dtype=float) + shift)
+        cam.look_at = tuple(target)

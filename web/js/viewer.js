@@ -1,9 +1,15 @@
-// The embedded 3D view: a separate viser server on the station host at status.viser_port.
-// The iframe is only pointed at it once the server answers (probed every few seconds), so a
-// missing 3D server shows a clear placeholder instead of the browser's error page.
+// The embedded 3D view: viser's page, served by the station itself at /view3d/ and its
+// websocket relayed there to viser (which listens on the station's loopback address only), behind
+// the same token as the rest of the dashboard. An iframe cannot send headers, so its address
+// carries the token, as download links do (auth.link). status.viser_port only says whether the
+// station has a 3D view (null: --no-view).
+// The iframe is only pointed at it once the page answers (probed every few seconds), so a
+// missing 3D view shows a clear placeholder instead of the browser's error page.
 
+import { auth } from "./auth.js";
 import { $ } from "./dom.js";
 
+export const VIEW_PATH = "/view3d/";
 const PROBE_MIN_MS = 3000;
 const PROBE_MAX_MS = 60000;
 // Below about this width viser switches to its phone layout, whose control sheet covers the
@@ -25,6 +31,8 @@ export class Viewer {
     this.url = null;
     this.loaded = false;
     this._timer = 0;
+    // a new token (signed in again, or as someone else) is the frame's new address
+    auth.on((ev) => { if (ev.type === "token" && this.url) this._point(); });
     $("viewer-reload").addEventListener("click", () => {
       if (!this.url) return;
       this.loaded = false;
@@ -54,11 +62,13 @@ export class Viewer {
       return;
     }
     this.port = port;
-    const h = location.hostname || "localhost";
-    const host = h.includes(":") && !h.startsWith("[") ? `[${h}]` : h;
-    this.url = `http://${host}:${port}/`;
+    this._point();
+  }
+
+  _point() {
+    this.url = auth.link(VIEW_PATH);
     $("viewer-open").href = this.url;
-    $("viewer-url").textContent = `:${port}`;
+    $("viewer-url").textContent = VIEW_PATH;
     this.loaded = false;
     this.delay = PROBE_MIN_MS;
     this._probe();
@@ -67,23 +77,30 @@ export class Viewer {
   async _probe() {
     clearTimeout(this._timer);
     const url = this.url;
+    let why = null;
     try {
-      // An opaque (no-cors) answer is enough to know the server is up.
-      await fetch(url, { mode: "no-cors", cache: "no-store" });
-      if (url !== this.url) return;
+      // same origin: the answer says whether the view is up and takes this token
+      const res = await fetch(url, { cache: "no-store" });
+      if (res.status === 401 || res.status === 429) why = "the station refused the token";
+      else if (res.status === 404) why = "the station has no 3D view";
+      else if (!res.ok) why = `HTTP ${res.status}`;
+    } catch {
+      why = "not reachable";
+    }
+    if (url !== this.url) return;
+    if (why === null) {
       this.frame.hidden = false;
       this.placeholder.hidden = true;
       if (!this.loaded) {
         this.frame.src = url;
         this.loaded = true;
       }
-    } catch {
-      if (url !== this.url) return;
+    } else {
       this.loaded = false;
       this.frame.hidden = true;
       this.frame.removeAttribute("src");
       this.placeholder.hidden = false;
-      this.placeholder.textContent = `3D view not reachable at ${url} — retrying in ${Math.round(this.delay / 1000)} s`;
+      this.placeholder.textContent = `3D view at ${VIEW_PATH}: ${why} — retrying in ${Math.round(this.delay / 1000)} s`;
       this._timer = setTimeout(() => this._probe(), this.delay);
       this.delay = Math.min(PROBE_MAX_MS, this.delay * 2);
     }
