@@ -37,6 +37,9 @@ ALARM = "alarm"
 STATUS = "status"
 #: The control process attached or lost: dict ``{"up": bool, "why": str}``.
 LINK_STATE = "link_state"
+#: A sample the control process flew while no server was attached, handed to the next server
+#: when it attaches (in order, before the live ones): recorded into the dive, not shown live.
+TELEMETRY_ALONE = "telemetry_alone"
 
 #: A mission's start, steps, pauses and end (dict; gcs.mission.runner), recorded in ``/mission``.
 MISSION = "mission"
@@ -44,7 +47,7 @@ MISSION = "mission"
 #: What the dashboards and the 3D view show: live telemetry, or a replayed dive (:class:`Shown`).
 SHOWN = "shown"
 
-TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE, SHOWN, MISSION)
+TOPICS = (TELEMETRY, COMMAND, EVENT, ALARM, STATUS, LINK_STATE, SHOWN, MISSION, TELEMETRY_ALONE)
 SEVERITIES = ("info", "warning", "critical")
 
 

@@ -41,6 +41,9 @@ START_TIMEOUT_S = 60.0
 #: Pauses between attempts to start a control process again after one died and the first
 #: attempt failed (the first attempt is at once).
 RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0)
+#: The server says it is alive this often, so that the control process can tell a server that
+#: stopped reading (hung, stopped) from one with nothing to say (gcs.control_process.SERVER_SILENT_S).
+PING_S = 0.25
 
 
 class CommandRefused(Exception):
@@ -180,6 +183,7 @@ class ControlProcessPort(_Port):
         #: the server's copy of the loop's timing samples, and the status request on its way
         self.timing = LoopStats()
         self._query: asyncio.Future | None = None
+        self._pinging: asyncio.Task | None = None
 
     # --- life cycle ------------------------------------------------------------------------
     def launch(self) -> None:
@@ -240,6 +244,15 @@ class ControlProcessPort(_Port):
         self.channel = chan.Channel(sock)
         self._aio.add_reader(sock.fileno(), self._readable)
         self.up = True
+        if self._pinging is None or self._pinging.done():
+            self._pinging = self._aio.create_task(self._ping(), name="control-ping")
+
+    async def _ping(self) -> None:
+        while not self._stopping:
+            c = self.channel
+            if self.up and c is not None and not c.closed:
+                c.send("ping", 0, None, "station")
+            await asyncio.sleep(PING_S)
 
     def _try_connect(self):
         try:
@@ -250,10 +263,11 @@ class ControlProcessPort(_Port):
     async def stop(self) -> None:
         """Tell the control process to disarm, go neutral and exit; wait for it."""
         self._stopping = True
-        if self._restarting is not None and not self._restarting.done():
-            self._restarting.cancel()
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await self._restarting
+        for task in (self._restarting, self._pinging):
+            if task is not None and not task.done():
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task
         if self.channel is not None and not self.channel.closed:
             self.channel.send("cmd", 0, cmd.Shutdown(), "station")
             self.channel.flush()

@@ -40,6 +40,14 @@ log = logging.getLogger("gcs.control")
 
 FIFO_PRIORITY = 10
 STATUS_PERIOD_S = 0.25
+#: A server that has sent nothing for this long (it pings every gcs.control_port.PING_S) has
+#: stopped reading: hung, or stopped. The flight treats it as no pilot until it is heard again.
+SERVER_SILENT_S = 1.0
+#: Messages of the flight while no server is attached, handed to the next one per tick after
+#: each tick's own (so the handover never costs a tick more than its time left).
+HANDOVER_PER_IDLE = 200
+#: Seconds of flight kept for the next server beyond the orphan timeout (after which it stops).
+KEEP_MARGIN_S = 10.0
 MCL_CURRENT, MCL_FUTURE = 1, 2
 
 
@@ -81,18 +89,31 @@ class ControlProcess:
         self._ticks = 0
         self._served = False  # a server was attached before
         self.dropped = 0  # telemetry the servers before this one did not read in time
-        #: events, alarms and commands produced while no server was attached (the newest ones)
-        self.unsent: deque = deque(maxlen=1000)
+        #: what the flight produced while no server was attached (events, alarms, commands, and
+        #: the telemetry as TELEMETRY_ALONE, which the next server records but does not show), in
+        #: order, handed over when a server attaches: the dive holds what was flown meanwhile
+        keep = int((self.orphan_timeout_s + KEEP_MARGIN_S) * float(part.get("rate_hz", 20.0))) + 1000
+        self.unsent: deque = deque(maxlen=min(keep, 200_000))
+        self._handing_over = False
+        self._heard = time.monotonic()  # the last message from the server (any: it pings)
+        self._silent = False  # that was too long ago: the flight has no pilot meanwhile
+        self._told_presence = False  # what the server last said of its pilot
         loop = self.flight.loop
         self._apply = self.flight.apply_pending
         loop.before_tick = self._before_tick
 
     # --- channel ------------------------------------------------------------------------------
     def _out(self, topic: str, payload) -> None:
-        if self.channel is not None:
+        if self.channel is None:  # kept for the next server: what happened meanwhile
+            if topic == bus.TELEMETRY:
+                self.unsent.append((bus.TELEMETRY_ALONE, payload))
+            elif topic not in chan.DROPPABLE:
+                self.unsent.append((topic, payload))
+        elif self._handing_over:  # behind what is still being handed over, in order
+            if topic != bus.STATUS:
+                self.unsent.append((topic, payload))
+        else:
             self.channel.send(topic, payload)
-        elif topic not in chan.DROPPABLE:  # kept for the next server: what happened meanwhile
-            self.unsent.append((topic, payload))
 
     def _accept(self) -> None:
         try:
@@ -113,13 +134,16 @@ class ControlProcess:
             return
         self.channel = new
         self.orphan_since = None
+        self._heard = time.monotonic()
+        self._silent = False
         f = self.flight
         new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
                            "status": f.status(raw=True)})
-        while self.unsent:
-            new.send(*self.unsent.popleft())
+        self._handing_over = bool(self.unsent)  # what follows queues up behind it
         if self._served:
-            f.record_event("server_attached", "a station server reattached to the control process")
+            alone = sum(1 for topic, _ in self.unsent if topic == bus.TELEMETRY_ALONE)
+            f.record_event("server_attached", "a station server reattached to the control process"
+                           + (f"; the {alone} samples flown without one are in its dive" if alone else ""))
         self._served = True
 
     def _receive(self) -> None:
@@ -131,9 +155,19 @@ class ControlProcess:
         except chan.Closed as exc:
             self._server_gone(str(exc))
             return
+        if messages:
+            self._heard = time.monotonic()
+            if self._silent:
+                self._silent = False
+                self.flight.submit(cmd.PilotPresence(connected=self._told_presence), "station")
+                self.flight.record_event("server_heard", "the station server is heard again; "
+                                         f"{c.dropped - self._dropped_at_silence} samples it did not read "
+                                         "meanwhile are not in its dive")
         for kind, rid, command, source in messages:
             if kind != "cmd":
-                continue
+                continue  # a ping
+            if isinstance(command, cmd.PilotPresence):
+                self._told_presence = command.connected
             reply = None if rid == 0 else (lambda r, rid=rid: self._reply(rid, r))
             self.flight.submit(command, source, reply)
 
@@ -162,7 +196,16 @@ class ControlProcess:
         """After a tick, before the next deadline: channel upkeep, status, bounded GC."""
         f = self.flight
         now = time.monotonic()
+        if self.channel is not None and not self._silent and now - self._heard > SERVER_SILENT_S:
+            # not closed, but not reading either (hung, stopped): nobody is flying the vehicle
+            self._silent = True
+            self._dropped_at_silence = self.channel.dropped
+            f.submit(cmd.PilotPresence(connected=False), "station")
+            f.record_event("server_silent", f"the station server has sent nothing for {now - self._heard:.1f} s "
+                           "(hung or stopped?): flying on, no pilot connected", "warning")
         if self.channel is not None:
+            if self._handing_over:
+                self._hand_over(next_deadline)
             if now >= self._next_status:
                 self._next_status = now + STATUS_PERIOD_S
                 f.realtime["telemetry_dropped"] = self.dropped + self.channel.dropped
@@ -182,6 +225,18 @@ class ControlProcess:
             gc.collect(0)
             if self._ticks % 200 == 0 and left > 0.010:
                 gc.collect(1)
+
+    def _hand_over(self, next_deadline: float) -> None:
+        """Part of what was produced with no server attached, in order, to the new one: at most
+        HANDOVER_PER_IDLE messages, and none once the tick's time left is short."""
+        c = self.channel
+        for _ in range(HANDOVER_PER_IDLE):
+            if not self.unsent or next_deadline - time.monotonic() < 0.004:
+                break
+            c.send(*self.unsent.popleft())
+        self._handing_over = bool(self.unsent)
+
+    _dropped_at_silence = 0
 
     def run(self) -> int:
         f = self.flight

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from gcs.bench.launch import StationProcess
@@ -82,6 +83,18 @@ def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(t
         else:
             first.stop()
     wait_until(lambda: not alive(pid), "the control process's exit once the new server stopped", 10)
+    # what was flown while no server was attached is in the new server's dive: it starts where
+    # the dead server's (salvaged) dive ends, and has no gap, though the new server started
+    # about a second of wall time (5 s of vehicle time) after the old one died
+    from tests.recording_files import read_dive
+
+    dives = sorted([m["t"] for _, _, m in read_dive(p)["messages"]["/telemetry"]]
+                   for p in (tmp_path / "rec").glob("*.mcap"))
+    assert len(dives) == 2
+    t1, t2 = dives  # the dead server's, salvaged up to its last flush; the new server's
+    assert t2[0] - t1[-1] < 2.0, (t1[-1], t2[0])
+    assert np.allclose(np.diff(t2), 0.05), "every tick, flown alone or not, is in the dive"
+    assert t2[0] < t_killed + 1.0 and t2[-1] > t_killed + 4.0
 
 
 def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_vehicle(tmp_path):
@@ -203,3 +216,38 @@ def test_no_command_imports_anything_on_the_loops_thread():
     r = subprocess.run([sys.executable, "-c", child], input=sent, capture_output=True, timeout=120)
     assert r.returncode == 0, r.stderr.decode()
     assert r.stdout.decode().strip() == "[]"
+
+
+def test_a_hung_server_is_no_pilot_for_the_flight_until_it_is_heard_again(tmp_path):
+    import json
+
+    from websockets.sync.client import connect
+
+    st = StationProcess("--recordings", str(tmp_path), "--initial-depth", "0.5", "--pilot-lost-after", "1")
+    try:
+        c = st.client
+        with connect(st.ws_url("pilot")) as ws:
+            hello = json.loads(ws.recv(timeout=5))
+            assert hello["control"]["you_hold"] is True  # a pilot, flying
+            me = {"X-GCS-Client": hello["client_secret"]}
+            assert c.post("/api/v1/arm", headers=me).status_code == 200
+            modes = {"auto_depth": True, "auto_heading": True}
+            assert c.put("/api/v1/modes", json=modes, headers=me).status_code == 200
+            # the server stops (SIGSTOP: not closed, just not reading) for three seconds: one to
+            # be noticed, one of no pilot before the failsafe, one under it
+            st.proc.send_signal(signal.SIGSTOP)
+            try:
+                time.sleep(3.0)
+            finally:
+                st.proc.send_signal(signal.SIGCONT)
+            events = wait_until(lambda: (lambda ev: ev if "server_heard" in [e["code"] for e in ev] else None)(
+                c.get("/api/v1/events").json()), "the server heard again", 15)
+            codes = [e["code"] for e in events]
+            assert codes.index("server_silent") < codes.index("pilot_lost") < codes.index("server_heard")
+            silent = next(e for e in events if e["code"] == "server_silent")
+            assert silent["severity"] == "warning" and "no pilot connected" in silent["message"]
+            # its pilot is still there: the failsafe lets go once the server is heard
+            wait_until(lambda: "pilot_back" in [e["code"] for e in c.get("/api/v1/events").json()], "pilot back", 10)
+            assert c.get("/api/v1/status").json()["armed"] is True
+    finally:
+        st.stop()

@@ -44,6 +44,7 @@ class DiveRecording:
         if r is None:
             return
         b.subscribe(bus.TELEMETRY, r.on_tick)
+        b.subscribe(bus.TELEMETRY_ALONE, r.on_tick)  # flown while no server was attached
         b.subscribe(bus.COMMAND, lambda c: record_command(r, c))
         b.subscribe(bus.EVENT, lambda e: r.note(schemas.EVENTS, {
             "t": e.t, "kind": e.code, "severity": e.severity, "message": e.message,
