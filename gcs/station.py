@@ -322,6 +322,16 @@ class Station:
         # answered like any command, so the state mirror shows them as soon as they apply
         self.port.submit(cmd.SetGains(depth=g.depth, yaw=g.yaw), source="station", reply=lambda r: None)
 
+    def arm_warnings(self) -> list[str]:
+        """What the pilot who just armed must know that does not stop the flight (the dive not
+        being recorded); each one is also an event."""
+        r = self.recording.recorder
+        why = r.arm_warning() if r is not None else None
+        if why is None:
+            return []
+        self.record_event("recording_at_risk", why, "warning")
+        return [why]
+
     # --- pilots --------------------------------------------------------------------------------
     def pilot_connected(self) -> bool:
         """The one definition of "a pilot is connected": someone holds the control lease (a

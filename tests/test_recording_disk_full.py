@@ -181,3 +181,89 @@ def test_a_stuck_disk_never_holds_up_the_loop(tmp_path, monkeypatch):
     assert released[0] is True
     (path,) = tmp_path.glob("*.mcap")
     assert [m["seq"] for _, _, m in read_dive(path)["messages"][schemas.TELEMETRY]] == list(range(1, 301))
+
+
+class RefusingFile:
+    """A file on a disk with no space left: made, but every write refused (ENOSPC)."""
+
+    def __init__(self, f):
+        self._f = f
+
+    def write(self, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._f.close()
+
+
+def refusing_open(path, mode="r", *args, **kw):
+    f = open(path, mode, *args, **kw)
+    return RefusingFile(f) if "w" in mode or "x" in mode else f
+
+
+def test_a_probe_on_a_full_disk_leaves_no_file_behind(tmp_path, monkeypatch):
+    monkeypatch.setattr(writer, "open", refusing_open, raising=False)
+    rec = Recorder(tmp_path, lambda: {}, thread=False)
+    assert rec.error == f"recordings folder {tmp_path} is not writable: No space left on device"
+    assert rec._probe() is False and rec._probe() is False  # the writer's retries
+    assert list(tmp_path.iterdir()) == []  # no .probe-<pid> files piling up
+
+
+def test_arming_with_little_space_left_is_answered_with_a_warning(tmp_path, monkeypatch):
+    rec = Recorder(tmp_path, lambda: {}, thread=False)
+    assert rec.arm_warning() is None
+    monkeypatch.setattr(writer.shutil, "disk_usage", lambda p: type("U", (), {"free": 10 * 2**20})())
+    assert rec.arm_warning() == (f"only 10.0 MiB free in {tmp_path} (under 100 MiB): the dive stops being "
+                                 "recorded when the disk is full")
+    rec.error = "recordings folder x is not writable: No space left on device"
+    assert rec.arm_warning() == f"this dive will not be recorded: {rec.error}"
+
+
+def test_arming_where_nothing_can_be_recorded_says_so_in_the_answer(tmp_path):
+    from gcs.bench.launch import StationProcess
+
+    (tmp_path / "file").write_text("not a folder")
+    st = StationProcess("--recordings", str(tmp_path / "file" / "rec"))
+    try:
+        r = st.client.post("/api/v1/arm")
+        assert r.status_code == 200 and r.json()["armed"] is True  # arming is never refused for it
+        why = f"recordings folder {tmp_path / 'file' / 'rec'} is not writable: Not a directory"
+        assert r.json()["warnings"] == [f"this dive will not be recorded: {why}"]
+        ev = [e for e in st.client.get("/api/v1/events").json() if e["code"] == "recording_at_risk"]
+        assert len(ev) == 1 and ev[0]["severity"] == "warning"
+    finally:
+        st.stop()
+
+
+def test_a_salvage_on_a_still_full_disk_leaves_the_file_as_it_was_and_nothing_else(tmp_path, monkeypatch, caplog):
+    import logging
+
+    from gcs.recording import recovery
+    from gcs.recording.scan import inspect
+    from tests.recording_files import synthetic_dive
+
+    whole = synthetic_dive(tmp_path / "made", 200)
+    folder = tmp_path / "rec"
+    folder.mkdir()
+    cut = folder / whole.name
+    data = whole.read_bytes()[: len(whole.read_bytes()) * 2 // 3]  # cut short, as by a crash
+    cut.write_bytes(data)
+    monkeypatch.setattr(recovery, "open", refusing_open, raising=False)
+    with pytest.raises(recovery.SalvageFailed, match="No space left on device"):
+        recovery.salvage(cut)
+    assert cut.read_bytes() == data and sorted(p.name for p in folder.rglob("*")) == [cut.name, "quarantine"]
+    # at start-up: one line in the log, no traceback, and the same clean folder
+    with caplog.at_level(logging.WARNING):
+        assert DiveLibrary(folder, None).recover_all() == []
+    (rec,) = [r for r in caplog.records if "could not be salvaged" in r.getMessage()]
+    assert rec.exc_info is None and rec.levelno == logging.WARNING
+    assert sorted(p.name for p in folder.rglob("*")) == [cut.name, "quarantine"]
+    monkeypatch.undo()  # space again: the next start salvages it
+    assert DiveLibrary(folder, None).recover_all() == [cut.stem]
+    assert inspect(cut).state == "complete" and (folder / "quarantine" / cut.name).read_bytes() == data

@@ -124,7 +124,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         """``accept_vehicle_failsafes``: arm a MAVLink vehicle whose failsafe parameters are not
         what the station requires (docs/mavlink.md)."""
         await command(request, cmd.Arm(accept_vehicle_failsafes=accept_vehicle_failsafes))
-        return station.status()
+        return {**station.status(), "warnings": station.arm_warnings()}  # e.g. the dive not recorded
 
     @app.post("/api/v1/disarm")
     async def disarm(request: Request):

@@ -24,7 +24,7 @@ import stat
 from pathlib import Path
 
 from gcs.recording import schemas
-from gcs.recording.recovery import QUARANTINE, FileInUse, Unsalvageable, note_path, salvage
+from gcs.recording.recovery import QUARANTINE, FileInUse, SalvageFailed, Unsalvageable, note_path, salvage
 from gcs.recording.scan import FileCheck, inspect
 from gcs.recording.summary import SUMMARY_VERSION, SummaryBuilder, bucket_profile
 from sim.errors import RangeError
@@ -151,6 +151,8 @@ class DiveLibrary:
                 log.info("not recovering %s: another process is writing it", p.name)
             except Unsalvageable:
                 pass  # moved to quarantine/ and logged once, by quarantine()
+            except SalvageFailed as exc:
+                log.warning("%s", exc)  # one line: the reason is the disk, not a defect
             except Exception:
                 log.exception("could not recover %s", p.name)
             self._cache.pop(p.stem, None)

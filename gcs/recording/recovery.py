@@ -61,6 +61,11 @@ class Unsalvageable(ValueError):
     """No dive in the file at all; it was moved into the quarantine folder."""
 
 
+class SalvageFailed(OSError):
+    """The salvage could not be written (a full disk): the file is left as it was, and nothing
+    of the attempt remains."""
+
+
 def _now() -> str:
     return dt.datetime.now(dt.UTC).isoformat().replace("+00:00", "Z")
 
@@ -78,22 +83,27 @@ def note_path(path: Path) -> Path:
     return path.parent / QUARANTINE / f"{path.stem}.json"
 
 
-def _keep_original(path: Path) -> Path:
-    """The original's bytes under ``quarantine/`` (a hard link: no copy, no window without it)."""
+def _keep_original(path: Path) -> tuple[Path, bool]:
+    """The original's bytes under ``quarantine/`` (a hard link: no copy, no window without it),
+    and whether this call put them there. A copy that fails (a full disk) leaves nothing."""
     q = path.parent / QUARANTINE
     q.mkdir(exist_ok=True)
     for n in range(1, 1000):
         target = q / (path.name if n == 1 else f"{path.stem}-{n}{path.suffix}")
         if target.exists():
             if os.path.samefile(target, path):
-                return target
+                return target, False
             continue
         try:
             os.link(path, target)
         except OSError:
-            shutil.copy2(path, target)
+            try:
+                shutil.copy2(path, target)
+            except OSError:
+                target.unlink(missing_ok=True)
+                raise
         _fsync_dir(q)
-        return target
+        return target, True
     raise OSError(f"no free name in {q} for {path.name}")
 
 
@@ -190,7 +200,7 @@ def quarantine(path: Path, check: FileCheck) -> dict:
     note = {"id": path.stem, "state": "damaged", "salvaged": False, "reason": check.reason,
             "quarantined_at": _now(), "original_bytes": path.stat().st_size,
             "file": f"{QUARANTINE}/{path.name}"}
-    kept = _keep_original(path)
+    kept, _ = _keep_original(path)
     note["file"] = f"{QUARANTINE}/{kept.name}"
     tmp = note_path(path).with_suffix(".json.tmp")
     tmp.write_text(json.dumps(note, indent=1))
@@ -212,7 +222,7 @@ def salvage(path: Path) -> dict:
         if check.state == "unreadable":
             note = quarantine(path, check)
             raise Unsalvageable(f"{path.name}: {note['reason']}; kept as {note['file']}")
-        kept_as = _keep_original(path)
+        kept_as, kept_now = _keep_original(path)
         recovery = {
             "recovered": True, "recovered_at": _now(), "original_bytes": len(buf),
             "original": f"{QUARANTINE}/{kept_as.name}", "why": check.reason,
@@ -220,11 +230,18 @@ def salvage(path: Path) -> dict:
             "chunks": len(check.chunks), "gaps": [g.to_json() for g in check.gaps],
             "report": check.summary_text(),
         }
-        with open(tmp, "wb") as dst:
-            messages, _ = _rewrite(buf, dst, "l2rov-gcs recovery", {schemas.META_RECOVERY: recovery})
-            dst.flush()
-            os.fsync(dst.fileno())
-        os.replace(tmp, path)
+        try:
+            with open(tmp, "wb") as dst:
+                messages, _ = _rewrite(buf, dst, "l2rov-gcs recovery", {schemas.META_RECOVERY: recovery})
+                dst.flush()
+                os.fsync(dst.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:  # a full disk: as it was before, to be salvaged at the next start
+            tmp.unlink(missing_ok=True)
+            if kept_now:
+                kept_as.unlink(missing_ok=True)
+            raise SalvageFailed(f"{path.name} could not be salvaged ({exc.strerror or exc}): left as it "
+                                "is, to be salvaged at the next start") from None
     _fsync_dir(path.parent)
     log.warning("recovered %s into a new file: %s (original kept as %s)", path.name, recovery["report"],
                 recovery["original"])

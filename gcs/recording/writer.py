@@ -33,12 +33,14 @@ milliseconds.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import errno
 import fcntl
 import logging
 import math
 import os
+import shutil
 import threading
 import time
 from collections import deque
@@ -61,6 +63,9 @@ IDLE_POLL_S = 0.02
 #: How often an unusable folder is probed again while no dive is recorded.
 REPROBE_S = 5.0
 ALARM_FAILED = "recording_failed"
+#: Arming with less free space than this in the recordings folder is answered with a warning
+#: (a dive at 20 Hz takes about 1 MiB a minute: this is well over an hour's worth).
+MIN_FREE_BYTES = 100 * 2**20
 ALARM_BEHIND = "recording_behind"
 
 
@@ -244,6 +249,20 @@ class Recorder:
         self.alarms.set(ALARM_BEHIND, time.monotonic() - self._last_drop < 5.0,
                         "the recorder is falling behind: samples are not being recorded", "warning")
 
+    def arm_warning(self) -> str | None:
+        """Why the dive an arm starts may not be recorded, or None: the pilot is told in the arm's
+        answer (arming is never refused for it). Cheap: a statvfs, in the server."""
+        if self.error is not None:
+            return f"this dive will not be recorded: {self.error}"
+        try:
+            free = shutil.disk_usage(self.folder).free
+        except OSError as exc:
+            return f"this dive may not be recorded: {self.folder}: {exc.strerror or exc}"
+        if free < MIN_FREE_BYTES:
+            return (f"only {free / 2**20:.1f} MiB free in {self.folder} (under {MIN_FREE_BYTES // 2**20} MiB): "
+                    "the dive stops being recorded when the disk is full")
+        return None
+
     # --- status --------------------------------------------------------------------------------
     def status(self) -> dict:
         return {"folder": str(self.folder), "ok": self.error is None, "error": self.error,
@@ -280,15 +299,19 @@ class Recorder:
     # --- writer thread -------------------------------------------------------------------------
     def _probe(self) -> bool:
         """Is the folder usable? Sets or clears :attr:`error` accordingly."""
+        probe = self.folder / f".probe-{os.getpid()}"
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            probe = self.folder / f".probe-{os.getpid()}"
             with open(probe, "wb") as f:
                 f.write(b"ok")
-            probe.unlink()
+                f.flush()
+                os.fsync(f.fileno())  # a full disk may refuse the bytes only here
         except OSError as exc:
             self.error = f"recordings folder {self.folder} is not writable: {exc.strerror or exc}"
             return False
+        finally:
+            with contextlib.suppress(OSError):  # one that was made but not written is removed too
+                probe.unlink()
         self.error = None
         return True
 

@@ -99,6 +99,8 @@ export class FlightControls {
       const st = arm ? await api.arm() : await api.disarm();
       if (st && typeof st === "object" && "armed" in st) this.onStatus(st);
       else this.setArmed(arm);
+      // armed, but something the pilot must know (the dive not being recorded)
+      if (arm && Array.isArray(st?.warnings) && st.warnings.length) this._error(`armed: ${st.warnings.join("; ")}`);
     } catch (e) {
       this._error(`${arm ? "arm" : "disarm"} failed: ${e.message}`);
     }
