@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from gcs.bench.launch import StationProcess
+from gcs.loop import RATE_RANGE_HZ
 
 
 async def _clients(url: str, n: int, warmup: float, seconds: float) -> list[float]:
@@ -87,15 +88,41 @@ def largest_trajectory() -> tuple[bytes, int]:
     return ('{"depth_m":[' + ",".join(pts) + "]}").encode(), len(pts)
 
 
-def _flood(station, body: bytes, stop, sent: list) -> None:
-    """Post ``body`` to /trajectory as fast as the station answers, until ``stop`` is set."""
+def largest_mission() -> tuple[bytes, int]:
+    """The largest legal mission file (just under the body limit): one trajectory step holding
+    as many waypoints as fit, as JSON (which a YAML mission file may be)."""
+    body, n = largest_trajectory()
+    head = b'{"name":"largest","steps":[{"type":"trajectory",'
+    body = head + body[1:-1][: len(body) - len(head) - 80].rsplit(b"],", 1)[0] + b"]]}]}"
+    return body, body.count(b"[") - 2  # the steps list and the depth list hold the waypoints
+
+
+#: What each flood row sends, as fast as the station answers: (method, path, body, points).
+def flood_request(kind: str) -> tuple[str, str, bytes | None, int]:
+    if kind == "traj":
+        body, n = largest_trajectory()
+        return "POST", "/api/v1/trajectory", body, n
+    if kind == "mission":
+        body, n = largest_mission()
+        return "POST", "/api/v1/missions/check", body, n
+    if kind == "status":
+        return "GET", "/api/v1/status?window_ticks=4000", None, 4000
+    raise ValueError(f"flood = {kind!r}; allowed: traj, mission, status")
+
+
+FLOOD_THREADS = 4  # clients flooding at once (a status window answers in well under a tick)
+
+
+def _flood(station, request, stop, sent: list) -> None:
+    """Send ``request`` as fast as the station answers, until ``stop`` is set."""
+    method, path, body, _ = request
     while not stop.is_set():
-        r = station.client.post("/api/v1/trajectory", content=body, headers={"content-type": "application/json"})
+        r = station.client.request(method, path, content=body, headers={"content-type": "application/json"})
         sent.append(r.status_code)
 
 
 def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job: dict | None = None,
-            flood: bool = False) -> dict:
+            flood: str | None = None) -> dict:
     recordings = tempfile.mkdtemp(prefix="gcs-bench-")
     try:
         station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True)
@@ -105,11 +132,13 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
     flooding, sent = threading.Event(), []
     try:
         job_id = _start_job(station, job) if job else None
-        if flood:  # armed, holding, and the largest legal trajectory sent as fast as it is answered
+        if flood:  # armed, holding, and the largest legal body sent as fast as it is answered
             station.client.post("/api/v1/arm").raise_for_status()
             station.client.put("/api/v1/modes", json={"auto_depth": True, "auto_heading": True}).raise_for_status()
-            body, n_points = largest_trajectory()
-            threading.Thread(target=_flood, args=(station, body, flooding, sent), daemon=True).start()
+            request = flood_request(flood)
+            n_points = request[3]
+            for _ in range(1 if flood == "traj" else FLOOD_THREADS):
+                threading.Thread(target=_flood, args=(station, request, flooding, sent), daemon=True).start()
         lat = asyncio.run(_clients(station.ws_url("pilot"), clients, warmup, seconds))
         flooding.set()
         # the loop's own view of the window: jitter percentiles over the last ticks
@@ -137,9 +166,9 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
         "latency_p50_ms": float(np.percentile(lat_ms, 50)) if lat_ms.size else float("nan"),
         "latency_p99_ms": float(np.percentile(lat_ms, 99)) if lat_ms.size else float("nan"),
         "messages": int(lat_ms.size),
-        "job": "tune" if job else "traj" if flood else "-",
+        "job": "tune" if job else flood or "-",
         "job_evaluations": evaluations,
-        "trajectories": (len(sent), sum(1 for c in sent if c == 200), n_points) if flood else None,
+        "flood": (flood, len(sent), sum(1 for c in sent if c == 200), n_points) if flood else None,
     }
 
 
@@ -152,8 +181,9 @@ def main(args) -> int:
     rows = [measure(rate, n, seconds) for rate in (20.0, 50.0) for n in (0, 20)]
     # the loop at 20 Hz while a tuning job computes in the station's low-priority worker
     rows.insert(1, measure(20.0, 0, seconds, job=TUNING_JOB))
-    # the loop at 50 Hz while the largest legal trajectory arrives as fast as the server answers
-    rows.append(measure(50.0, 0, seconds, flood=True))
+    # the loop at its highest rate while the largest legal trajectory, mission file or status
+    # window is asked for as fast as the server answers
+    rows += [measure(RATE_RANGE_HZ[1], 0, seconds, flood=kind) for kind in ("traj", "mission", "status")]
     if getattr(args, "soak", 0):
         rows.append(measure(20.0, 1, float(args.soak)))
     print(f"{'rate':>6} {'clients':>7} {'jit p50':>8} {'jit p99':>8} {'jit max':>8} {'overrun':>7} "
@@ -163,10 +193,12 @@ def main(args) -> int:
               f"{r['jitter_max_ms']:>8.3f} {r['overruns']:>7d} {r['missed_deadlines']:>6d} "
               f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d} {r['job']:>5}")
     for r in rows:
-        if r["trajectories"] is not None:
-            n, ok, pts = r["trajectories"]
-            print(f"  traj: {n} trajectories of {pts} waypoints (the largest legal body) posted during the "
-                  f"window, {ok} accepted")
+        if r["flood"] is not None:
+            kind, n, ok, pts = r["flood"]
+            what = {"traj": f"trajectories of {pts} waypoints (the largest legal body) posted",
+                    "mission": f"mission files of one {pts}-waypoint trajectory (the largest legal body) checked",
+                    "status": f"status requests over a {pts}-tick window, {FLOOD_THREADS} clients at once"}[kind]
+            print(f"  {kind}: {n} {what} during the window at {r['rate_hz']:g} Hz, {ok} answered 200")
         if r["job_evaluations"] is not None:
             print(f"  job: a Case 2 depth tune over 16 Monte-Carlo vehicles in the station's worker (nice "
                   f"+10), {r['job_evaluations']} candidates evaluated by the end of the window")
