@@ -14,7 +14,7 @@ from websockets.sync.client import connect
 from gcs.api.json_limits import MAX_DEPTH
 from gcs.bench.launch import ROOT, StationProcess
 from tests.stations import running
-from tests.waiting import recv_type
+from tests.waiting import recv_type, wait_until
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +98,9 @@ def test_the_lease_cannot_be_borrowed_with_the_public_id(station):
             told = recv_type(a, "command")
             assert (told["command"], told["result"]) == ("set_modes", "refused") and "mallory" in told["detail"]
             assert c.post("/api/v1/disarm", headers=mallory).status_code == 200
-    # the secret died with its websocket
+    # the secret died with its websocket (once the server has seen it close: the client's close
+    # returns at the closing handshake, before the server's handler has let go)
+    wait_until(lambda: c.get("/api/v1/status").json()["clients"] == 0, "the websockets closed on the server")
     r = c.post("/api/v1/disarm", headers={"X-GCS-Client": ha["client_secret"]})
     assert r.status_code == 403
 

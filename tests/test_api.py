@@ -126,7 +126,7 @@ def test_trajectory_progress_and_cancel(station, api):
         ("put", "/api/v1/gains/depth", {"b_p": 20, "d_p": 0.05, "mu_p": 1.5, "b_d": 13, "d_d": 0.25,
                                         "mu_d": 0.2}, "mu_p", "[0, 1]"),
         ("put", "/api/v1/gains/yaw", {"b_p": -4, "d_p": 0.1, "mu_p": 0.1, "b_d": 5, "d_d": 0.25,
-                                      "mu_d": 0.2}, "b_p", "(0, inf)"),
+                                      "mu_d": 0.2}, "b_p", "[0.001, 10000]"),
         ("put", "/api/v1/gains/roll", {"b_p": 4, "d_p": 0.1, "mu_p": 0.1, "b_d": 5, "d_d": 0.25,
                                        "mu_d": 0.2}, "axis", "depth, yaw"),
         ("post", "/api/v1/sim/disturbance", {"damping_scale": {"twist": 2}}, "damping_scale.twist", "yaw"),

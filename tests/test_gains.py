@@ -21,8 +21,12 @@ def test_presets_are_tables_3_and_4():
 
 @pytest.mark.parametrize(
     "field,value,allowed",
-    [("mu_p", 1.5, "[0, 1]"), ("mu_d", -0.1, "[0, 1]"), ("b_p", 0.0, "(0, inf)"),
-     ("d_p", -1.0, "(0, inf]"), ("b_d", math.nan, "(0, inf)"), ("k_i", -2.0, "[0, inf)")],
+    [("mu_p", 1.5, "[0, 1]"), ("mu_d", -0.1, "[0, 1]"), ("b_p", 0.0, "[0.001, 10000]"),
+     ("d_p", -1.0, "[0.0001, 1000] (null for inf)"), ("b_d", math.nan, "[0.001, 10000]"),
+     ("k_i", -2.0, "[0, 10000]"),
+     # beyond any thrust, under any resolution, a linear region no sensor resolves, a boolean
+     ("b_p", 1e308, "[0.001, 10000]"), ("b_d", 1e-320, "[0.001, 10000]"),
+     ("d_d", 1e-9, "[0.0001, 1000] (null for inf)"), ("mu_p", True, "[0, 1]")],
 )
 def test_bad_gain_names_field_value_and_range(field, value, allowed):
     good = PAPER_CASE2.depth.to_json()

@@ -120,7 +120,7 @@ def test_the_pilots_value_is_checked_against_the_gain_ranges():
     assert with_value(p, 7.0).gains.b_p == 7.0
     with pytest.raises(RangeError) as e:
         with_value(p, -1.0)
-    assert (e.value.field, e.value.value, e.value.allowed) == ("b_p", -1.0, "(0, inf)")
+    assert (e.value.field, e.value.value, e.value.allowed) == ("b_p", -1.0, "[0.001, 10000]")
 
 
 def test_the_set_point_must_leave_room_for_the_step_below_the_depth_limit():

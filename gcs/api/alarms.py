@@ -10,14 +10,15 @@ lease (a second pilot watching may acknowledge) and is logged as an event.
 from __future__ import annotations
 
 from fastapi import APIRouter, FastAPI, Request
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from gcs.api.control import caller_identity
+from gcs.api.schemas import STRICT
 from sim.errors import RangeError
 
 
 class AckIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     code: str | None = Field(None, max_length=64, description="the alarm to acknowledge; omitted: all")
 
 

@@ -8,24 +8,34 @@ a script that sends none is known by its address, and holds the lease while it k
 
 from __future__ import annotations
 
-from fastapi import APIRouter, FastAPI, Request
+from fastapi import APIRouter, FastAPI, HTTPException, Request
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
+from gcs.api.schemas import STRICT
 from gcs.auth import LeaseConflict, Role
 from gcs.commands import ReleaseControl, TakeControl
 
 NAME_MAX = 32
+_A = {Role.PILOT: "a pilot's", Role.OBSERVER: "an observer's"}
 
 
 class TakeIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     name: str | None = Field(None, max_length=NAME_MAX, description="a label shown to other pilots")
 
 
 def caller(request: Request) -> tuple[Role, str]:
-    """(role, client id) that the security middleware established for this request."""
-    return request.state.role, request.state.client_id
+    """(role, client id) that the security middleware established for this request. A request
+    may act as a dashboard (its ``X-GCS-Client`` secret) only with that dashboard's role: the pilot
+    token with an observer websocket's secret would make that observer's connection the lease
+    holder, a dashboard that can send nothing (403)."""
+    role, cid = request.state.role, request.state.client_id
+    ws = request.app.state.station.ws_clients.get(cid)
+    if ws is not None and ws.role is not role:
+        raise HTTPException(403, f"X-GCS-Client is the secret of {_A[ws.role]} websocket; {_A[role]} "
+                                 f"token acts only as {_A[role]} dashboard")
+    return role, cid
 
 
 def display_name(request: Request, given: str | None = None) -> str:

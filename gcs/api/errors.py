@@ -18,7 +18,10 @@ from sim.errors import RangeError
 
 def _json_safe(v, depth: int = 0):
     """``v`` as JSON can carry it, cut short below a few levels (a refused value is shown to
-    help, and must never cost a deep recursion)."""
+    help, and must never cost a deep recursion); a lone surrogate in a string is shown as its
+    escape, since it cannot be encoded and the answer would fail as a 500."""
+    if isinstance(v, str):
+        return v.encode("utf-8", "backslashreplace").decode("utf-8")
     if depth > 8 and isinstance(v, (list, tuple, dict)):
         return "..."
     if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 128:
@@ -30,14 +33,14 @@ def _json_safe(v, depth: int = 0):
     if isinstance(v, (list, tuple)):
         return [_json_safe(x, depth + 1) for x in v[:50]]
     if isinstance(v, dict):
-        return {str(k)[:80]: _json_safe(x, depth + 1) for k, x in list(v.items())[:50]}
+        return {_json_safe(str(k)[:80]): _json_safe(x, depth + 1) for k, x in list(v.items())[:50]}
     if v is None or isinstance(v, (str, int, float, bool)):
         return v
     return repr(v)[:200]
 
 
 def problem(field: str, value, msg: str) -> dict:
-    return {"field": field, "value": _json_safe(value), "msg": msg}
+    return {"field": _json_safe(field), "value": _json_safe(value), "msg": _json_safe(msg)}
 
 
 def unprocessable(items: list[dict]) -> JSONResponse:

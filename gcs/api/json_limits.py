@@ -7,6 +7,14 @@ websocket, a traceback in the log that costs the server process milliseconds. Ev
 the station accepts is an object a few levels deep holding short numbers, so the limits below
 are far above anything legitimate, and the check is linear in the text with no recursion.
 
+What the parser lets through that no field can use is refused here too, naming the field:
+``NaN``, ``Infinity`` and literals beyond a double's range (1e400 parses as inf), which would
+pass a type check and come back as a 500 when an answer holding them is rendered; and strings
+holding a lone UTF-16 surrogate (``"\\ud800"``), which cannot be encoded as UTF-8 and would fail
+the same way. Both are only looked for when the text could hold them (an escape of a surrogate,
+a bare ``NaN``/``Infinity``, an exponent of three digits), so a large ordinary body costs no walk.
+:func:`refuse_unusable` applies the same rules to any parsed document (mission files in YAML).
+
 :func:`check` returns the parsed value or raises :class:`JsonRefused` naming what is wrong in the
 API's one error shape (``field``, ``value``, ``msg``); ``kind`` tells a websocket which close
 code fits (``malformed`` 1007, ``limit`` 1008).
@@ -15,6 +23,7 @@ code fits (``malformed`` 1007, ``limit`` 1008).
 from __future__ import annotations
 
 import json
+import math
 import re
 from itertools import accumulate
 
@@ -27,6 +36,11 @@ _STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.S)  # the unrolled form: no
 _NOT_BRACKET = re.compile(r"[^\[\]{}]+")
 _STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
 _NUMBER = re.compile(rf"[-+0-9.eE]{{{MAX_NUMBER_CHARS + 1},}}")
+#: text that may parse into a value no field can take: an escaped surrogate, a bare NaN or
+#: Infinity, an exponent large enough to overflow a double (with at most 40 digits before it)
+_MAYBE_SURROGATE = re.compile(r"\\u[dD][89a-fA-F]")
+_MAYBE_NOT_FINITE = re.compile(r"NaN|Infinity|[eE][-+]?[0-9]{3}")
+_SURROGATE = re.compile("[\ud800-\udfff]")
 
 
 class JsonRefused(ValueError):
@@ -42,6 +56,47 @@ def _depth(bare: str) -> int:
         return MAX_DEPTH if "[" in bare or "{" in bare else 0  # cannot be deeper than allowed
     brackets = _NOT_BRACKET.sub("", bare)
     return max(accumulate(map(_STEP.__getitem__, brackets)), default=0)
+
+
+def _shown(s: str, limit: int = 80) -> str:
+    """``s`` as it can be shown back (surrogates written as escapes), cut to ``limit``."""
+    return s[:limit].encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def _join(path: str, key) -> str:
+    if isinstance(key, int) and not isinstance(key, bool):
+        return f"{path}[{key}]" if path else f"[{key}]"
+    key = _shown(str(key), 40)
+    return f"{path}.{key}" if path else key
+
+
+def refuse_unusable(value, where: str = "body") -> None:
+    """Raise :class:`JsonRefused` for the first number that is not finite or string (value or
+    key) holding a lone surrogate in ``value``, in document order, naming its path
+    (``steps[2].duration_s``; ``where`` for the document itself). Iterative: the depth is
+    bounded before, but a walk must not be what recursion limits catch."""
+    stack = [("", value)]
+    while stack:
+        path, v = stack.pop()
+        field = path or where
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                raise JsonRefused(field, str(v), f"{field} = {v}: only finite numbers are allowed (no NaN, "
+                                  f"Infinity or literal beyond ±1.8e308)", "limit")
+        elif isinstance(v, str):
+            if _SURROGATE.search(v):
+                raise JsonRefused(field, _shown(v), f"{field} holds a lone UTF-16 surrogate: strings must "
+                                  f"be valid Unicode (UTF-8)", "malformed")
+        elif isinstance(v, dict):
+            items = list(v.items())
+            for k, _ in items:
+                if isinstance(k, str) and _SURROGATE.search(k):
+                    raise JsonRefused(_join(path, k) or where, _shown(k), f"the key {_shown(k)!r} in {field} "
+                                      f"holds a lone UTF-16 surrogate: strings must be valid Unicode (UTF-8)",
+                                      "malformed")
+            stack.extend((_join(path, k), x) for k, x in reversed(items))
+        elif isinstance(v, (list, tuple)):
+            stack.extend((_join(path, i), x) for i, x in reversed(list(enumerate(v))))
 
 
 def check(text: str, where: str = "body", *, want_object: bool = True):
@@ -60,6 +115,8 @@ def check(text: str, where: str = "body", *, want_object: bool = True):
     except json.JSONDecodeError as exc:
         raise JsonRefused(where, text[:80], f"invalid JSON at line {exc.lineno} column {exc.colno}: "
                           f"{exc.msg}", "malformed") from None
+    if _MAYBE_NOT_FINITE.search(bare) or _MAYBE_SURROGATE.search(text):
+        refuse_unusable(value, where)
     if want_object and not isinstance(value, dict):
         raise JsonRefused(where, type(value).__name__, f"{where} must be a JSON object, "
                           f"not {'null' if value is None else type(value).__name__}", "malformed")

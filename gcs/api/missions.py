@@ -17,8 +17,9 @@ from fastapi import APIRouter, FastAPI, HTTPException, Request
 from fastapi.responses import JSONResponse
 
 from gcs.api.control import caller_identity
-from gcs.api.errors import unprocessable
-from gcs.api.security import TEXT_BODY_TYPES
+from gcs.api.errors import problem, unprocessable
+from gcs.api.json_limits import JsonRefused
+from gcs.api.security import TEXT_BODY_TYPES, utf8_text
 from gcs.control_port import CommandRefused
 from gcs.mission import spec
 from gcs.station import REPLAY_REFUSAL
@@ -33,10 +34,14 @@ _NOT_FOUND = {404: {"description": "no such mission"}}
 
 
 async def _document(request: Request):
-    """The uploaded mission document, parsed from JSON or YAML."""
+    """The uploaded mission document, parsed from JSON or YAML. The text must be UTF-8: decoded
+    with replacement, a name would be flown as something its author never wrote."""
     raw = await request.body()
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    text = raw.decode("utf-8", "replace")
+    try:
+        text = utf8_text(raw, "file")
+    except JsonRefused as exc:
+        raise spec.MissionInvalid([problem(exc.field, exc.value, exc.msg)]) from None
     if kind in YAML_TYPES:
         return spec.parse_text(text, "upload.yaml")
     return spec.parse_text(text, "upload.json")

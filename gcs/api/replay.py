@@ -19,20 +19,21 @@ it has no live mode to return to, so DELETE is 409 there.
 from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
+from gcs.api.schemas import STRICT
 from gcs.recording.library import DiveBusy, InvalidId, UnknownDive
 from gcs.recording.replay import NotReplaying, ReplayFailed
 from sim.errors import RangeError
 
 
 class ReplayIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     recording: str = Field(description="dive id, as listed by GET /api/v1/recordings")
 
 
 class ReplayControlIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     action: str = Field(description="play | pause | seek | step | speed")
     time_s: float | None = Field(None, description="seek: seconds into the dive")
     n: int | None = Field(None, description="step: samples to move (negative: back), default 1")
@@ -53,7 +54,7 @@ def router(station) -> APIRouter:
         s = station.replay
         return {**view(), "sample": None if s is None else s.current()}
 
-    @r.post("")
+    @r.post("", responses={404: {"description": "no dive with this id, or no recordings kept"}})
     async def start_replay(body: ReplayIn):
         s = station.replay
         if s is not None and s.replay_only:

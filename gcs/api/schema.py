@@ -85,7 +85,7 @@ def _range_keywords(name: str, allowed: str, nullable: bool) -> dict:
         out["minimum" if left == "[" else "exclusiveMinimum"] = lo
     if math.isfinite(hi):
         out["maximum" if right == "]" else "exclusiveMaximum"] = hi
-    infinite_allowed = math.isinf(hi) and right == "]"
+    infinite_allowed = (math.isinf(hi) and right == "]") or "null for inf" in allowed
     if infinite_allowed != nullable:
         raise RuntimeError(f"gain field {name}: range {allowed!r} but the API "
                            f"{'accepts' if nullable else 'refuses'} null")

@@ -1,5 +1,10 @@
 """Request bodies of REST API v1. Types only: the allowed ranges live with the domain objects
-(gains, the core's commands, the environment), which check them and name what they refuse."""
+(gains, the core's commands, the environment), which check them and name what they refuse.
+
+Every body is strict (``STRICT``): a JSON true is no number and "yes" no boolean (lax parsing
+turned ``{"auto_depth": "yes"}`` into auto-depth on and ``{"depth_m": true}`` into a 1 m
+set-point), an integer is still a number; and numbers must be finite, so no NaN or infinity
+reaches a range check that could let it through or an answer that cannot render it."""
 
 from __future__ import annotations
 
@@ -9,9 +14,13 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gcs.identify import manoeuvre as mv
 
+#: The configuration of every request body and mission step: unknown fields, coercions and
+#: non-finite numbers are refused, each naming its field.
+STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
 
 class _Body(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
 
 
 class ModesIn(_Body):

@@ -12,7 +12,9 @@ Request bodies are checked against :mod:`gcs.api.json_limits` here, before any r
 them, so a body nested a thousand deep is a 422 and never reaches a parser or an error handler.
 A dashboard's REST identity is the per-connection secret its websocket was given
 (``X-GCS-Client``); a value that is no live secret is refused with 403, so the public client id
-shown to everyone cannot be used to act as its dashboard.
+shown to everyone cannot be used to act as its dashboard. It must come at most once: with two,
+which one is the caller would be a guess, so the request is refused (400 naming the header).
+A JSON body must be valid UTF-8 (422 naming the first bad byte), never decoded with replacement.
 """
 
 from __future__ import annotations
@@ -33,6 +35,16 @@ READ_METHODS = {"GET", "HEAD", "OPTIONS"}
 MAX_BODY_BYTES = 256 * 1024
 #: bodies that are not JSON (mission files in YAML); their routes parse and bound them
 TEXT_BODY_TYPES = frozenset({"application/yaml", "application/x-yaml", "text/yaml", "text/x-yaml", "text/plain"})
+
+
+def utf8_text(body: bytes, where: str = "body") -> str:
+    """``body`` decoded as UTF-8, or :class:`JsonRefused` naming the first byte that is not
+    (decoding with replacement would hand a handler text its sender never wrote)."""
+    try:
+        return body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise JsonRefused(where, body[exc.start:exc.start + 4].hex(" "), f"{where} is not valid UTF-8: "
+                          f"byte {exc.start} ({body[exc.start]:#04x}) {exc.reason}", "malformed") from None
 
 
 def _headers(scope) -> dict[str, str]:
@@ -124,6 +136,11 @@ class SecurityMiddleware:
                                       "an observer token sees everything and commands nothing")
         state = scope.setdefault("state", {})
         state["role"] = role
+        given = [v for k, v in scope.get("headers", []) if k.lower() == b"x-gcs-client"]
+        if len(given) > 1:  # which one would be "the" identity is a guess; none is made
+            return await self._refuse_problem(scope, receive, send, 400, problem(
+                "X-GCS-Client", f"{len(given)} headers", f"X-GCS-Client was sent {len(given)} times: send it "
+                "once (this dashboard's client_secret) or not at all"))
         cid = client_id(scope, self.identify)
         if cid is None:
             given = _headers(scope).get("x-gcs-client", "").strip()
@@ -153,7 +170,7 @@ class SecurityMiddleware:
             # loader; every other body is JSON and checked here before any parser goes deep
             if body.strip() and ctype not in TEXT_BODY_TYPES:
                 try:
-                    check_json(body.decode("utf-8", "replace"))
+                    check_json(utf8_text(bytes(body)))
                 except JsonRefused as exc:
                     return await self._unprocessable(send, exc)
             receive = _replay_body(bytes(body), receive)
@@ -167,11 +184,15 @@ class SecurityMiddleware:
                                 (b"content-length", str(len(body)).encode())]})
         await send({"type": "http.response.body", "body": body})
 
+    async def _refuse_problem(self, scope, receive, send, status: int, item: dict):
+        """A refusal in the API's one problem shape (``detail``: field, value, msg)."""
+        await self._refuse(scope, receive, send, status, [item])
+
     async def _too_large(self, scope, receive, send):
         await self._refuse(scope, receive, send, 413,
                            f"request body is larger than the allowed {self.max_body_bytes} bytes")
 
-    async def _refuse(self, scope, receive, send, status: int, msg: str, headers=()):
+    async def _refuse(self, scope, receive, send, status: int, msg: str | list, headers=()):
         body = json.dumps({"detail": msg}).encode()
         hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
                 *headers]

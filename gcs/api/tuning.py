@@ -17,12 +17,12 @@ from __future__ import annotations
 import importlib.util
 
 from fastapi import APIRouter, FastAPI, HTTPException, Request
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from gcs import bus
 from gcs import commands as cmd
 from gcs.api.control import caller_identity
-from gcs.api.schemas import GainsIn, GuidedActionIn, GuidedIn
+from gcs.api.schemas import STRICT, GainsIn, GuidedActionIn, GuidedIn
 from gcs.control.gains import AxisGains
 from gcs.tuning.guided import GuidedSession, start_session
 from gcs.tuning.jobs import KINDS, Busy, JobManager
@@ -33,13 +33,13 @@ from sim.errors import RangeError
 
 
 class PresetBodyIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     depth: GainsIn | None = None
     yaw: GainsIn | None = None
 
 
 class SimulateIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
     scenario: str | dict = Field("paper1", description="a built-in scenario or a scenario's content")
     gains: dict[str, PresetBodyIn] = Field(..., max_length=8,
                                            description="named gain sets: {'candidate': {'depth': {...}}}; "

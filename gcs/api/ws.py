@@ -38,6 +38,10 @@ STATUS_PERIOD_S = 1.0
 MESSAGE_RATE_HZ = 50.0
 MESSAGE_BURST = 100
 MAX_MESSAGE_BYTES = 64 * 1024
+#: The slowest telemetry a dashboard may ask for: one sample every 10 s. Slower is no live view
+#: (a rate of 1e-300 Hz was a client that never heard telemetry again), and a client that wants
+#: none can close its websocket; the fastest is the control rate.
+MIN_TELEMETRY_HZ = 0.1
 #: Close codes (RFC 6455 7.4.1): a binary frame; a text frame that is not JSON; a JSON message
 #: beyond the limits of gcs.api.json_limits or holding a value no field can take.
 CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_POLICY = 1003, 1007, 1008
@@ -149,8 +153,11 @@ def install(app: FastAPI, station) -> None:
                 hz = msg.get("hz")
                 top = station.config.rate_hz
                 if isinstance(hz, bool) or not isinstance(hz, (int, float)) or not math.isfinite(hz) \
-                        or not 0 < hz <= top:
-                    raise RangeError("hz", hz, f"(0, {top:g}]")
+                        or not MIN_TELEMETRY_HZ <= hz <= top:
+                    raise RangeError("hz", hz, f"[{MIN_TELEMETRY_HZ:g}, {top:g}] Hz",
+                                     f"hz = {hz!r} is outside the allowed range [{MIN_TELEMETRY_HZ:g}, {top:g}] Hz "
+                                     f"(at least a sample every {1 / MIN_TELEMETRY_HZ:g} s, at most the "
+                                     f"control rate)")
                 client.sub.min_interval_s = 1.0 / hz
             else:
                 raise RangeError("type", kind, "input, rate", f"type = {kind!r}: allowed: input, rate")

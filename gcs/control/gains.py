@@ -21,6 +21,28 @@ class GainError(RangeError):
     """A gain outside its allowed range. ``field``, ``value`` and ``allowed`` name the problem."""
 
 
+#: The ranges a gain may take, with the reason a control engineer would give. They hold for every
+#: vehicle the station flies (the L2ROV's thrusters give 65 N of heave and about 9 N·m of yaw,
+#: a BlueROV2's 60 N and 23 N·m) with two orders of magnitude to spare, contain every preset, the
+#: tuners' search boxes and the guided assistant's "D term off" (b_d = 1e-3), and keep the law's
+#: arithmetic finite: the slope b d^(mu - 1) of the linear region is at most 1e8.
+B_RANGE = (1e-3, 1e4)
+D_RANGE = (1e-4, 1e3)
+MU_RANGE = (0.0, 1.0)
+I_RANGE = (0.0, 1e4)
+_LIMITS = (
+    (("b_p", "b_d"), B_RANGE, "b is what the term asks at a unit error (N or N·m): 1e4 is about a hundred "
+                              "times the thrust of the vehicles flown (65 N of heave on the L2ROV), and below "
+                              "1e-3 the term is under any thruster's resolution", False),
+    (("d_p", "d_d"), D_RANGE, "d is the half-width of the linear region (m, m/s, rad or rad/s): below 1e-4 it is "
+                              "under the sensors' resolution, above 1e3 beyond any error a vehicle can have "
+                              "(null is the linear law)", True),
+    (("mu_p", "mu_d"), MU_RANGE, "mu is the exponent of the saturation term (0: a hard saturation, 1: linear)",
+     False),
+    (("k_i", "i_limit"), I_RANGE, "the integral action asks at most 1e4 N or N·m, as b does (0: off)", False),
+)
+
+
 @dataclass(frozen=True)
 class AxisGains:
     b_p: float
@@ -33,22 +55,14 @@ class AxisGains:
     i_limit: float = 0.0
 
     def __post_init__(self):
-        for name in ("b_p", "b_d"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise GainError(name, v, "(0, inf)")
-        for name in ("d_p", "d_d"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
-                raise GainError(name, v, "(0, inf] (null for inf)")
-        for name in ("mu_p", "mu_d"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or not 0.0 <= v <= 1.0:
-                raise GainError(name, v, "[0, 1]")
-        for name in ("k_i", "i_limit"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise GainError(name, v, "[0, inf)")
+        for names, (lo, hi), why, infinite in _LIMITS:
+            for name in names:
+                v = getattr(self, name)
+                if isinstance(v, bool) or not isinstance(v, (int, float)) \
+                        or not (lo <= v <= hi or (infinite and v == math.inf)):
+                    allowed = f"[{lo:g}, {hi:g}]" + (" (null for inf)" if infinite else "")
+                    raise GainError(name, v, allowed, f"{name} = {v} is outside the allowed range "
+                                                      f"{allowed}: {why}")
 
     def to_json(self) -> dict:
         """JSON form: infinite d as null."""

@@ -22,26 +22,32 @@ with ``wait: false``), and ``guided_tuning`` runs the paper's Case 2 assistant
 
 from __future__ import annotations
 
-import json
+import functools
 from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from gcs.api.schemas import DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
+from gcs.api.json_limits import MAX_NUMBER_CHARS, JsonRefused, refuse_unusable
+from gcs.api.json_limits import check as check_json
+from gcs.api.schemas import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from sim.errors import RangeError
 
 #: What a step's timeout, or the end of the mission, does to the vehicle.
 ACTIONS = ("hold", "surface", "disarm")
 Action = Literal["hold", "surface", "disarm"]
 MAX_STEPS = 1000
+#: The longest time a step may name (a hold, a move, a timeout, a settling window), in vehicle
+#: seconds: a day, the bound of a trajectory's times too. Finite and bounded, so the mission's
+#: time left (a sum over its steps) is always a number an answer can carry.
+MAX_STEP_S = 86_400.0
 
 
 class _Step(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = STRICT
 
     label: str | None = Field(None, max_length=80, description="shown in the progress, e.g. 'descend'")
-    timeout_s: float | None = Field(None, gt=0, description="vehicle seconds the step may take (pauses "
+    timeout_s: float | None = Field(None, gt=0, le=MAX_STEP_S, description="vehicle seconds the step may take (pauses "
                                                             "not counted); then on_timeout ends the mission")
     on_timeout: Action = Field("hold", description="hold the present depth and heading, surface (the "
                                                    "failsafe's surfacing), or disarm")
@@ -54,7 +60,7 @@ class GotoStep(_Step):
     type: Literal["goto"]
     depth_m: float | None = Field(None, description="target depth, m")
     yaw_deg: float | None = Field(None, description="target heading, deg")
-    duration_s: float | None = Field(None, gt=0, description="move time; omitted: a set-point")
+    duration_s: float | None = Field(None, gt=0, le=MAX_STEP_S, description="move time; omitted: a set-point")
 
 
 class TrajectoryStep(_Step, TrajectoryIn):
@@ -67,16 +73,16 @@ class HoldStep(_Step):
     """Keep the present references for a time."""
 
     type: Literal["hold"]
-    duration_s: float = Field(gt=0, description="vehicle seconds")
+    duration_s: float = Field(gt=0, le=MAX_STEP_S, description="vehicle seconds")
 
 
 class WaitSettledStep(_Step):
     """Wait until the depth and heading errors stay within their tolerances for ``for_s``."""
 
     type: Literal["wait_settled"]
-    depth_tol_m: float | None = Field(0.02, gt=0, description="|depth error| bound, m (null: not checked)")
-    yaw_tol_deg: float | None = Field(2.0, gt=0, description="|heading error| bound, deg (null: not checked)")
-    for_s: float = Field(2.0, ge=0, description="how long both must hold, vehicle seconds")
+    depth_tol_m: float | None = Field(0.02, gt=0, le=1000.0, description="|depth error| bound, m (null: not checked)")
+    yaw_tol_deg: float | None = Field(2.0, gt=0, le=360.0, description="|heading error| bound, deg (null: not checked)")
+    for_s: float = Field(2.0, ge=0, le=MAX_STEP_S, description="how long both must hold, vehicle seconds")
 
 
 class GainsStep(_Step):
@@ -138,7 +144,7 @@ STEP_TYPES = ("goto", "trajectory", "hold", "wait_settled", "gains", "preset", "
 class Mission(BaseModel):
     """A mission file."""
 
-    model_config = ConfigDict(extra="forbid", title="l2rov mission")
+    model_config = ConfigDict(**STRICT, title="l2rov mission")
 
     name: str = Field(min_length=1, max_length=80)
     description: str = Field("", max_length=2000)
@@ -169,33 +175,63 @@ def _problem(field: str, value, msg: str) -> dict:
     return problem(field, value, msg)
 
 
-def parse_text(text: str, filename: str = "") -> object:
-    """A mission document from YAML or JSON text (JSON is YAML, but its errors read better)."""
+@functools.cache
+def _loader():
+    """Safe YAML for mission files, built once: no aliases (a few bytes of anchors can expand to
+    a structure far too large to check, and a mission file has no need of them) and number
+    literals of at most :data:`gcs.api.json_limits.MAX_NUMBER_CHARS` characters, as in JSON
+    bodies (PyYAML turns a 5,000-digit integer into a ValueError its callers do not expect)."""
     import yaml
 
-    if filename.endswith(".json") or text.lstrip().startswith(("{", "[")):
-        try:
-            return json.loads(text)
-        except RecursionError:
-            raise MissionInvalid([_problem("file", filename or None, "nested too deep to be a mission")]) from None
-        except ValueError as exc:
-            raise MissionInvalid([_problem("file", filename or None, f"not valid JSON: {exc}")]) from None
     class Loader(yaml.SafeLoader):
-        """Safe YAML without aliases: a few bytes of anchors can expand to a structure far too
-        large to check, and a mission file has no need of them."""
-
         def compose_node(self, parent, index):
             if self.check_event(yaml.AliasEvent):
                 raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in a mission file",
                                                   self.peek_event().start_mark)
             return super().compose_node(parent, index)
 
+    def bounded(construct):
+        def number(loader, node):
+            text = loader.construct_scalar(node)
+            if len(text) > MAX_NUMBER_CHARS:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"a number {len(text)} characters long ({text[:20]}...); at most "
+                    f"{MAX_NUMBER_CHARS} are allowed", node.start_mark)
+            return construct(loader, node)
+        return number
+
+    Loader.add_constructor("tag:yaml.org,2002:int", bounded(yaml.SafeLoader.construct_yaml_int))
+    Loader.add_constructor("tag:yaml.org,2002:float", bounded(yaml.SafeLoader.construct_yaml_float))
+    return Loader
+
+
+def parse_text(text: str, filename: str = "") -> object:
+    """A mission document from YAML or JSON text (JSON is YAML, but its errors read better).
+    Whatever the syntax, a number that is not finite (YAML's ``.inf``, ``.nan``, ``1e400``; JSON's
+    ``NaN``, ``Infinity``) or a string holding a lone surrogate is refused here, naming its field:
+    no later check has to expect one, and no answer has to render one."""
+    import yaml
+
+    if filename.endswith(".json") or text.lstrip().startswith(("{", "[")):
+        try:  # the limits of every JSON body (depth, number length), and its unusable values
+            return check_json(text, "file", want_object=False)
+        except JsonRefused as exc:
+            if exc.field != "file":
+                raise MissionInvalid([_problem(exc.field, exc.value, exc.msg)]) from None
+            msg = f"not valid JSON: {exc.msg}" if exc.kind == "malformed" else exc.msg
+            raise MissionInvalid([_problem("file", filename or None, msg)]) from None
+    else:
+        try:
+            doc = yaml.load(text, Loader=_loader())  # a SafeLoader
+        except RecursionError:
+            raise MissionInvalid([_problem("file", filename or None, "nested too deep to be a mission")]) from None
+        except yaml.YAMLError as exc:
+            raise MissionInvalid([_problem("file", filename or None, f"not valid YAML: {exc}")]) from None
     try:
-        return yaml.load(text, Loader=Loader)  # a SafeLoader
-    except RecursionError:
-        raise MissionInvalid([_problem("file", filename or None, "nested too deep to be a mission")]) from None
-    except yaml.YAMLError as exc:
-        raise MissionInvalid([_problem("file", filename or None, f"not valid YAML: {exc}")]) from None
+        refuse_unusable(doc, "mission")
+    except JsonRefused as exc:
+        raise MissionInvalid([_problem(exc.field, exc.value, exc.msg)]) from None
+    return doc
 
 
 def read_file(path: str | Path) -> object:

@@ -175,6 +175,8 @@ class GuidedConfig:
                              f"d_d = {self.d_d:g} must be larger than d_p = {self.d_p:g} (the paper's Case 2)")
         if not self.b_p_start < self.b_p_max:
             raise RangeError("b_p_max", self.b_p_max, f"(b_p_start = {self.b_p_start:g}, inf)")
+        # the ceiling is a gain the session may propose: within the gain range too
+        AxisGains(b_p=self.b_p_max, d_p=self.d_p, mu_p=0.0, b_d=B_D_OFF, d_d=self.d_d, mu_d=0.0)
         if not 0.0 < self.mu_d <= 1.0:
             raise RangeError("mu_d", self.mu_d, "(0, 1]")
         if self.axis == "yaw" and not -360.0 <= self.setpoint <= 360.0 - self.step:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from gcs.control.gains import PRESETS, GainSet, load_gains
+from gcs.control.gains import B_RANGE, D_RANGE, MU_RANGE, PRESETS, GainSet, load_gains
 from gcs.tuning.scenario import Scenario, load_scenario
 from gcs.tuning.uncertainty import Uncertainty, load_uncertainty
 from sim.errors import RangeError
@@ -22,7 +22,7 @@ LAWS = ("case1", "case2")  # Case 1: linear PD+ (k_p, k_d); Case 2: NLPD+ (b, d,
 #: the gains each law tunes; Case 1's k_p, k_d are b_p, b_d with d = inf, mu = 1 (Table 3)
 LAW_PARAMS = {"case1": ("b_p", "b_d"), "case2": ("b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d")}
 #: default search box per axis and gain (SI; yaw in rad): wide around Tables 3-4, within the
-#: ranges the API accepts (gcs.control.gains: b > 0, d > 0, mu in [0, 1])
+#: ranges the API accepts (gcs.control.gains: B_RANGE, D_RANGE, MU_RANGE)
 DEFAULT_RANGES = {
     "depth": {"b_p": (1.0, 500.0), "d_p": (0.005, 1.0), "mu_p": (0.0, 1.0),
               "b_d": (0.5, 300.0), "d_d": (0.01, 2.0), "mu_d": (0.0, 1.0)},
@@ -232,11 +232,10 @@ class TuneSpec:
                 raise SpecError(f"ranges.{k}", r, allowed, f"ranges.{k}: not a gain being tuned; allowed: {allowed}")
             if not isinstance(r, (list, tuple)) or len(r) != 2:
                 raise SpecError(f"ranges.{k}", r, "[low, high]")
-            hi_lim = 1.0 if g.startswith("mu") else 1e6
-            lo = _float(f"ranges.{k}[0]", r[0], 0.0, hi_lim)
+            # a search box inside the gains the API accepts: every candidate is a gain set it takes
+            lo_lim, hi_lim = {"b": B_RANGE, "d": D_RANGE, "m": MU_RANGE}[g[0]]
+            lo = _float(f"ranges.{k}[0]", r[0], lo_lim, hi_lim)
             hi = _float(f"ranges.{k}[1]", r[1], lo, hi_lim)
-            if not g.startswith("mu") and lo <= 0.0:
-                raise SpecError(f"ranges.{k}[0]", r[0], f"(0, {hi_lim:g}] (the API takes {g} > 0)")
             ranges[k] = (lo, hi)
         budget = d.get("sat_budget_s")
         if budget is not None:
