@@ -22,7 +22,7 @@ def run(ch: Channel, until: float):
         t = ch.next_due()
         if t > until + 1e-9:
             return msgs, params
-        params += [(t, i) for i in ch.param_batch(t)]
+        params += [(t, i) for i, _ in ch.param_batch(t)]
         msgs += [(t, m) for m in ch.due(t)]
     raise AssertionError("the channel does not advance")
 
@@ -155,7 +155,7 @@ def test_a_parameter_download_paces_at_50_per_s_and_slows_the_streams_4x():
     assert after[0] == pytest.approx(9.0) and set(gaps(after)) == {0.02}  # back to 20 ms
 
 
-def test_a_second_list_request_starts_over_and_reads_are_answered_at_once():
+def test_a_second_list_request_starts_over():
     ch = Channel("4.7")
     ch.start_param_list(20, t=0.0)
     _, params = run(ch, 0.2)
@@ -163,8 +163,30 @@ def test_a_second_list_request_starts_over_and_reads_are_answered_at_once():
     ch.start_param_list(20, t=0.2)  # another client behind the same router
     _, params = run(ch, 1.0)
     assert [i for _, i in params] == list(range(20))
-    assert Channel.param_read(3, 20) == (3, 3) and Channel.param_read(3, 20, by_name=True) == (3, -1)
-    assert Channel.param_read(None, 20, by_name=True) is None and Channel.param_read(20, 20) is None
+
+
+def test_reads_wait_in_the_firmwares_queues_five_replies_a_slot_and_the_26th_is_dropped():
+    ch = Channel("4.7")
+    asked = [ch.param_read(i, 900, by_name=True, t=0.0) for i in range(30)]
+    assert asked == [True] * 25 + [False] * 5 and ch.reads_dropped == 5  # 20 requests + 5 replies
+    assert ch.param_read(None, 900, by_name=True) is False and ch.param_read(900, 900) is False  # unknown
+    out = []
+    for _ in range(100):
+        t = ch.next_due()
+        if t > 0.6:
+            break
+        out += [(round(t, 6), i, by_name) for i, by_name in ch.param_batch(t)]
+        ch.due(t)
+    # five replies at each NEXT_PARAM slot (100 ms), oldest first
+    assert [(t, i) for t, i, _ in out] == [(round(0.1 * (1 + k // 5), 6), k) for k in range(25)]
+    assert all(by_name for _, _, by_name in out)
+    # during a list download the replies go first and the list fills what is left of the five
+    ch = Channel("4.7")
+    ch.start_param_list(20, t=0.0)
+    for i in (700, 701, 702):
+        ch.param_read(i, 900, t=0.0)
+    assert ch.param_batch(0.1) == [(700, False), (701, False), (702, False), (0, False), (1, False)]
+    assert ch.param_batch(0.2) == [(i, False) for i in range(2, 7)]
 
 
 def test_radio_status_adds_a_delay_to_every_bucket():

@@ -184,10 +184,11 @@ def test_no_full_parameter_list_is_asked_for_while_the_vehicle_is_armed(rov):
     r.link._upkeep(r.clock.now())
     sent = r.sent()
     assert "PARAM_REQUEST_LIST" not in [m.get_type() for m in sent]
-    # the new session reads what the station watches, by name, and nothing else
-    from gcs.link.mavlink.link import WATCHED_PARAMS
+    # the new session reads what the station watches, by name, ten at a time, and nothing else
+    from gcs.link.mavlink.link import PARAM_READS_IN_FLIGHT, WATCHED_PARAMS
 
-    assert [m.param_id for m in sent if m.get_type() == "PARAM_REQUEST_READ"] == list(WATCHED_PARAMS)
+    assert [m.param_id for m in sent if m.get_type() == "PARAM_REQUEST_READ"] == \
+        list(WATCHED_PARAMS)[:PARAM_READS_IN_FLIGHT]
 
 
 # --- identity -----------------------------------------------------------------------------------

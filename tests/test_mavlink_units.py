@@ -24,6 +24,7 @@ from gcs.link.mavlink.link import (
     ARM_TIMEOUT_S,
     HEARTBEAT_LOST_S,
     PARAM_QUIET_S,
+    PARAM_READS_IN_FLIGHT,
     PREARM_TEXTS_S,
     STREAMS_SETTLE_S,
     WATCHED_PARAMS,
@@ -96,8 +97,11 @@ class Rig:
         for name, value in p.items():  # answers to reads by name: index -1 (65535 on the wire)
             self.feed(self.v(mav.MAVLink_param_value_message(name.encode(), value, mav.MAV_PARAM_TYPE_REAL32,
                                                              880, 65535)))
-        for _ in range(2):  # the names the vehicle does not have are never answered: asked once more
+        # the names the vehicle does not have are never answered: each asked once more, ten
+        # reads at a time
+        for _ in range(2 * math.ceil(len(WATCHED_PARAMS) / PARAM_READS_IN_FLIGHT)):
             self.clock.advance(PARAM_QUIET_S + 0.01)
+            self.feed(self.v.heartbeat())  # the vehicle stays there meanwhile
             self.link._upkeep(self.clock.now())
         assert self.link._param_state == "done"
 
@@ -212,14 +216,24 @@ def test_an_unanswered_command_is_sent_three_times_then_given_up(rov):
 def test_the_watched_parameters_are_read_by_name_and_never_the_whole_list(rov):
     r = Rig(rov)
     r.connect()
+    silent = ("FS_GCS_ENABLE", "MAV_GCS_SYSID", "MAV_GCS_SYSID_HI", "MAV_OPTIONS")
+    asked, unanswered, most = [], set(), 0
     sent = r.sent()
-    assert not any(m.get_type() == "PARAM_REQUEST_LIST" for m in sent)
-    asked = [m.param_id for m in sent if m.get_type() == "PARAM_REQUEST_READ"]
-    assert asked == list(WATCHED_PARAMS) and all(m.param_index == -1 for m in sent
-                                                    if m.get_type() == "PARAM_REQUEST_READ")
-    for name in WATCHED_PARAMS:
-        if name not in ("FS_GCS_ENABLE", "MAV_GCS_SYSID", "MAV_GCS_SYSID_HI", "MAV_OPTIONS"):
-            r.feed(r.v(mav.MAVLink_param_value_message(name.encode(), 1.0, mav.MAV_PARAM_TYPE_REAL32, 880, 65535)))
+    while sent:  # a vehicle that answers every read at once, but for the four above
+        assert not any(m.get_type() == "PARAM_REQUEST_LIST" for m in sent)
+        reads = [m for m in sent if m.get_type() == "PARAM_REQUEST_READ"]
+        assert all(m.param_index == -1 for m in reads)
+        asked += [m.param_id for m in reads]
+        unanswered |= {m.param_id for m in reads}
+        most = max(most, len(unanswered))  # never more than ten wait (ArduPilot queues 25 for all)
+        for m in reads:
+            if m.param_id not in silent:
+                unanswered.discard(m.param_id)
+                r.feed(r.v(mav.MAVLink_param_value_message(m.param_id.encode(), 1.0, mav.MAV_PARAM_TYPE_REAL32,
+                                                           880, 65535)))
+        sent = r.sent()
+    assert asked == list(WATCHED_PARAMS) and most == PARAM_READS_IN_FLIGHT == 10
+    assert unanswered == set(silent)
     r.clock.advance(PARAM_QUIET_S + 0.01)
     r.link._upkeep(r.clock.now())
     again = [m.param_id for m in r.sent() if m.get_type() == "PARAM_REQUEST_READ"]
@@ -671,8 +685,11 @@ def test_parameters_list_read_and_set(sub):
     assert {m.param_id: m.param_value for m in msgs}["FRAME_CONFIG"] == 1.0
     (m,) = decode(sub.receive(mav.MAVLink_param_set_message(1, 1, b"FS_PILOT_TIMEOUT", 1.5, 9).pack(GCS)))
     assert (m.param_id, m.param_value) == ("FS_PILOT_TIMEOUT", 1.5)
-    (m,) = decode(sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"", 2).pack(GCS)))
-    assert m.param_index == 2
+    # a read is answered in the next NEXT_PARAM slot (100 ms), not at once
+    assert sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"", 2).pack(GCS)) == b""
+    t1 = sub.t
+    (m,) = [m for m in decode(sub.advance(t1 + 0.1)) if m.get_type() == "PARAM_VALUE"]
+    assert m.param_index == 2 and m.param_id == sub.param_names[2]
 
 
 def test_set_mode_uses_ardusubs_custom_mode_numbers(sub):
@@ -764,9 +781,10 @@ def test_newer_firmware_answers_set_mode_with_its_heartbeat_only(rov):
 
 def test_a_read_by_name_is_answered_with_index_minus_one_and_an_unknown_name_not_at_all(rov):
     sub = VirtualArduSub(rov)
-    (m,) = decode(sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"JS_GAIN_DEFAULT", -1).pack(GCS)))
-    assert (m.param_id, m.param_value, m.param_index, m.param_count) == ("JS_GAIN_DEFAULT", 0.5, 65535, 880)
+    assert sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"JS_GAIN_DEFAULT", -1).pack(GCS)) == b""
     assert sub.receive(mav.MAVLink_param_request_read_message(1, 1, b"MAV_GCS_SYSID", -1).pack(GCS)) == b""
+    (m,) = [m for m in decode(sub.advance(sub.t + 0.1)) if m.get_type() == "PARAM_VALUE"]  # the next slot
+    assert (m.param_id, m.param_value, m.param_index, m.param_count) == ("JS_GAIN_DEFAULT", 0.5, 65535, 880)
 
 
 def test_the_banner_comes_on_its_own_command(rov):

@@ -40,6 +40,7 @@ slot, up to 100 ms later, out of that slot's batch of 5).
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -52,6 +53,10 @@ MAX_INTERVAL_MS = 60_000
 HEARTBEAT_INTERVAL_MS = 1000
 SLOWDOWN_FACTOR = 4  # per cause: parameter download, mission upload
 PARAM_BATCH_MAX = 5  # PARAM_VALUEs per NEXT_PARAM slot on a link without flow control
+#: GCS_Param.cpp's queues: param_requests(20) for reads waiting, param_replies(5) for replies
+#: ready; the io timer moves a read into the replies (or drops it, unknown) within a
+#: millisecond whenever there is room, so 25 reads wait at most and the 26th is dropped
+PARAM_REQUESTS_MAX, PARAM_REPLIES_MAX = 20, 5
 PARAM_SLOT_DEFAULT_MS = 100  # NEXT_PARAM's interval when SRn_PARAMS is 0 (Sub's default)
 HEARTBEAT = mav.MAVLINK_MSG_ID_HEARTBEAT
 PARAM_VALUE = mav.MAVLINK_MSG_ID_PARAM_VALUE
@@ -162,6 +167,9 @@ class Channel:
         self._slots: dict[int, _Slot] = {HEARTBEAT: _Slot(0, t0), PARAM_VALUE: _Slot(0, t0)}
         self._param_next: int | None = None  # index of the next PARAM_VALUE of a list download
         self._param_count = 0
+        #: PARAM_REQUEST_READs waiting for their reply: (index, asked by name)
+        self._reads: deque[tuple[int, bool]] = deque()
+        self.reads_dropped = 0
         self._group_of = {m: g for g, ids in GROUPS.items() for m in ids}
         self._group_of.update({m: "PARAMS" for m in ardusub.PARAMS_GROUP})
         for group in INIT_ORDER:  # initialise_message_intervals_from_streamrates
@@ -274,7 +282,7 @@ class Channel:
         hb = self._slots[HEARTBEAT]
         if hb.interval_ms:
             times.append(hb.last + hb.interval_ms / 1000.0)
-        if self._param_next is not None:
+        if self._param_next is not None or self._reads:
             times.append(self._param_slot_due())
         return max(self.t, min(times, default=math.inf))
 
@@ -384,33 +392,42 @@ class Channel:
     def _param_slot_due(self) -> float:
         slot = self._slots[PARAM_VALUE]
         step = slot.interval_ms / 1000.0
-        if self._param_next is None and step > 0 and self.t - slot.last >= step:
+        if self._param_next is None and not self._reads and step > 0 and self.t - slot.last >= step:
             slot.last += math.floor((self.t - slot.last) / step + 1e-9) * step  # idle ticks, on the grid
         return slot.last + step
 
-    def param_batch(self, t: float) -> list[int]:
-        """The parameter indices to send as PARAM_VALUE at vehicle time ``t``: at most
-        ``max_param_batch`` (5) each NEXT_PARAM slot (100 ms at Sub's SRn_PARAMS 0), i.e. ≈50/s."""
+    def param_batch(self, t: float) -> list[tuple[int, bool]]:
+        """The PARAM_VALUEs to send at vehicle time ``t``, as (parameter index, asked by name):
+        at each NEXT_PARAM slot (100 ms at Sub's SRn_PARAMS 0) at most ``max_param_batch`` (5),
+        the replies to reads first (GCS_MAVLINK::send_parameter_async_replies), then the list
+        download's next indices in what is left (GCS_MAVLINK::queued_param_send)."""
         t = self._now(t)
         slot = self._slots[PARAM_VALUE]
         if t + 1e-9 < self._param_slot_due():
             return []
         slot.last = self._rearm(slot.last, slot.interval_ms, t)
-        if self._param_next is None:
-            return []
+        out = [self._reads.popleft() for _ in range(min(self.max_param_batch, len(self._reads)))]
+        if self._param_next is None or len(out) >= self.max_param_batch:
+            return out
         first = self._param_next
-        last = min(first + self.max_param_batch, self._param_count)
+        last = min(first + self.max_param_batch - len(out), self._param_count)
         self._param_next = None if last >= self._param_count else last
-        return list(range(first, last))
+        return out + [(i, False) for i in range(first, last)]
 
-    @staticmethod
-    def param_read(index: int | None, n_params: int, *, by_name: bool = False) -> tuple[int, int] | None:
-        """PARAM_REQUEST_READ, answered at once: (index of the parameter to send, the reply's
-        param_index: −1 when asked by name), or None (unknown: no reply). Pass the index the name
-        resolves to (None if it does not) when ``by_name``."""
+    def param_read(self, index: int | None, n_params: int, *, by_name: bool = False, t: float | None = None) -> bool:
+        """PARAM_REQUEST_READ: queued for the next slots (:meth:`param_batch`), or dropped when
+        the firmware's queues are full (GCS_MAVLINK::handle_param_request_read: "we can't process
+        this right now, drop it") or the parameter does not exist (no reply at all).
+        Pass the index the name resolves to (None if it does not) when ``by_name``."""
+        self._now(t)
+        if len(self._reads) >= PARAM_REQUESTS_MAX + PARAM_REPLIES_MAX:
+            self.reads_dropped += 1
+            return False
         if index is None or not 0 <= index < n_params:
-            return None
-        return index, (-1 if by_name else index)
+            return False
+        self._param_slot_due()  # an idle slot keeps its grid
+        self._reads.append((index, by_name))
+        return True
 
     # --- names -------------------------------------------------------------------------------
     def stream_params(self, channel_index: int = 0) -> dict[str, int]:

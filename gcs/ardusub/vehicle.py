@@ -384,9 +384,13 @@ class VirtualArduSub:
 
     def _on_param_request_read(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
-        if 0 <= m.param_index < len(self.param_names):
-            return self._param_value(self.param_names[m.param_index])
-        return self._param_value(name, by_name=True) if name in self.params else b""  # unknown: silence
+        n = len(self.param_names)
+        if m.param_index >= 0:
+            self.channel.param_read(m.param_index, n, t=self.t)
+        else:  # by name; an unknown one is never answered
+            self.channel.param_read(self.param_names.index(name) if name in self.params else None, n,
+                                    by_name=True, t=self.t)
+        return b""  # the reply goes out in a NEXT_PARAM slot (channel.param_batch)
 
     def _on_param_set(self, m) -> bytes:
         name = m.param_id.rstrip("\x00") if isinstance(m.param_id, str) else m.param_id.decode().rstrip("\x00")
@@ -567,8 +571,8 @@ class VirtualArduSub:
     def _emit_due(self, out: list) -> None:
         """What the channel has due now: a parameter batch of a list download first, then the
         streams' messages (the firmware's order inside one ``update_send``)."""
-        for i in self.channel.param_batch(self.t):
-            out.append(self._param_value(self.param_names[i]))
+        for i, by_name in self.channel.param_batch(self.t):
+            out.append(self._param_value(self.param_names[i], by_name=by_name))
         for msg_id in self.channel.due(self.t):
             out.append(self._message(msg_id))
         att = self.channel.interval_ms(mav.MAVLINK_MSG_ID_ATTITUDE)

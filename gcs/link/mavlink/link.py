@@ -85,7 +85,9 @@ HEARTBEAT_LOST_S = 3.0
 COMMAND_TIMEOUT_S = 1.0  # no COMMAND_ACK this long: sent again
 COMMAND_TRIES = 3
 ARM_TIMEOUT_S = 2.0  # within the server's wait for the loop's answer (3 s)
-PARAM_QUIET_S = 1.0  # no PARAM_VALUE this long: ask for the missing ones (once), then done
+PARAM_QUIET_S = 1.0  # a read unanswered this long: asked once more, then taken to be absent
+#: Reads by name in flight at once: under half of what ArduPilot queues (25, for every client)
+PARAM_READS_IN_FLIGHT = 10
 #: a PARAM_VALUE of a list download the station did not ask for keeps "someone downloads" this long
 FOREIGN_LIST_S = 0.5
 #: how much slower ArduPilot sends every stream while it sends a parameter list
@@ -169,7 +171,11 @@ class MavlinkLink:
         self.param_count: int | None = None
         self._param_last = -math.inf
         self._param_state = "none"  # none | reading | done
-        self._param_retried = False
+        #: reads by name: not yet asked, asked and unanswered (name -> (asked at, tries)), tries
+        #: of the ones waiting to be asked again
+        self._param_todo: deque[str] = deque()
+        self._param_asked: dict[str, tuple[float, int]] = {}
+        self._param_tries: dict[str, int] = {}
         self.foreign_list_until = -math.inf  # another client's list download under way until then
         self.foreign_lists = 0  # list downloads by other clients seen
         self.others: dict[int, int] = {}  # other system ids seen -> messages ignored
@@ -612,15 +618,8 @@ class MavlinkLink:
             command, params = self._cmd_queue.popleft()
             self._pending_cmd = (command, params, now, 1)
             self._queue(self._command_msg(command, *params))
-        if self._param_state == "reading" and now - self._param_last > PARAM_QUIET_S:
-            missing = [n for n in WATCHED_PARAMS if n not in self.params]
-            if missing and not self._param_retried:
-                self._param_retried = True
-                self._param_last = now
-                self._read_watched(missing)
-            else:  # the firmware drops unknown names silently: what did not come is not there
-                self._param_state = "done"
-                self._params_done()
+        if self._param_state == "reading":
+            self._pace_reads(now)
 
     def _compensate(self, slowed: bool, now: float) -> None:
         """Another client's parameter download makes ArduPilot send every stream four times
@@ -842,13 +841,37 @@ class MavlinkLink:
         # sends a list five parameters every 100 ms (several hundred: many seconds) and slows
         # every stream of the channel fourfold until it ends (GCS_MAVLINK::get_reschedule_interval_ms).
         self.params, self.param_count = {}, None
-        self._param_state, self._param_retried = "reading", False
-        self._read_watched(WATCHED_PARAMS)
+        self._param_state = "reading"
+        self._param_todo = deque(WATCHED_PARAMS)
+        self._param_asked = {}
+        self._pace_reads(self._param_last)
 
-    def _read_watched(self, names) -> None:
-        for name in names:
+    def _pace_reads(self, now: float) -> None:
+        """Keep at most PARAM_READS_IN_FLIGHT reads unanswered. ArduPilot queues 25 reads at
+        most, shared by every client, and drops the rest unanswered (GCS_MAVLINK::
+        handle_param_request_read); a read unanswered for PARAM_QUIET_S is asked once more, and
+        after that the parameter is taken to be absent (the firmware drops unknown names
+        silently)."""
+        again = []
+        for name, (at, tries) in list(self._param_asked.items()):
+            if name in self.params:
+                del self._param_asked[name]
+            elif now - at > PARAM_QUIET_S:
+                del self._param_asked[name]
+                if tries < 2:
+                    again.append(name)
+                    self._param_tries[name] = tries + 1
+        self._param_todo.extendleft(reversed(again))  # first, in the order first asked
+        while self._param_todo and len(self._param_asked) < PARAM_READS_IN_FLIGHT:
+            name = self._param_todo.popleft()
+            if name in self.params:
+                continue
+            self._param_asked[name] = (now, self._param_tries.pop(name, 1))
             self._queue(mav.MAVLink_param_request_read_message(self.target, self.target_component,
                                                                name.encode(), -1))
+        if not self._param_todo and not self._param_asked:
+            self._param_state = "done"
+            self._params_done()
 
     def _on_heartbeat(self, m, now: float) -> None:
         was_lost = now - self._hb_rx >= HEARTBEAT_LOST_S and self.heartbeats > 0
@@ -962,9 +985,8 @@ class MavlinkLink:
         if self._param_state == "done":
             self.authority.from_params(self.params)  # a write's echo, or another client's change
             self._gcs_sysid_known()
-        elif all(n in self.params for n in WATCHED_PARAMS):
-            self._param_state = "done"
-            self._params_done()
+        else:  # its read is answered: the next one may go
+            self._pace_reads(now)
 
     def _gcs_sysid_known(self) -> None:
         g = gcs_sysid(self.params)
