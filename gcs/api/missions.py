@@ -33,11 +33,9 @@ _UPLOAD = {"requestBody": {"required": True, "description": "the mission file: a
 _NOT_FOUND = {404: {"description": "no such mission"}}
 
 
-async def _document(request: Request):
+def _document(raw: bytes, kind: str):
     """The uploaded mission document, parsed from JSON or YAML. The text must be UTF-8: decoded
     with replacement, a name would be flown as something its author never wrote."""
-    raw = await request.body()
-    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
     try:
         text = utf8_text(raw, "file")
     except JsonRefused as exc:
@@ -55,10 +53,14 @@ def _limits(station) -> dict:
 
 
 async def _validated(request: Request, station) -> spec.Mission:
-    """The uploaded mission checked against this station, off the event loop: a long file checks a
+    """The uploaded mission parsed and checked against this station, off the event loop: a long file checks a
     scratch core per step (a 1000-step file takes a quarter of a second, more with identification
     steps). Raises spec.MissionInvalid."""
-    return await asyncio.to_thread(spec.validate, await _document(request), **_limits(station))
+    raw = await request.body()
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    limits = _limits(station)
+    # parsed there too: a YAML file of the largest legal size takes a pure-Python parser a while
+    return await asyncio.to_thread(lambda: spec.validate(_document(raw, kind), **limits))
 
 
 def install(app: FastAPI, station) -> None:
