@@ -290,3 +290,27 @@ def test_the_lease_never_moves_to_an_observers_connection(station):
         assert c.post("/api/v1/control/release", headers={"X-GCS-Client": ha["client_secret"]}).status_code == 200
         assert c.post("/api/v1/control/take", headers=as_olga).status_code == 403
         assert c.get("/api/v1/control").json()["holder"] is None
+
+
+def test_a_credential_sent_twice_is_refused_naming_it(station):
+    import httpx
+
+    tok, obs = station.token, station.observer_token
+    with httpx.Client(base_url=station.url, timeout=10) as raw:  # no default Authorization
+        for headers, params, field in (
+                ([("Authorization", f"Bearer {tok}"), ("Authorization", f"Bearer {obs}")], None, "Authorization"),
+                ([("Authorization", f"Bearer {obs}"), ("Authorization", f"Bearer {tok}")], None, "Authorization"),
+                ([], [("token", tok), ("token", obs)], "token")):
+            r = raw.post("/api/v1/arm", headers=headers, params=params)
+            item = refusal(r, 400)
+            assert (item["field"], item["value"]) == (field, "2 times") and "sent 2 times" in item["msg"]
+    assert station.client.get("/api/v1/status").json()["armed"] is False
+
+
+@pytest.mark.parametrize("value", ["yes", "1", "True", "on"])
+def test_a_query_flag_is_true_or_false_and_nothing_else(api, value):
+    r = api.post("/api/v1/arm", params={"accept_vehicle_failsafes": value})
+    item = refusal(r)
+    assert item["field"] == "accept_vehicle_failsafes" and item["value"] == value
+    assert api.get("/api/v1/status").json()["armed"] is False
+    assert api.post("/api/v1/arm", params={"accept_vehicle_failsafes": "false"}).status_code == 200

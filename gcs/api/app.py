@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Literal
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
@@ -120,9 +121,10 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         return tel.to_dict()
 
     @app.post("/api/v1/arm")
-    async def arm(request: Request, accept_vehicle_failsafes: bool = False):
-        """``accept_vehicle_failsafes``: arm a MAVLink vehicle whose failsafe parameters are not
-        what the station requires (docs/mavlink.md)."""
+    async def arm(request: Request, accept_vehicle_failsafes: Literal["true", "false"] = "false"):
+        """``accept_vehicle_failsafes`` (``true`` or ``false``, nothing else): arm a MAVLink
+        vehicle whose failsafe parameters are not what the station requires (docs/mavlink.md)."""
+        accept_vehicle_failsafes = accept_vehicle_failsafes == "true"
         await command(request, cmd.Arm(accept_vehicle_failsafes=accept_vehicle_failsafes))
         return {**station.status(), "warnings": station.arm_warnings()}  # e.g. the dive not recorded
 

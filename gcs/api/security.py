@@ -61,6 +61,18 @@ def presented_token(scope) -> str | None:
     return vals[0] if vals else None
 
 
+def credentials_sent_twice(scope) -> tuple[str, int] | None:
+    """(what, how many times) when the Authorization header or the ``token`` query parameter
+    comes more than once, else None."""
+    n = sum(1 for k, _ in scope.get("headers", []) if k.lower() == b"authorization")
+    if n > 1:
+        return "Authorization", n
+    q = parse_qs(scope.get("query_string", b"").decode("latin-1"))
+    if len(q.get("token", [])) > 1:
+        return "token", len(q["token"])
+    return None
+
+
 def client_address(scope) -> str:
     c = scope.get("client")
     return c[0] if c else "unknown"
@@ -111,6 +123,10 @@ class SecurityMiddleware:
         if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS:
             return await self.app(scope, receive, send)
         who = client_address(scope)
+        twice = credentials_sent_twice(scope)
+        if twice is not None:  # which one counts would be a guess; none is made
+            return await self._refuse_problem(scope, receive, send, 400, problem(
+                twice[0], f"{twice[1]} times", f"{twice[0]} was sent {twice[1]} times: send one credential, once"))
         token = presented_token(scope)
         role = self.tokens.role_of(token)
         if role is None:
