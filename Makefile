@@ -30,6 +30,7 @@ run: setup
 
 test: setup browser
 	cd web && npm test --silent
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: setup

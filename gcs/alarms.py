@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-SEVERITIES = ("info", "warning", "critical")
+from gcs.bus import SEVERITIES  # one scale for events and alarms
 
 
 @dataclass

@@ -9,7 +9,8 @@ Two ports with one interface, so the server cannot tell where the loop runs:
   asyncio task of this process.
 
 ``call(command)`` waits for the loop's answer: ``(result, state)``, or the refusal raised as
-:class:`sim.errors.RangeError` (422) or :class:`CommandRefused` (409, 503). ``out(topic,
+:class:`sim.errors.RangeError` (422) or :class:`gcs.errors.Conflict` (409) /
+:class:`gcs.errors.Unavailable` (503). ``out(topic,
 payload)`` (set by the station) receives telemetry, commands, events and alarms in order.
 """
 
@@ -30,6 +31,7 @@ import time
 from gcs import bus
 from gcs import commands as cmd
 from gcs import control_channel as chan
+from gcs.errors import Conflict, Unavailable
 from gcs.loop import LoopStats
 from sim.errors import RangeError
 
@@ -46,13 +48,6 @@ RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0)
 PING_S = 0.25
 
 
-class CommandRefused(Exception):
-    def __init__(self, status: int, detail: str):
-        super().__init__(detail)
-        self.status = status
-        self.detail = detail
-
-
 def decode(reply) -> tuple:
     """``(result, state)`` of a reply, or raise its refusal."""
     if reply[0] == "ok":
@@ -60,7 +55,7 @@ def decode(reply) -> tuple:
     _, kind, field, value, allowed, message = reply
     if kind == "range":
         raise RangeError(field, value, allowed, message)
-    raise CommandRefused({"conflict": 409, "lost": 503}.get(kind, 500), message)
+    raise (Conflict if kind == "conflict" else Unavailable)(message)
 
 
 class _Port:
@@ -93,7 +88,7 @@ class _Port:
             async with asyncio.timeout(ANSWER_TIMEOUT_S):
                 reply = await fut
         except TimeoutError:
-            raise CommandRefused(503, f"{command.name}: the control loop did not answer within "
+            raise Unavailable(f"{command.name}: the control loop did not answer within "
                                       f"{ANSWER_TIMEOUT_S:g} s") from None
         return decode(reply)
 
@@ -402,7 +397,7 @@ class ControlProcessPort(_Port):
         if self.up:
             if self._query is None or self._query.done():
                 self._query = asyncio.ensure_future(self._ask_status())
-            with contextlib.suppress(CommandRefused):  # gone meanwhile: the last status it sent
+            with contextlib.suppress(Unavailable):  # gone meanwhile: the last status it sent
                 await asyncio.shield(self._query)
         return self._with_timing(window_ticks)
 

@@ -265,17 +265,11 @@ class ControlProcess:
         return 0
 
 
-#: Modules a command can bring into this process when it is unpickled or applied (the MAVLink
-#: link's commands import pymavlink: about 70 ms). Imported before the first tick, whatever the
-#: link, so that no command imports anything on the loop's thread.
-COMMAND_IMPORTS = ("gcs.commands", "gcs.identify.command", "gcs.link.mavlink.commands", "gcs.link.mavlink.link")
-
-
 def warm_imports() -> None:
-    import importlib
-
-    for name in COMMAND_IMPORTS:
-        importlib.import_module(name)
+    """Every command class, and everything their ``apply`` uses: the package imports it all
+    (gcs.commands), so no command imports anything on the loop's thread (the MAVLink ones bring
+    pymavlink, about 70 ms)."""
+    import gcs.commands  # noqa: F401
 
 
 def main(argv: list[str] | None = None) -> int:

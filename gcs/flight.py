@@ -26,13 +26,14 @@ from collections.abc import Callable
 
 from gcs import bus
 from gcs.alarms import Alarms
-from gcs.commands import WAITING, Command, CommandConflict, Deferred
+from gcs.commands import VEHICLE_FACTS, Command
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.reference import MinJerkTrajectory
 from gcs.core import StationCore
+from gcs.errors import Conflict, Unavailable
 from gcs.failsafe import FailsafeConfig, FlightFailsafes
 from gcs.identify.command import model_state
-from gcs.link import ArmingLink, PacedLink, VehicleLink, WatchedLink
+from gcs.link import WAITING, ArmingLink, Deferred, PacedLink, VehicleLink, WatchedLink
 from gcs.loop import ControlLoop
 from gcs.telemetry import TelemetrySample
 from gcs.units import to_deg
@@ -45,7 +46,7 @@ log = logging.getLogger(__name__)
 
 SATURATION_ALARM_S = 1.0
 #: A reply is ``("ok", result, state)`` or ``("error", kind, field, value, allowed, message)``
-#: with kind "range" (HTTP 422) or "conflict" (HTTP 409).
+#: with kind "range" (HTTP 422), "conflict" (409) or "lost" (503): gcs.errors.
 Reply = tuple
 ReplyFn = Callable[[Reply], None]
 
@@ -53,8 +54,10 @@ ReplyFn = Callable[[Reply], None]
 def refusal(exc: Exception) -> Reply:
     if isinstance(exc, RangeError):
         return ("error", "range", exc.field, exc.value, exc.allowed, str(exc))
-    if isinstance(exc, CommandConflict):
+    if isinstance(exc, Conflict):
         return ("error", "conflict", None, None, None, str(exc))
+    if isinstance(exc, Unavailable):
+        return ("error", "lost", None, None, None, str(exc))
     raise exc
 
 
@@ -88,7 +91,7 @@ class Flight:
         self.loop.subscribe(lambda tel: self.out(bus.TELEMETRY, tel))
         #: (command, source, reply function or None), appended from any thread
         self.inbox: deque[tuple[Command, str, ReplyFn | None]] = deque()
-        #: commands waiting for the vehicle's confirmation (gcs.commands.Deferred)
+        #: commands waiting for the vehicle's confirmation (gcs.link.Deferred)
         self.deferred: list[tuple[Command, str, Deferred, ReplyFn | None, float]] = []
         #: set by the server (PilotPresence): someone holds the control lease
         self.pilot_connected = False
@@ -99,7 +102,7 @@ class Flight:
         if isinstance(link, PacedLink):
             self.loop.pace = link.last_arrival
         if isinstance(link, ArmingLink):
-            link.attach(self)
+            link.attach(lambda fact: self.submit(VEHICLE_FACTS[fact](), "vehicle"))
         if isinstance(link, WatchedLink):
             self.core.vehicle_applies = link.predict
         #: the nominal model's overlay (gcs.commands.SetModel; None: the vehicle file) and its view

@@ -36,7 +36,8 @@ from gcs.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.clock import WallClock
 from gcs.config import StationConfig, build_flight
 from gcs.control.gains import load_gains
-from gcs.control_port import CommandRefused, InProcessControl
+from gcs.control_port import InProcessControl
+from gcs.errors import Conflict
 from gcs.hub import TelemetryHub
 from gcs.mission.runner import MissionRunner
 from gcs.recording.attach import attach as attach_recording
@@ -227,7 +228,7 @@ class Station:
     async def command(self, command: cmd.Command, *, client_id: str | None = None, name: str | None = None,
                       via: str = "rest", source: str | None = None) -> dict:
         """Check, then have the control loop apply ``command``; returns the control state after
-        it. Raises LeaseConflict (409), RefusedInReplay / CommandRefused (409 or 422). ``source``
+        it. Raises LeaseConflict (409), RefusedInReplay (422) / Conflict (409) / Unavailable (503). ``source``
         is what the dive records (default: ``websocket`` or ``api`` after ``via``)."""
         source = source or ("websocket" if via == "websocket" else "api")
         try:
@@ -271,7 +272,7 @@ class Station:
         if self.replay is not None and not command.in_replay:
             if via == "websocket":
                 raise RefusedInReplay(command.name)
-            raise CommandRefused(409, REPLAY_REFUSAL)
+            raise Conflict(REPLAY_REFUSAL)
         if command.needs_control and client_id is not None:
             self.lease.check(client_id, name or client_id, via)
 

@@ -198,7 +198,7 @@ def test_no_command_imports_anything_on_the_loops_thread():
     import pickle
 
     from gcs import commands as cmd
-    from gcs.link.mavlink.commands import SetVehicleMode, VehicleDisarmed
+    from gcs.commands import SetVehicleMode, VehicleDisarmed
     from sim.vehicle import load_vehicle
 
     sent = pickle.dumps([cmd.Arm(), cmd.Hold(depth=True), cmd.StartIdentification(), cmd.SetModel(),

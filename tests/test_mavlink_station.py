@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from gcs.commands import Arm, CommandConflict, SetModes
+from gcs.commands import Arm, SetModes
 from gcs.control.allocation import Allocator
+from gcs.errors import Conflict
 from gcs.failsafe.config import FailsafeConfig
 from gcs.failsafe.monitor import FailsafeMonitor, Vitals
 from gcs.link.mavlink.ardusub import mav
@@ -61,9 +62,9 @@ def test_auto_modes_are_refused_at_half_authority_naming_the_gain_and_the_way_ou
     r.connect()
     r.read_params()  # a fresh vehicle: JS_GAIN_DEFAULT 0.5
     f, _ = flight_of(r)
-    with pytest.raises(CommandConflict, match=r"applies 50 % of the station's depth command \(pilot gain 0.50"):
+    with pytest.raises(Conflict, match=r"applies 50 % of the station's depth command \(pilot gain 0.50"):
         SetModes(auto_depth=True).apply(f)
-    with pytest.raises(CommandConflict, match="vehicle/authority"):
+    with pytest.raises(Conflict, match="vehicle/authority"):
         SetModes(auto_heading=True).apply(f)
     r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"PilotGain", 1.0)))
     SetModes(auto_depth=True, auto_heading=True).apply(f)
@@ -82,11 +83,11 @@ def test_input_hold_or_roll_pitch_mode_refuses_the_auto_modes_naming_the_state(r
     r.read_params(JS_GAIN_DEFAULT=1.0)
     f, _ = flight_of(r)
     r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"InputHold", 1.0)))
-    with pytest.raises(CommandConflict, match=r"input hold is on \(InputHold = 1"):
+    with pytest.raises(Conflict, match=r"input hold is on \(InputHold = 1"):
         SetModes(auto_depth=True).apply(f)
     r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"InputHold", 0.0)))
     r.feed(r.v(mav.MAVLink_named_value_float_message(0, b"RollPitch", 1.0)))
-    with pytest.raises(CommandConflict, match=r"roll/pitch mode \(RollPitch = 1"):
+    with pytest.raises(Conflict, match=r"roll/pitch mode \(RollPitch = 1"):
         SetModes(auto_heading=True).apply(f)
 
 
@@ -102,7 +103,7 @@ def test_full_authority_writes_the_gain_parameters_then_presses_gain_inc_on_its_
     # neutral twice (the write goes first), then press, release, press, release: two rising edges
     assert list(r.link._buttons) == [0, 0, 1 << 11, 0, 1 << 11, 0]
     r.feed(r.v.heartbeat(armed=True))
-    with pytest.raises(CommandConflict, match="armed"):
+    with pytest.raises(Conflict, match="armed"):
         r.link.request_full_authority()
 
 
@@ -206,10 +207,10 @@ def test_another_sender_with_the_gcs_id_is_an_alarm_and_blocks_arming_while_it_s
     f.failsafes.guard(r.clock.now(), None)
     assert "other_driver" in f.alarms and "component 240 (heartbeats)" in f.alarms._active["other_driver"].message
     # its heartbeats alone block arming (a router does not show the station the other's sticks)
-    with pytest.raises(CommandConflict, match=r"another driver sends GCS heartbeats \(1 seen\).*component 240"):
+    with pytest.raises(Conflict, match=r"another driver sends GCS heartbeats \(1 seen\).*component 240"):
         Arm().apply(f)
     r.feed(cockpit(mav.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0)))
-    with pytest.raises(CommandConflict, match="another driver streams inputs.*component 240"):
+    with pytest.raises(Conflict, match="another driver streams inputs.*component 240"):
         Arm().apply(f)
     r.clock.advance(5.1)  # gone: nothing heard for 5 s
     Arm().apply(f)
@@ -220,7 +221,7 @@ def test_a_vehicle_taking_another_gcs_id_or_with_weak_failsafes_is_refused_namin
     r.connect()
     r.read_params(SYSID_MYGCS=254.0, FS_GCS_ENABLE=1.0)
     f, _ = flight_of(r)
-    with pytest.raises(CommandConflict) as e:
+    with pytest.raises(Conflict) as e:
         Arm().apply(f)
     assert "SYSID_MYGCS = 254 but the station is system 255" in str(e.value)
     assert "FS_GCS_ENABLE = 1; required 2 (disarm) or 4 (surface)" in str(e.value)
@@ -229,7 +230,7 @@ def test_a_vehicle_taking_another_gcs_id_or_with_weak_failsafes_is_refused_namin
     r2.read_params(FS_PILOT_TIMEOUT=5.0)
     f2, _ = flight_of(r2)
     Arm(accept_vehicle_failsafes=True).apply(f2)  # the pilot's explicit override
-    with pytest.raises(CommandConflict, match="FS_PILOT_TIMEOUT = 5; required 0.5-3 s"):
+    with pytest.raises(Conflict, match="FS_PILOT_TIMEOUT = 5; required 0.5-3 s"):
         Arm().apply(f2)
 
 

@@ -13,13 +13,14 @@ import pytest
 
 from gcs.ardusub import VirtualArduSub
 from gcs.clock import SteppedClock
-from gcs.commands import WAITING, Arm, CommandConflict, Disarm, SetModes
+from gcs.commands import Arm, Disarm, SetModes, VehicleDisarmed
 from gcs.config import build_flight
 from gcs.control.allocation import Allocator
+from gcs.errors import Conflict
 from gcs.flight import Flight
+from gcs.link import WAITING
 from gcs.link.mavlink import ardusub, parse_mavlink_url
 from gcs.link.mavlink.ardusub import mav
-from gcs.link.mavlink.commands import VehicleDisarmed
 from gcs.link.mavlink.link import (
     ARM_TIMEOUT_S,
     HEARTBEAT_LOST_S,
@@ -458,7 +459,7 @@ def test_an_arm_without_answer_is_refused_after_the_timeout(rov):
     r.clock.advance(ARM_TIMEOUT_S)
     assert d.poll() is WAITING
     r.clock.advance(0.001)
-    with pytest.raises(CommandConflict, match="no COMMAND_ACK within 2 s"):
+    with pytest.raises(Conflict, match="no COMMAND_ACK within 2 s"):
         d.poll()
 
 
@@ -504,10 +505,10 @@ def test_auto_depth_is_refused_while_the_vehicle_holds_depth_itself(rov):
     r.connect()
     f, _ = flight_of(r)
     r.feed(r.v.heartbeat(mode=ardusub.MODE_NUMBERS["ALT_HOLD"]))
-    with pytest.raises(CommandConflict, match="the vehicle is in ALT_HOLD"):
+    with pytest.raises(Conflict, match="the vehicle is in ALT_HOLD"):
         SetModes(auto_depth=True).apply(f)
     # ALT_HOLD turns the yaw stick into a rate with the firmware's own heading hold
-    with pytest.raises(CommandConflict, match="its own autopilot holds heading"):
+    with pytest.raises(Conflict, match="its own autopilot holds heading"):
         SetModes(auto_heading=True).apply(f)
     assert r.link.holds() == {"depth": "vehicle", "heading": "vehicle", "attitude": "vehicle"}
     assert not f.core.auto_heading and not f.core.auto_depth

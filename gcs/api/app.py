@@ -41,7 +41,7 @@ from gcs.api.vehicle import install as install_vehicle_api
 from gcs.api.view3d_proxy import install as install_view3d
 from gcs.api.ws import install as install_websocket
 from gcs.control.gains import PRESETS, AxisGains, preset
-from gcs.control_port import CommandRefused
+from gcs.errors import Refusal
 from gcs.station import Station
 from sim.errors import RangeError
 
@@ -82,7 +82,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     app.state.station = station
     app.add_exception_handler(RangeError, range_error_handler)
     app.add_exception_handler(RequestValidationError, validation_error_handler)
-    app.add_exception_handler(CommandRefused, command_refused_handler)
+    app.add_exception_handler(Refusal, command_refused_handler)
 
     async def command(request: Request, c: cmd.Command) -> dict:
         """Hand a flight command to the control loop as this caller; the control state after it."""

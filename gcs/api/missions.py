@@ -20,7 +20,7 @@ from gcs.api.control import caller_identity
 from gcs.api.errors import problem, unprocessable
 from gcs.api.json_limits import JsonRefused
 from gcs.api.security import TEXT_BODY_TYPES, utf8_text
-from gcs.control_port import CommandRefused
+from gcs.errors import Conflict
 from gcs.mission import spec
 from gcs.station import REPLAY_REFUSAL
 
@@ -97,7 +97,7 @@ def install(app: FastAPI, station) -> None:
         except spec.MissionInvalid as exc:
             return unprocessable(exc.problems)
         if station.replay is not None:
-            raise CommandRefused(409, REPLAY_REFUSAL)
+            raise Conflict(REPLAY_REFUSAL)
         if runner.flying:
             run = runner.current
             return JSONResponse(status_code=409, content={

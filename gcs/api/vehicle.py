@@ -17,7 +17,7 @@ from fastapi import APIRouter, FastAPI, Request
 
 from gcs.api.control import caller_identity
 from gcs.api.schemas import _Body
-from gcs.link.mavlink.commands import SetVehicleAuthority, SetVehicleMode
+from gcs.commands import SetVehicleAuthority, SetVehicleMode
 
 
 class VehicleModeIn(_Body):

@@ -2,14 +2,14 @@
 SetModel), and the model part of the flight's state.
 
 Both run between ticks on the loop's thread, validate everything first and change nothing when
-they refuse (RangeError naming the field: 422; CommandConflict: 409).
+they refuse (RangeError naming the field: 422; Conflict: 409).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gcs.commands import CommandConflict
+from gcs.errors import Conflict
 from gcs.identify import manoeuvre as mv
 from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
 from sim.simulator import DEFAULT_FLOOR_M
@@ -36,9 +36,9 @@ def depth_limit(max_depth_m: float, simulated: bool) -> float:
 def start_manoeuvre(f, c) -> dict:
     core = f.core
     if not core.armed:
-        raise CommandConflict("the identification manoeuvre flies closed loop: arm first")
+        raise Conflict("the identification manoeuvre flies closed loop: arm first")
     if core.surfacing:
-        raise CommandConflict("the vehicle is surfacing (failsafe): no manoeuvre until it is disarmed")
+        raise Conflict("the vehicle is surfacing (failsafe): no manoeuvre until it is disarmed")
     heave, yaw = axis_models(core)
     limit = depth_limit(core.max_depth_m, f.link.simulated)
     # "where the vehicle is" is a measurement: at the surface its noise reads a little above it
@@ -86,7 +86,7 @@ def prepare_model(vehicle, overlay: dict | None) -> PreparedModel:
 def set_model(f, overlay: dict | None, prepared: PreparedModel | None = None) -> None:
     core = f.core
     if core.trajectory_active():
-        raise CommandConflict("the model cannot change while a trajectory runs (its feed-forward would jump): "
+        raise Conflict("the model cannot change while a trajectory runs (its feed-forward would jump): "
                               "wait for it to end or DELETE /api/v1/trajectory")
     if prepared is None or prepared.vehicle_name != f.vehicle.name:
         prepared = prepare_model(f.vehicle, overlay)  # made without the flight's vehicle at hand

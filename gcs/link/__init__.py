@@ -10,10 +10,27 @@ vehicle sends samples on its own clock (:class:`PacedLink`) lets the loop tick j
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from sim.environment import Environment
 from sim.sensors import SensorSample
+
+#: What :attr:`Deferred.poll` returns while the vehicle has not answered yet.
+WAITING = object()
+
+
+@dataclass
+class Deferred:
+    """The answer of a request the vehicle must confirm (its COMMAND_ACK to an arm).
+
+    A link returns it instead of a result; the flight calls ``poll()`` at the start of each tick
+    until it returns something other than :data:`WAITING` (the result: the request took effect)
+    or raises (the refusal), and only then answers the sender and records the command.
+    """
+
+    poll: Callable[[], object]
 
 
 @runtime_checkable
@@ -55,11 +72,12 @@ class SimulatedLink(VehicleLink, Protocol):
 
 @runtime_checkable
 class ArmingLink(VehicleLink, Protocol):
-    def attach(self, flight) -> None:
-        """Called once by the flight: the link may then submit what the vehicle reports."""
+    def attach(self, report: Callable[[str], None]) -> None:
+        """Called once by the flight: ``report(fact)`` tells it what the vehicle did on its own
+        that the station must follow ("disarmed"; gcs.commands.VEHICLE_FACTS)."""
 
     def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
-        """Ask the vehicle to arm or disarm; a :class:`gcs.commands.Deferred` answered by it."""
+        """Ask the vehicle to arm or disarm; a :class:`Deferred` answered by it."""
 
 
 @runtime_checkable

@@ -43,6 +43,7 @@ from collections import deque
 
 from gcs import bus
 from gcs import commands as cmd
+from gcs.errors import Conflict
 from gcs.mission import spec
 from gcs.mission.settle import Settle
 from sim.errors import RangeError
@@ -307,7 +308,7 @@ class MissionRunner:
                       "warning" if s.outcome != "aborted" else "info", t=s.t)
             if s.action is not None:
                 await self._try(action_command(s.action))
-        except Exception as exc:  # a refused command (RangeError, CommandRefused): hold where we are
+        except Exception as exc:  # a refused command (RangeError, Conflict, Unavailable): hold where we are
             log.warning("mission %s failed: %r", run.id, exc)
             await self._try(cmd.Hold(depth=True, heading=True))
             self._end(run, "failed", f"{type(exc).__name__}: {exc}; hold", "warning")
@@ -470,7 +471,7 @@ class MissionRunner:
                         self._record(run, "resumed", f"resumed at step {i + 1} ({step.type})")
                     continue
                 if ready and run.state == RUNNING:
-                    with contextlib.suppress(gd.CommandRefused):  # the dashboard acted first: next tick
+                    with contextlib.suppress(Conflict):  # the dashboard acted first: next tick
                         if len(session.steps) >= step.max_experiments:
                             session.finish()
                         else:

@@ -49,10 +49,13 @@ def add_parsers(sub) -> None:
 
 def main(args) -> int:
     if args.command == "study":
-        from gcs.tuning.study import main as run
-    else:
-        from gcs.tuning.tune import main as run
-    return run(args)
+        from gcs.tuning import study
+
+        return run_command(args, "study", study.spec_from_args, study.run_study, study.format_study)
+    from gcs.tuning import tune
+
+    return run_command(args, "tune", tune.spec_from_args, tune.run_tune, tune.format_tune,
+                       tune.write_gains_to(args.out), ok=lambda result: result["best"] is not None)
 
 
 def run_command(args, kind: str, build, run, fmt, after=None, ok=None) -> int:

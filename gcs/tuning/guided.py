@@ -35,7 +35,7 @@ from gcs import commands as cmd
 from gcs.auth import LeaseConflict
 from gcs.control import metrics
 from gcs.control.gains import PAPER_CASE2, AxisGains
-from gcs.control_port import CommandRefused
+from gcs.errors import Conflict
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -476,11 +476,11 @@ class GuidedSession:
     # --- the pilot's actions ----------------------------------------------------------------
     def _busy(self) -> None:
         if self._task is not None and not self._task.done():
-            raise CommandRefused(409, f"the session is {self.state}: wait for the step to end (or abort)")
+            raise Conflict(f"the session is {self.state}: wait for the step to end (or abort)")
 
     def _ended(self, action: str) -> None:
         if self.state in ("finished", "aborted", "failed"):
-            raise CommandRefused(409, f"{action}: the session has {self.state}; start a new one")
+            raise Conflict(f"{action}: the session has {self.state}; start a new one")
 
     async def start(self) -> None:
         """Hold the safe set-point with the gains in force (the loop must be closed already)."""
@@ -654,18 +654,18 @@ async def start_session(station, axis: str, who: dict, *, setpoint: float | None
     """Start a session on ``axis`` as ``who`` (the caller identity its commands go out as): the
     vehicle armed with the axis's auto mode on, no trajectory and no other session running.
     Used by ``POST /api/v1/tuning/guided`` and by a mission's ``guided_tuning`` step. Raises
-    CommandRefused (409), RangeError (422) or LeaseConflict before anything changes."""
+    Conflict (409), RangeError (422) or LeaseConflict before anything changes."""
     s = getattr(station, "guided", None)
     if s is not None and s.state in ACTIVE:
-        raise CommandRefused(409, f"a guided session on {s.cfg.axis} is running: finish or abort it first")
+        raise Conflict(f"a guided session on {s.cfg.axis} is running: finish or abort it first")
     state = station.state()
     mode = AXIS_MODE.get(axis)
     if mode is None:
         raise RangeError("axis", axis, ", ".join(AXES), f"axis = {axis!r}: allowed: {', '.join(AXES)}")
     if not state["armed"] or not state["modes"][mode]:
-        raise CommandRefused(409, f"arm the vehicle and engage {mode} before guided tuning of {axis}")
+        raise Conflict(f"arm the vehicle and engage {mode} before guided tuning of {axis}")
     if state["trajectory"]["active"]:
-        raise CommandRefused(409, "a trajectory is running: cancel it first")
+        raise Conflict("a trajectory is running: cancel it first")
     sp = setpoint if setpoint is not None else round(setpoint_now(station, axis), 3)
     cfg = GuidedConfig.defaults(axis, sp, **given)
     cfg.check(station.status().get("max_depth_m"))

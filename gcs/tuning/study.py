@@ -112,9 +112,3 @@ def spec_from_args(args) -> StudySpec:
     return StudySpec.from_json({"gains": args.gains, "scenario": args.scenario, "uncertainty": args.uncertainty,
                                 "n_vehicles": args.n, "seed": args.seed, "spec": args.spec,
                                 "chunk": args.chunk, "scheduler": args.scheduler, "vehicle": args.vehicle})
-
-
-def main(args) -> int:
-    from gcs.tuning.cli import run_command
-
-    return run_command(args, "study", spec_from_args, run_study, format_study)

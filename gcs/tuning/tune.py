@@ -259,16 +259,11 @@ def spec_from_args(args) -> TuneSpec:
     return TuneSpec.from_json(d)
 
 
-def main(args) -> int:
-    from gcs.tuning.cli import run_command
-
-    def write_gains(result: dict) -> list[str]:
-        if result["best"] is None:
+def write_gains_to(path: str | None):
+    """What `gcs tune --out FILE` does with the result: the best gains as a gain file."""
+    def write(result: dict) -> list[str]:
+        if result["best"] is None or not path:
             return []
-        if args.out:
-            Path(args.out).write_text(json.dumps(gain_file(result), indent=2) + "\n")
-            return [f"gains written to {args.out} (gcs run --gains {args.out})"]
-        return []
-
-    return run_command(args, "tune", spec_from_args, run_tune, format_tune, write_gains,
-                       ok=lambda result: result["best"] is not None)
+        Path(path).write_text(json.dumps(gain_file(result), indent=2) + "\n")
+        return [f"gains written to {path} (gcs run --gains {path})"]
+    return write

@@ -6,9 +6,9 @@ through pymavlink) with the station's own depth and yaw laws computed topside:
 * :mod:`.url`: the ``--link mavlink:...`` forms and their validation;
 * :mod:`.ardusub`: what station and virtual vehicle agree on about ArduSub (mode numbers,
   frames, the MANUAL_CONTROL scaling, the message intervals asked for);
-* :mod:`.link`: :class:`MavlinkLink`, the :class:`gcs.link.VehicleLink` over pymavlink;
-* :mod:`.commands`: what the vehicle reports that changes the station's state (its own
-  disarming), as commands applied by the loop.
+* :mod:`.link`: :class:`MavlinkLink`, the :class:`gcs.link.VehicleLink` over pymavlink; what
+  the vehicle does on its own that the station must follow (its own disarming) it reports by
+  name, and the flight follows it with a command (gcs.commands.vehicle).
 """
 
 from gcs.link.mavlink.url import MAVLINK_FORMS, MavlinkUrl, parse_mavlink_url

@@ -42,6 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcs.errors import Conflict
+from gcs.link import WAITING, Deferred
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav, mavutil
 from gcs.link.mavlink.authority import GAIN_INC, Authority, gain_button, presses_to_full
@@ -275,23 +277,21 @@ class MavlinkLink:
             self._lock.notify()
 
     # --- arming and modes (called on the loop's thread; they only queue) ---------------------
-    def attach(self, flight) -> None:
-        """What the vehicle reports that changes the station's state goes in as commands."""
-        self.report = lambda command: flight.submit(command, "vehicle")
+    def attach(self, report) -> None:
+        """What the vehicle does on its own that the station must follow, told by name."""
+        self.report = report
 
     def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
         """Arm or disarm the vehicle; answered by its COMMAND_ACK. On an accepted arm the
-        station arms too; a refusal is a CommandConflict (409) with the vehicle's answer."""
-        from gcs.commands import WAITING, CommandConflict, Deferred
-
+        station arms too; a refusal is a Conflict (409) with the vehicle's answer."""
         if self.target is None:
             if not arm:
                 return None  # nothing to tell; the station is disarmed already (never refused)
-            raise CommandConflict(f"no vehicle on {self.url} yet: nothing to arm")
+            raise Conflict(f"no vehicle on {self.url} yet: nothing to arm")
         if arm:
             problems = self.arm_problems(accept_vehicle_failsafes=accept_vehicle_failsafes)
             if problems:
-                raise CommandConflict("arming refused before asking the vehicle: " + "; ".join(problems))
+                raise Conflict("arming refused before asking the vehicle: " + "; ".join(problems))
         req = self.request_arming(arm)
 
         def poll():
@@ -306,7 +306,7 @@ class MavlinkLink:
                 req.why = "; ".join(self._texts_since)
             if req.result != mav.MAV_RESULT_ACCEPTED:
                 what = "arm" if arm else "disarm"
-                raise CommandConflict(f"the vehicle refused to {what}: {req.answer()}"
+                raise Conflict(f"the vehicle refused to {what}: {req.answer()}"
                                       + ("" if arm else "; the station sends neutral"))
             if arm:
                 flight.core.arm()
@@ -351,12 +351,10 @@ class MavlinkLink:
         one MANUAL_CONTROL with the button's bit, then one without: the firmware acts on the
         edge. Done when the vehicle reports PilotGain 1. Refused while the vehicle is armed (the
         gain would jump under the station's wrench)."""
-        from gcs.commands import CommandConflict
-
         if self.target is None or self._param_state != "done":
-            raise CommandConflict("no vehicle parameters yet: the gain's parameters are not known")
+            raise Conflict("no vehicle parameters yet: the gain's parameters are not known")
         if self.vehicle_armed:
-            raise CommandConflict("the vehicle is armed: change its pilot gain while it is disarmed")
+            raise Conflict("the vehicle is armed: change its pilot gain while it is disarmed")
         p = dict(self.params)
         writes = {}
         if p.get("JS_GAIN_MAX", 1.0) < 1.0:
@@ -890,9 +888,7 @@ class MavlinkLink:
             self.notes.append(("vehicle_armed" if armed else "vehicle_disarmed", "info" if armed else "warning",
                                f"vehicle reports {'armed' if armed else 'disarmed'}"))
             if not armed and self.report is not None:
-                from gcs.link.mavlink.commands import VehicleDisarmed
-
-                self.report(VehicleDisarmed())
+                self.report("disarmed")
         if was_lost:
             self._start_session()  # the vehicle may have rebooted: ask again
 

@@ -1,4 +1,4 @@
-"""Commands of the MAVLink link: the vehicle's own disarming, and its flight mode.
+"""Commands of a MAVLink vehicle: its own disarming, its flight mode, its pilot gain.
 
 They go through the same path as every command (applied by the loop, recorded once), so a dive
 shows when the vehicle disarmed itself (its failsafes, a pilot on another ground station) and
@@ -10,9 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from gcs.commands import Command, CommandConflict
+from gcs.commands.base import Command
 from gcs.core import CommandError
+from gcs.errors import Conflict
 from gcs.link.mavlink import ardusub
+from gcs.link.mavlink.link import MavlinkLink
 
 
 @dataclass(frozen=True)
@@ -39,14 +41,12 @@ class SetVehicleMode(Command):
     mode: str = "MANUAL"
 
     def apply(self, f):
-        from gcs.link.mavlink.link import MavlinkLink
-
         if self.mode not in ardusub.OFFERED_MODES:
             raise CommandError("mode", self.mode, ", ".join(ardusub.OFFERED_MODES))
         if not isinstance(f.link, MavlinkLink):
-            raise CommandConflict("vehicle modes exist only on a MAVLink link")
+            raise Conflict("vehicle modes exist only on a MAVLink link")
         if f.link.target is None:
-            raise CommandConflict("no vehicle on the link yet")
+            raise Conflict("no vehicle on the link yet")
         if self.mode != "MANUAL":
             f.core.set_modes(auto_depth=False)
             if self.mode == "STABILIZE":
@@ -62,8 +62,11 @@ class SetVehicleAuthority(Command):
     name: ClassVar[str] = "set_vehicle_authority"
 
     def apply(self, f):
-        from gcs.link.mavlink.link import MavlinkLink
-
         if not isinstance(f.link, MavlinkLink):
-            raise CommandConflict("the pilot gain exists only on a MAVLink link")
+            raise Conflict("the pilot gain exists only on a MAVLink link")
         return f.link.request_full_authority()
+
+
+#: What a vehicle's link reports by name (gcs.link.ArmingLink.attach), as the command the
+#: flight follows it with.
+VEHICLE_FACTS: dict[str, type[Command]] = {"disarmed": VehicleDisarmed}

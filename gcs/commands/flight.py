@@ -1,71 +1,20 @@
-"""Commands as messages: one small typed command per action, applied by the control loop.
-
-The API handlers, the websocket and the failsafes never change the controller's state
-themselves. They build one of the commands below and hand it to the control side
-(:meth:`gcs.flight.Flight.submit`, through :mod:`gcs.control_port`), which applies it at one
-defined point, the start of the next tick, before the sensor sample is read, and answers with
-the result or the refusal. A tick therefore always sees a command either entirely or not at all,
-and every command that took effect is published once on the bus (topic ``command``), which is
-how it reaches the dive recording: a new command class is recorded without any change to the
-recorder.
-
-Each command says, as class attributes:
-
-- ``name``: the stable name recorded in dive files (``set_setpoint``, ...);
-- ``needs_control``: only the holder of the control lease may send it (flight commands);
-- ``in_replay``: allowed while a recorded dive is on show (only disarm: stopping the thrusters
-  must always be possible);
-- ``recorded``: appears in the dive's ``/commands`` channel.
-
-``apply(flight)`` validates completely before it changes anything (the core's methods do) and
-raises :class:`gcs.core.CommandError` (422) or :class:`CommandConflict` (409) to refuse.
-"""
+"""The flight's commands: arming, modes, gains, set-points, trajectories, pilot input, the
+failsafes' actions, the control lease, status and shutdown (see :mod:`gcs.commands`)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 
+from gcs.commands.base import Command
 from gcs.control.gains import AxisGains, GainSet, preset
+from gcs.control.reference import waypoint_array
+from gcs.errors import Conflict
+from gcs.link import ArmingLink, ModeLink
 from sim.environment import AXES as ENV_AXES
 from sim.environment import Environment
-
-
-class CommandConflict(Exception):
-    """A command that cannot apply in the station's present state (HTTP 409)."""
-
-
-WAITING = object()
-
-
-@dataclass
-class Deferred:
-    """The answer of a command that another party must confirm (a vehicle's COMMAND_ACK).
-
-    ``apply`` returns it instead of a result; the flight calls ``poll()`` at the start of each
-    tick until it returns something other than :data:`WAITING` (the result: the command took
-    effect) or raises (the refusal), and only then answers the sender and records the command.
-    """
-
-    poll: object  # Callable[[], object]
-
-
-@dataclass(frozen=True)
-class Command:
-    name: ClassVar[str] = "command"
-    needs_control: ClassVar[bool] = True
-    in_replay: ClassVar[bool] = False
-    recorded: ClassVar[bool] = True
-
-    def apply(self, f):  # pragma: no cover - every command overrides it
-        """Change ``f`` (the :class:`gcs.flight.Flight`) or raise; may return a result."""
-        raise NotImplementedError
-
-    def args(self) -> dict:
-        """The command's arguments as recorded (JSON-able)."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -77,8 +26,6 @@ class Arm(Command):
     accept_vehicle_failsafes: bool = False
 
     def apply(self, f):
-        from gcs.link import ArmingLink
-
         if isinstance(f.link, ArmingLink):  # the vehicle arms itself: it must say yes first
             return f.link.arming(f, arm=True, accept_vehicle_failsafes=self.accept_vehicle_failsafes)
         f.core.arm()
@@ -94,8 +41,6 @@ class Disarm(Command):
     in_replay: ClassVar[bool] = True
 
     def apply(self, f):
-        from gcs.link import ArmingLink
-
         f.core.disarm()  # neutral from this tick, whatever the vehicle answers
         if isinstance(f.link, ArmingLink):
             return f.link.arming(f, arm=False)
@@ -110,13 +55,11 @@ class SetModes(Command):
     auto_heading: bool | None = None
 
     def apply(self, f):
-        from gcs.link import ModeLink
-
         if isinstance(f.link, ModeLink):
             if self.auto_depth and (why := f.link.depth_held_by_vehicle() or f.link.auto_refusal("depth")):
-                raise CommandConflict(why)
+                raise Conflict(why)
             if self.auto_heading and (why := f.link.heading_held_by_vehicle() or f.link.auto_refusal("heading")):
-                raise CommandConflict(why)
+                raise Conflict(why)
         f.core.set_modes(auto_depth=self.auto_depth, auto_heading=self.auto_heading)
 
 
@@ -172,8 +115,6 @@ class SetTrajectory(Command):
     yaw_deg: tuple | list | np.ndarray | None = None
 
     def __post_init__(self):
-        from gcs.control.reference import waypoint_array
-
         for name in ("depth_m", "yaw_deg"):
             pts = getattr(self, name)
             if pts is not None and not isinstance(pts, np.ndarray):
@@ -225,7 +166,7 @@ class SetDisturbance(Command):
 
     def apply(self, f):
         if not f.link.simulated:
-            raise CommandConflict("disturbances exist only on the simulator; this link is hardware")
+            raise Conflict("disturbances exist only on the simulator; this link is hardware")
         f.link.set_environment(self.environment())
 
 
@@ -248,8 +189,6 @@ class Hold(Command):
     heading: bool = False
 
     def apply(self, f):
-        from gcs.link import ModeLink
-
         core = f.core
         if core.trajectory_active():
             core.cancel_trajectory()
@@ -340,57 +279,3 @@ class Shutdown(Command):
 
 
 # --- system identification (gcs/identify): the manoeuvre and the nominal model ---------------
-
-
-@dataclass(frozen=True)
-class StartIdentification(Command):
-    """Fly the identification manoeuvre (gcs.identify.manoeuvre) around a working depth and
-    heading (None: where the vehicle is), engaging the auto mode of each axis it excites. The
-    recorded command is the dive's marker of the manoeuvre."""
-
-    name: ClassVar[str] = "start_identification"
-    axes: tuple = ("heave", "yaw")
-    depth_m: float | None = None
-    yaw_deg: float | None = None
-    depth_amplitude_m: float = 0.2
-    yaw_amplitude_deg: float = 30.0
-    duration_s: float = 180.0
-    seed: int = 0
-
-    def apply(self, f):
-        from gcs.identify.command import start_manoeuvre
-
-        return start_manoeuvre(f, self)
-
-    def args(self) -> dict:
-        return {**asdict(self), "axes": list(self.axes)}
-
-
-@dataclass(frozen=True)
-class SetModel(Command):
-    """The station's nominal model (feed-forward, buoyancy compensation, allocation): the
-    vehicle file with an overlay of identified parameters laid over it (sim.overlay), or the
-    vehicle file alone (``overlay=None``). The plant is never touched. Refused while a
-    trajectory (or the identification manoeuvre) runs: its feed-forward would jump."""
-
-    name: ClassVar[str] = "set_model"
-    overlay: dict | None = None
-    #: the overlay laid over the vehicle and the model state it gives, built where the command
-    #: is made (:meth:`over`) so that the loop only swaps them in
-    prepared: object | None = field(default=None, compare=False, repr=False)
-
-    @classmethod
-    def over(cls, vehicle, overlay: dict | None) -> SetModel:
-        """The command for ``vehicle`` (the flight's), its model built here, off the loop;
-        RangeError for an overlay that does not fit the vehicle."""
-        from gcs.identify.command import prepare_model
-
-        return cls(overlay=overlay, prepared=prepare_model(vehicle, overlay))
-
-    def apply(self, f):
-        from gcs.identify.command import set_model
-
-        set_model(f, self.overlay, self.prepared)
-
-    def args(self) -> dict:
-        return {"overlay": self.overlay}
