@@ -1,7 +1,7 @@
 """The `gcs` command: run the station, replay a dive, a virtual vehicle, reproduce the paper, benchmark.
 
 The command line is the only place that knows about argparse: it turns options into a
-:class:`gcs.config.StationConfig` (and a :class:`gcs.failsafe.FailsafeConfig`, one option per
+:class:`gcs.server.config.StationConfig` (and a :class:`gcs.flight.failsafe.FailsafeConfig`, one option per
 field of it), which the server takes.
 """
 
@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from gcs.failsafe.config import FailsafeConfig
+from gcs.flight.failsafe.config import FailsafeConfig
 
 
 def add_failsafe_arguments(parser: argparse.ArgumentParser) -> None:
@@ -74,7 +74,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("device", help="the simulator as a virtual vehicle board on a serial port or a pty, "
                                       "or as a virtual ArduSub vehicle over MAVLink (--mavlink)")
-    from gcs.vboard.cli import add_arguments as add_device_arguments
+    from gcs.devices.board.cli import add_arguments as add_device_arguments
 
     add_device_arguments(d)
     fw = d.add_argument_group("--mavlink firmware (virtual ArduSub)")
@@ -124,7 +124,7 @@ def _build_parser() -> argparse.ArgumentParser:
     idf.add_argument("--out", metavar="FILE", help="write the vehicle overlay (TOML) for gcs run --model")
     idf.add_argument("--recordings", metavar="DIR", help="the dive log's folder, for a dive id")
 
-    from gcs.bench import BENCHMARKS
+    from gcs.offline.bench import BENCHMARKS
 
     b = sub.add_parser("bench", help="print speed figures")
     b.add_argument("what", nargs="?", default="sim", choices=list(BENCHMARKS),
@@ -150,7 +150,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def tokens_from_args(args):
-    from gcs.auth import Tokens
+    from gcs.server.auth import Tokens
 
     return Tokens.create(getattr(args, "token", None) or os.environ.get("GCS_TOKEN") or None,
                          getattr(args, "observer_token", None) or os.environ.get("GCS_OBSERVER_TOKEN") or None)
@@ -158,8 +158,8 @@ def tokens_from_args(args):
 
 def config_from_run_args(args):
     """The StationConfig of `gcs run`'s options (RangeError/ValueError name what is wrong)."""
-    from gcs.config import StationConfig
     from gcs.recording.library import default_folder
+    from gcs.server.config import StationConfig
 
     return StationConfig(
         vehicle=args.vehicle, link=args.link, rate_hz=args.rate, time_scale=args.time_scale,
@@ -185,7 +185,7 @@ def _gains_arg(ref):
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
     if args.command == "run":
-        from gcs.server import run
+        from gcs.server.run import run
 
         try:
             config, tokens = config_from_run_args(args), tokens_from_args(args)
@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         return run(config, tokens)
     if args.command == "replay":
-        from gcs.server import replay
+        from gcs.server.run import replay
 
         try:
             tokens = tokens_from_args(args)
@@ -203,11 +203,11 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         return replay(args, tokens)
     if args.command == "device":
-        from gcs.vboard.cli import main as device_main
+        from gcs.devices.board.cli import main as device_main
 
         return device_main(args)
     if args.command == "reproduce":
-        from gcs.paper.reproduce import main as reproduce_main
+        from gcs.offline.paper.reproduce import main as reproduce_main
 
         return reproduce_main(args)
     if args.command in ("study", "tune"):
@@ -223,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return identify_main(args)
     if args.command == "bench":
-        from gcs.bench import main as bench_main
+        from gcs.offline.bench import main as bench_main
 
         return bench_main(args)
     return 2

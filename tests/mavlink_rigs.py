@@ -1,7 +1,7 @@
 """End-to-end rigs: the virtual ArduSub and the station with something between them, as on a
 BlueOS vehicle.
 
-* :class:`RouterRig`: vehicle -> :class:`gcs.ardusub.router.Router` (BlueOS's mavlink-router's
+* :class:`RouterRig`: vehicle -> :class:`gcs.devices.ardusub.router.Router` (BlueOS's mavlink-router's
   rule, in this process) -> the station, plus optionally a Cockpit-like second ground station
   (:class:`tests.cockpit.Cockpit`) on its own router endpoint.
 * :class:`MavproxyRig`: vehicle -> a real MAVProxy (headless, its default settings, so
@@ -24,9 +24,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from gcs.ardusub.process import ArduSubProcess
-from gcs.ardusub.router import Router
-from gcs.bench.launch import StationProcess
+from gcs.devices.ardusub.process import ArduSubProcess
+from gcs.devices.ardusub.router import Router
+from gcs.offline.bench.launch import StationProcess
 from tests.cockpit import Cockpit
 from tests.test_serial_link import wait
 

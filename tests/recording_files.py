@@ -9,7 +9,7 @@ from pathlib import Path
 import jsonschema
 from mcap.reader import make_reader
 
-from gcs.telemetry import TelemetrySample
+from gcs.shared.telemetry import TelemetrySample
 
 
 def read_dive(path: Path) -> dict:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 
 
 def running(*args: str, **kw) -> Iterator[StationProcess]:

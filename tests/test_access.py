@@ -10,7 +10,7 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from gcs.bench.launch import ROOT, StationProcess, free_port
+from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from tests.stations import running
 from tests.waiting import recv_type
 

@@ -11,8 +11,8 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from gcs.api.json_limits import MAX_DEPTH
-from gcs.bench.launch import ROOT, StationProcess
+from gcs.offline.bench.launch import ROOT, StationProcess
+from gcs.server.api.json_limits import MAX_DEPTH
 from tests.stations import running
 from tests.waiting import recv_type, wait_until
 
@@ -200,7 +200,7 @@ def test_slow_headers_and_slow_bodies_are_cut_off():
 
 
 def test_one_address_holds_a_bounded_number_of_connections(station):
-    from gcs.api.connection_guard import MAX_PER_ADDRESS
+    from gcs.server.api.connection_guard import MAX_PER_ADDRESS
 
     socks = [socket.create_connection(("127.0.0.1", station.port)) for _ in range(MAX_PER_ADDRESS)]
     try:

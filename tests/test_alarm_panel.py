@@ -4,9 +4,9 @@
 
 import pytest
 
-from gcs.alarm_log import AlarmLog
-from gcs.alarms import Alarm
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
+from gcs.server.alarm_log import AlarmLog
+from gcs.shared.alarms import Alarm
 from tests.device_process import DeviceProcess
 from tests.waiting import wait_until as wait
 

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from tests.stations import reset, running
 
 REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg", "pitch_deg",

@@ -2,7 +2,7 @@
 behind a router, with another ground station beside it, or behind MAVProxy.
 
 Real processes over real sockets: ``gcs device --mavlink`` (the vehicle), a router that forwards
-as mavlink-router does (:class:`gcs.ardusub.router.Router`) or a real MAVProxy with its default
+as mavlink-router does (:class:`gcs.devices.ardusub.router.Router`) or a real MAVProxy with its default
 settings, ``gcs run`` (the station), and a Cockpit-like client (system 255, component 240). The
 figures asserted are the ones docs/mavlink.md promises for each firmware behaviour.
 """

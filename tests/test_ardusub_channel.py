@@ -1,11 +1,11 @@
-"""One MAVLink channel's streams as ArduSub keeps them (gcs.ardusub.channel), values worked out by
+"""One MAVLink channel's streams as ArduSub keeps them (gcs.devices.ardusub.channel), values worked out by
 hand from the firmware's rules (docs/mavlink.md, section 10)."""
 
 import math
 
 import pytest
 
-from gcs.ardusub.channel import AP_MESSAGE_ORDER, GROUPS, Channel, set_mode_ack
+from gcs.devices.ardusub.channel import AP_MESSAGE_ORDER, GROUPS, Channel, set_mode_ack
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav
 

@@ -10,9 +10,9 @@ throttleBase 1300.
 import numpy as np
 import pytest
 
-from gcs.ardusub import VirtualArduSub
-from gcs.ardusub.joystick import Joystick
-from gcs.ardusub.params import default_params
+from gcs.devices.ardusub import VirtualArduSub
+from gcs.devices.ardusub.joystick import Joystick
+from gcs.devices.ardusub.params import default_params
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav
 from sim.vehicle import load_vehicle

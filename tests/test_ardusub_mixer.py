@@ -1,5 +1,5 @@
 """ArduSub's mixer (gcs.link.mavlink.mixer) and the virtual ArduSub's onboard modes and barometers
-(gcs.ardusub.modes, .baro) against values worked out by hand from the firmware's behaviour
+(gcs.devices.ardusub.modes, .baro) against values worked out by hand from the firmware's behaviour
 (docs/mavlink.md, "ArduSub as its firmware behaves").
 
 BlueROV2 geometry used in the hand values: the four horizontals at 45 degrees, 30 N each way, so
@@ -12,8 +12,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gcs.ardusub.baro import ATMOSPHERE_PA, Barometers
-from gcs.ardusub.modes import Gains, OnboardModes, VehicleState, pilot_climb_rate_cms, pilot_yaw_rate_cds
+from gcs.devices.ardusub.baro import ATMOSPHERE_PA, Barometers
+from gcs.devices.ardusub.modes import Gains, OnboardModes, VehicleState, pilot_climb_rate_cms, pilot_yaw_rate_cds
 from gcs.link.mavlink.mixer import (
     NEUTRAL,
     MotorInputs,

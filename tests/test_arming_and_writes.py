@@ -8,7 +8,7 @@ import threading
 import pytest
 from websockets.sync.client import connect
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from tests.recording_files import fly_a_dive
 from tests.stations import reset
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from gcs.auth import ControlLease, LeaseConflict, LoginThrottle, RateLimiter, Role, Tokens
+from gcs.server.auth import ControlLease, LeaseConflict, LoginThrottle, RateLimiter, Role, Tokens
 
 
 class Clock:

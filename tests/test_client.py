@@ -10,12 +10,12 @@ import math
 import pytest
 from websockets.sync.client import connect
 
-from gcs.api.schemas import GainsIn
 from gcs.client import AsyncStation, ControlConflict, Refused, Station, StationError, WaitTimeout
 from gcs.client.endpoints import DEFAULT_URL, settings
 from gcs.control.gains import PAPER_CASE1
 from gcs.mission.settle import Settle
-from gcs.telemetry import TelemetrySample
+from gcs.server.api.schemas import GainsIn
+from gcs.shared.telemetry import TelemetrySample
 from tests.mission_station import client, finish_dive
 from tests.stations import running
 from tests.waiting import wait_until

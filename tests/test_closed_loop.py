@@ -7,7 +7,7 @@ import pytest
 
 from gcs.control import AxisGains, GainSet, nl_potential, nlpd
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
-from gcs.core import StationCore
+from gcs.flight.core import StationCore
 from sim.environment import Environment
 from sim.model import VehicleModel, jacobian
 from sim.simulator import Simulator

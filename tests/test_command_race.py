@@ -20,7 +20,7 @@ import threading
 import httpx
 import pytest
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from gcs.recording import schemas
 from tests.recording_files import read_dive, wait_for_dives
 

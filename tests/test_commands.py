@@ -9,11 +9,11 @@ from typing import ClassVar
 
 import pytest
 
-from gcs import commands as cmd
-from gcs.clock import SteppedClock
-from gcs.failsafe import FailsafeConfig
+from gcs.flight import commands as cmd
+from gcs.flight.failsafe import FailsafeConfig
 from gcs.recording import schemas
-from gcs.station import Station
+from gcs.server.station import Station
+from gcs.shared.clock import SteppedClock
 from sim.errors import RangeError
 from tests.recording_files import read_dive
 

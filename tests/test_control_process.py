@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from tests.waiting import wait_until
 
 
@@ -197,8 +197,8 @@ def test_no_command_imports_anything_on_the_loops_thread():
     interpreter that has run the control process's start-up imports: no module is new after."""
     import pickle
 
-    from gcs import commands as cmd
-    from gcs.commands import SetVehicleMode, VehicleDisarmed
+    from gcs.flight import commands as cmd
+    from gcs.flight.commands import SetVehicleMode, VehicleDisarmed
     from sim.vehicle import load_vehicle
 
     sent = pickle.dumps([cmd.Arm(), cmd.Hold(depth=True), cmd.StartIdentification(), cmd.SetModel(),
@@ -206,7 +206,7 @@ def test_no_command_imports_anything_on_the_loops_thread():
                          SetVehicleMode(mode="ALT_HOLD"), VehicleDisarmed()])
     child = (
         "import sys, pickle\n"
-        "import gcs.control_process as cp\n"
+        "import gcs.flight.process as cp\n"
         "from sim.dynamics import warm_up\n"
         "warm_up(); cp.warm_imports()\n"
         "before = set(sys.modules)\n"

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from gcs import control_channel as chan
-from gcs.bench.launch import ROOT, free_port
+from gcs.offline.bench.launch import ROOT, free_port
+from gcs.shared import channel as chan
 
 NOBODY = 65534
 

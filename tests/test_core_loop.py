@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from gcs.clock import SteppedClock
-from gcs.core import CommandError, StationCore
-from gcs.hub import TelemetryHub
+from gcs.flight.core import CommandError, StationCore
+from gcs.flight.loop import ControlLoop
 from gcs.link.sim_link import SimLink
-from gcs.loop import ControlLoop
+from gcs.server.hub import TelemetryHub
+from gcs.shared.clock import SteppedClock
 from sim.sensors import SensorSample
 
 
@@ -144,7 +144,7 @@ def test_hub_drops_oldest_for_a_full_queue_and_decimates():
 def test_telemetry_dict_carries_every_field_once(l2rov):
     import dataclasses
 
-    from gcs.telemetry import FIELDS
+    from gcs.shared.telemetry import FIELDS
 
     _, tel = StationCore(l2rov).tick(sample(0.0, depth=0.3), now=0.0)
     d = tel.to_dict()

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import serial
 
+from gcs.devices.board import CAPABILITIES, Faults, PacedWriter, VirtualVehicle
 from gcs.link import protocol as proto
 from gcs.link.samples import from_wire
-from gcs.vboard import CAPABILITIES, Faults, PacedWriter, VirtualVehicle
 from tests.device_process import DeviceProcess, read_messages
 
 F = proto.StateFlag

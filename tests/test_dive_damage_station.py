@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from gcs.bench.launch import ROOT, StationProcess, free_port
+from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from gcs.recording.scan import inspect
 from tests.recording_files import synthetic_dive
 

@@ -1,7 +1,7 @@
 """The event log keeps what matters: pilots reconnecting never push failsafe history out."""
 
-from gcs.clock import SteppedClock
-from gcs.station import Station
+from gcs.server.station import Station
+from gcs.shared.clock import SteppedClock
 
 
 def test_reconnecting_pilots_do_not_flush_failsafe_events(tmp_path):

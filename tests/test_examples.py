@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from gcs.control.gains import PAPER_CASE2
-from gcs.paper.reproduce import DURATION_S, SCENARIOS, run_case
+from gcs.offline.paper.reproduce import DURATION_S, SCENARIOS, run_case
 from sim.overlay import nominal_values
 from sim.vehicle import load_vehicle
 from tests.mission_station import client, finish_dive

@@ -2,7 +2,7 @@
 
 The station is the real one (core, loop tick, failsafes, alarms, events) over the simulator
 link; the test owns the clock and ticks the loop itself, so "after exactly 3 periods" is an
-exact statement about ticks. Faults come from :class:`gcs.vboard.Faults`, the same injector the
+exact statement about ticks. Faults come from :class:`gcs.devices.board.Faults`, the same injector the
 virtual vehicle uses.
 """
 
@@ -15,14 +15,14 @@ from collections import deque
 import numpy as np
 import pytest
 
-from gcs.clock import SteppedClock, WallClock
 from gcs.control.reference import Setpoint
-from gcs.core import StationCore
-from gcs.failsafe import FailsafeConfig, FailsafeMonitor, LoopWatchdog, Vitals
+from gcs.devices.board import NO_FAULTS, Faults
+from gcs.flight.core import StationCore
+from gcs.flight.failsafe import FailsafeConfig, FailsafeMonitor, LoopWatchdog, Vitals
+from gcs.flight.loop import ControlLoop
 from gcs.link.sim_link import SimLink
-from gcs.loop import ControlLoop
-from gcs.station import Station
-from gcs.vboard import NO_FAULTS, Faults
+from gcs.server.station import Station
+from gcs.shared.clock import SteppedClock, WallClock
 from sim.environment import Environment
 from sim.errors import RangeError
 
@@ -414,7 +414,7 @@ def test_watchdog_thread_sends_neutral_while_the_event_loop_is_blocked(l2rov):
 
 def test_monitor_is_pure_and_needs_no_station(l2rov):
     """The monitor alone, fed by hand: what a unit test of a new failsafe looks like."""
-    from gcs.core import PilotInput
+    from gcs.flight.core import PilotInput
     from sim.sensors import SensorSample
 
     m = FailsafeMonitor(FailsafeConfig(), DT)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.bench.launch import ROOT, StationProcess
+from gcs.offline.bench.launch import ROOT, StationProcess
 from tests.fuzz_hooks import HOSTILE_YAML
 from tests.stations import running
 

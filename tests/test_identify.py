@@ -15,10 +15,9 @@ import numpy as np
 import pytest
 from mcap.writer import Writer
 
-from gcs import commands as cmd
-from gcs.clock import SteppedClock
 from gcs.control.estimator import DepthRateFilter
 from gcs.control.gains import AxisGains
+from gcs.flight import commands as cmd
 from gcs.identify import manoeuvre as mv
 from gcs.identify.bench import PERTURBATION, compare
 from gcs.identify.command import axis_models
@@ -28,7 +27,8 @@ from gcs.identify.report import identify
 from gcs.identify.simulate import fly_identification, perturbed
 from gcs.link.sim_link import SimLink
 from gcs.recording import schemas
-from gcs.station import Station
+from gcs.server.station import Station
+from gcs.shared.clock import SteppedClock
 from sim.errors import RangeError
 from sim.overlay import apply_overlay, dump_overlay, load_overlay, nominal_values
 from tests.recording_files import read_dive, validator

@@ -9,7 +9,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from gcs.recording import schemas
 from sim.overlay import dump_overlay
 from tests.recording_files import read_dive, wait_for_dives

@@ -31,14 +31,19 @@ def scratch(tmp_path: Path) -> Path:
 def test_the_tree_keeps_every_contract(tmp_path):
     r = lint(scratch(tmp_path))
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "3 kept, 0 broken" in r.stdout
+    assert "4 kept, 0 broken" in r.stdout
+
+
+FLIGHT = "the flight (control process) never imports the server"
 
 
 @pytest.mark.parametrize("file, line, broken", [
-    ("sim/dynamics.py", "import gcs.units", "the simulator knows nothing of the station"),
-    ("gcs/core.py", "from gcs.station import Station", "the flight (control process) never imports the server"),
-    ("gcs/failsafe/monitor.py", "import fastapi", "the flight (control process) never imports the server"),
-    ("gcs/link/sim_link.py", "from gcs.commands import Arm", "the vehicle links never import the command layer"),
+    ("sim/dynamics.py", "import gcs.shared.units", "the simulator knows nothing of the station"),
+    ("gcs/flight/core.py", "from gcs.server.station import Station", FLIGHT),
+    ("gcs/flight/failsafe/monitor.py", "import fastapi", FLIGHT),
+    ("gcs/control/laws.py", "import gcs.recording.writer", FLIGHT),
+    ("gcs/shared/bus.py", "import gcs.server.hub", "what both processes share imports neither"),
+    ("gcs/link/sim_link.py", "from gcs.flight.commands import Arm", "the vehicle links never import the command layer"),
 ])
 def test_a_forbidden_import_breaks_its_contract(tmp_path, file, line, broken):
     where = scratch(tmp_path)

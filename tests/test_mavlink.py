@@ -14,11 +14,11 @@ import time
 
 import pytest
 
-from gcs.ardusub.process import ArduSubProcess
-from gcs.bench.launch import ROOT, StationProcess, free_port
 from gcs.control.gains import PAPER_CASE2
-from gcs.core import StationCore
+from gcs.devices.ardusub.process import ArduSubProcess
+from gcs.flight.core import StationCore
 from gcs.link.mavlink.ardusub import mav
+from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from sim.simulator import Simulator
 from sim.vehicle import load_vehicle
 from tests.mavlink_rigs import StationView

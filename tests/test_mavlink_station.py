@@ -11,15 +11,15 @@ import math
 import numpy as np
 import pytest
 
-from gcs.commands import Arm, SetModes
 from gcs.control.allocation import Allocator
-from gcs.errors import Conflict
-from gcs.failsafe.config import FailsafeConfig
-from gcs.failsafe.monitor import FailsafeMonitor, Vitals
+from gcs.flight.commands import Arm, SetModes
+from gcs.flight.failsafe.config import FailsafeConfig
+from gcs.flight.failsafe.monitor import FailsafeMonitor, Vitals
 from gcs.link.mavlink.ardusub import mav
 from gcs.link.mavlink.authority import Authority, initial_gain, presses_to_full
 from gcs.link.mavlink.depth import DISAGREE_HOLD_S
 from gcs.link.mavlink.streams import OVERRIDE_ALARM_COUNT, REASSERT_AFTER_S, StreamWatch
+from gcs.shared.errors import Conflict
 from sim.sensors import SensorSample
 from tests.test_mavlink_units import Rig, Vehicle, flight_of
 
@@ -137,7 +137,7 @@ def test_the_link_timeout_follows_the_measured_sample_period_with_the_control_pe
     m = FailsafeMonitor(FailsafeConfig(), 0.02, sensor_period_s=0.02)
 
     def vitals(period):
-        from gcs.core import PilotInput
+        from gcs.flight.core import PilotInput
 
         return Vitals(armed=True, auto_depth=False, auto_heading=False, surfacing=False, pilot=PilotInput(),
                       pilot_connected=True, sample_period_s=period)
@@ -391,7 +391,7 @@ def test_a_silent_flying_stream_is_asked_for_one_message_before_the_link_timeout
 
 
 def test_the_vehicle_sends_one_message_on_request_and_fails_one_it_cannot(rov):
-    from gcs.ardusub import VirtualArduSub
+    from gcs.devices.ardusub import VirtualArduSub
     from tests.test_mavlink_units import command, decode
 
     sub = VirtualArduSub(rov)

@@ -11,13 +11,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gcs.ardusub import VirtualArduSub
-from gcs.clock import SteppedClock
-from gcs.commands import Arm, Disarm, SetModes, VehicleDisarmed
-from gcs.config import build_flight
 from gcs.control.allocation import Allocator
-from gcs.errors import Conflict
-from gcs.flight import Flight
+from gcs.devices.ardusub import VirtualArduSub
+from gcs.flight.build import build_flight
+from gcs.flight.commands import Arm, Disarm, SetModes, VehicleDisarmed
+from gcs.flight.flight import Flight
+from gcs.flight.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
 from gcs.link import WAITING
 from gcs.link.mavlink import ardusub, parse_mavlink_url
 from gcs.link.mavlink.ardusub import mav
@@ -33,7 +32,8 @@ from gcs.link.mavlink.link import (
     plausible_header,
 )
 from gcs.link.mavlink.url import MavlinkUrl
-from gcs.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
+from gcs.shared.clock import SteppedClock
+from gcs.shared.errors import Conflict
 from sim.errors import RangeError
 from sim.vehicle import load_vehicle
 
@@ -725,7 +725,7 @@ def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
     import threading
     import time
 
-    from gcs.ardusub.endpoint import LATE_WAKEUP_S, serve
+    from gcs.devices.ardusub.endpoint import LATE_WAKEUP_S, serve
     from sim.dynamics import warm_up
 
     class Endpoint:

@@ -219,7 +219,7 @@ def test_a_mission_is_checked_against_the_model_the_station_flies(st):
     the deepest working depth an identify step may ask for is shallower on it than on the
     vehicle file. A depth between the two is accepted on the file's model and refused while the
     overlay is in use."""
-    from gcs.core import StationCore
+    from gcs.flight.core import StationCore
     from gcs.identify import manoeuvre as mv
     from gcs.identify.command import axis_models, depth_limit, use_overlay
     from sim.vehicle import load_vehicle

@@ -19,9 +19,9 @@ from pathlib import Path
 import pytest
 from websockets.sync.client import connect
 
-from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from gcs.mission import spec
+from gcs.offline.bench.launch import StationProcess
 from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
 from tests.recording_files import foxglove_compatible, validator
 from tests.stations import running

@@ -10,7 +10,7 @@ import pytest
 from gcs.control import PAPER_CASE1, MinJerkTrajectory, nlpd_plus
 from gcs.control.estimator import DepthRateFilter, yaw_rate
 from gcs.control.reference import moves
-from gcs.core import StationCore
+from gcs.flight.core import StationCore
 from sim import dynamics as dyn
 from sim.environment import Environment
 from sim.model import VehicleModel
@@ -36,8 +36,8 @@ def _accel(vehicle, eta, nu, env=None):
 
 
 def _reproduce():
-    """The reproduction module, :mod:`gcs.paper.reproduce`."""
-    return importlib.import_module("gcs.paper.reproduce")
+    """The reproduction module, :mod:`gcs.offline.paper.reproduce`."""
+    return importlib.import_module("gcs.offline.paper.reproduce")
 
 
 # --- §1: g(eta) is minus the paper's eq 12 --------------------------------------------------

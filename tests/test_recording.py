@@ -11,9 +11,9 @@ import time
 import pytest
 from websockets.sync.client import connect
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from gcs.recording import schemas
-from gcs.telemetry import FIELDS
+from gcs.shared.telemetry import FIELDS
 from tests.recording_files import fly_a_dive, foxglove_compatible, read_dive, validator, wait_for_dives
 
 
@@ -79,7 +79,7 @@ def test_schemas_describe_every_message_and_foxglove_can_read_them(dive):
         for _, _, m in d["messages"][topic]:
             v.validate(m)
     tel_schema = d["schemas"][schemas.TELEMETRY][2]
-    assert list(tel_schema["properties"]) == list(FIELDS)  # generated from gcs/telemetry.py
+    assert list(tel_schema["properties"]) == list(FIELDS)  # generated from gcs/shared/telemetry.py
     assert "[m]" in tel_schema["properties"]["depth_m"]["description"]
     # and the check bites: a wrong type is refused
     bad = dict(d["messages"][schemas.TELEMETRY][0][2], depth_m="deep")

@@ -14,10 +14,10 @@ import threading
 
 import pytest
 
-from gcs.alarms import Alarms
 from gcs.recording import schemas, writer
 from gcs.recording.library import DiveLibrary
 from gcs.recording.writer import ALARM_FAILED, Recorder
+from gcs.shared.alarms import Alarms
 from tests.recording_files import read_dive, sample
 
 LIMIT = 60_000
@@ -226,7 +226,7 @@ def test_arming_with_little_space_left_is_answered_with_a_warning(tmp_path, monk
 
 
 def test_arming_where_nothing_can_be_recorded_says_so_in_the_answer(tmp_path):
-    from gcs.bench.launch import StationProcess
+    from gcs.offline.bench.launch import StationProcess
 
     (tmp_path / "file").write_text("not a folder")
     st = StationProcess("--recordings", str(tmp_path / "file" / "rec"))

@@ -6,12 +6,12 @@ import shutil
 
 import pytest
 
-from gcs.clock import SteppedClock
 from gcs.recording import schemas
 from gcs.recording.library import DiveLibrary
 from gcs.recording.recovery import salvage
 from gcs.recording.scan import inspect
-from gcs.station import Station
+from gcs.server.station import Station
+from gcs.shared.clock import SteppedClock
 from tests.recording_files import read_dive, synthetic_dive
 
 

@@ -11,9 +11,9 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from gcs.bench.launch import ROOT, free_port
+from gcs.offline.bench.launch import ROOT, free_port
 from gcs.recording import schemas
-from gcs.telemetry import FIELDS
+from gcs.shared.telemetry import FIELDS
 from tests.recording_files import fly_a_dive, read_dive, wait_for_dives
 
 

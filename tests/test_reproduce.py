@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.bench.launch import ROOT
+from gcs.offline.bench.launch import ROOT
 
 KEYS = {"rmse_z_m", "rmse_yaw_deg", "int_z_samples", "int_yaw_samples", "int_z_ns",
         "int_yaw_nms", "ss_err_z_m", "ss_err_yaw_deg"}
@@ -65,7 +65,7 @@ def test_a_settled_start_records_the_same_moves_and_pays_less_in_the_first_secon
     import numpy as np
 
     from gcs.control.gains import PAPER_CASE2
-    from gcs.paper.reproduce import SCENARIOS, run_case
+    from gcs.offline.paper.reproduce import SCENARIOS, run_case
 
     rest = run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=seed)
     settled = run_case(PAPER_CASE2, SCENARIOS["scenario1"], seed=seed, settle_s=3.0)

@@ -12,9 +12,9 @@ import sys
 
 import pytest
 
-from gcs.ardusub.router import Router
-from gcs.bench.launch import ROOT
+from gcs.devices.ardusub.router import Router
 from gcs.link.mavlink.ardusub import mav
+from gcs.offline.bench.launch import ROOT
 from tests.test_serial_link import wait
 
 
@@ -170,7 +170,7 @@ def test_udpout_endpoint_and_the_command_line():
     listener.bind(("127.0.0.1", 0))
     listener.settimeout(5.0)
     port = listener.getsockname()[1]
-    p = subprocess.Popen([sys.executable, "-m", "gcs.ardusub.router", "udpin:127.0.0.1:0",
+    p = subprocess.Popen([sys.executable, "-m", "gcs.devices.ardusub.router", "udpin:127.0.0.1:0",
                           f"udpout:127.0.0.1:{port}"], cwd=ROOT, stdout=subprocess.PIPE, text=True)
     try:
         first, second = p.stdout.readline().strip(), p.stdout.readline().strip()

@@ -10,14 +10,14 @@ import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
-from gcs.api import schema as schema_api
-from gcs.api.schema import paper_reference, schema_document
-from gcs.api.schemas import GainsIn, TrajectoryIn
-from gcs.auth import Tokens
 from gcs.control.gains import PAPER_CASE2, PRESETS, AxisGains, GainError
 from gcs.control.reference import MinJerkTrajectory, moves
-from gcs.loop import RATE_RANGE_HZ
-from gcs.telemetry import FIELDS, TelemetrySample
+from gcs.flight.loop import RATE_RANGE_HZ
+from gcs.server.api import schema as schema_api
+from gcs.server.api.schema import paper_reference, schema_document
+from gcs.server.api.schemas import GainsIn, TrajectoryIn
+from gcs.server.auth import Tokens
+from gcs.shared.telemetry import FIELDS, TelemetrySample
 
 PILOT, OBSERVER = "pilot-token-for-schema", "observer-token-for-schema"
 
@@ -104,8 +104,8 @@ def test_presets_are_the_stations(doc):
 
 
 def test_the_paper_reference_is_the_reproduction_runs_and_the_api_takes_it(doc, l2rov):
-    from gcs.core import StationCore
-    from gcs.paper import reproduce as rp
+    from gcs.flight.core import StationCore
+    from gcs.offline.paper import reproduce as rp
 
     ref = doc["trajectory"]["paper_reference"]
     assert ref == paper_reference()
@@ -134,7 +134,7 @@ def test_telemetry_fields_with_units_in_column_order(doc):
 
 
 def test_control_rate_range(doc):
-    from gcs.config import StationConfig
+    from gcs.server.config import StationConfig
     from sim.errors import RangeError
 
     r = doc["control_rate_hz"]
@@ -159,8 +159,8 @@ def test_the_route_on_a_bare_app(doc):
 @pytest.fixture(scope="module")
 def station_app():
     """The station's own app (security middleware and all), which installs the schema route."""
-    from gcs.api.app import create_app
-    from gcs.station import Station
+    from gcs.server.api.app import create_app
+    from gcs.server.station import Station
 
     return create_app(Station(tokens=Tokens.create(PILOT, OBSERVER)))
 
@@ -177,7 +177,7 @@ def test_the_route_in_the_station_app_needs_a_token_like_every_other(station_app
 
 
 def test_a_real_station_serves_the_schema_and_takes_what_it_describes(doc):
-    from gcs.bench.launch import StationProcess
+    from gcs.offline.bench.launch import StationProcess
 
     s = StationProcess(time_scale=10.0)
     try:

@@ -10,8 +10,8 @@ import math
 
 import pytest
 
-from gcs.bench.launch import StationProcess
-from gcs.vboard import Faults
+from gcs.devices.board import Faults
+from gcs.offline.bench.launch import StationProcess
 from tests.device_process import DeviceProcess
 from tests.test_failsafe import DT, alarm, codes, make, tick
 from tests.waiting import wait_until as wait

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 import serial
 
-from gcs.bench.launch import StationProcess
 from gcs.link import protocol as proto
 from gcs.link.serial_link import LinkSpec, SerialLink, SerialLinkError, check_budget, parse_link_spec
+from gcs.offline.bench.launch import StationProcess
 from sim.errors import RangeError
 from tests.device_process import ROOT, DeviceProcess
 

@@ -1,7 +1,7 @@
 """Status requests cost the control loop no statistics, however many arrive.
 
 The loop's timing percentiles are computed in the server from the samples the control process
-sends (gcs.loop.LoopStats.take_new / absorb), and concurrent status requests share one answer
+sends (gcs.flight.loop.LoopStats.take_new / absorb), and concurrent status requests share one answer
 from the loop.
 """
 
@@ -12,8 +12,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from gcs.bench.launch import StationProcess
-from gcs.loop import LoopStats
+from gcs.flight.loop import LoopStats
+from gcs.offline.bench.launch import StationProcess
 
 
 def test_the_servers_copy_of_the_timing_gives_the_same_percentiles_for_every_window():

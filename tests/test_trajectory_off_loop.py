@@ -12,10 +12,10 @@ import pickle
 import numpy as np
 import pytest
 
-from gcs import commands as cmd
-from gcs.bench.loop import largest_trajectory
 from gcs.control import reference
-from gcs.core import CommandError, StationCore
+from gcs.flight import commands as cmd
+from gcs.flight.core import CommandError, StationCore
+from gcs.offline.bench.loop import largest_trajectory
 from sim.errors import RangeError
 
 

@@ -10,9 +10,9 @@ import httpx
 import pytest
 import websockets
 
-from gcs.bench.launch import StationProcess
 from gcs.control.gains import PAPER_CASE2, AxisGains, GainSet
-from gcs.paper.reproduce import SCENARIOS, run_case
+from gcs.offline.bench.launch import StationProcess
+from gcs.offline.paper.reproduce import SCENARIOS, run_case
 from tests import waiting
 from tests.recording_files import read_dive, wait_for_dives
 

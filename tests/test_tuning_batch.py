@@ -11,12 +11,12 @@ import math
 import numpy as np
 import pytest
 
-import gcs.core
+import gcs.flight.core
 from gcs.control import PAPER_CASE1, PAPER_CASE2
 from gcs.control.gains import AxisGains, GainSet
 from gcs.control.kernels import pack_gains
 from gcs.control.laws import nlpd_plus, tracking_error
-from gcs.paper.reproduce import SCENARIOS, run_case
+from gcs.offline.paper.reproduce import SCENARIOS, run_case
 from gcs.tuning import batch as b
 from gcs.tuning.scenario import load_scenario
 from sim.environment import Environment
@@ -76,13 +76,13 @@ def test_each_row_flies_its_own_reference(l2rov):
 def test_the_station_tick_calls_the_compiled_law(l2rov, monkeypatch):
     """One definition: StationCore.tick runs the kernel the batch runs (counted per tick)."""
     calls = []
-    real = gcs.core.tick_law
+    real = gcs.flight.core.tick_law
 
     def counting(*a):
         calls.append(a[1].copy())
         return real(*a)
 
-    monkeypatch.setattr(gcs.core, "tick_law", counting)
+    monkeypatch.setattr(gcs.flight.core, "tick_law", counting)
     run_case(PAPER_CASE2, SCENARIOS["scenario1"], duration_s=1.0)
     assert len(calls) == 1 + 21  # the start tick, then 1 s at 20 Hz with both ends
     assert np.array_equal(calls[-1], pack_gains(PAPER_CASE2))

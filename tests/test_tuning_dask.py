@@ -3,7 +3,7 @@ the local numbers bit for bit."""
 
 import pytest
 
-from gcs.bench.dask_cluster import DaskCluster
+from gcs.offline.bench.dask_cluster import DaskCluster
 from gcs.tuning import StudySpec, TuneSpec, run_study, run_tune
 from sim.errors import RangeError
 
@@ -47,7 +47,7 @@ def test_tune_on_the_cluster_equals_local(cluster):
 
 
 def test_an_unreachable_scheduler_is_a_clear_error():
-    from gcs.bench.launch import free_port
+    from gcs.offline.bench.launch import free_port
 
     spec = StudySpec.from_json({"n_vehicles": 1, "scheduler": f"tcp://127.0.0.1:{free_port()}"})
     with pytest.raises(RangeError) as e:

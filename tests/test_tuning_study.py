@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from gcs.bench.launch import ROOT
 from gcs.control import metrics
-from gcs.paper.reproduce import CASES, SCENARIOS, run_case
+from gcs.offline.bench.launch import ROOT
+from gcs.offline.paper.reproduce import CASES, SCENARIOS, run_case
 from gcs.tuning import StudySpec, TuneSpec, run_study
 from gcs.tuning import batch as b
 from gcs.tuning.evaluate import run_metrics

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from gcs.bench.launch import ROOT, StationProcess
 from gcs.control.gains import PAPER_CASE1, load_gains
+from gcs.offline.bench.launch import ROOT, StationProcess
 from gcs.tuning import TuneSpec, run_tune
 from gcs.tuning.tune import candidate_gains, gain_file
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from viser import transforms as vtf
 
-from gcs.view3d import (
+from gcs.server.view3d import (
     EFFORT_NEGATIVE_RGB,
     EFFORT_POSITIVE_RGB,
     EFFORT_ZERO_RGB,

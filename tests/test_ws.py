@@ -9,7 +9,7 @@ import time
 import pytest
 from websockets.sync.client import connect
 
-from gcs.bench.launch import StationProcess
+from gcs.offline.bench.launch import StationProcess
 from tests.stations import running
 
 

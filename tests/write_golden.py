@@ -1,6 +1,6 @@
 """Write web/tests/golden.json: values of the station's own saturation law and minimum-jerk
 reference, which the dashboard's JavaScript re-computes for its plots, and the parts of the
-schema document (gcs/api/schema.py) that the dashboard's logic reads.
+schema document (gcs/server/api/schema.py) that the dashboard's logic reads.
 
     .venv/bin/python tests/write_golden.py
 
@@ -19,10 +19,10 @@ from pathlib import Path
 if __name__ == "__main__" and __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gcs.api.schema import paper_reference, schema_document  # noqa: E402
 from gcs.control.gains import PAPER_CASE2, PRESETS, AxisGains, GainError  # noqa: E402
 from gcs.control.reference import MinJerkTrajectory  # noqa: E402
 from gcs.control.saturation import nl_term  # noqa: E402
+from gcs.server.api.schema import paper_reference, schema_document  # noqa: E402
 
 GOLDEN = Path(__file__).resolve().parents[1] / "web" / "tests" / "golden.json"
 
@@ -112,7 +112,7 @@ def golden() -> dict:
     doc = schema_document()
     return {
         "about": "written by tests/write_golden.py from gcs.control.saturation, "
-                 "gcs.control.reference and gcs.api.schema; do not edit",
+                 "gcs.control.reference and gcs.server.api.schema; do not edit",
         "saturation": saturation_cases(),
         "min_jerk": min_jerk_cases(),
         "gain_base": PAPER_CASE2.depth.to_json(),

@@ -7,7 +7,7 @@
         st.set_modes(auto_depth=True, auto_heading=True)
         st.set_setpoint(depth_m=0.6)
         st.wait_settled(depth_tol=0.02, yaw_tol=2.0, for_s=2.0)
-        for sample in st.telemetry():         # gcs.telemetry.TelemetrySample, every tick
+        for sample in st.telemetry():         # gcs.shared.telemetry.TelemetrySample, every tick
             ...
 
 Every endpoint is one method (:mod:`gcs.client.endpoints`), built from the API's own request
@@ -37,7 +37,7 @@ import httpx
 from gcs.client.endpoints import API, Endpoints, sample, settings
 from gcs.client.errors import ControlConflict, MissionFailed, Refused, StationError, WaitTimeout, from_response
 from gcs.mission.settle import Settle
-from gcs.telemetry import TelemetrySample
+from gcs.shared.telemetry import TelemetrySample
 
 __all__ = ["AsyncStation", "ControlConflict", "MissionFailed", "Refused", "Station", "StationError",
            "TelemetrySample", "WaitTimeout"]

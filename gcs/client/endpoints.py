@@ -1,12 +1,12 @@
 """Every REST endpoint of API v1, written once for the sync and the async client.
 
-Each method builds one request from the API's own request models (:mod:`gcs.api.schemas`,
-:mod:`gcs.api.control`, :mod:`gcs.api.replay`, :mod:`gcs.mission.spec`), so a body the server
+Each method builds one request from the API's own request models (:mod:`gcs.server.api.schemas`,
+:mod:`gcs.server.api.control`, :mod:`gcs.server.api.replay`, :mod:`gcs.mission.spec`), so a body the server
 would refuse for its type is refused here before it is sent, and a field renamed on the server
 breaks the client's tests rather than a user's script. The method returns ``self._call(...)``:
 the sync client's ``_call`` performs the request and returns the decoded answer, the async
 client's returns a coroutine for it. ``parse`` turns the JSON answer into what the method
-promises (a :class:`gcs.telemetry.TelemetrySample`, gains as :class:`GainsIn`...).
+promises (a :class:`gcs.shared.telemetry.TelemetrySample`, gains as :class:`GainsIn`...).
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from gcs.api.control import TakeIn
-from gcs.api.replay import ReplayControlIn, ReplayIn
-from gcs.api.schemas import (
+from gcs.mission.spec import Mission
+from gcs.server.api.control import TakeIn
+from gcs.server.api.replay import ReplayControlIn, ReplayIn
+from gcs.server.api.schemas import (
     DisturbanceIn,
     GainsIn,
     GuidedActionIn,
@@ -28,8 +29,7 @@ from gcs.api.schemas import (
     SetpointIn,
     TrajectoryIn,
 )
-from gcs.mission.spec import Mission
-from gcs.telemetry import TelemetrySample
+from gcs.shared.telemetry import TelemetrySample
 
 DEFAULT_URL = "http://127.0.0.1:8000"
 API = "/api/v1"
@@ -47,7 +47,7 @@ def settings(url: str | None, token: str | None) -> tuple[str, str]:
 def sample(data: dict) -> TelemetrySample:
     """A telemetry message's data as the station's own sample type (fields it does not know are
     ignored, so a newer station with more fields still works)."""
-    from gcs.telemetry import FIELDS
+    from gcs.shared.telemetry import FIELDS
 
     d = {k: data[k] for k in FIELDS if k in data}
     d["thrust_n"] = tuple(d.get("thrust_n", ()))

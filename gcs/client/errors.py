@@ -1,7 +1,7 @@
 """What the station's refusals become in a script: one exception per kind of answer.
 
 The API answers every refused value with 422 and one shape, ``{"detail": [{"field", "value",
-"msg"}]}`` (gcs/api/errors.py), and a lease conflict with 409 and the holder. A script catches
+"msg"}]}`` (gcs/server/api/errors.py), and a lease conflict with 409 and the holder. A script catches
 :class:`Refused` for the first and :class:`ControlConflict` for the second; anything else the
 station says no to is a :class:`StationError` with its status and detail.
 """

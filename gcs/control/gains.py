@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from gcs.units import deg
+from gcs.shared.units import deg
 from sim.errors import RangeError
 
 

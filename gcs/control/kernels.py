@@ -217,7 +217,7 @@ def nlpd_plus_kernel(Q, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, G6, has, e
 def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto_yaw, integral, tau, err):
     """The station's law for one tick. ``ref`` = (z_d, z_d', z_d'', psi_d, psi_d', psi_d'',
     z_r', psi_r'): the feed-forward's reference, then the rates the rate errors are taken
-    against (the same rates unless the feed-forward looks ahead, gcs.core.StationCore.set_model);
+    against (the same rates unless the feed-forward looks ahead, gcs.flight.core.StationCore.set_model);
     with ``auto_z`` / ``auto_yaw`` the heave / yaw entries of ``tau`` are overwritten by the
     law's (the others are left as given: the pilot's). ``err`` gets (e_z, e_psi wrapped)."""
     err[0] = z - ref[0]

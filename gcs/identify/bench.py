@@ -24,7 +24,7 @@ from pathlib import Path
 from gcs.control.gains import PAPER_CASE2
 from gcs.identify.report import identify
 from gcs.identify.simulate import fly_identification, perturbed
-from gcs.paper.reproduce import SCENARIOS, run_case
+from gcs.offline.paper.reproduce import SCENARIOS, run_case
 from sim.overlay import nominal_values
 from sim.vehicle import load_vehicle
 
@@ -48,7 +48,7 @@ def loop_effect(path: Path, seconds: float = 30.0) -> dict:
     """The control loop of a real ``gcs run`` (its control process) over ``seconds`` idle, then
     over ``seconds`` while ``gcs identify`` of ``path`` runs again and again at nice 19, as the
     station runs it: jitter percentiles of each window, and missed deadlines during each."""
-    from gcs.bench.launch import StationProcess
+    from gcs.offline.bench.launch import StationProcess
 
     s = StationProcess(timeout=90.0)
     n = int(seconds * 20)

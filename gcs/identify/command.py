@@ -1,4 +1,4 @@
-"""What the identification commands do on the control loop (gcs.commands.StartIdentification,
+"""What the identification commands do on the control loop (gcs.flight.commands.StartIdentification,
 SetModel), and the model part of the flight's state.
 
 Both run between ticks on the loop's thread, validate everything first and change nothing when
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gcs.errors import Conflict
 from gcs.identify import manoeuvre as mv
+from gcs.shared.errors import Conflict
 from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
 from sim.simulator import DEFAULT_FLOOR_M
 
@@ -63,7 +63,7 @@ def start_manoeuvre(f, c) -> dict:
 @dataclass(frozen=True)
 class PreparedModel:
     """An overlay laid over a vehicle: the model vehicle, the feed-forward lead, and the state
-    the station shows, built off the loop (gcs.commands.SetModel.over)."""
+    the station shows, built off the loop (gcs.flight.commands.SetModel.over)."""
 
     vehicle_name: str
     model: object

@@ -131,7 +131,7 @@ def format_report(r: dict) -> str:
 
 def _plot_writer():
     try:
-        from gcs.paper.identify_plots import write_plots
+        from gcs.offline.paper.identify_plots import write_plots
     except ModuleNotFoundError as e:
         if e.name is None or e.name.split(".")[0] != "matplotlib":
             raise
@@ -140,7 +140,7 @@ def _plot_writer():
 
 
 def main(args) -> int:
-    from gcs.paper import PLOTS_EXTRA
+    from gcs.offline.paper import PLOTS_EXTRA
 
     axes = None
     if args.axes:

@@ -1,6 +1,6 @@
 """Identification dives flown on the simulator, for the tests and the benchmark.
 
-The whole station flies (:class:`gcs.station.Station` in this process on a stepped clock: the
+The whole station flies (:class:`gcs.server.station.Station` in this process on a stepped clock: the
 commands, the loop, the failsafes, the recorder and its dive file), while the simulator's plant
 may differ from the vehicle file the station believes in: that is how a perturbed vehicle is
 identified and how its identified model is then flown.
@@ -11,9 +11,9 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
-from gcs import commands as cmd
-from gcs.clock import SteppedClock
+from gcs.flight import commands as cmd
 from gcs.link.sim_link import SimLink
+from gcs.shared.clock import SteppedClock
 from sim.vehicle import Vehicle
 
 
@@ -38,7 +38,7 @@ def fly_identification(folder: Path, nominal: Vehicle, plant: Vehicle, *, durati
                        axes=("heave", "yaw"), seed: int = 0, noise_seed: int = 1, rate_hz: float = 20.0,
                        settle_s: float = 5.0, noise: bool = True) -> Path:
     """Arm at ``depth_m``, hold, fly the manoeuvre, disarm; returns the dive file."""
-    from gcs.station import Station
+    from gcs.server.station import Station
 
     clock = SteppedClock()
     period = 1.0 / rate_hz

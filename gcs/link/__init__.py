@@ -74,7 +74,7 @@ class SimulatedLink(VehicleLink, Protocol):
 class ArmingLink(VehicleLink, Protocol):
     def attach(self, report: Callable[[str], None]) -> None:
         """Called once by the flight: ``report(fact)`` tells it what the vehicle did on its own
-        that the station must follow ("disarmed"; gcs.commands.VEHICLE_FACTS)."""
+        that the station must follow ("disarmed"; gcs.flight.commands.VEHICLE_FACTS)."""
 
     def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
         """Ask the vehicle to arm or disarm; a :class:`Deferred` answered by it."""

@@ -13,7 +13,7 @@ class. The control loop must never wait on the port, so two threads do the I/O:
 ``read()`` and ``send()`` only touch memory, under a lock held for microseconds.
 
 ``ok`` is the connection's own view (port open and a compatible Hello received). Whether
-frames are still arriving in time is the failsafe monitor's call (:mod:`gcs.failsafe`), which
+frames are still arriving in time is the failsafe monitor's call (:mod:`gcs.flight.failsafe`), which
 combines the two into the station's ``link.ok``.
 
 The past is refused: a sensor frame whose sequence number or vehicle time does not move forward

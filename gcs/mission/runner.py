@@ -3,8 +3,8 @@
 Why in the server: a mission that lives in a script dies with the script, leaving the vehicle
 half-way through a manoeuvre. Here the mission is a task of the station, so it goes on when the
 script or the browser that uploaded it goes away. It never touches the controller itself: every
-action is one of the station's commands (:mod:`gcs.commands`) handed to
-:meth:`gcs.station.Station.command` with source ``mission``, applied by the control loop at the
+action is one of the station's commands (:mod:`gcs.flight.commands`) handed to
+:meth:`gcs.server.station.Station.command` with source ``mission``, applied by the control loop at the
 start of its next tick like a pilot's, and recorded in the dive's ``/commands``. The runner's own
 clock is vehicle time, read from the telemetry it receives on the bus, so holds, timeouts and
 settling run at the simulator's pace under ``--time-scale`` and the loop is never waited on.
@@ -27,7 +27,7 @@ requested during an experiment waits for its end (the hold would spoil it); an a
 or a pre-emption stops the session, which puts back the gains in force before it.
 
 While a mission flies it counts as the pilot for the no-pilot failsafe
-(:meth:`gcs.station.Station.pilot_connected`): it is somebody in charge. When it ends, that
+(:meth:`gcs.server.station.Station.pilot_connected`): it is somebody in charge. When it ends, that
 failsafe watches again.
 """
 
@@ -41,11 +41,11 @@ import math
 import time
 from collections import deque
 
-from gcs import bus
-from gcs import commands as cmd
-from gcs.errors import Conflict
+from gcs.flight import commands as cmd
 from gcs.mission import spec
 from gcs.mission.settle import Settle
+from gcs.shared import bus
+from gcs.shared.errors import Conflict
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)

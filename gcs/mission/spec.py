@@ -8,7 +8,7 @@ offline, and the client sends them.
 
 Checking has two layers. The types (pydantic) say which fields a step has; then every value is
 given to the validator the station itself applies to the matching command, on a scratch
-:class:`gcs.core.StationCore` of the vehicle (depth within the maximum depth, headings and
+:class:`gcs.flight.core.StationCore` of the vehicle (depth within the maximum depth, headings and
 trajectory rows as ``POST /api/v1/trajectory`` checks them, gains through
 :class:`gcs.control.gains.AxisGains`, presets, the simulator's environment), so the limits are
 never restated here. Each refusal names the step and the field (``steps[2].depth_m``), the
@@ -28,9 +28,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from gcs.api.json_limits import MAX_NUMBER_CHARS, JsonRefused, refuse_unusable
-from gcs.api.json_limits import check as check_json
-from gcs.api.schemas import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
+from gcs.server.api.json_limits import MAX_NUMBER_CHARS, JsonRefused, refuse_unusable
+from gcs.server.api.json_limits import check as check_json
+from gcs.server.api.schemas import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from sim.errors import RangeError
 
 #: What a step's timeout, or the end of the mission, does to the vehicle.
@@ -170,7 +170,7 @@ class MissionInvalid(Exception):
 
 
 def _problem(field: str, value, msg: str) -> dict:
-    from gcs.api.errors import problem
+    from gcs.server.api.errors import problem
 
     return problem(field, value, msg)
 
@@ -179,7 +179,7 @@ def _problem(field: str, value, msg: str) -> dict:
 def _loader():
     """Safe YAML for mission files, built once: no aliases (a few bytes of anchors can expand to
     a structure far too large to check, and a mission file has no need of them) and number
-    literals of at most :data:`gcs.api.json_limits.MAX_NUMBER_CHARS` characters, as in JSON
+    literals of at most :data:`gcs.server.api.json_limits.MAX_NUMBER_CHARS` characters, as in JSON
     bodies (PyYAML turns a 5,000-digit integer into a ValueError its callers do not expect)."""
     import yaml
 
@@ -314,8 +314,8 @@ def goto_rows(step: GotoStep) -> dict:
 
 def _check_step(core, step, *, simulated: bool) -> None:
     """Raise the RangeError the station would answer for this step's command."""
-    from gcs.commands import SetDisturbance
     from gcs.control.gains import AxisGains, preset
+    from gcs.flight.commands import SetDisturbance
 
     if isinstance(step, GotoStep):
         if step.depth_m is None and step.yaw_deg is None:
@@ -392,7 +392,7 @@ def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: 
     """The whole mission checked: types, then every step against the station's own validators,
     on the nominal model the station flies (``overlay``: an identified one in use).
     Raises MissionInvalid listing every problem (all steps are checked, not only the first bad one)."""
-    from gcs.core import StationCore
+    from gcs.flight.core import StationCore
     from sim.overlay import apply_overlay
     from sim.vehicle import load_vehicle
 

@@ -1,7 +1,7 @@
 """Recording and replay of a station: which bus messages become which dive channels.
 
 :func:`attach` builds the recorder, the dive library and the replay controller for a station;
-:meth:`DiveRecording.subscribe` puts the recorder on the station's bus (gcs.station wires it):
+:meth:`DiveRecording.subscribe` puts the recorder on the station's bus (gcs.server.station wires it):
 every telemetry sample, every accepted command (``/commands``; gains and disturbances also go
 to their own channels), every event, every alarm raised or cleared, and what missions did
 (``/mission``). A command is recorded
@@ -13,11 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from gcs import bus
 from gcs.recording import schemas
 from gcs.recording.library import DiveLibrary
 from gcs.recording.replay import ReplayController
 from gcs.recording.writer import Recorder
+from gcs.shared import bus
 
 #: Commands whose effect also has a channel of its own, and which part of the state it shows.
 STATE_CHANNELS = {"set_gains": (schemas.GAINS, "gains"), "apply_preset": (schemas.GAINS, "gains"),

@@ -1,4 +1,4 @@
-"""Telemetry as CSV: one row per tick, columns in the order of :data:`gcs.telemetry.FIELDS`.
+"""Telemetry as CSV: one row per tick, columns in the order of :data:`gcs.shared.telemetry.FIELDS`.
 
 The header names carry units (``depth_m [m]``; unitless fields such as ``seq`` go bare), and an
 array field becomes one column per element (``thrust_n_0 [N]`` ... ``thrust_n_5 [N]``).
@@ -18,7 +18,7 @@ import io
 from collections.abc import Iterable, Iterator
 
 from gcs.recording.schemas import array_fields
-from gcs.telemetry import FIELDS
+from gcs.shared.telemetry import FIELDS
 
 _ARRAYS = array_fields()
 

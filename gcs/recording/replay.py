@@ -5,7 +5,7 @@ the station *shows*: while a replay session is on show (``ReplayController.sessi
 station stops handing live samples to the websocket hub and the 3D view, and a
 :class:`ReplaySession` hands them recorded ones instead, each marked ``"mode": "replay"`` in the
 websocket envelope and with a ``replay`` object (dive id, position, duration, playing, speed)
-inside ``data``. Commands are refused meanwhile (the veto is in gcs.station.Station.gate),
+inside ``data``. Commands are refused meanwhile (the veto is in gcs.server.station.Station.gate),
 except disarm, which must always work.
 
 A session paces itself on a ``dive-replay`` thread: the position advances with the wall clock
@@ -35,9 +35,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from gcs import bus
 from gcs.recording.reader import DiveReader, Sample
 from gcs.recording.scan import describe
+from gcs.shared import bus
 from sim.errors import RangeError
 
 SPEED_RANGE = (0.25, 16.0)

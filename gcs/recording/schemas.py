@@ -2,7 +2,7 @@
 
 Every channel is JSON messages (``message_encoding = "json"``) described by a JSON Schema
 (``schema encoding = "jsonschema"``), the combination Foxglove opens and plots without a plugin.
-The telemetry schema is generated from :data:`gcs.telemetry.FIELDS` and the dataclass's types,
+The telemetry schema is generated from :data:`gcs.shared.telemetry.FIELDS` and the dataclass's types,
 so a field added there is recorded, described and exported without touching this package.
 
 Foxglove's JSON Schema reader accepts one ``type`` per property (no ``["number", "null"]``) and
@@ -19,7 +19,7 @@ import json
 import math
 import typing
 
-from gcs.telemetry import FIELDS, TelemetrySample
+from gcs.shared.telemetry import FIELDS, TelemetrySample
 from sim.environment import AXES
 
 TELEMETRY = "/telemetry"
@@ -69,7 +69,7 @@ def telemetry_schema() -> dict:
             "description": f"{desc} [{unit}]" if unit else desc}
     return {
         "title": "l2rov.Telemetry",
-        "description": "One control tick of the station (gcs/telemetry.py)",
+        "description": "One control tick of the station (gcs/shared/telemetry.py)",
         "type": "object",
         "properties": props,
         "required": list(FIELDS),

@@ -50,7 +50,7 @@ from mcap.writer import CompressionType, Writer
 
 from gcs.recording import schemas
 from gcs.recording.summary import SummaryBuilder
-from gcs.telemetry import TelemetrySample
+from gcs.shared.telemetry import TelemetrySample
 
 log = logging.getLogger(__name__)
 

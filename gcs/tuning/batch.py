@@ -10,7 +10,7 @@ so a row reproduces that run to the last bit. Rows run in parallel over the core
 ``prange``); a row's arithmetic never depends on the others, so neither the batch size nor the
 machine changes a result.
 
-The run protocol is the reproduction's (``gcs.paper.reproduce.run_case``): armed, one tick with
+The run protocol is the reproduction's (``gcs.offline.paper.reproduce.run_case``): armed, one tick with
 the auto modes off to start the depth filter at the first reading, then both auto modes on and
 the scenario's trajectories from t = 0, ``n_ticks`` control ticks each followed by one control
 period of the plant (zero-order hold, RK4 steps of at most 5 ms).

@@ -65,7 +65,7 @@ def run_command(args, kind: str, build, run, fmt, after=None, ok=None) -> int:
     import json
     import sys
 
-    from gcs.paper.tuning_plots import figure_writer_or_none
+    from gcs.offline.paper.tuning_plots import figure_writer_or_none
 
     try:
         spec = build(args)

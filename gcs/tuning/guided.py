@@ -9,7 +9,7 @@ watched for a fixed (vehicle) time. :func:`detect_oscillation` reads the amplitu
 and the decay of the response from that telemetry; :func:`propose` turns the steps done so far
 into the next one. Both are pure (tested on signals with known answers); :class:`GuidedSession`
 runs the experiments in the station server as an asyncio task, issuing every change as a
-command through :meth:`gcs.station.Station.command` (the control loop applies it), never on the
+command through :meth:`gcs.server.station.Station.command` (the control loop applies it), never on the
 loop's thread.
 
 The gain ranges are the API's (:class:`gcs.control.gains.AxisGains` validates every proposal):
@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import find_peaks
 
-from gcs import commands as cmd
-from gcs.auth import LeaseConflict
 from gcs.control import metrics
 from gcs.control.gains import PAPER_CASE2, AxisGains
-from gcs.errors import Conflict
+from gcs.flight import commands as cmd
+from gcs.server.auth import LeaseConflict
+from gcs.shared.errors import Conflict
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -355,7 +355,7 @@ class GuidedError(Exception):
 class GuidedSession:
     """One axis's guided tuning on the live vehicle, driven by the pilot's accept/undo/abort.
 
-    ``station`` is the :class:`gcs.station.Station`; ``who`` the caller identity its commands
+    ``station`` is the :class:`gcs.server.station.Station`; ``who`` the caller identity its commands
     go out as (so they pass through the same lease as the pilot's own).
     """
 

@@ -4,7 +4,7 @@ A scenario is a reference per closed-loop axis (timed waypoints joined by minimu
 :mod:`gcs.control.reference`), an environment (:class:`sim.environment.Environment`: extra
 buoyancy, damping scale, current), a duration and a control rate. The vehicle starts at rest on
 the first waypoint of each axis, as in the paper's reproduction (docs/paper.md §10). The three
-built-in scenarios are the reproduction's own (``gcs.paper.reproduce``), so a study of
+built-in scenarios are the reproduction's own (``gcs.offline.paper.reproduce``), so a study of
 ``paper1`` flies exactly what ``gcs reproduce`` flies.
 
 A scenario file (TOML or JSON) has::
@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gcs.control.reference import MinJerkTrajectory, moves
-from gcs.loop import RATE_RANGE_HZ
-from gcs.units import deg
+from gcs.flight.loop import RATE_RANGE_HZ
+from gcs.shared.units import deg
 from sim.environment import Environment
 from sim.errors import RangeError
 
@@ -63,7 +63,7 @@ class Scenario:
 
 
 def _paper(name: str) -> Scenario:
-    from gcs.paper import reproduce as rp
+    from gcs.offline.paper import reproduce as rp
 
     env = {"paper1": "scenario1", "paper2": "scenario2", "paper2-literal": "scenario2_literal"}[name]
     return Scenario(

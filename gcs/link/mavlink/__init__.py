@@ -8,7 +8,7 @@ through pymavlink) with the station's own depth and yaw laws computed topside:
   frames, the MANUAL_CONTROL scaling, the message intervals asked for);
 * :mod:`.link`: :class:`MavlinkLink`, the :class:`gcs.link.VehicleLink` over pymavlink; what
   the vehicle does on its own that the station must follow (its own disarming) it reports by
-  name, and the flight follows it with a command (gcs.commands.vehicle).
+  name, and the flight follows it with a command (gcs.flight.commands.vehicle).
 """
 
 from gcs.link.mavlink.url import MAVLINK_FORMS, MavlinkUrl, parse_mavlink_url

@@ -88,8 +88,8 @@ def data_streams(rate_hz: float) -> dict[int, float]:
 #: guards resolved), as MAVLink message ids, in the tables' order.
 #: Left out: optional entries (AIRSPEED, MCU_STATUS, RPM, GENERATOR/WINCH/EFI), SITL's SIMSTATE and
 #: WIND (Sub's sender for it does nothing). RAW_CONTROLLER is empty on Sub. The one definition the
-#: station (its REQUEST_DATA_STREAM fallback) and the virtual vehicle (:mod:`gcs.ardusub.channel`)
-#: share; the wire order inside a due group is :data:`gcs.ardusub.channel.AP_MESSAGE_ORDER`'s.
+#: station (its REQUEST_DATA_STREAM fallback) and the virtual vehicle (:mod:`gcs.devices.ardusub.channel`)
+#: share; the wire order inside a due group is :data:`gcs.devices.ardusub.channel.AP_MESSAGE_ORDER`'s.
 STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     mav.MAV_DATA_STREAM_RAW_SENSORS: (
         mav.MAVLINK_MSG_ID_RAW_IMU, mav.MAVLINK_MSG_ID_SCALED_IMU2, mav.MAVLINK_MSG_ID_SCALED_IMU3,

@@ -42,7 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gcs.errors import Conflict
 from gcs.link import WAITING, Deferred
 from gcs.link.mavlink import ardusub
 from gcs.link.mavlink.ardusub import mav, mavutil
@@ -54,6 +53,7 @@ from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_
 from gcs.link.mavlink.streams import StreamWatch
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
+from gcs.shared.errors import Conflict
 from sim.sensors import SensorSample
 from sim.vehicle import Vehicle, forces_from_commands
 

@@ -1,0 +1,356 @@
+"""The viser scene of the 3D view: every node built once, then moved and recoloured per sample.
+
+Building and drawing live together because drawing only assigns to the handles that building
+made (viser sends a message per assignment); the thread that decides *when* to draw is
+:mod:`gcs.server.view3d.thread`, and the frame conversions live in :mod:`gcs.server.view3d.frames`.
+
+viser facts the drawing relies on (viser 1.1.1): handle attributes (``position``, ``wxyz``,
+``color``, ``points`` ...) are plain assignments that queue a message; they are thread-safe and
+unchanged values are not re-sent. ``color`` on box/cylinder handles is *not* converted on
+assignment, so it must be given as three ints in 0..255.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+from collections.abc import Callable, Iterable
+
+import numpy as np
+import viser
+
+from gcs.server.view3d.frames import ned_to_viser_pose, ned_vec, quat_from_z_to
+from gcs.server.view3d.geometry import ViewGeometry
+
+#: Thruster colour at zero effort: a neutral grey, so an idle vehicle reads as idle.
+EFFORT_ZERO_RGB: tuple[int, int, int] = (128, 128, 128)
+#: Colour at effort +1 (full thrust along the thruster's direction).
+EFFORT_POSITIVE_RGB: tuple[int, int, int] = (220, 60, 40)
+#: Colour at effort -1 (full thrust against the thruster's direction).
+EFFORT_NEGATIVE_RGB: tuple[int, int, int] = (40, 110, 230)
+
+_HULL_RGB = (250, 200, 40)
+_BUOYANCY_RGB = (235, 120, 30)
+_GHOST_RGB = (120, 230, 140)
+_SCALE_RGB = (150, 170, 190)
+#: Thrust arrow colours: within the thruster's range, and at its limit (saturated).
+ARROW_RGB: tuple[int, int, int] = (34, 211, 238)
+ARROW_SATURATED_RGB: tuple[int, int, int] = (255, 40, 40)
+#: The trail covers this much vehicle time.
+TRAIL_S = 30.0
+#: A jump forward in time longer than this (a replay seek) starts the trail afresh.
+TRAIL_GAP_S = 2.0
+#: The follow camera moves once the vehicle is this far from where it looks (m).
+FOLLOW_DEADBAND_M = 0.02
+#: Depth scale tick spacing (m).
+SCALE_STEP_M = 0.25
+_TRAIL_RGB = (255, 140, 0)
+_WATER_RGB = (60, 140, 220)
+_THRUSTER_RADIUS_M = 0.035
+_THRUSTER_LENGTH_M = 0.08
+#: Length of a thrust arrow at effort 1; long enough to poke out of the hull.
+_THRUST_VECTOR_M = 0.3
+#: A thruster within this fraction of its limit counts as saturated (the allocator clips to it).
+SATURATION_TOL = 1e-6
+
+
+def effort_color(effort: float) -> tuple[int, int, int]:
+    """Colour for a thruster effort in [-1, 1], as 0..255 RGB ints.
+
+    Grey at 0, blending linearly to :data:`EFFORT_POSITIVE_RGB` at +1 and
+    :data:`EFFORT_NEGATIVE_RGB` at -1. Values beyond +-1 are clipped so a saturated thruster
+    shows the end colour rather than an overflowed one; NaN shows as grey because the effort is
+    unknown. Ints, because viser's ``color`` handle attribute sends the value as given.
+    """
+    e = float(effort)
+    if math.isnan(e):
+        return EFFORT_ZERO_RGB
+    e = min(1.0, max(-1.0, e))
+    target = EFFORT_POSITIVE_RGB if e >= 0 else EFFORT_NEGATIVE_RGB
+    a = abs(e)
+    return tuple(  # type: ignore[return-value]
+        int(round(z + a * (t - z))) for z, t in zip(EFFORT_ZERO_RGB, target, strict=True)
+    )
+
+
+def sample_float(sample: dict, key: str, default: float = 0.0) -> float:
+    """A finite float from the sample; missing, None or non-finite values give ``default``."""
+    v = sample.get(key, default)
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return default
+    return f if math.isfinite(f) else default
+
+
+class Scene:
+    """The vehicle, its reference pose ("ghost"), its thrusters and thrust vectors, its trail
+    and the pool, as viser scene handles.
+
+    The handles are attributes (``water``, ``floor``, ``vehicle``, ``hull``, ``thrusters``,
+    ``thrust_vectors``, ``ghost``, ``ghost_hull``, ``trail``) so the station can add overlays
+    and tests can read back what was pushed.
+
+    Args:
+        server: the viser server to draw in.
+        geometry: vehicle and pool geometry.
+        trail_length: number of past positions kept in the trail.
+        trail_min_step_m: a new trail point is added only after the vehicle moved this far, so
+            a vehicle holding station does not flush its history with identical points.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        geometry: ViewGeometry,
+        *,
+        trail_length: int,
+        trail_min_step_m: float,
+    ) -> None:
+        self.server = server
+        self.geometry = geometry
+        self._trail_min_step = float(trail_min_step_m)
+        #: (vehicle time, viser position) of the last TRAIL_S, at most trail_length points
+        self._trail: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=int(trail_length))
+        #: The viewers whose camera follows the vehicle (viser client handles), asked for on
+        #: every draw; the view keeps this list per viewer (gcs.server.view3d.view). None: nobody.
+        self.followers: Callable[[], Iterable[viser.ClientHandle]] | None = None
+        #: The vehicle's viser position as last drawn, for a viewer who turns following on
+        #: between two samples.
+        self.last_position: tuple[float, float, float] | None = None
+        #: Held while cameras are written (the view shares it with its checkbox callbacks).
+        self.camera_lock = threading.Lock()
+        self._build()
+
+    def _build(self) -> None:
+        """Create every node once; updates afterwards only move and recolour them."""
+        g = self.geometry
+        scene = self.server.scene
+        # The conversion in ned_to_viser_pose assumes a z-up world; say so explicitly rather
+        # than rely on viser's default.
+        scene.set_up_direction("+z")
+        self.server.initial_camera.position = (-2.2, 2.0, 1.2)
+        self.server.initial_camera.look_at = (0.0, 0.0, -0.5)
+
+        north, east = g.pool_size_m
+        # Water surface: a translucent double-sided quad at depth 0 (viser z = 0).
+        hx, hy = 0.5 * north, 0.5 * east
+        verts = np.array(
+            [[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]], dtype=np.float32
+        )
+        faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+        self.water = scene.add_mesh_simple(
+            "/pool/water_surface",
+            verts,
+            faces,
+            color=_WATER_RGB,
+            opacity=0.25,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.floor = None
+        if g.floor_depth_m is not None:
+            self.floor = scene.add_grid(
+                "/pool/floor",
+                width=north,
+                height=east,
+                plane="xy",
+                cell_size=0.25,
+                section_size=1.0,
+                plane_color=(90, 110, 130),
+                plane_opacity=0.35,
+                position=(0.0, 0.0, -float(g.floor_depth_m)),
+            )
+        # Compass hints: +x is north, -y is east in this world.
+        scene.add_label("/pool/north", "N", position=(hx, 0.0, 0.02))
+        scene.add_label("/pool/east", "E", position=(0.0, -hy, 0.02))
+
+        # The vehicle: a frame carrying the hull and thrusters as children, so one pose update
+        # moves them all.
+        self.vehicle = scene.add_frame("/vehicle", axes_length=0.25, axes_radius=0.01)
+        # The frame as its outline, so the thrusters inside it stay visible; the buoyancy
+        # block as a solid slab on top (z up in viser: the body's -z).
+        self.hull = scene.add_box(
+            "/vehicle/hull", color=_HULL_RGB, dimensions=g.hull_size_m, wireframe=True
+        )
+        block_size, block_centre = g.buoyancy_block()
+        self.buoyancy = scene.add_box(
+            "/vehicle/buoyancy", color=_BUOYANCY_RGB, dimensions=block_size,
+            position=ned_vec(block_centre), opacity=0.85,
+        )
+        thrusters = []
+        self._thruster_pos_v: list[tuple[float, float, float]] = []
+        self._thruster_dir_v: list[tuple[float, float, float]] = []
+        for i, (p, d) in enumerate(zip(g.thruster_positions_m, g.thruster_directions, strict=True)):
+            pv, dv = ned_vec(p), ned_vec(d)
+            self._thruster_pos_v.append(pv)
+            self._thruster_dir_v.append(dv)
+            thrusters.append(
+                scene.add_cylinder(
+                    f"/vehicle/thruster_{i}",
+                    radius=_THRUSTER_RADIUS_M,
+                    height=_THRUSTER_LENGTH_M,
+                    color=EFFORT_ZERO_RGB,
+                    position=pv,
+                    wxyz=quat_from_z_to(dv),
+                )
+            )
+        self.thrusters = tuple(thrusters)
+        self._limits = np.asarray(g.thruster_limits_n, dtype=float)
+        n = len(thrusters)
+        start = np.asarray(self._thruster_pos_v, dtype=np.float32).reshape(n, 3)
+        self._vec_start = start
+        self._vec_dir = np.asarray(self._thruster_dir_v, dtype=np.float32).reshape(n, 3)
+        # Thrust arrows: one per thruster from its position along its axis, length
+        # proportional to its signed force, red when the thruster is at its limit. Zero
+        # length draws nothing.
+        self.thrust_vectors = scene.add_arrows(
+            "/vehicle/thrust_vectors",
+            points=np.stack([start, start], axis=1) if n else np.zeros((1, 2, 3), np.float32),
+            colors=np.full((max(n, 1), 3), ARROW_RGB, dtype=np.uint8),
+            shaft_radius=0.008, head_radius=0.022, head_length=0.05,
+        )
+        self.saturated = np.zeros(n, dtype=bool)
+
+        # Ghost: where the controllers are asked to put the vehicle (depth and heading).
+        self.ghost = scene.add_frame("/ghost", show_axes=False)
+        self.ghost_hull = scene.add_box(
+            "/ghost/hull",
+            color=_GHOST_RGB,
+            dimensions=g.hull_size_m,
+            opacity=0.22,
+        )
+        self.ghost_nose = scene.add_arrows(
+            "/ghost/heading",
+            points=np.array([[[0.0, 0.0, 0.0], [0.5 * g.hull_size_m[0] + 0.15, 0.0, 0.0]]], np.float32),
+            colors=np.array([_GHOST_RGB], dtype=np.uint8),
+            shaft_radius=0.006, head_radius=0.02, head_length=0.05,
+        )
+        self._build_depth_scale(hx, hy)
+
+        # The trail starts hidden with one degenerate segment: viser needs an (N, 2, 3) array
+        # and there is no path to draw until two positions are known.
+        self.trail = scene.add_line_segments(
+            "/trail",
+            points=np.zeros((1, 2, 3), dtype=np.float32),
+            colors=_TRAIL_RGB,
+            thickness=0.01,
+            visible=False,
+        )
+
+    def _build_depth_scale(self, hx: float, hy: float) -> None:
+        """A vertical scale at the pool's north-west corner, from the surface to the floor (or
+        2 m), a tick and a label every SCALE_STEP_M."""
+        bottom = self.geometry.floor_depth_m or 2.0
+        ticks = np.arange(0.0, bottom + 1e-9, SCALE_STEP_M)
+        x, y = hx, hy  # north edge, west side (viser +y is west)
+        segs = [[[x, y, 0.0], [x, y, -bottom]]]
+        segs += [[[x, y, -d], [x, y - 0.06, -d]] for d in ticks]
+        self.depth_scale = self.server.scene.add_line_segments(
+            "/pool/depth_scale", points=np.asarray(segs, dtype=np.float32), colors=_SCALE_RGB,
+            thickness=0.006,
+        )
+        self.depth_labels = tuple(
+            self.server.scene.add_label(f"/pool/depth_scale/{i}", f"{d:.2f} m",
+                                        position=(x, y + 0.02, -d), anchor="center-left")
+            for i, d in enumerate(ticks)
+        )
+
+    def render(self, sample: dict) -> None:
+        """Write one sample into the scene handles (from one thread only: the view's pusher)."""
+        x = sample_float(sample, "x_m")
+        y = sample_float(sample, "y_m")
+        depth = sample_float(sample, "depth_m")
+        roll = math.radians(sample_float(sample, "roll_deg"))
+        pitch = math.radians(sample_float(sample, "pitch_deg"))
+        yaw = math.radians(sample_float(sample, "yaw_deg"))
+        pos, wxyz = ned_to_viser_pose(x, y, depth, roll, pitch, yaw)
+        ghost_pos, ghost_wxyz = ned_to_viser_pose(
+            x,
+            y,
+            sample_float(sample, "depth_ref_m", depth),
+            0.0,
+            0.0,
+            math.radians(sample_float(sample, "yaw_ref_deg", math.degrees(yaw))),
+        )
+
+        n = len(self.thrusters)
+        thrust = np.zeros(n)
+        raw = sample.get("thrust_n") or ()
+        for i in range(min(n, len(raw))):
+            try:
+                f = float(raw[i])
+            except (TypeError, ValueError):
+                continue
+            thrust[i] = f if math.isfinite(f) else 0.0
+        effort = np.clip(thrust / self._limits, -1.0, 1.0)
+        colors = [effort_color(e) for e in effort]
+        self.saturated = np.abs(thrust) >= self._limits * (1.0 - SATURATION_TOL)
+        arrow_rgb = np.where(self.saturated[:, None], ARROW_SATURATED_RGB, ARROW_RGB).astype(np.uint8)
+
+        trail_changed = self._extend_trail(sample, pos)
+
+        # One atomic group, so a browser never shows the hull moved but thrusters stale.
+        with self.server.atomic():
+            self.vehicle.position = pos
+            self.vehicle.wxyz = wxyz
+            self.ghost.position = ghost_pos
+            self.ghost.wxyz = ghost_wxyz
+            for handle, rgb in zip(self.thrusters, colors, strict=True):
+                handle.color = rgb
+            if n:
+                end = self._vec_start + self._vec_dir * (effort[:, None] * _THRUST_VECTOR_M)
+                self.thrust_vectors.points = np.stack([self._vec_start, end], axis=1).astype(np.float32)
+                self.thrust_vectors.colors = arrow_rgb
+            if trail_changed:
+                pts = np.asarray([p for _, p in self._trail], dtype=np.float32)
+                if len(pts) >= 2:
+                    self.trail.points = np.stack([pts[:-1], pts[1:]], axis=1)
+                self.trail.visible = len(pts) >= 2
+        self.last_position = pos
+        if self.followers is not None:
+            with self.camera_lock:
+                for client in self.followers():
+                    follow_camera(client, pos)
+
+    def _extend_trail(self, sample: dict, pos) -> bool:
+        """Add ``pos`` to the trail of the last TRAIL_S of vehicle time; a step back in time
+        or a jump forward (a replay rewound or sought, live again after replay) starts it
+        afresh. Returns whether the trail changed."""
+        t = sample_float(sample, "t", math.nan) if "t" in sample else math.nan
+        changed = False
+        if self._trail and math.isfinite(t) and math.isfinite(self._trail[-1][0]) and (
+                t < self._trail[-1][0] or t - self._trail[-1][0] > TRAIL_GAP_S):
+            self._trail.clear()
+            changed = True
+        if not self._trail or math.dist(self._trail[-1][1], pos) >= self._trail_min_step:
+            self._trail.append((t, pos))
+            changed = True
+        if math.isfinite(t):
+            while self._trail and math.isfinite(self._trail[0][0]) and self._trail[0][0] < t - TRAIL_S:
+                self._trail.popleft()
+                changed = True
+        return changed
+
+
+def follow_camera(client: viser.ClientHandle, pos) -> None:
+    """Point one viewer's camera at the vehicle, keeping the offset from its point of view that
+    the viewer chose (orbit and zoom stay theirs).
+
+    Only the camera of ``client`` is written: each browser's camera is its own
+    (``client.camera`` is per connection in viser), so one viewer following never moves
+    another's picture. viser lists a client only once its camera has reported, so the camera
+    read here is the browser's. The camera moves once the vehicle is FOLLOW_DEADBAND_M from
+    where it looks, so sensor noise neither shakes the picture nor sends a message per draw.
+    """
+    cam = client.camera
+    target = np.asarray(pos, dtype=float)
+    look = np.asarray(cam.look_at, dtype=float)
+    shift = target - look
+    if float(np.linalg.norm(shift)) < FOLLOW_DEADBAND_M:
+        return
+    with client.atomic():
+        cam.position = tuple(np.asarray(cam.position, dtype=float) + shift)
+        cam.look_at = tuple(target)
