@@ -1,16 +1,17 @@
-# Two entry points for a fresh machine: `make run` and `make test` (see README).
+# Two entry points for a fresh machine: `make run` and `make test` (see README); `make docs` serves
+# the documentation site.
 VENV ?= .venv
 BIN := $(VENV)/bin
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: setup run test bench browser lint
+.PHONY: setup run test bench browser lint docs
 
 setup: $(VENV)/.installed web/node_modules/.installed
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test,paper,tuning,client]'
+	$(BIN)/pip install -q -e '.[test,paper,tuning,client,docs]'
 	# MAVProxy (a real router in the ArduSub tests), headless: its declared dependencies include
 	# VTK and OpenCV (over 600 MB) for GUI modules a headless router never loads
 	$(BIN)/pip install -q --no-deps 'MAVProxy==1.8.75'
@@ -31,6 +32,8 @@ run: setup
 test: setup browser
 	cd web && npm test --silent
 	$(BIN)/lint-imports --no-cache
+	# the documentation site: a broken link or a docstring the reference cannot render fails the run
+	d=$$(mktemp -d); NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d $$d; rc=$$?; rm -rf $$d; exit $$rc
 	$(BIN)/pytest -q; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: setup
@@ -41,3 +44,7 @@ bench: setup
 
 lint: setup
 	$(BIN)/ruff check .
+
+# The documentation site (mkdocs.yml, docs/), rebuilt on every change: http://127.0.0.1:8001
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve -a 127.0.0.1:8001
