@@ -18,7 +18,7 @@ from __future__ import annotations
 import threading
 import time
 
-from gcs.link.mavlink.ardusub import mav, mavutil
+from gcs.link.mavlink.conventions import mav, mavutil
 
 SYSTEM, COMPONENT = 255, 240
 ATTITUDE_INTERVAL_US = 62_500

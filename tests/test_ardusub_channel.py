@@ -6,8 +6,8 @@ import math
 import pytest
 
 from gcs.devices.ardusub.channel import AP_MESSAGE_ORDER, GROUPS, Channel, set_mode_ack
-from gcs.link.mavlink import ardusub
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink import conventions as ardusub
+from gcs.link.mavlink.conventions import mav
 
 ATT, VFR, HB = mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_VFR_HUD, mav.MAVLINK_MSG_ID_HEARTBEAT
 GPI, SP2 = mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_SCALED_PRESSURE2

@@ -13,8 +13,8 @@ import pytest
 from gcs.devices.ardusub import VirtualArduSub
 from gcs.devices.ardusub.joystick import Joystick
 from gcs.devices.ardusub.params import default_params
-from gcs.link.mavlink import ardusub
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink import conventions as ardusub
+from gcs.link.mavlink.conventions import mav
 from sim.vehicle import load_vehicle
 
 GCS = mav.MAVLink(None, srcSystem=255, srcComponent=190)

@@ -14,7 +14,7 @@ from gcs.client import AsyncStation, ControlConflict, Refused, Station, StationE
 from gcs.client.endpoints import DEFAULT_URL, settings
 from gcs.control.gains import PAPER_CASE1
 from gcs.mission.settle import Settle
-from gcs.server.api.schemas import GainsIn
+from gcs.server.api.bodies import GainsIn
 from gcs.shared.telemetry import TelemetrySample
 from tests.mission_station import client, finish_dive
 from tests.stations import running

@@ -17,7 +17,7 @@ import pytest
 from gcs.control.gains import PAPER_CASE2
 from gcs.devices.ardusub.process import ArduSubProcess
 from gcs.flight.core import StationCore
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.conventions import mav
 from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from sim.simulator import Simulator
 from sim.vehicle import load_vehicle

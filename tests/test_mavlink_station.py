@@ -15,8 +15,8 @@ from gcs.control.allocation import Allocator
 from gcs.flight.commands import Arm, SetModes
 from gcs.flight.failsafe.config import FailsafeConfig
 from gcs.flight.failsafe.monitor import FailsafeMonitor, Vitals
-from gcs.link.mavlink.ardusub import mav
 from gcs.link.mavlink.authority import Authority, initial_gain, presses_to_full
+from gcs.link.mavlink.conventions import mav
 from gcs.link.mavlink.depth import DISAGREE_HOLD_S
 from gcs.link.mavlink.streams import OVERRIDE_ALARM_COUNT, REASSERT_AFTER_S, StreamWatch
 from gcs.shared.errors import Conflict

@@ -18,8 +18,9 @@ from gcs.flight.commands import Arm, Disarm, SetModes, VehicleDisarmed
 from gcs.flight.flight import Flight
 from gcs.flight.loop import PACE_MARGIN_S, PACE_SLEW, ControlLoop
 from gcs.link import WAITING
-from gcs.link.mavlink import ardusub, parse_mavlink_url
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink import conventions as ardusub
+from gcs.link.mavlink import parse_mavlink_url
+from gcs.link.mavlink.conventions import mav
 from gcs.link.mavlink.link import (
     ARM_TIMEOUT_S,
     HEARTBEAT_LOST_S,

@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from gcs.devices.ardusub.router import Router
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.conventions import mav
 from gcs.offline.bench.launch import ROOT
 from tests.test_serial_link import wait
 

@@ -14,8 +14,8 @@ from gcs.control.gains import PAPER_CASE2, PRESETS, AxisGains, GainError
 from gcs.control.reference import MinJerkTrajectory, moves
 from gcs.flight.loop import RATE_RANGE_HZ
 from gcs.server.api import schema as schema_api
+from gcs.server.api.bodies import GainsIn, TrajectoryIn
 from gcs.server.api.schema import paper_reference, schema_document
-from gcs.server.api.schemas import GainsIn, TrajectoryIn
 from gcs.server.auth import Tokens
 from gcs.shared.telemetry import FIELDS, TelemetrySample
 

@@ -1,6 +1,6 @@
 """Every REST endpoint of API v1, written once for the sync and the async client.
 
-Each method builds one request from the API's own request models (:mod:`gcs.server.api.schemas`,
+Each method builds one request from the API's own request models (:mod:`gcs.server.api.bodies`,
 :mod:`gcs.server.api.control`, :mod:`gcs.server.api.replay`, :mod:`gcs.mission.spec`), so a body the server
 would refuse for its type is refused here before it is sent, and a field renamed on the server
 breaks the client's tests rather than a user's script. The method returns ``self._call(...)``:
@@ -15,9 +15,7 @@ import os
 from pathlib import Path
 
 from gcs.mission.spec import Mission
-from gcs.server.api.control import TakeIn
-from gcs.server.api.replay import ReplayControlIn, ReplayIn
-from gcs.server.api.schemas import (
+from gcs.server.api.bodies import (
     DisturbanceIn,
     GainsIn,
     GuidedActionIn,
@@ -29,6 +27,8 @@ from gcs.server.api.schemas import (
     SetpointIn,
     TrajectoryIn,
 )
+from gcs.server.api.control import TakeIn
+from gcs.server.api.replay import ReplayControlIn, ReplayIn
 from gcs.shared.telemetry import TelemetrySample
 
 DEFAULT_URL = "http://127.0.0.1:8000"

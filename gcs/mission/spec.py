@@ -28,9 +28,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from gcs.server.api.bodies import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from gcs.server.api.json_limits import MAX_NUMBER_CHARS, JsonRefused, refuse_unusable
 from gcs.server.api.json_limits import check as check_json
-from gcs.server.api.schemas import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from sim.errors import RangeError
 
 #: What a step's timeout, or the end of the mission, does to the vehicle.

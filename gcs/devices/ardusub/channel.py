@@ -11,7 +11,7 @@ Written in our own words from reading ArduPilot's sources (docs/mavlink.md, sect
 firmware functions followed, all in ``libraries/GCS_MAVLink`` unless said otherwise:
 
 * group contents: the ``STREAM_*_msgs[]`` tables (``GCS_MAVLink_Parameters.cpp``), held once in
-  :data:`gcs.link.mavlink.ardusub.STREAM_GROUPS`; wire order inside a bucket: the ``ap_message``
+  :data:`gcs.link.mavlink.conventions.STREAM_GROUPS`; wire order inside a bucket: the ``ap_message``
   enum (``ap_message.h``) as ``GCS_MAVLINK::next_deferred_bucket_message_to_send`` takes it;
 * default rates: the ArduSub block of ``AP_MAV_DEFAULT_STREAM_RATE_*`` (``GCS_MAVLink_Parameters.cpp``);
   ``GCS_MAVLINK::get_interval_for_stream`` (rate to interval);
@@ -44,8 +44,8 @@ from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
-from gcs.link.mavlink import ardusub
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink import conventions as ardusub
+from gcs.link.mavlink.conventions import mav
 
 LOOP_RATE_HZ = 400  # ArduSub's SCHED_LOOP_RATE default (Navigator builds: 200)
 N_BUCKETS = 10  # deferred_message_bucket[]

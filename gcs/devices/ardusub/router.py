@@ -41,7 +41,7 @@ import sys
 import threading
 from dataclasses import dataclass, field
 
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.conventions import mav
 
 
 def parse_spec(spec: str) -> tuple[str, str, int]:

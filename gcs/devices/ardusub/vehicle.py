@@ -47,8 +47,8 @@ from gcs.devices.ardusub.channel import Channel
 from gcs.devices.ardusub.joystick import Joystick
 from gcs.devices.ardusub.modes import OnboardModes, VehicleState
 from gcs.devices.ardusub.params import GCS_SYSID_PARAM, GENERATIONS, default_params
-from gcs.link.mavlink import ardusub
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink import conventions as ardusub
+from gcs.link.mavlink.conventions import mav
 from gcs.link.mavlink.mixer import MotorMap, vectored
 from sim.simulator import Simulator
 from sim.vehicle import Vehicle

@@ -12,7 +12,7 @@ from typing import ClassVar
 
 from gcs.flight.commands.base import Command
 from gcs.flight.core import CommandError
-from gcs.link.mavlink import ardusub
+from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.link import MavlinkLink
 from gcs.shared.errors import Conflict
 

@@ -4,7 +4,7 @@
 through pymavlink) with the station's own depth and yaw laws computed topside:
 
 * :mod:`.url`: the ``--link mavlink:...`` forms and their validation;
-* :mod:`.ardusub`: what station and virtual vehicle agree on about ArduSub (mode numbers,
+* :mod:`.conventions`: what station and virtual vehicle agree on about ArduSub (mode numbers,
   frames, the MANUAL_CONTROL scaling, the message intervals asked for);
 * :mod:`.link`: :class:`MavlinkLink`, the :class:`gcs.link.VehicleLink` over pymavlink; what
   the vehicle does on its own that the station must follow (its own disarming) it reports by

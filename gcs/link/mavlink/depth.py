@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.conventions import mav
 from gcs.link.samples import depth_from_pressure
 
 SURFACE_WINDOW_S = 1.0

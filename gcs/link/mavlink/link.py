@@ -20,7 +20,7 @@ the serial link's (:func:`gcs.link.samples.depth_from_pressure`). GLOBAL_POSITIO
 (the autopilot's estimate, what QGroundControl shows) is the fallback when no SCALED_PRESSURE2
 arrives, and is shown in the status next to it.
 
-The wrench goes out as MANUAL_CONTROL (:func:`gcs.link.mavlink.ardusub.manual_control`): the
+The wrench goes out as MANUAL_CONTROL (:func:`gcs.link.mavlink.conventions.manual_control`): the
 loop's thruster commands are turned back into the wrench they apply, T f (the allocation's
 ``tau_applied``), normalised by the vehicle file's axis maxima.
 
@@ -43,10 +43,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from gcs.link import WAITING, Deferred
-from gcs.link.mavlink import ardusub
-from gcs.link.mavlink.ardusub import mav, mavutil
+from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.authority import GAIN_INC, Authority, gain_button, presses_to_full
 from gcs.link.mavlink.authority import WATCHED as AUTHORITY_PARAMS
+from gcs.link.mavlink.conventions import mav, mavutil
 from gcs.link.mavlink.depth import DepthSource
 from gcs.link.mavlink.drivers import INPUTS_RECENT_S, OtherDrivers
 from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid, gcs_sysid_problem

@@ -21,7 +21,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
-from gcs.link.mavlink.ardusub import mav
+from gcs.link.mavlink.conventions import mav
 
 #: intervals kept per stream (the observed period is over these)
 KEEP = 8

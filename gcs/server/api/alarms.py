@@ -12,8 +12,8 @@ from __future__ import annotations
 from fastapi import APIRouter, FastAPI, Request
 from pydantic import BaseModel, Field
 
+from gcs.server.api.bodies import STRICT
 from gcs.server.api.control import caller_identity
-from gcs.server.api.schemas import STRICT
 from sim.errors import RangeError
 
 

@@ -22,6 +22,7 @@ from fastapi.staticfiles import StaticFiles
 from gcs.control.gains import PRESETS, AxisGains, preset
 from gcs.flight import commands as cmd
 from gcs.server.api.alarms import install as install_alarm_api
+from gcs.server.api.bodies import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.server.api.control import caller_identity
 from gcs.server.api.control import install as install_control_api
 from gcs.server.api.errors import (
@@ -31,11 +32,10 @@ from gcs.server.api.errors import (
     unprocessable,
     validation_error_handler,
 )
+from gcs.server.api.identification import install as install_identification_api
 from gcs.server.api.missions import install as install_mission_api
-from gcs.server.api.model import install as install_identification_api
 from gcs.server.api.recordings import install as install_recording_api
 from gcs.server.api.schema import install as install_schema_api
-from gcs.server.api.schemas import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.server.api.security import SecurityMiddleware
 from gcs.server.api.tuning import install as install_tuning_api
 from gcs.server.api.vehicle import install as install_vehicle_api
@@ -212,7 +212,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/server/api/vehicle.py)
     install_alarm_api(app, station)  # /api/v1/alarms (gcs/server/api/alarms.py)
     install_mission_api(app, station)  # /api/v1/missions (gcs/server/api/missions.py)
-    install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/server/api/model.py)
+    install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/server/api/identification.py)
     install_view3d(app, station)  # /view3d/: the viser 3D view behind the tokens (gcs/server/api/view3d_proxy.py)
     if (web_dir / "node_modules").is_dir():
         app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")

@@ -13,7 +13,7 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, Field
 
 from gcs.flight.commands import ReleaseControl, TakeControl
-from gcs.server.api.schemas import STRICT
+from gcs.server.api.bodies import STRICT
 from gcs.server.auth import LeaseConflict, Role
 
 NAME_MAX = 32

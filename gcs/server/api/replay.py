@@ -23,7 +23,7 @@ from pydantic import BaseModel, Field
 
 from gcs.recording.library import DiveBusy, InvalidId, UnknownDive
 from gcs.recording.replay import NotReplaying, ReplayFailed
-from gcs.server.api.schemas import STRICT
+from gcs.server.api.bodies import STRICT
 from sim.errors import RangeError
 
 

@@ -34,7 +34,7 @@ from gcs.control.gains import PAPER_CASE2, PRESETS, AxisGains, GainError
 from gcs.control.reference import moves
 from gcs.flight.loop import RATE_RANGE_HZ
 from gcs.recording.schemas import telemetry_schema
-from gcs.server.api.schemas import GainsIn, TrajectoryIn
+from gcs.server.api.bodies import GainsIn, TrajectoryIn
 from gcs.server.config import StationConfig
 from gcs.shared.telemetry import FIELDS as TELEMETRY_FIELDS
 

@@ -21,8 +21,8 @@ from pydantic import BaseModel, Field
 
 from gcs.control.gains import AxisGains
 from gcs.flight import commands as cmd
+from gcs.server.api.bodies import STRICT, GainsIn, GuidedActionIn, GuidedIn
 from gcs.server.api.control import caller_identity
-from gcs.server.api.schemas import STRICT, GainsIn, GuidedActionIn, GuidedIn
 from gcs.shared import bus
 from gcs.tuning.guided import GuidedSession, start_session
 from gcs.tuning.jobs import KINDS, Busy, JobManager

@@ -16,8 +16,8 @@ from typing import Literal
 from fastapi import APIRouter, FastAPI, Request
 
 from gcs.flight.commands import SetVehicleAuthority, SetVehicleMode
+from gcs.server.api.bodies import _Body
 from gcs.server.api.control import caller_identity
-from gcs.server.api.schemas import _Body
 
 
 class VehicleModeIn(_Body):

@@ -25,9 +25,9 @@ from fastapi import APIRouter, FastAPI, HTTPException, Request
 from gcs.flight import commands as cmd
 from gcs.identify import manoeuvre as mv
 from gcs.recording.library import DiveBusy, UnknownDive
+from gcs.server.api.bodies import IdentificationIn, ModelIn
 from gcs.server.api.control import caller_identity
 from gcs.server.api.errors import problem, unprocessable
-from gcs.server.api.schemas import IdentificationIn, ModelIn
 
 IDENTIFY_TIMEOUT_S = 300.0
 IDENTIFY_NICE = 19
