@@ -45,7 +45,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--viser-port", type=int, default=8080, help="3D view port (viser moves to the next free one)")
     run.add_argument("--vehicle", default="l2rov", help="preset name (l2rov, bluerov2) or a vehicle file")
     run.add_argument("--link", default="sim", help="sim (default), serial:PATH[?baud=N] (e.g. serial:/dev/ttyUSB0), or "
-                          "mavlink:URL for ArduSub (e.g. mavlink:udpin:0.0.0.0:14550; README)")
+                          "mavlink:URL for ArduSub (e.g. mavlink:udpin:0.0.0.0:14550; docs/ardusub.md)")
     run.add_argument("--rate", type=float, default=20.0, help="control rate, Hz, 10-100 (default 20)")
     run.add_argument("--time-scale", type=float, default=1.0, help="simulated world speed (simulator only)")
     run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
@@ -63,7 +63,7 @@ def _build_parser() -> argparse.ArgumentParser:
                      help="a control process left without any server for S seconds disarms and exits (30)")
     run.add_argument("--gains", metavar="FILE", help="start with these gains (a preset name or a gain file, "
                                                      "e.g. from gcs tune --out)")
-    # access: proxies and slow clients (README, Access control)
+    # access: proxies and slow clients (docs/access.md)
     run.add_argument("--trusted-proxy", metavar="ADDR",
                      help="believe X-Forwarded-For only from this address (a local TLS proxy); default: never")
     run.add_argument("--client-timeout", type=float, default=10.0, metavar="S",

@@ -17,7 +17,7 @@ from tests import waiting
 from tests.recording_files import read_dive, wait_for_dives
 
 #: The factor the guided assistant's depth gains must reach on scenario 1 against Table 4's
-#: (ISTSE ratio; measured 0.60 here, see README "Tuning in the station").
+#: (ISTSE ratio; measured 0.60 here, see docs/tuning-station.md).
 GUIDED_ISTSE_FACTOR = 1.0
 
 

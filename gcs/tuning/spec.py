@@ -43,7 +43,7 @@ class SpecError(RangeError):
 
 #: The most simulated time one job the station runs for its dashboard may ask for, in
 #: vehicle-seconds (runs x vehicles x scenario duration): about three minutes of both cores at
-#: the batch's measured 10,870 vehicle-s/s (README, `gcs bench tune`), longer in the worker's
+#: the batch's measured 10,870 vehicle-s/s (docs/benchmarks.md, `gcs bench tune`), longer in the worker's
 #: low priority beside a flying vehicle. Larger studies are for `gcs study` / `gcs tune`.
 STATION_JOB_BUDGET_VEHICLE_S = 2_000_000
 
