@@ -24,9 +24,11 @@ const AXES = {
   },
 };
 
-// Sliders: a bounded field (μ) slides linearly over its allowed range; an unbounded one over
-// these decades (log10 of the value), a choice of what is useful to reach by dragging.
+// Sliders: a field whose range is narrow (μ in [0, 1]) slides linearly over it; one that spans
+// decades (b, d) or is unbounded slides on log10 of the value over these decades (what is useful
+// to reach by dragging), within its allowed range. Typing reaches the whole range.
 const LOG_DECADES = { b: [-3, 3], d: [-3, 1] };
+const LOG_WHEN_RATIO = 100; // a positive range wider than two decades is a log slider
 const LOG_STEPS = 600;
 const LIN_STEPS = 100;
 
@@ -34,9 +36,11 @@ const LIN_STEPS = 100;
 export function sliderScale(kind, spec) {
   if (!spec) return null;
   const { lo, hi } = boundsOf(spec);
-  if (Number.isFinite(lo) && Number.isFinite(hi)) return { log: false, lo, hi, steps: LIN_STEPS };
+  const finite = Number.isFinite(lo) && Number.isFinite(hi);
+  if (finite && !(lo > 0 && hi / lo > LOG_WHEN_RATIO)) return { log: false, lo, hi, steps: LIN_STEPS };
   const [a, b] = LOG_DECADES[kind] ?? LOG_DECADES.b;
-  return { log: true, lo: a, hi: b, steps: LOG_STEPS };
+  return { log: true, lo: lo > 0 ? Math.max(a, Math.log10(lo)) : a, hi: Number.isFinite(hi) ? Math.min(b, Math.log10(hi)) : b,
+           steps: LOG_STEPS };
 }
 
 export function toSlider(scale, v) {

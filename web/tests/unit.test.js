@@ -84,9 +84,13 @@ test("sliders: linear over a bounded range, logarithmic otherwise, none without 
   assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.maximum)), specs.mu_p.maximum);
   assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.minimum)), specs.mu_p.minimum);
   close(fromSlider(mu, toSlider(mu, 0.37)), 0.37);
-  const b = sliderScale("b", specs.b_p);
+  const b = sliderScale("b", specs.b_p); // [0.001, 10000]: seven decades, a log slider over 10^-3..10^3
   assert.equal(b.log, true);
+  assert.equal(b.lo, -3);
+  assert.equal(b.hi, 3);
   close(fromSlider(b, toSlider(b, 20)), 20, 0.5);
+  const narrow = sliderScale("b", { type: "number", minimum: 1, maximum: 50 }); // under two decades
+  assert.equal(narrow.log, false);
   assert.equal(sliderScale("b", undefined), null);
   assert.equal(toSlider(null, 3), "0");
 });
