@@ -92,6 +92,9 @@ def test_a_heartbeat_reaches_the_other_endpoints_and_never_its_sender(three):
     r, a, b, c = three
     c.heartbeat()  # nobody else has sent yet: the router has nowhere to answer them
     c.marker()
+    # the router reads each socket in order but the sockets in any order: B must not be read
+    # before it knows where C is
+    wait(lambda: r.counts()[2]["received"] == 2, what="the router has read C's two messages")
     b.heartbeat()
     assert [(m.get_type(), m.get_srcSystem()) for m in c.until(b.marker())] == [("HEARTBEAT", 255)]
     hb = a.heartbeat(mav.MAV_TYPE_SUBMARINE)
