@@ -22,7 +22,7 @@ def test_a_borrowed_identity_is_refused_and_the_dashboard_is_told(browser, stati
     try:
         page.goto(station.page_url("/"))
         expect(page.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=30_000)
-        public = page.evaluate("window.gcs.server.auth.clientId")  # this page's websocket, as everyone sees it
+        public = page.evaluate("window.gcs.auth.clientId")  # this page's websocket, as everyone sees it
         assert station.client.get("/api/v1/control").json()["holder"]["client_id"] == public
         r = station.client.post("/api/v1/arm", headers={"X-GCS-Client": public})
         assert r.status_code == 403
@@ -30,7 +30,7 @@ def test_a_borrowed_identity_is_refused_and_the_dashboard_is_told(browser, stati
                                                        timeout=15_000)
         assert station.client.get("/api/v1/status").json()["armed"] is False
         # the page's REST calls carry its secret, not its public id; that secret is its identity
-        cid, sent = page.evaluate("[window.gcs.server.auth.clientId, window.gcs.server.auth.headers()['X-GCS-Client']]")
+        cid, sent = page.evaluate("[window.gcs.auth.clientId, window.gcs.auth.headers()['X-GCS-Client']]")
         assert cid == public and sent and sent != public
         r = station.client.post("/api/v1/control/take", headers={"X-GCS-Client": sent})
         assert r.status_code == 200 and r.json()["you_hold"] is True

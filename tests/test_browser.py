@@ -186,7 +186,7 @@ def test_a_second_pilot_takes_control_and_the_first_is_told(browser, station):
     try:
         expect(a.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=5000)
         # b has its websocket's hello (its client id), and it is told someone else holds control
-        b.wait_for_function("() => window.gcs.server.auth.clientId !== null", timeout=15000)
+        b.wait_for_function("() => window.gcs.auth.clientId !== null", timeout=15000)
         expect(b.locator("#control-holder")).to_have_attribute("data-you-hold", "false", timeout=5000)
         expect(b.locator("#arm-button")).to_be_disabled()
         b.locator("#take-control").click()

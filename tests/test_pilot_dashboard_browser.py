@@ -91,7 +91,7 @@ def test_disarm_is_one_action_away_during_a_replay(browser, station, shots):
     release(station)
     ctx, pg, errors = open_page(browser, station, pad=True)
     try:
-        command(pg, "window.gcs.flight.flight._doArm(true)")
+        command(pg, "window.gcs.flight._doArm(true)")
         expect(pg.locator("#status-armed")).to_have_attribute("data-armed", "true")
         assert pg.locator("#replay-banner").is_hidden()
         station.client.post("/api/v1/replay", json={"recording": dive})
@@ -115,7 +115,7 @@ def test_disarm_is_one_action_away_during_a_replay(browser, station, shots):
         def arm_then_replay():  # arming is refused during a replay: arm live, then replay again
             station.client.delete("/api/v1/replay")
             expect(pg.locator("#replay-banner")).to_be_hidden(timeout=10000)
-            command(pg, "window.gcs.flight.flight._doArm(true)")
+            command(pg, "window.gcs.flight._doArm(true)")
             station.client.post("/api/v1/replay", json={"recording": dive})
             expect(pg.locator("#replay-banner")).to_be_visible(timeout=10000)
             expect(pg.locator("#disarm-button")).to_be_visible(timeout=5000)
@@ -175,8 +175,8 @@ def test_the_arm_dialog_says_what_arming_does_and_arming_holds_it(browser, stati
         wait_until(lambda: not armed(station), "disarmed by the arm button")
         assert not pg.locator("#arm-dialog").evaluate("d => d.open")
         # manual: no auto mode engaged
-        command(pg, "window.gcs.flight.flight.setMode('auto_depth', false)")
-        command(pg, "window.gcs.flight.flight.setMode('auto_heading', false)")
+        command(pg, "window.gcs.flight.setMode('auto_depth', false)")
+        command(pg, "window.gcs.flight.setMode('auto_heading', false)")
         expect(pg.locator("#auto-depth-toggle")).not_to_be_checked(timeout=5000)
         pg.locator("#arm-button").click()
         expect(text).to_have_text("Manual, thrusters neutral: they respond to pilot input only.", timeout=5000)
@@ -231,11 +231,11 @@ def test_one_heading_format_units_and_time_ticks(browser, station):
     reset(station)
     ctx, pg, errors = open_page(browser, station)
     try:
-        command(pg, "window.gcs.flight.flight._doArm(true)")
-        command(pg, "window.gcs.flight.flight.setMode('auto_heading', true)")
-        command(pg, "window.gcs.flight.flight.setSetpoint({ yaw_deg: 359.6 })")  # wraps to -0.4°
+        command(pg, "window.gcs.flight._doArm(true)")
+        command(pg, "window.gcs.flight.setMode('auto_heading', true)")
+        command(pg, "window.gcs.flight.setSetpoint({ yaw_deg: 359.6 })")  # wraps to -0.4°
         expect(pg.locator("#auto-heading-target")).to_have_text("→ 000°", timeout=5000)
-        command(pg, "window.gcs.flight.flight.setSetpoint({ yaw_deg: -90 })")
+        command(pg, "window.gcs.flight.setSetpoint({ yaw_deg: -90 })")
         expect(pg.locator("#auto-heading-target")).to_have_text("→ 270°", timeout=5000)
         expect(pg.locator("#heading-readout")).to_have_text(re.compile(r"^\d{3}°$"))
         expect(pg.locator("#depth-readout")).to_have_text(re.compile(r"^-?\d\.\d{3} m$"))
@@ -316,7 +316,7 @@ def test_every_control_is_reachable(browser, station, shots, width, height):
     reset(station)
     ctx, pg, errors = open_page(browser, station, width, height)
     try:
-        command(pg, "window.gcs.flight.flight._doArm(true)")  # DISARM shows while armed
+        command(pg, "window.gcs.flight._doArm(true)")  # DISARM shows while armed
         expect(pg.locator("#disarm-button")).to_be_visible(timeout=5000)
         expect(pg.locator("#tab-disturbance")).to_be_visible(timeout=5000)  # simulated station
         expect(pg.locator("#gains-editor-depth")).to_have_attribute("data-loaded", "true", timeout=15000)
@@ -441,7 +441,7 @@ def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, sh
         expect(pg.locator("#alarm-history")).to_contain_text("link_lost acknowledged", timeout=5000)
         expect(pg.locator("#alarm-panel")).to_have_attribute("data-unacked", "0")
         beeps = int(pg.locator("#alarm-sound").get_attribute("data-beeps"))
-        pg.evaluate("window.gcs.shared.alarms._beepIfWaiting()")  # the alert's next period: silent now
+        pg.evaluate("window.gcs.alarms._beepIfWaiting()")  # the alert's next period: silent now
         assert int(pg.locator("#alarm-sound").get_attribute("data-beeps")) == beeps
     finally:
         ctx.close()
