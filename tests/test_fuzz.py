@@ -26,7 +26,10 @@ def test_schemathesis_finds_no_server_error_and_no_undocumented_status(tmp_path)
         out = subprocess.run(
             [st, "run", f"{s.url}/openapi.json", "-H", f"Authorization: Bearer {s.token}",
              "-c", "not_a_server_error,status_code_conformance", "--max-examples", "15", "-w", "1",
-             "--phases", "examples,coverage,fuzzing", "--seed", "1", "--no-color"],
+             "--phases", "examples,coverage,fuzzing", "--seed", "1", "--no-color",
+             # the first tuning simulation starts the worker process (seconds on a busy machine):
+             # this run checks statuses, not speed
+             "--request-timeout", "60"],
             capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env,
         )
         health = s.client.get("/api/v1/health").status_code
