@@ -40,7 +40,12 @@ def test_the_loop_takes_the_largest_legal_trajectory_without_a_pass_over_its_way
     # it starts from the present reference (0.3 m at t = 0) and passes through the waypoints
     assert ref.sample(0.0).pos == pytest.approx(0.3) and ref.duration == pytest.approx(pts[-1][0])
     assert ref.sample(pts[100][0]).pos == pytest.approx(pts[100][1])
-    assert crossed.args()["depth_m"][:2] == pts[:2]  # recorded as it was sent
+    # published by the loop as the array itself (no list of twenty thousand built there), and
+    # recorded as it was sent once the server makes it JSON
+    assert crossed.args()["depth_m"] is crossed.depth_m
+    from gcs.recording.schemas import jsonable
+
+    assert jsonable(crossed.args())["depth_m"] == [[float(t), float(v)] for t, v in pts]
 
 
 def test_a_wrong_waypoint_is_named_where_the_trajectory_is_received():

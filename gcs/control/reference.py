@@ -80,14 +80,18 @@ class MinJerkTrajectory:
     def done(self, t: float) -> bool:
         return t - self.t0 >= self._t[-1]
 
-    def shown(self, conv) -> list:
-        """The waypoints as ``[[t, conv(value)], ...]`` for the flight's state, built once (by
-        numpy, not a Python loop): the state is read several times a second and a manoeuvre can
-        have thousands of waypoints. ``conv`` takes an array (float: as they are)."""
+    def shown(self, conv) -> np.ndarray:
+        """The waypoints as an (n, 2) array of ``[t, conv(value)]`` rows for the flight's state,
+        built once: the state is read several times a second and crosses to the server with
+        every reply and status, and a trajectory can have twenty thousand waypoints. An array
+        crosses as one buffer; the server makes it a list where it answers (gcs.server.station).
+        ``conv`` takes an array (float: as they are)."""
         cached = self._shown
         if cached is None or cached[0] is not conv:
             v = self._v if conv is float else conv(self._v)
-            self._shown = cached = (conv, np.column_stack([self._t, v]).tolist())
+            shown = np.column_stack([self._t, v])
+            shown.setflags(write=False)
+            self._shown = cached = (conv, shown)
         return cached[1]
 
     def sample(self, t: float) -> RefSample:

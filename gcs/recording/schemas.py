@@ -19,6 +19,8 @@ import json
 import math
 import typing
 
+import numpy as np
+
 from gcs.shared.telemetry import FIELDS, TelemetrySample
 from sim.environment import AXES
 
@@ -236,6 +238,8 @@ def jsonable(v):
         return {str(k): jsonable(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
         return [jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):  # a trajectory's waypoints
+        return jsonable(v.tolist())
     for name in ("to_json", "to_dict"):
         fn = getattr(v, name, None)
         if callable(fn):

@@ -28,6 +28,8 @@ import json
 import logging
 import time
 
+import numpy as np
+
 from gcs.control.gains import load_gains
 from gcs.flight import commands as cmd
 from gcs.flight.build import build_flight
@@ -431,6 +433,9 @@ class Station:
         the vehicle time each axis's trajectory started at (``started_t``: a script measures its
         window from there, not from when it sent the command)."""
         tr = dict(tr or self.state()["trajectory"])
+        for key in ("depth_m", "yaw_deg"):  # the flight's waypoint arrays, as JSON lists
+            if isinstance(tr.get(key), np.ndarray):
+                tr[key] = tr[key].tolist()
         t0 = tr.pop("t0", {})
         if t0:
             tr["started_t"] = dict(t0)

@@ -124,7 +124,10 @@ class SetTrajectory(Command):
         f.core.set_trajectory(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
 
     def args(self) -> dict:
-        return {k: None if v is None else v.tolist() for k, v in (("depth_m", self.depth_m), ("yaw_deg", self.yaw_deg))}
+        """The waypoint arrays as they are: the loop publishes every accepted command, and
+        turning twenty thousand waypoints into lists there cost it milliseconds; the recorder
+        makes them JSON in the server (gcs.recording.schemas.jsonable)."""
+        return {"depth_m": self.depth_m, "yaw_deg": self.yaw_deg}
 
 
 @dataclass(frozen=True)
