@@ -94,10 +94,10 @@ class ControlProcess:
         #: order, handed over when a server attaches: the dive holds what was flown meanwhile
         keep = int((self.orphan_timeout_s + KEEP_MARGIN_S) * float(part.get("rate_hz", 20.0))) + 1000
         self.unsent: deque = deque(maxlen=min(keep, 200_000))
-        self._handing_over = False
         self._heard = time.monotonic()  # the last message from the server (any: it pings)
         self._silent = False  # that was too long ago: the flight has no pilot meanwhile
         self._told_presence = False  # what the server last said of its pilot
+        self._dropped_at_silence = 0  # the channel's dropped count when the server fell silent
         loop = self.flight.loop
         self._apply = self.flight.apply_pending
         loop.before_tick = self._before_tick
@@ -109,7 +109,7 @@ class ControlProcess:
                 self.unsent.append((bus.TELEMETRY_ALONE, payload))
             elif topic not in chan.DROPPABLE:
                 self.unsent.append((topic, payload))
-        elif self._handing_over:  # behind what is still being handed over, in order
+        elif self.unsent:  # behind what is still being handed over (_hand_over), in order
             if topic != bus.STATUS:
                 self.unsent.append((topic, payload))
         else:
@@ -139,8 +139,7 @@ class ControlProcess:
         f = self.flight
         new.send("hello", {"pid": os.getpid(), "flight": self.part, "describe": f.describe(),
                            "status": f.status(raw=True)})
-        self._handing_over = bool(self.unsent)  # what follows queues up behind it
-        if self._served:
+        if self._served:  # while unsent holds anything, what follows queues up behind it
             alone = sum(1 for topic, _ in self.unsent if topic == bus.TELEMETRY_ALONE)
             f.record_event("server_attached", "a station server reattached to the control process"
                            + (f"; the {alone} samples flown without one are in its dive" if alone else ""))
@@ -204,7 +203,7 @@ class ControlProcess:
             f.record_event("server_silent", f"the station server has sent nothing for {now - self._heard:.1f} s "
                            "(hung or stopped?): flying on, no pilot connected", "warning")
         if self.channel is not None:
-            if self._handing_over:
+            if self.unsent:
                 self._hand_over(next_deadline)
             if now >= self._next_status:
                 self._next_status = now + STATUS_PERIOD_S
@@ -234,9 +233,6 @@ class ControlProcess:
             if not self.unsent or next_deadline - time.monotonic() < 0.004:
                 break
             c.send(*self.unsent.popleft())
-        self._handing_over = bool(self.unsent)
-
-    _dropped_at_silence = 0
 
     def run(self) -> int:
         f = self.flight

@@ -106,6 +106,7 @@ class Station:
         self.hub = TelemetryHub()
         self.view = view
         self._status_cache: tuple[float, str] | None = None
+        self._shown_t = 0.0  # the newest sample shown live (a smaller one: time started again)
 
         # --- the wiring: every subscriber of the bus, in one place -------------------------
         self.recording = attach_recording(self, config.recordings)
@@ -219,8 +220,6 @@ class Station:
         self._shown_t = tel.t
         self.bus.publish(bus.SHOWN, bus.Shown(tel.t, json.dumps({"type": "telemetry", "data": data}), data,
                                               rewound=back))
-
-    _shown_t = 0.0
 
     def _to_dashboards(self, shown: bus.Shown) -> None:
         if shown.rewound:
