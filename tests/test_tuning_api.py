@@ -127,7 +127,11 @@ def test_a_tune_job_runs_in_a_lower_priority_worker_reports_progress_and_its_res
     assert [m["id"] for m in ws] == [job_id] * len(ws)
     done = [m["done"] for m in ws]
     assert done == sorted(done) and ws[-1]["state"] == "done" and ws[-1]["done"] == 20
-    assert any(m["state"] == "running" for m in ws)
+    # queued, then running (told before any progress), then done: never done before running
+    states = [m["state"] for m in ws]
+    assert states[0] == "queued" and states[-1] == "done", states
+    assert set(states[1:-1]) == {"running"}, states
+    assert j["started"] is not None and j["worker_pid"] == pid and j["started"] <= j["ended"]
 
 
 def test_cancelling_a_job_stops_it_and_keeps_what_it_found(station):

@@ -31,11 +31,23 @@ def test_a_tuning_job_from_the_page_to_the_station(page, station):
     expect(page.locator("#panel-gains")).to_be_hidden()
     page.locator("#tuning-objective").select_option("pareto")
     page.locator("#tuning-trials").fill("20")
+    # every state and text the status line shows, as it shows them: a short job may be running
+    # for less time than a poll takes, and the page must still have said so
+    page.evaluate("""() => {
+      const st = document.getElementById('tuning-status');
+      window.seenStatus = [];
+      new MutationObserver(() => window.seenStatus.push([st.dataset.state, st.textContent]))
+        .observe(st, {attributes: true, childList: true, characterData: true, subtree: true});
+    }""")
     page.locator("#tuning-start").click()
     status = page.locator("#tuning-status")
-    expect(status).to_have_attribute("data-state", "running", timeout=120000)
-    expect(status).to_contain_text("ETA")
     expect(status).to_have_attribute("data-state", "done", timeout=600000)
+    seen = page.evaluate("window.seenStatus")
+    states = [s for s, _ in seen]
+    first_running, first_done = states.index("running"), states.index("done")
+    assert states[0] == "queued" and first_running < first_done, states
+    assert set(states[first_running:first_done]) == {"running"}, states
+    assert all("ETA" in text for s, text in seen if s in ("queued", "running")), seen
     assert page.locator("#tuning-progress").evaluate("p => [p.value, p.max]") == [20, 20]
     assert int(page.locator("#tuning-convergence").get_attribute("data-points")) == 20
     assert int(page.locator("#tuning-front").get_attribute("data-points")) >= 1

@@ -9,8 +9,12 @@ the default priority otherwise, so the scheduler hands the job only what the loo
 (the effect is measured by ``gcs bench loop``, configuration "tuning job").
 
 Workers are started with ``spawn`` (a fork of a server with threads and an event loop is not
-safe) and report through one multiprocessing queue: progress ``(done, total, best)`` after each
-batch, as :func:`gcs.tuning.run_tune` calls it. Cancelling sets a multiprocessing event that
+safe) and report through one :class:`multiprocessing.SimpleQueue`: "started", progress
+``(done, total, best)`` after each batch as :func:`gcs.tuning.run_tune` calls it, and the result.
+One pipe, written in the calling thread, keeps a job's messages in the order they were sent: a
+``multiprocessing.Queue`` writes from a feeder thread that a worker busy compiling or computing
+may not let run, and the pool's own result pipe is another pipe, so "started" could arrive
+after the result and a job went from queued to done without ever being seen running. Cancelling sets a multiprocessing event that
 ``run_tune``/``run_study`` check between batches; they return what they have, marked
 ``"status": "cancelled"``. One job runs at a time (the API answers 409 to a second).
 
@@ -27,7 +31,7 @@ import logging
 import math
 import multiprocessing as mp
 import os
-import queue as queue_mod
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -39,6 +43,9 @@ NICENESS = 10
 KINDS = ("tune", "study")
 #: Jobs kept for GET after they end (oldest forgotten first).
 KEEP = 20
+#: How long the result may take to be read off the job queue once the worker has returned
+#: (it is already in the pipe; only a reader that died would let this pass).
+RESULT_READ_S = 30.0
 #: Progress messages to the dashboards: at most this often (plus the last one).
 PUBLISH_EVERY_S = 0.2
 
@@ -56,8 +63,9 @@ def _worker_init(q, cancel, niceness: int) -> None:
     q.put(("worker", os.getpid(), os.nice(0)))
 
 
-def _job(job_id: int, kind: str, spec_json: dict) -> dict:
-    """In a worker: parse the spec again (it crossed as JSON) and run it, reporting progress."""
+def _job(job_id: int, kind: str, spec_json: dict) -> None:
+    """In a worker: parse the spec again (it crossed as JSON) and run it, reporting progress and
+    then the result on the job queue (an exception comes back through the pool's future)."""
     from gcs.tuning import StudySpec, TuneSpec, run_study, run_tune
 
     spec = (TuneSpec if kind == "tune" else StudySpec).from_json(spec_json)
@@ -67,7 +75,7 @@ def _job(job_id: int, kind: str, spec_json: dict) -> dict:
         _queue.put(("progress", job_id, int(done), int(total), best, time.time()))
 
     _queue.put(("started", job_id, os.getpid(), time.time()))
-    return run(spec, progress=progress, cancel=_cancel)
+    _queue.put(("result", job_id, run(spec, progress=progress, cancel=_cancel)))
 
 
 def _simulate(scenario, gains: dict[str, dict]) -> dict:
@@ -112,6 +120,8 @@ class Job:
     error: str | None = None
     result: dict | None = None
     convergence: list = field(default_factory=list)  # [[done, best objective], ...] as it came
+    #: set by the job queue's reader when the worker's result has been read
+    outcome: asyncio.Future | None = field(default=None, repr=False, compare=False)
 
     @property
     def active(self) -> bool:
@@ -158,30 +168,37 @@ class JobManager:
         self._ctx = mp.get_context("spawn")
         self._queue = None
         self._cancel = None
-        self._reader: asyncio.Task | None = None
+        self._reader: threading.Thread | None = None
         self._last_publish = 0.0
 
     # --- the pool ----------------------------------------------------------------------------
     def _ensure_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._queue = self._ctx.Queue()
+            self._queue = self._ctx.SimpleQueue()
             self._cancel = self._ctx.Event()
             self._pool = ProcessPoolExecutor(self.workers, mp_context=self._ctx, initializer=_worker_init,
                                              initargs=(self._queue, self._cancel, self.niceness))
-            self._reader = asyncio.get_running_loop().create_task(self._read(), name="tuning-progress")
+            self._reader = threading.Thread(target=self._read, args=(asyncio.get_running_loop(),),
+                                            name="tuning-progress", daemon=True)
+            self._reader.start()
         return self._pool
 
-    async def _read(self) -> None:
-        """Messages from the workers, applied on the event loop (a thread waits on the queue)."""
+    def _read(self, loop: asyncio.AbstractEventLoop) -> None:
+        """In a thread of its own: the workers' messages handed to the event loop in the order
+        they were sent. Its own thread, not the loop's default executor, so that a busy executor
+        cannot hold a message back; :meth:`close` wakes it with ``None``."""
         q = self._queue
         while True:
             try:
-                msg = await asyncio.to_thread(q.get, True, 0.5)
-            except queue_mod.Empty:
-                continue
+                msg = q.get()
             except (EOFError, OSError):
                 return
-            self._on_message(msg)
+            if msg is None:
+                return
+            try:
+                loop.call_soon_threadsafe(self._on_message, msg)
+            except RuntimeError:  # the event loop has closed
+                return
 
     def _on_message(self, msg: tuple) -> None:
         kind = msg[0]
@@ -190,10 +207,11 @@ class JobManager:
             return
         job = self.jobs.get(msg[1])
         if job is None or not job.active:
-            # progress crosses another pipe than the result and can come after it: the result
-            # has said how the job ended, and a late message must not wind it back
-            return
-        if kind == "started":
+            return  # a job forgotten, or ended by the station (it stopped)
+        if kind == "result":
+            if job.outcome is not None and not job.outcome.done():
+                job.outcome.set_result(msg[2])
+        elif kind == "started":
             job.worker_pid, job.started = msg[2], msg[3]
             if job.state == "queued":
                 job.state = "running"
@@ -227,6 +245,7 @@ class JobManager:
         pool = self._ensure_pool()
         self._cancel.clear()
         job = Job(next(self._ids), kind, spec_json)
+        job.outcome = asyncio.get_running_loop().create_future()
         self.jobs[job.id] = job
         for old in [j for j in self.jobs.values() if not j.active][:-KEEP or None]:
             del self.jobs[old.id]
@@ -237,9 +256,14 @@ class JobManager:
 
     async def _wait(self, job: Job, fut) -> None:
         try:
-            result = await fut
+            await fut
+            # the worker put its result on the job queue before it returned: it is in the pipe,
+            # behind every "started" and progress message of the job
+            result = await asyncio.wait_for(job.outcome, RESULT_READ_S)
         except asyncio.CancelledError:
             job.state, job.error = "cancelled", "the station stopped"
+        except TimeoutError:
+            job.state, job.error = "failed", "the worker returned but its result was never read"
         except Exception as exc:  # noqa: BLE001 - the job failed, the station did not
             log.warning("tuning job %d failed: %r", job.id, exc)
             job.state, job.error = "failed", f"{type(exc).__name__}: {exc}"
@@ -272,7 +296,9 @@ class JobManager:
         if self._cancel is not None:
             self._cancel.set()
         if self._reader is not None:
-            self._reader.cancel()
+            with contextlib.suppress(OSError, ValueError):
+                self._queue.put(None)  # wakes the thread that waits on the queue
+            self._reader = None
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
