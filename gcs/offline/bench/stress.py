@@ -34,18 +34,19 @@ wake-up jitter p50/p99 over the last ticks (``window_ticks``, at most 4000), the
 the 10 s windows polled during the run, and the cumulative maximum since the station started.
 ``realtime`` and the scheduler are what each station says it really got.
 
-The load processes are this module run as ``python -m gcs.offline.bench.stress ROLE CONFIG_JSON``;
-each prints one JSON line of its counts when its time is up. ``GCS_BENCH_KEEP=1`` keeps the
-work folder (the dives, the load processes' error output, a screenshot of each dashboard).
+This module is the driver: it starts the stations and the load, reads the stations' status and
+prints the table. The load itself, the clients of the station, is its own module,
+:mod:`gcs.offline.bench.stress_load`, run as ``python -m gcs.offline.bench.stress_load ROLE
+CONFIG_JSON`` in each load process (which so imports none of the driver); each prints one JSON
+line of its counts when its time is up. ``GCS_BENCH_KEEP=1`` keeps the work folder (the dives,
+the load processes' error output, a screenshot of each dashboard).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -62,9 +63,6 @@ from gcs.server.control_port import pid_alive
 RATE_HZ = 50.0
 CLIENTS = 50
 POLL_S = 10.0  # status poll period during the load, and the window of each poll
-BROWSER_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--disable-background-networking", "--no-first-run"]
-CHROMIUM = "/usr/bin/chromium"
 
 CONFIGS = (
     {"name": "process, real-time", "args": (), "env": {}},
@@ -72,272 +70,12 @@ CONFIGS = (
     {"name": "single-process", "args": ("--single-process",), "env": {}},
 )
 
+#: What the load processes run (``python -m LOAD ROLE CONFIG_JSON``): the roles, apart.
+LOAD = "gcs.offline.bench.stress_load"
 
-# ------------------------------------------------------------------------------------------------
-# the load: each role runs in a process of its own and prints one JSON line when done
-# ------------------------------------------------------------------------------------------------
-
-def _pct(values: list[float], q: float) -> float | None:
-    if not values:
-        return None
-    v = sorted(values)
-    k = (len(v) - 1) * q / 100.0
-    lo, hi = math.floor(k), math.ceil(k)
-    return v[lo] + (v[hi] - v[lo]) * (k - lo)
-
-
-def role_clients(cfg: dict) -> dict:
-    """``cfg["n"]`` websocket clients reading telemetry until the deadline."""
-    import asyncio
-
-    from websockets.asyncio.client import connect
-
-    deadline = cfg["deadline"]
-    out = {"clients": cfg["n"], "telemetry": 0, "replayed": 0, "status": 0, "connects": 0,
-           "errors": 0, "last_error": None}
-    lat: list[float] = []
-
-    async def one(i: int):
-        while time.time() < deadline:
-            try:
-                async with connect(cfg["url"], max_queue=None, open_timeout=10,
-                                   close_timeout=2) as ws:
-                    out["connects"] += 1
-                    while time.time() < deadline:
-                        try:
-                            wait = max(0.05, min(1.0, deadline - time.time()))
-                            text = await asyncio.wait_for(ws.recv(), timeout=wait)
-                        except TimeoutError:
-                            continue
-                        now = time.time()
-                        msg = json.loads(text)
-                        kind = msg.get("type")
-                        if kind == "telemetry":
-                            if msg.get("mode") == "replay":
-                                out["replayed"] += 1
-                            else:
-                                out["telemetry"] += 1
-                                if i % 5 == 0:  # a sample of the clients is enough for latency
-                                    lat.append(now - msg["data"]["wall_time"])
-                        elif kind == "status":
-                            out["status"] += 1
-            except Exception as exc:  # noqa: BLE001 - counted and retried until the deadline
-                out["errors"] += 1
-                out["last_error"] = f"{type(exc).__name__}: {exc}"[:200]
-                await asyncio.sleep(0.5)
-
-    async def all_clients():
-        await asyncio.gather(*(one(i) for i in range(cfg["n"])))
-
-    asyncio.run(all_clients())
-    out["latency_p50_ms"] = None if not lat else _pct(lat, 50) * 1e3
-    out["latency_p99_ms"] = None if not lat else _pct(lat, 99) * 1e3
-    return out
-
-
-def role_browser(cfg: dict) -> dict:
-    """A headless Chromium showing the dashboard until the deadline."""
-    from playwright.sync_api import sync_playwright
-
-    deadline = cfg["deadline"]
-    out = {"loaded": False, "ws_open": False, "page_errors": 0, "console_errors": 0, "seq_first": None,
-           "seq_last": None, "checks": 0, "last_error": None}
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSER_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 1500, "height": 950})
-
-            def page_error(e):
-                out["page_errors"] += 1
-                out["last_error"] = str(e)[:200]
-
-            def console(m):
-                if m.type == "error":
-                    out["console_errors"] += 1
-
-            page.on("pageerror", page_error)
-            page.on("console", console)
-            page.goto(cfg["url"], timeout=30000)
-            out["loaded"] = True
-            with contextlib.suppress(Exception):
-                page.wait_for_selector('#status-ws[data-state="open"]', timeout=20000)
-                out["ws_open"] = True
-            while time.time() < deadline:
-                with contextlib.suppress(Exception):
-                    seq = page.evaluate("window.gcs && window.gcs.store.latest ? window.gcs.store.latest.seq : null")
-                    if seq is not None:
-                        out["seq_first"] = seq if out["seq_first"] is None else out["seq_first"]
-                        out["seq_last"] = seq
-                    out["checks"] += 1
-                page.wait_for_timeout(min(5000, max(1, (deadline - time.time()) * 1000)))
-            if cfg.get("screenshot"):
-                with contextlib.suppress(Exception):
-                    page.screenshot(path=cfg["screenshot"], timeout=10000)
-        finally:
-            browser.close()
-    return out
-
-
-def _client(cfg: dict, timeout: float = 30.0) -> httpx.Client:
-    return httpx.Client(base_url=cfg["base"], timeout=timeout,
-                        headers={"Authorization": f"Bearer {cfg['token']}"})
-
-
-def role_exports(cfg: dict) -> dict:
-    """CSV exports of the long dive, one after the other, until the deadline."""
-    deadline = cfg["deadline"]
-    out = {"exports": 0, "partial": 0, "bytes": 0, "rows_per_export": None, "errors": 0, "last_error": None}
-    took: list[float] = []
-    with _client(cfg, timeout=60.0) as c:
-        while time.time() < deadline:
-            t0 = time.monotonic()
-            size = lines = 0
-            cut = False
-            try:
-                with c.stream("GET", f"/api/v1/recordings/{cfg['dive']}/csv") as r:
-                    if r.status_code != 200:
-                        raise RuntimeError(f"HTTP {r.status_code}")
-                    for chunk in r.iter_bytes():
-                        size += len(chunk)
-                        lines += chunk.count(b"\n")
-                        if time.time() >= deadline:  # bounded: the last one is cut at the deadline
-                            cut = True
-                            break
-            except Exception as exc:  # noqa: BLE001
-                out["errors"] += 1
-                out["last_error"] = f"{type(exc).__name__}: {exc}"[:200]
-                time.sleep(0.5)
-                continue
-            out["bytes"] += size
-            if cut:
-                out["partial"] += 1
-                break
-            out["exports"] += 1
-            out["rows_per_export"] = lines - 1
-            took.append(time.monotonic() - t0)
-    out["export_s_p50"] = _pct(took, 50)
-    out["export_s_max"] = max(took) if took else None
-    return out
-
-
-def role_replay(cfg: dict) -> dict:
-    """Open the long dive in replay, seek to random times, return to live; until the deadline."""
-    deadline = cfg["deadline"]
-    rng = random.Random(cfg.get("seed", 1))
-    out = {"opens": 0, "seeks": 0, "closes": 0, "errors": 0, "last_error": None}
-    open_s: list[float] = []
-    seek_s: list[float] = []
-    with _client(cfg, timeout=20.0) as c:
-        while time.time() < deadline:
-            try:
-                t0 = time.monotonic()
-                r = c.post("/api/v1/replay", json={"recording": cfg["dive"]})
-                if r.status_code != 200:
-                    raise RuntimeError(f"open: HTTP {r.status_code} {r.text[:100]}")
-                open_s.append(time.monotonic() - t0)
-                out["opens"] += 1
-                duration = float(r.json()["replay"]["duration_s"])
-                for k in range(20):
-                    if time.time() >= deadline:
-                        break
-                    t0 = time.monotonic()
-                    r = c.post("/api/v1/replay/control",
-                               json={"action": "seek", "time_s": rng.uniform(0.0, duration)})
-                    if r.status_code != 200:
-                        raise RuntimeError(f"seek: HTTP {r.status_code} {r.text[:100]}")
-                    seek_s.append(time.monotonic() - t0)
-                    out["seeks"] += 1
-                    if k == 10:  # play a little between seeks, as a person scrubbing would
-                        c.post("/api/v1/replay/control", json={"action": "play"})
-                    time.sleep(0.1)
-            except Exception as exc:  # noqa: BLE001
-                out["errors"] += 1
-                out["last_error"] = f"{type(exc).__name__}: {exc}"[:200]
-                time.sleep(0.5)
-            finally:
-                with contextlib.suppress(Exception):
-                    if c.delete("/api/v1/replay").status_code == 200:
-                        out["closes"] += 1
-            time.sleep(0.2)
-    out["open_ms_p50"] = None if not open_s else _pct(open_s, 50) * 1e3
-    out["open_ms_max"] = None if not open_s else max(open_s) * 1e3
-    out["seek_ms_p50"] = None if not seek_s else _pct(seek_s, 50) * 1e3
-    out["seek_ms_max"] = None if not seek_s else max(seek_s) * 1e3
-    return out
-
-
-def role_hog(cfg: dict) -> dict:
-    """Burn one core until the deadline."""
-    deadline = cfg["deadline"]
-    spins = 0
-    x = 0
-    while time.time() < deadline:
-        for i in range(20000):
-            x ^= i * i
-        spins += 1
-    return {"spins": spins}
-
-
-PROBE_HIST_US = 20000  # cyclictest's histogram range; beyond it a wake-up counts as an overflow
-
-
-def role_probe(cfg: dict) -> dict:
-    """The machine's own wake-up latency under the same load: rt-tests' ``cyclictest``, a C
-    thread at the control process's priority (SCHED_FIFO 10) and period, memory locked. What
-    it sees is the floor no user program can go below here (the kernel's preemption model, the
-    hypervisor); what the loop sees above it is the station's own."""
-    exe = shutil.which("cyclictest")
-    if exe is None:
-        return {"error": "cyclictest not installed (Debian: apt-get install rt-tests)"}
-    seconds = max(1, int(cfg["deadline"] - time.time()))
-    period_us = int(round(1e6 / RATE_HZ))
-    out = subprocess.run([exe, "-m", "-q", "-t", "1", "-p", str(cfg.get("priority", 10)), "-i", str(period_us),
-                          "-D", f"{seconds}s", "-h", str(PROBE_HIST_US)], capture_output=True, text=True)
-    hist: dict[int, int] = {}
-    res: dict = {"seconds": seconds}
-    for line in out.stdout.splitlines():
-        parts = line.split()
-        if len(parts) == 2 and parts[0].isdigit() and parts[1].isdigit():
-            if int(parts[1]):
-                hist[int(parts[0])] = int(parts[1])
-        elif line.startswith("# Max Latencies:"):
-            res["max_ms"] = int(parts[-1]) / 1e3
-        elif line.startswith("# Histogram Overflows:"):
-            res["overflows"] = int(parts[-1])
-    n = sum(hist.values()) + res.get("overflows", 0)
-    if out.returncode != 0 or not n:
-        return {"error": f"cyclictest exit {out.returncode}: {out.stderr.strip()[-200:]}"}
-
-    def pct(q: float) -> float:
-        k, acc = q / 100.0 * n, 0
-        for us in sorted(hist):
-            acc += hist[us]
-            if acc >= k:
-                return us / 1e3
-        return PROBE_HIST_US / 1e3
-
-    res.update(samples=n, p50_ms=pct(50), p99_ms=pct(99), over_1ms=sum(c for us, c in hist.items() if us > 1000)
-               + res.get("overflows", 0))
-    return res
-
-
-ROLES = {"clients": role_clients, "browser": role_browser, "exports": role_exports,
-         "replay": role_replay, "hog": role_hog, "probe": role_probe}
-
-
-def _role_main(argv: list[str]) -> int:
-    role, cfg = argv[0], json.loads(argv[1])
-    out = ROLES[role](cfg)
-    print(json.dumps(out), flush=True)
-    return 0
-
-
-# ------------------------------------------------------------------------------------------------
-# the driver: this process only starts things, sleeps, and reads the station's status
-# ------------------------------------------------------------------------------------------------
 
 class Worker:
-    """One load process (this module with a role), its output read when it ends."""
+    """One load process (:data:`LOAD` with a role), its output read when it ends."""
 
     def __init__(self, role: str, cfg: dict, log_dir: Path, tag: str):
         self.role = role
@@ -345,7 +83,7 @@ class Worker:
         self._err = open(self.err_path, "w")
         # a process group of its own, led by the worker: what it starts (Chromium and the
         # Playwright driver) is stopped with it, by the worker's PID
-        self.proc = subprocess.Popen([sys.executable, "-m", "gcs.offline.bench.stress", role, json.dumps(cfg)],
+        self.proc = subprocess.Popen([sys.executable, "-m", LOAD, role, json.dumps(cfg)],
                                      cwd=ROOT, stdout=subprocess.PIPE, stderr=self._err,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
 
@@ -487,7 +225,8 @@ def run_config(conf: dict, dive: dict, seconds: float, work: Path) -> dict:
         workers.append(Worker("replay", {**base, "seed": 7}, work, f"{tag}-replay"))
         for i in range(os.cpu_count() or 1):
             workers.append(Worker("hog", {"deadline": deadline}, work, f"{tag}-hog{i}"))
-        workers.append(Worker("probe", {"deadline": deadline}, work, f"{tag}-probe"))
+        workers.append(Worker("probe", {"deadline": deadline, "rate_hz": RATE_HZ}, work,
+                              f"{tag}-probe"))
         # the counters just before the load starts
         before = _status(c)["loop"]
         t_start = time.time()
@@ -646,7 +385,3 @@ def main(args) -> int:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_role_main(sys.argv[1:]))
