@@ -353,7 +353,7 @@ def _check_step(core, step, *, simulated: bool) -> None:
     elif isinstance(step, IdentifyStep):
         _check_identify(core, step, simulated=simulated)
     elif isinstance(step, GuidedTuningStep):
-        from gcs.tuning.guided import GuidedConfig
+        from gcs.tuning.guided_procedure import GuidedConfig
 
         given = step.model_dump(include=set(GuidedIn.model_fields) - {"axis", "setpoint"}, exclude_none=True)
         # without a set-point the session starts where the vehicle is: any legal one checks the rest

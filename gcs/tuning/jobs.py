@@ -14,9 +14,10 @@ safe) and report through one :class:`multiprocessing.SimpleQueue`: "started", pr
 One pipe, written in the calling thread, keeps a job's messages in the order they were sent: a
 ``multiprocessing.Queue`` writes from a feeder thread that a worker busy compiling or computing
 may not let run, and the pool's own result pipe is another pipe, so "started" could arrive
-after the result and a job went from queued to done without ever being seen running. Cancelling sets a multiprocessing event that
-``run_tune``/``run_study`` check between batches; they return what they have, marked
-``"status": "cancelled"``. One job runs at a time (the API answers 409 to a second).
+after the result and a job went from queued to done without ever being seen running.
+
+Cancelling sets a multiprocessing event that ``run_tune``/``run_study`` check between batches;
+they return what they have, marked ``"status": "cancelled"``. One job runs at a time (the API answers 409 to a second).
 
 The same pool simulates a few named gain sets on a scenario for the dashboard's response
 overlay (:meth:`JobManager.simulate`), through ``run_study`` on the nominal vehicle.

@@ -31,6 +31,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+#: How many free ports a station is tried on before its start counts as failed.
+PORT_ATTEMPTS = 3
+
+
+class PortTaken(RuntimeError):
+    """The station could not bind the port it was given: another process took it first."""
+
+
 class StationProcess:
     """`gcs run` as a subprocess on free loopback ports, with its own pilot and observer tokens.
 
@@ -41,9 +49,20 @@ class StationProcess:
     """
 
     def __init__(self, *args: str, view: bool = False, time_scale: float = 1.0, timeout: float = 30.0):
-        self.port = free_port()
         self.token = f"pilot-{secrets.token_hex(8)}"
         self.observer_token = f"observer-{secrets.token_hex(8)}"
+        for attempt in range(1, PORT_ATTEMPTS + 1):
+            try:
+                self._start(args, view=view, time_scale=time_scale, timeout=timeout)
+                return
+            except PortTaken:
+                # a free port is free only until someone binds it: another process (a parallel
+                # test worker, a client's outgoing connection) took it before the station did
+                if attempt == PORT_ATTEMPTS:
+                    raise
+
+    def _start(self, args, *, view: bool, time_scale: float, timeout: float) -> None:
+        self.port = free_port()
         cmd = [sys.executable, "-m", "gcs.cli", "run", "--port", str(self.port),
                "--time-scale", str(time_scale), "--token", self.token,
                "--observer-token", self.observer_token, *args]
@@ -63,7 +82,10 @@ class StationProcess:
         while True:
             if self.proc.poll() is not None:
                 self.stop()
-                raise RuntimeError(f"gcs run exited: {self.output()}")
+                out = self.output()
+                if "address already in use" in out.lower():
+                    raise PortTaken(out)
+                raise RuntimeError(f"gcs run exited: {out}")
             try:
                 if self.client.get("/api/v1/health").status_code == 200:
                     break
