@@ -14,6 +14,8 @@ from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from tests.stations import running
 from tests.waiting import recv_type
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station():

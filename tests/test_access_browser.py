@@ -6,7 +6,7 @@ from playwright.sync_api import expect
 
 from tests.stations import running
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 
 @pytest.fixture(scope="module")

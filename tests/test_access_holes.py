@@ -16,6 +16,8 @@ from gcs.server.api.json_limits import MAX_DEPTH
 from tests.stations import running
 from tests.waiting import recv_type, wait_until
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station():

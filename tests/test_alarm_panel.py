@@ -10,6 +10,8 @@ from gcs.shared.alarms import Alarm
 from tests.device_process import DeviceProcess
 from tests.waiting import wait_until as wait
 
+pytestmark = pytest.mark.station
+
 
 class Clock:
     def __init__(self):

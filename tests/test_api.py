@@ -7,6 +7,8 @@ import pytest
 from gcs.offline.bench.launch import StationProcess
 from tests.stations import reset, running
 
+pytestmark = pytest.mark.station
+
 REQUIRED = {"t", "depth_m", "depth_ref_m", "yaw_deg", "yaw_ref_deg", "roll_deg", "pitch_deg",
             "depth_rate_mps", "yaw_rate_dps", "tau_heave_n", "tau_yaw_nm", "thrust_n", "armed",
             "auto_depth", "auto_heading"}

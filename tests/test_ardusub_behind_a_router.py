@@ -41,6 +41,7 @@ def link_losses(rig):
     return [e for e in rig.events("link_lost")]
 
 
+@pytest.mark.slow
 def test_at_the_firmware_defaults_the_wrench_the_vehicle_applies_is_the_one_the_station_reports():
     rig = RouterRig("--initial-depth", "0.5")
     try:
@@ -67,6 +68,7 @@ def test_at_the_firmware_defaults_the_wrench_the_vehicle_applies_is_the_one_the_
     assert summary["received"].get("PARAM_REQUEST_LIST", 0) == 0, "no full parameter list asked for"
 
 
+@pytest.mark.slow
 def test_a_cockpit_joining_mid_hold_costs_at_most_one_link_loss_and_is_named():
     rig = RouterRig("--initial-depth", "0.5", "--js-gain", "1.0", cockpit_later=True)
     try:
@@ -99,6 +101,7 @@ def test_a_cockpit_joining_mid_hold_costs_at_most_one_link_loss_and_is_named():
         rig.stop()
 
 
+@pytest.mark.slow
 def test_through_mavproxy_with_its_default_settings_the_depth_is_held():
     """MAVProxy with its defaults downloads the parameter list when it finds the vehicle (every
     stream four times slower while it lasts: the station asks for its streams four times faster

@@ -12,6 +12,8 @@ from gcs.offline.bench.launch import StationProcess
 from tests.recording_files import fly_a_dive
 from tests.stations import reset
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station(tmp_path_factory):

@@ -12,7 +12,7 @@ from tests.waiting import wait_until
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +58,7 @@ def station_2d():
     yield from running(view=False, time_scale=10.0)
 
 
+@pytest.mark.slow
 def test_auto_depth_settles_at_the_setpoint(browser, station_2d):
     station = station_2d
     with new_page(browser) as page:
@@ -77,6 +78,7 @@ def test_auto_depth_settles_at_the_setpoint(browser, station_2d):
         page.screenshot(path=str(ARTIFACTS / "dashboard.png"))
 
 
+@pytest.mark.slow
 def test_editing_a_gain_changes_the_station(page, station):
     # the editor shows the station's gains once they are loaded: edit after that, not before
     expect(page.locator("#gains-editor-depth")).to_have_attribute("data-loaded", "true", timeout=15000)
@@ -128,6 +130,7 @@ def test_a_gain_typed_before_the_station_answers_is_kept(browser, station):
     assert errors == [], f"page errors: {errors}"
 
 
+@pytest.mark.slow
 def test_keyboard_input_is_live_then_stale(page):
     page.locator("body").click(position={"x": 5, "y": 5})
     page.keyboard.down("KeyW")
@@ -136,6 +139,7 @@ def test_keyboard_input_is_live_then_stale(page):
     expect(page.locator("#input-indicator")).not_to_have_attribute("data-state", "live", timeout=5000)
 
 
+@pytest.mark.slow
 def test_the_3d_view_renders_a_canvas(page, station):
     frame = page.locator("#viewer-frame")
     expect(frame).to_be_visible(timeout=20000)
@@ -166,6 +170,7 @@ def open_page(browser, url):
     return ctx, pg
 
 
+@pytest.mark.slow
 def test_an_observer_sees_but_cannot_command(browser, station):
     ctx, pg = open_page(browser, f"{station.url}/?token={station.observer_token}")
     try:
@@ -179,6 +184,7 @@ def test_an_observer_sees_but_cannot_command(browser, station):
         ctx.close()
 
 
+@pytest.mark.slow
 def test_a_second_pilot_takes_control_and_the_first_is_told(browser, station):
     nobody_holds_control(station)
     ctx_a, a = open_page(browser, station.page_url("/"))

@@ -20,6 +20,8 @@ from tests.mission_station import client, finish_dive
 from tests.stations import running
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station(folder):

@@ -51,6 +51,7 @@ def test_yaw_takes_the_short_way_round(l2rov):
     assert yaws[-1] == pytest.approx(-10.0, abs=0.1)
 
 
+@pytest.mark.slow
 def test_lyapunov_function_of_eq_48_does_not_increase(l2rov):
     # Theorem 1 in 6 DOF: NLPD with compensation, ideal actuators, the law evaluated every
     # 0.5 ms on the true state, Coriolis on. V = 1/2 nu^T M nu + sum_j int_0^e_j u_pj.

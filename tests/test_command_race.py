@@ -24,6 +24,8 @@ from gcs.offline.bench.launch import StationProcess
 from gcs.recording import schemas
 from tests.recording_files import read_dive, wait_for_dives
 
+pytestmark = pytest.mark.station
+
 CLIENTS = 8
 OPS = 40
 
@@ -84,6 +86,7 @@ def key(name: str, args: dict):
     return None
 
 
+@pytest.mark.slow
 def test_every_accepted_command_is_recorded_exactly_once_in_order(hammered):
     sent, dive = hammered
     recorded = [m for _, _, m in dive["messages"][schemas.COMMANDS]]

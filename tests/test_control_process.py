@@ -17,6 +17,8 @@ import pytest
 from gcs.offline.bench.launch import StationProcess
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.station
+
 
 def alive(pid: int) -> bool:
     try:
@@ -27,6 +29,7 @@ def alive(pid: int) -> bool:
 
 
 
+@pytest.mark.slow
 def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
     st = StationProcess("--recordings", str(tmp_path))
     try:
@@ -50,6 +53,7 @@ def test_status_says_where_the_loop_runs_and_what_the_os_granted(tmp_path):
     wait_until(lambda: not alive(cp["pid"]), "the control process's exit after the server's", 10)
 
 
+@pytest.mark.slow
 def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(tmp_path):
     sock = tmp_path / "control.sock"
     args = ("--control-socket", str(sock), "--recordings", str(tmp_path / "rec"), "--initial-depth", "0.5",
@@ -97,6 +101,7 @@ def test_the_vehicle_flies_on_when_the_server_dies_and_a_new_server_reattaches(t
     assert t2[0] < t_killed + 1.0 and t2[-1] > t_killed + 4.0
 
 
+@pytest.mark.slow
 def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_vehicle(tmp_path):
     sock = tmp_path / "control.sock"
     first = StationProcess("--control-socket", str(sock), "--recordings", str(tmp_path / "rec"))
@@ -175,6 +180,7 @@ def test_a_control_process_killed_while_armed_is_reported_truthfully_then_replac
     assert [e["kind"] for _, _, e in first["/events"]][-1] == "control_lost"
 
 
+@pytest.mark.slow
 def test_a_control_process_left_without_any_server_disarms_and_exits(tmp_path):
     st = StationProcess("--recordings", str(tmp_path), "--orphan-timeout", "1")
     c = st.client
@@ -218,6 +224,7 @@ def test_no_command_imports_anything_on_the_loops_thread():
     assert r.stdout.decode().strip() == "[]"
 
 
+@pytest.mark.slow
 def test_a_hung_server_is_no_pilot_for_the_flight_until_it_is_heard_again(tmp_path):
     import json
 

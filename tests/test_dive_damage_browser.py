@@ -17,7 +17,7 @@ from tests.stations import running
 from tests.test_dive_damage_station import whole_dive
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 
 def bad_sample_dive(path: Path, bad: int = 60, n: int = 120) -> None:
@@ -70,6 +70,7 @@ def test_the_dive_log_says_what_was_kept_and_what_cannot_be_used(page, station):
     page.screenshot(path=str(ARTIFACTS / "dive-log-damage.png"), full_page=True)
 
 
+@pytest.mark.slow
 def test_a_replay_that_fails_stops_with_the_reason_in_the_banner(page, station):
     c = station.client
     assert c.post("/api/v1/replay", json={"recording": "dive-badsample"}).status_code == 200

@@ -14,6 +14,8 @@ from gcs.offline.bench.launch import ROOT, StationProcess, free_port
 from gcs.recording.scan import inspect
 from tests.recording_files import synthetic_dive
 
+pytestmark = pytest.mark.station
+
 
 def whole_dive(folder):
     return synthetic_dive(folder, 300)
@@ -44,6 +46,7 @@ def folder(tmp_path_factory):
     return folder, files, data
 
 
+@pytest.mark.slow
 def test_a_station_starts_on_damaged_files_and_tells_the_truth(folder):
     folder, files, whole = folder
     s = StationProcess("--recordings", str(folder), time_scale=10.0, timeout=120)
@@ -97,6 +100,7 @@ def test_a_station_starts_on_damaged_files_and_tells_the_truth(folder):
         s.stop()
 
 
+@pytest.mark.slow
 def test_damage_found_while_running_is_reported_exported_and_replayed_around(tmp_path):
     path = whole_dive(tmp_path)
     rid = path.stem

@@ -12,7 +12,7 @@ from tests.waiting import wait_until
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 REPLAY_MODE = re.compile(r"\breplay-mode\b")
 
 
@@ -57,6 +57,7 @@ PLAYING_PAST = """([speed, after]) => {
 }"""
 
 
+@pytest.mark.slow
 def test_dive_log_lists_dives_with_profiles_and_downloads(page, station, dives):
     long_id, short_id = dives
     page.goto(signed_in(station, "/"))
@@ -86,6 +87,7 @@ def test_dive_log_lists_dives_with_profiles_and_downloads(page, station, dives):
     assert [r["id"] for r in station.client.get("/api/v1/recordings").json()] == [long_id]
 
 
+@pytest.mark.slow
 def test_replay_controls_play_pause_seek_speed(page, station, dives):
     long_id, _ = dives
     page.goto(signed_in(station, "/dives.html"))

@@ -26,6 +26,8 @@ from sim.vehicle import load_vehicle
 from tests.mission_station import client, finish_dive
 from tests.stations import running
 
+pytestmark = pytest.mark.station
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 SEEDS = range(1, 25)
@@ -78,6 +80,7 @@ def test_the_noise_band_is_narrow(noise_band):
         assert 0 < sd < 0.1 * mean
 
 
+@pytest.mark.slow
 def test_scenario_1_flown_as_a_mission_gives_the_reproductions_rmse(station, folder, noise_band):
     r = run(station, "-m", "gcs.cli", "mission", "run", "examples/paper_scenarios.yaml")
     assert r.returncode == 0, r.stdout + r.stderr
@@ -106,6 +109,7 @@ def test_scenario_1_flown_as_a_mission_gives_the_reproductions_rmse(station, fol
     assert out[8][0] > 5 * rz
 
 
+@pytest.mark.slow
 def test_fly_and_rmse_from_the_dives_csv(station, noise_band):
     r = run(station, "examples/fly_and_rmse.py")
     assert r.returncode == 0, r.stdout + r.stderr
@@ -115,6 +119,7 @@ def test_fly_and_rmse_from_the_dives_csv(station, noise_band):
     assert within_noise(float(got["rmse_yaw_deg"]), noise_band["rmse_yaw_deg"])
 
 
+@pytest.mark.slow
 def test_the_paper_scenarios_script(station, noise_band):
     r = run(station, "examples/paper_scenarios.py")
     assert r.returncode == 0, r.stdout + r.stderr
@@ -126,6 +131,7 @@ def test_the_paper_scenarios_script(station, noise_band):
     assert float(found[1][1]) > 5 * float(s1[1])
 
 
+@pytest.mark.slow
 def test_the_depth_staircase_survey(station, folder):
     r = run(station, "-m", "gcs.cli", "mission", "run", "examples/depth_staircase.yaml")
     assert r.returncode == 0, r.stdout + r.stderr
@@ -142,6 +148,7 @@ def test_the_depth_staircase_survey(station, folder):
         assert abs(statistics.mean(w) - level) < 0.01 and max(abs(d - level) for d in w) < 0.02
 
 
+@pytest.mark.slow
 def test_mission_run_exits_non_zero_when_the_mission_is_aborted(station, tmp_path):
     f = tmp_path / "long.json"
     f.write_text('{"name": "long", "arm": true, "steps": [{"type": "hold", "duration_s": 600}]}')
@@ -183,6 +190,7 @@ def test_mission_run_refuses_a_bad_file_with_exit_2_and_check_works_offline(stat
                                         "18 steps, valid")
 
 
+@pytest.mark.slow
 def test_tune_then_identify_from_one_mission(station, folder):
     """The dive of a mission that tunes depth and flies the identification manoeuvre identifies
     the simulated vehicle: every well-determined parameter's interval holds the vehicle file's

@@ -16,7 +16,10 @@ from gcs.offline.bench.launch import ROOT, StationProcess
 from tests.fuzz_hooks import HOSTILE_YAML
 from tests.stations import running
 
+pytestmark = pytest.mark.station
 
+
+@pytest.mark.slow
 def test_schemathesis_finds_no_server_error_and_no_undocumented_status(tmp_path):
     st = shutil.which("schemathesis") or str(Path(sys.executable).parent / "schemathesis")
     s = StationProcess(time_scale=5.0)

@@ -16,6 +16,8 @@ from tests.recording_files import read_dive, wait_for_dives
 from tests.stations import running
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station(folder):
@@ -73,6 +75,7 @@ def test_the_model_endpoint_shows_the_vehicle_file_and_refuses_bad_overlays(stat
     assert c.get("/api/v1/model").json()["origin"] == "vehicle file"  # nothing changed
 
 
+@pytest.mark.slow
 def test_a_dive_is_identified_by_the_station_and_its_model_flown(station, manoeuvre_dive, folder):
     c = station.client
     r = c.post(f"/api/v1/recordings/{manoeuvre_dive}/identify", timeout=300.0)
@@ -133,6 +136,7 @@ def test_gcs_run_model_loads_an_overlay_as_the_nominal_model(tmp_path):
     assert "overlay.base" in str(e.value)
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_the_model_tab_identifies_a_dive_and_uses_it_for_control(browser, station, manoeuvre_dive):
     ctx = browser.new_context(viewport={"width": 1500, "height": 950})

@@ -13,6 +13,8 @@ from websockets.sync.client import connect
 from tests.stations import reset, running
 from tests.waiting import recv_type
 
+pytestmark = pytest.mark.station
+
 JSON = {"content-type": "application/json"}
 YAML = {"content-type": "application/yaml"}
 

@@ -24,6 +24,8 @@ from sim.vehicle import load_vehicle
 from tests.mavlink_rigs import StationView
 from tests.test_serial_link import wait
 
+pytestmark = pytest.mark.station
+
 RATE = 50.0
 PERIOD = 1.0 / RATE
 TRANSPORTS = ["tcp", "udp"]
@@ -115,6 +117,7 @@ def sim_bounds(seconds=(15.0, 25.0)):
     return max(ez), max(ey)
 
 
+@pytest.mark.slow
 def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(rig):
     rig.full_authority()
     r = rig.api.post("/api/v1/arm")
@@ -202,6 +205,7 @@ def test_a_refused_arm_garbage_and_old_firmware(transport):
     assert summary["garbage_sent"] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("transport", TRANSPORTS)
 def test_a_silent_vehicle_is_lost_within_three_periods_then_by_its_heartbeat(transport):
     r = Rig(transport, "--silent-after", "6")
@@ -262,6 +266,7 @@ def test_gcs_run_says_why_a_tcp_vehicle_cannot_be_reached():
 
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_the_dashboard_shows_the_ardusub_and_offers_its_depth_hold_as_a_labelled_choice(browser):
     from playwright.sync_api import expect

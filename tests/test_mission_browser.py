@@ -14,7 +14,7 @@ from tests.stations import running
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 GOOD = """name: browser mission
 arm: true
@@ -43,6 +43,7 @@ def page(browser, station):
         yield pg
 
 
+@pytest.mark.slow
 def test_load_check_start_pause_resume_abort(page, station, tmp_path):
     page.click("#tab-mission")
     expect(page.locator("#panel-mission")).to_be_visible()
@@ -102,6 +103,7 @@ def test_load_check_start_pause_resume_abort(page, station, tmp_path):
     expect(badge).to_have_attribute("title", "aborted by a pilot; hold")
 
 
+@pytest.mark.slow
 def test_a_mission_started_by_a_script_is_shown(page, station):
     with client(station) as st:
         st.take_control("script")

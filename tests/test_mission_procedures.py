@@ -17,6 +17,8 @@ from tests.mission_station import PERIOD_S, client, finish_dive, mission_command
 from tests.stations import running
 from tests.waiting import wait_until
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station(folder):
@@ -107,6 +109,7 @@ def test_an_identify_step_that_cannot_fit_is_refused_before_anything_moves(st, s
 
 @pytest.mark.parametrize("axis,setpoint,step,key,other", [("depth", 0.5, 0.1, "depth_m", "yaw"),
                                                           ("yaw", 0.0, 10.0, "yaw_deg", "depth")])
+@pytest.mark.slow
 def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(st, folder, axis, setpoint, step,
                                                                               key, other):
     mission = {"name": f"tune {axis}", "arm": True, "steps": [

@@ -26,6 +26,8 @@ from tests.mission_station import PERIOD_S, client, finish_dive, mission_command
 from tests.recording_files import foxglove_compatible, validator
 from tests.stations import running
 
+pytestmark = pytest.mark.station
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 

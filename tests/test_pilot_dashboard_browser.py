@@ -15,7 +15,7 @@ from gcs.offline.bench.launch import StationProcess
 from tests.recording_files import fly_a_dive
 from tests.waiting import wait_until
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 WIDTHS = [(1920, 1080), (1280, 800), (1024, 768), (768, 1024), (390, 844)]
 #: A fake standard gamepad the page reads through navigator.getGamepads (no pad exists here).
@@ -402,6 +402,7 @@ def rig(tmp_path_factory):
     r["device"].stop()
 
 
+@pytest.mark.slow
 def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, shots):
     from tests.device_process import DeviceProcess
 

@@ -16,6 +16,8 @@ from gcs.recording import schemas
 from gcs.shared.telemetry import FIELDS
 from tests.recording_files import fly_a_dive, foxglove_compatible, read_dive, validator, wait_for_dives
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station(recording_station):

@@ -20,6 +20,8 @@ from gcs.recording.writer import ALARM_FAILED, Recorder
 from gcs.shared.alarms import Alarms
 from tests.recording_files import read_dive, sample
 
+pytestmark = pytest.mark.station
+
 LIMIT = 60_000
 PERIOD_S = 0.05  # the samples' 20 Hz grid; also the stepped clock's step
 

@@ -19,6 +19,8 @@ from gcs.server.api.schema import paper_reference, schema_document
 from gcs.server.auth import Tokens
 from gcs.shared.telemetry import FIELDS, TelemetrySample
 
+pytestmark = pytest.mark.station
+
 PILOT, OBSERVER = "pilot-token-for-schema", "observer-token-for-schema"
 
 

@@ -16,6 +16,8 @@ from tests.device_process import DeviceProcess
 from tests.test_failsafe import DT, alarm, codes, make, tick
 from tests.waiting import wait_until as wait
 
+pytestmark = pytest.mark.station
+
 
 def test_the_fault_repeats_the_first_reading_after_its_start(l2rov):
     st, clock, link = make(l2rov, Faults(depth_freezes_after_s=0.5, heading_freezes_after_s=0.5),

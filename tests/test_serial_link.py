@@ -28,6 +28,8 @@ from gcs.offline.bench.launch import StationProcess
 from sim.errors import RangeError
 from tests.device_process import ROOT, DeviceProcess
 
+pytestmark = pytest.mark.station
+
 RHO_G = 1000.0 * 9.81
 
 

@@ -15,6 +15,8 @@ import pytest
 from gcs.flight.loop import LoopStats
 from gcs.offline.bench.launch import StationProcess
 
+pytestmark = pytest.mark.station
+
 
 def test_the_servers_copy_of_the_timing_gives_the_same_percentiles_for_every_window():
     rng = np.random.default_rng(3)

@@ -16,6 +16,8 @@ from gcs.offline.paper.reproduce import SCENARIOS, run_case
 from tests import waiting
 from tests.recording_files import read_dive, wait_for_dives
 
+pytestmark = pytest.mark.station
+
 #: The factor the guided assistant's depth gains must reach on scenario 1 against Table 4's
 #: (ISTSE ratio; measured 0.60 here, see docs/tuning-station.md).
 GUIDED_ISTSE_FACTOR = 1.0
@@ -262,6 +264,7 @@ def test_guided_undo_and_abort_restore_the_gains(station):
     assert r.status_code == 409 and "aborted" in r.json()["detail"]
 
 
+@pytest.mark.slow
 def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station, tmp_path):
     """Driven to its end: every step recorded in the dive, the gains it ends with within
     GUIDED_ISTSE_FACTOR of Table 4's ISTSE on scenario 1."""
@@ -305,6 +308,7 @@ def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station, tmp_path
     assert factor <= GUIDED_ISTSE_FACTOR
 
 
+@pytest.mark.slow
 def test_guided_stops_and_restores_the_gains_when_its_pilots_dashboard_closes(station):
     c = station.client
     hold_depth(station)

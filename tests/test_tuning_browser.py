@@ -9,7 +9,7 @@ from playwright.sync_api import expect
 from tests.pages import arm_and_hold_depth, new_page, open_dashboard
 from tests.stations import running
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.station]
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 
@@ -82,6 +82,7 @@ def test_a_tuning_job_from_the_page_to_the_station(page, station):
     assert station.client.get("/api/v1/gains").json()["depth"] == after["depth"]
 
 
+@pytest.mark.slow
 def test_the_guided_assistant_driven_to_its_end(page, station):
     c = station.client
     c.post("/api/v1/gains/preset", json={"name": "paper-case2"})

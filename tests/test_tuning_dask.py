@@ -46,6 +46,7 @@ def test_tune_on_the_cluster_equals_local(cluster):
     assert remote["history"] == local["history"] and remote["best"] == local["best"]
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_a_clear_error():
     from gcs.offline.bench.launch import free_port
 

@@ -13,6 +13,8 @@ from gcs.offline.bench.launch import ROOT, StationProcess
 from gcs.tuning import TuneSpec, run_tune
 from gcs.tuning.tune import candidate_gains, gain_file
 
+pytestmark = pytest.mark.station
+
 CASE1_DEPTH = {"axes": ["depth"], "law": "case1", "scenario": "paper1", "n_trials": 40, "batch": 10, "seed": 3}
 
 

@@ -29,6 +29,8 @@ from websockets.asyncio.client import connect
 
 from tests.stations import running
 
+pytestmark = pytest.mark.station
+
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
 

@@ -12,6 +12,8 @@ from websockets.sync.client import connect
 from gcs.offline.bench.launch import StationProcess
 from tests.stations import running
 
+pytestmark = pytest.mark.station
+
 
 @pytest.fixture(scope="module")
 def station():
