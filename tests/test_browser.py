@@ -17,6 +17,16 @@ pytestmark = [pytest.mark.browser, pytest.mark.station]
 
 @pytest.fixture(scope="module")
 def station():
+    """The module's station, without the 3D view: on this machine's software WebGL an embedded
+    view takes the CPU the page needs (its websocket then drops and the readout goes stale),
+    and what these tests check is the controls, the readouts and the lease. The 3D view has a
+    station of its own (:func:`station_3d`)."""
+    yield from running(view=False, time_scale=10.0)
+
+
+@pytest.fixture()
+def station_3d():
+    """A station with the 3D view, for the test of the view itself (stopped after it)."""
     yield from running(view=True, time_scale=10.0)
 
 
@@ -51,10 +61,8 @@ def test_page_loads_and_the_numbers_move(page):
 
 @pytest.fixture()
 def station_2d():
-    """A station without the 3D view: on this machine's software WebGL the embedded view can
-    starve the page (its websocket then drops and the readout goes stale), which made the
-    settling test below fail in clean-clone runs; what it tests is the controls and the readout.
-    Stopped after the test: two stations beside a browser on two cores would starve the others."""
+    """A fresh station of its own for the settling test (stopped after it), so that it starts
+    from rest whatever the tests before it left."""
     yield from running(view=False, time_scale=10.0)
 
 
@@ -140,7 +148,13 @@ def test_keyboard_input_is_live_then_stale(page):
 
 
 @pytest.mark.slow
-def test_the_3d_view_renders_a_canvas(page, station):
+def test_the_3d_view_renders_a_canvas(browser, station_3d):
+    with new_page(browser) as page:
+        open_dashboard(page, station_3d)
+        see_the_3d_view(page, station_3d)
+
+
+def see_the_3d_view(page, station):
     frame = page.locator("#viewer-frame")
     expect(frame).to_be_visible(timeout=20000)
     # the station's own port and token, not viser's port: viser listens on loopback only
