@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import dynamics as dyn
 from sim.vehicle import Vehicle, forces_from_commands
@@ -46,7 +47,7 @@ class BatchSimulator:
     def __len__(self) -> int:
         return self.X.shape[0]
 
-    def step(self, commands: np.ndarray, duration: float) -> None:
+    def step(self, commands: NDArray[np.float64], duration: float) -> None:
         """Hold normalised commands (N, 6) for ``duration`` s (same map as a lone thruster)."""
         self.U[:] = forces_from_commands(commands, self._lo, self._hi)
         n = max(1, math.ceil(duration / self.max_step - 1e-9))

@@ -18,11 +18,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+from numpy.typing import NDArray
 
+from sim.jit import njit
 from sim.vehicle import Vehicle
 
 NX = 18  # state size
+
+#: cos and sin of phi, theta, psi (euler_trig); the nine entries of R row by row (rotation_terms)
+Trig = tuple[float, float, float, float, float, float]
+Rotation = tuple[float, float, float, float, float, float, float, float, float]
 
 # Layout of the parameter vector P.
 P_MINV = 0  # 36: inverse of M = M_RB + M_A, row-major
@@ -60,7 +66,7 @@ def pack_params(
     direct_wrench: bool = False,
     floor_stiffness: float = 8000.0,
     floor_damping: float = 400.0,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """Flatten a vehicle into the kernel's parameter vector."""
     if any(c != 0.0 for c in vehicle.cg_m):
         raise ValueError(f"cg_m = {vehicle.cg_m}: the body origin must be the centre of gravity")
@@ -85,20 +91,20 @@ def pack_params(
     return P
 
 
-def default_environment() -> np.ndarray:
+def default_environment() -> NDArray[np.float64]:
     E = np.zeros(NE)
     E[E_DSCALE : E_DSCALE + 6] = 1.0
     return E
 
 
 @njit(cache=True)
-def euler_trig(x):
+def euler_trig(x: NDArray[np.float64]) -> Trig:
     """cos and sin of the Euler angles x[3:6] (phi, theta, psi), in that order."""
     return math.cos(x[3]), math.sin(x[3]), math.cos(x[4]), math.sin(x[4]), math.cos(x[5]), math.sin(x[5])
 
 
 @njit(cache=True)
-def rotation_terms(cf, sf, ct, st, cp, sp):
+def rotation_terms(cf: float, sf: float, ct: float, st: float, cp: float, sp: float) -> Rotation:
     """R_zyx (body to NED, eq 2) from the cosines and sines of phi, theta, psi: its nine entries
     row by row. The plant here and the control law (gcs.control.kernels) both use it."""
     return (cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st,
@@ -107,7 +113,8 @@ def rotation_terms(cf, sf, ct, st, cp, sp):
 
 
 @njit(cache=True, fastmath=False)
-def derivative(x, u, P, E, dx):
+def derivative(x: NDArray[np.float64], u: NDArray[np.float64], P: NDArray[np.float64], E: NDArray[np.float64],
+               dx: NDArray[np.float64]) -> None:
     """dx/dt for one vehicle; u is the thrusters' commanded forces (or tau if P_DIRECT)."""
     cf, sf, ct, st, cp, sp = euler_trig(x)
     # R (body -> NED)
@@ -238,7 +245,8 @@ def derivative(x, u, P, E, dx):
 
 
 @njit(cache=True, fastmath=False)
-def rk4_steps(x, u, P, E, dt, n):
+def rk4_steps(x: NDArray[np.float64], u: NDArray[np.float64], P: NDArray[np.float64], E: NDArray[np.float64],
+              dt: float, n: int) -> None:
     """Advance one vehicle's state in place by n RK4 steps of dt with u held (zero-order hold)."""
     k1 = np.empty(NX)
     k2 = np.empty(NX)
@@ -263,7 +271,8 @@ def rk4_steps(x, u, P, E, dt, n):
 
 
 @njit(cache=True, parallel=True, fastmath=False)
-def rk4_steps_batch(X, U, P, E, dt, n):
+def rk4_steps_batch(X: NDArray[np.float64], U: NDArray[np.float64], P: NDArray[np.float64], E: NDArray[np.float64],
+                    dt: float, n: int) -> None:
     """The same kernel over N vehicles: X (N, 18), U (N, 6), P (N, NP), E (N, NE)."""
     for k in prange(X.shape[0]):
         rk4_steps(X[k], U[k], P[k], E[k], dt, n)

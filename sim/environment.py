@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import dynamics as dyn
 from sim.errors import RangeError
@@ -26,7 +28,7 @@ class Environment:
     damping_scale: dict[str, float] = field(default_factory=lambda: dict.fromkeys(AXES, 1.0))
     current_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not math.isfinite(self.buoyancy_n) or abs(self.buoyancy_n) > 500.0:
             raise RangeError("buoyancy_n", self.buoyancy_n, "[-500, 500] N")
         for k, v in self.damping_scale.items():
@@ -42,7 +44,7 @@ class Environment:
             if not math.isfinite(c) or abs(c) > 5.0:
                 raise RangeError(f"current_mps[{i}]", c, "[-5, 5] m/s")
 
-    def pack(self, E: np.ndarray | None = None) -> np.ndarray:
+    def pack(self, E: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         E = dyn.default_environment() if E is None else E
         E[dyn.E_EXTRA_B] = self.buoyancy_n
         for i, axis in enumerate(AXES):
@@ -50,7 +52,7 @@ class Environment:
         E[dyn.E_CURRENT : dyn.E_CURRENT + 3] = self.current_mps
         return E
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {
             "buoyancy_n": self.buoyancy_n,
             "damping_scale": {a: self.damping_scale.get(a, 1.0) for a in AXES},

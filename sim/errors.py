@@ -8,6 +8,6 @@ from __future__ import annotations
 
 
 class RangeError(ValueError):
-    def __init__(self, field: str, value, allowed: str, msg: str | None = None):
+    def __init__(self, field: str, value: object, allowed: str, msg: str | None = None) -> None:
         self.field, self.value, self.allowed = field, value, allowed
         super().__init__(msg or f"{field} = {value} is outside the allowed range {allowed}")

@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from sim.vehicle import Vehicle, skew
 
 
-def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
+def rotation(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
     """R_zyx = R_z(psi) R_y(theta) R_x(phi): body to NED (the paper's J_1)."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
@@ -31,14 +32,14 @@ def rotation(phi: float, theta: float, psi: float) -> np.ndarray:
     )
 
 
-def euler_rate_matrix(phi: float, theta: float) -> np.ndarray:
+def euler_rate_matrix(phi: float, theta: float) -> NDArray[np.float64]:
     """T(phi, theta): body rates (p, q, r) to Euler rates; singular at theta = +-90 deg."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, tt = math.cos(theta), math.tan(theta)
     return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
 
 
-def jacobian(eta) -> np.ndarray:
+def jacobian(eta: NDArray[np.float64]) -> NDArray[np.float64]:
     """J(eta) = diag(R, T) of eq 2."""
     J = np.zeros((6, 6))
     J[:3, :3] = rotation(eta[3], eta[4], eta[5])
@@ -46,7 +47,7 @@ def jacobian(eta) -> np.ndarray:
     return J
 
 
-def jacobian_dot(eta, nu) -> np.ndarray:
+def jacobian_dot(eta: NDArray[np.float64], nu: NDArray[np.float64]) -> NDArray[np.float64]:
     """dJ/dt along the motion: R' = R S(omega), T' = dT/dphi phi' + dT/dtheta theta'."""
     phi, theta = eta[3], eta[4]
     R = rotation(phi, theta, eta[5])
@@ -86,7 +87,7 @@ class VehicleModel:
         self.rg = np.asarray(vehicle.cg_m)
         self.rb = np.asarray(vehicle.cb_m)
 
-    def coriolis_matrix(self, nu) -> np.ndarray:
+    def coriolis_matrix(self, nu: ArrayLike) -> NDArray[np.float64]:
         """C(nu) = C_RB(nu) + C_A(nu), skew-symmetric parametrisations (Fossen 2011, 3.63, 6.43)."""
         C = np.zeros((6, 6))
         if not self.coriolis:
@@ -104,11 +105,11 @@ class VehicleModel:
         C[3:, 3:] += -skew(a2)
         return C
 
-    def damping_matrix(self, nu) -> np.ndarray:
+    def damping_matrix(self, nu: ArrayLike) -> NDArray[np.float64]:
         """D(nu) = diag(D_l) + diag(D_q |nu|) (eq 6-7 plus optional quadratic damping)."""
         return np.diag(self.Dl + self.Dq * np.abs(np.asarray(nu, dtype=float)))
 
-    def restoring(self, eta, buoyancy_n: float | None = None) -> np.ndarray:
+    def restoring(self, eta: NDArray[np.float64], buoyancy_n: float | None = None) -> NDArray[np.float64]:
         """g(eta), Fossen 2011 eq 4.6; with B > W and tau = 0 the vehicle rises. This is the
         negative of the paper's eq 12 (docs/paper.md §1)."""
         W = self.W
@@ -129,18 +130,21 @@ class VehicleModel:
             ]
         )
 
-    def acceleration(self, eta, nu, tau) -> np.ndarray:
+    def acceleration(self, eta: NDArray[np.float64], nu: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
         """nu' from eq 1 with no disturbance: the reference for the simulator's kernel."""
-        nu = np.asarray(nu, dtype=float)
+        v = np.asarray(nu, dtype=float)
         rhs = (
             np.asarray(tau, dtype=float)
-            - self.coriolis_matrix(nu) @ nu
-            - self.damping_matrix(nu) @ nu
+            - self.coriolis_matrix(v) @ v
+            - self.damping_matrix(v) @ v
             - self.restoring(eta)
         )
-        return self.M_inv @ rhs
+        dnu: NDArray[np.float64] = self.M_inv @ rhs
+        return dnu
 
-    def earth_frame(self, eta, nu):
+    def earth_frame(
+        self, eta: NDArray[np.float64], nu: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(M_eta, C_eta, D_eta, g_eta, J) of eq 57, the model NLPD+ compensates with."""
         J = jacobian(eta)
         Ji = np.linalg.inv(J)

@@ -28,6 +28,7 @@ import math
 import tomllib
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,7 +76,7 @@ def nominal_values(vehicle: Vehicle) -> dict[tuple[str, str], float]:
     return out
 
 
-def values_of(overlay: dict) -> dict[tuple[str, str], float]:
+def values_of(overlay: object) -> dict[tuple[str, str], float]:
     """(axis, parameter) -> value of an overlay, checked: RangeError names the field."""
     if not isinstance(overlay, dict):
         raise RangeError("overlay", overlay, "an object", "overlay must be an object of axis tables")
@@ -101,7 +102,7 @@ def values_of(overlay: dict) -> dict[tuple[str, str], float]:
     return out
 
 
-def apply_overlay(vehicle: Vehicle, overlay: dict) -> Vehicle:
+def apply_overlay(vehicle: Vehicle, overlay: object) -> Vehicle:
     """The vehicle with the overlay's values in place of its own."""
     head = overlay.get("overlay") if isinstance(overlay, dict) else None
     if head is not None and not isinstance(head, dict):
@@ -137,7 +138,7 @@ def apply_overlay(vehicle: Vehicle, overlay: dict) -> Vehicle:
                                 thrusters=tuple(thrusters), **changes)
 
 
-def load_overlay(path: str | Path) -> dict:
+def load_overlay(path: str | Path) -> dict[str, Any]:
     """Read an overlay file (TOML); ValueError says what is wrong with it."""
     p = Path(path)
     try:
@@ -150,7 +151,7 @@ def load_overlay(path: str | Path) -> dict:
     return data
 
 
-def _toml_value(v) -> str:
+def _toml_value(v: object) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, bool):
@@ -160,7 +161,7 @@ def _toml_value(v) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
-def dump_overlay(overlay: dict, header: str = "") -> str:
+def dump_overlay(overlay: dict[str, Any], header: str = "") -> str:
     """The TOML text of an overlay (its own small shape: a header table, then one table per
     parameter of plain values and lists)."""
     lines = [f"# {h}" for h in header.splitlines()]

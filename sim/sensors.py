@@ -10,8 +10,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numpy.typing import NDArray
 
+from sim.jit import njit
 from sim.vehicle import Sensors
 
 ATMOSPHERE_PA = 101_325.0
@@ -41,7 +42,7 @@ class SensorSample:
 def wrap_pi(a: float) -> float:
     """Wrap an angle to (-pi, pi]. Compiled, so the station's tick and the batch runs
     (gcs.tuning.batch) call this one definition."""
-    w = np.fmod(a + math.pi, 2.0 * math.pi)  # exact, like math.fmod (which numba lacks)
+    w: float = np.fmod(a + math.pi, 2.0 * math.pi)  # exact, like math.fmod (which numba lacks)
     if w <= 0.0:
         w += 2.0 * math.pi
     return w - math.pi
@@ -65,7 +66,7 @@ class SensorModel:
         self.vector = sensor_vector(spec, self.rho_g, noise)
         self._out = np.zeros(NREAD)
 
-    def read(self, t: float, x: np.ndarray) -> SensorSample:
+    def read(self, t: float, x: NDArray[np.float64]) -> SensorSample:
         n = self.rng.standard_normal(7) if self.noise else _NO_NOISE
         out = self._out
         sense(x, n, self.vector, out)
@@ -89,7 +90,7 @@ NS = 6
 NREAD = 8  # pressure, depth, roll, pitch, yaw, p, q, r
 
 
-def sensor_vector(spec: Sensors, rho_g: float, noise: bool) -> np.ndarray:
+def sensor_vector(spec: Sensors, rho_g: float, noise: bool) -> NDArray[np.float64]:
     S = np.zeros(NS)
     S[S_RHO_G] = rho_g
     S[S_DEPTH_NOISE] = spec.depth_noise_m
@@ -101,7 +102,7 @@ def sensor_vector(spec: Sensors, rho_g: float, noise: bool) -> np.ndarray:
 
 
 @njit(cache=True)
-def sense(x, n, S, out):
+def sense(x: NDArray[np.float64], n: NDArray[np.float64], S: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """One reading of the true state ``x`` with the seven standard normal draws ``n`` (depth,
     roll, pitch, yaw, p, q, r): the arithmetic of every simulated sensor sample, compiled, for
     :meth:`SensorModel.read` and the batch runs alike. ``out`` gets (pressure, depth, roll,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from sim import dynamics as dyn
 from sim.environment import Environment
@@ -61,12 +62,12 @@ class Simulator:
         self._lo, self._hi = vehicle.thruster_limits()
 
     # --- the link-shaped interface -------------------------------------------------------
-    def step(self, commands, duration: float) -> None:
+    def step(self, commands: ArrayLike, duration: float) -> None:
         """Hold normalised thruster commands (each in [-1, 1]) for ``duration`` seconds."""
         self._u[:] = forces_from_commands(commands, self._lo, self._hi)
         self._integrate(duration)
 
-    def step_wrench(self, tau, duration: float) -> None:
+    def step_wrench(self, tau: ArrayLike, duration: float) -> None:
         """Hold a body wrench directly (only with ``direct_wrench=True``: ideal actuators)."""
         self._u[:] = tau
         self._integrate(duration)
@@ -83,20 +84,20 @@ class Simulator:
         self.environment = env
         env.pack(self.E)
 
-    def set_external_wrench(self, wrench) -> None:
+    def set_external_wrench(self, wrench: ArrayLike) -> None:
         self.E[dyn.E_EXT : dyn.E_EXT + 6] = wrench
 
     # --- truth, for tests and the 3D view -------------------------------------------------
     @property
-    def eta(self) -> np.ndarray:
+    def eta(self) -> NDArray[np.float64]:
         return self.x[:6]
 
     @property
-    def nu(self) -> np.ndarray:
+    def nu(self) -> NDArray[np.float64]:
         return self.x[6:12]
 
     @property
-    def thrust(self) -> np.ndarray:
+    def thrust(self) -> NDArray[np.float64]:
         return self.x[12:18]
 
     def _integrate(self, duration: float) -> None:

@@ -11,11 +11,15 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from sim.jit import njit
 
 VEHICLE_DIR = Path(__file__).parent / "vehicles"
 
@@ -87,7 +91,7 @@ class Vehicle:
     def buoyancy_n(self) -> float:
         return self.weight_n + self.net_buoyancy_n
 
-    def rigid_body_mass_matrix(self) -> np.ndarray:
+    def rigid_body_mass_matrix(self) -> NDArray[np.float64]:
         """M_RB about the body origin (Fossen 2011, eq 3.44), with r_g the centre of gravity."""
         m = self.mass_kg
         rg = np.asarray(self.cg_m)
@@ -99,15 +103,15 @@ class Vehicle:
         M[3:, 3:] = np.asarray(self.inertia_kgm2) - m * s @ s
         return M
 
-    def added_mass_matrix(self) -> np.ndarray:
+    def added_mass_matrix(self) -> NDArray[np.float64]:
         """M_A = -diag(X_u', Y_v', Z_w', K_p', M_q', N_r'), positive definite."""
         return -np.diag(self.added_mass)
 
-    def mass_matrix(self) -> np.ndarray:
+    def mass_matrix(self) -> NDArray[np.float64]:
         """M = M_RB + M_A (eq 3); the paper's eq 4 keeps only its diagonal (docs/paper.md §13)."""
         return self.rigid_body_mass_matrix() + self.added_mass_matrix()
 
-    def thruster_matrix(self) -> np.ndarray:
+    def thruster_matrix(self) -> NDArray[np.float64]:
         """The 6 x n configuration matrix T with tau = T f: column i is (F_i, r_i x F_i), with the
         signs that eq 15 leaves out (docs/paper.md §9)."""
         cols = []
@@ -118,13 +122,13 @@ class Vehicle:
             cols.append(np.concatenate([d, np.cross(r, d)]))
         return np.array(cols).T
 
-    def thruster_limits(self) -> tuple[np.ndarray, np.ndarray]:
+    def thruster_limits(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(lowest, highest) force of each thruster, N."""
         lo = np.array([-t.max_reverse_n for t in self.thrusters])
         hi = np.array([t.max_forward_n for t in self.thrusters])
         return lo, hi
 
-    def with_changes(self, **changes) -> Vehicle:
+    def with_changes(self, **changes: Any) -> Vehicle:
         """A copy with some parameters changed (Monte-Carlo runs, perturbed plants)."""
         return replace(self, **changes)
 
@@ -145,33 +149,34 @@ def force_to_command(f: float, lo: float, hi: float) -> float:
 
 
 @njit(cache=True)
-def _map(x, lo, hi, inverse, out):
+def _map(x: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], inverse: bool,
+         out: NDArray[np.float64]) -> None:
     for i in range(x.size):
         out[i] = force_to_command(x[i], lo[i], hi[i]) if inverse else command_to_force(x[i], lo[i], hi[i])
 
 
-def _elementwise(x, lo, hi, inverse: bool) -> np.ndarray:
-    x, lo, hi = (np.array(a, dtype=float).ravel()
-                 for a in np.broadcast_arrays(np.asarray(x, dtype=float), lo, hi))
-    out = np.empty_like(x)
-    _map(x, lo, hi, inverse, out)
+def _elementwise(x: ArrayLike, lo: ArrayLike, hi: ArrayLike, inverse: bool) -> NDArray[np.float64]:
+    xs, los, his = (np.array(a, dtype=float).ravel()
+                    for a in np.broadcast_arrays(np.asarray(x, dtype=float), lo, hi))
+    out = np.empty_like(xs)
+    _map(xs, los, his, inverse, out)
     return out
 
 
-def forces_from_commands(commands, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def forces_from_commands(commands: ArrayLike, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
     """:func:`command_to_force` over (6,) or (N, 6) arrays; the simulator, the batch and the
     station all use this one map."""
     shape = np.broadcast_shapes(np.shape(commands), np.shape(lo))
     return _elementwise(commands, lo, hi, False).reshape(shape)
 
 
-def commands_from_forces(forces, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def commands_from_forces(forces: ArrayLike, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
     """:func:`force_to_command` over arrays."""
     shape = np.broadcast_shapes(np.shape(forces), np.shape(lo))
     return _elementwise(forces, lo, hi, True).reshape(shape)
 
 
-def skew(a) -> np.ndarray:
+def skew(a: Sequence[float] | NDArray[np.float64]) -> NDArray[np.float64]:
     """S(a) with S(a) b = a x b (the one definition; sim.model uses it too)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
@@ -194,14 +199,19 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     return _from_dict(data, str(path))
 
 
-def _vec(data: dict, key: str, n: int, where: str) -> tuple[float, ...]:
+def _vec(data: dict[str, Any], key: str, n: int, where: str) -> tuple[float, ...]:
     v = data[key]
     if len(v) != n or not all(math.isfinite(float(x)) for x in v):
         raise ValueError(f"{where}: {key} = {v!r} must be {n} finite numbers")
     return tuple(float(x) for x in v)
 
 
-def _ardusub(t: dict | None, thrusters, where: str) -> ArduSubFrame | None:
+def _vec3(data: dict[str, Any], key: str, where: str) -> tuple[float, float, float]:
+    x, y, z = _vec(data, key, 3, where)
+    return x, y, z
+
+
+def _ardusub(t: dict[str, Any] | None, thrusters: tuple[Thruster, ...], where: str) -> ArduSubFrame | None:
     if t is None:
         return None
     names = [th.name for th in thrusters]
@@ -211,19 +221,19 @@ def _ardusub(t: dict | None, thrusters, where: str) -> ArduSubFrame | None:
     return ArduSubFrame(frame_config=int(t["frame_config"]), motors=motors, firmware=str(t.get("firmware", "")))
 
 
-def _from_dict(d: dict, where: str) -> Vehicle:
+def _from_dict(d: dict[str, Any], where: str) -> Vehicle:
     thrusters = tuple(
         Thruster(
             name=t["name"],
-            position_m=_vec(t, "position_m", 3, where),
-            direction=_vec(t, "direction", 3, where),
+            position_m=_vec3(t, "position_m", where),
+            direction=_vec3(t, "direction", where),
             max_forward_n=float(t["max_forward_n"]),
             max_reverse_n=float(t["max_reverse_n"]),
             time_constant_s=float(t["time_constant_s"]),
         )
         for t in d["thrusters"]
     )
-    inertia = tuple(_vec({"row": row}, "row", 3, where) for row in d["inertia_kgm2"])
+    inertia = tuple(_vec3({"row": row}, "row", where) for row in d["inertia_kgm2"])
     v = Vehicle(
         name=d["name"],
         description=d.get("description", ""),
@@ -235,9 +245,9 @@ def _from_dict(d: dict, where: str) -> Vehicle:
         net_buoyancy_n=float(d["net_buoyancy_n"]),
         gravity_mps2=float(d["gravity_mps2"]),
         water_density_kgm3=float(d["water_density_kgm3"]),
-        cg_m=_vec(d, "cg_m", 3, where),
-        cb_m=_vec(d, "cb_m", 3, where),
-        hull_size_m=_vec(d, "hull_size_m", 3, where),
+        cg_m=_vec3(d, "cg_m", where),
+        cb_m=_vec3(d, "cb_m", where),
+        hull_size_m=_vec3(d, "hull_size_m", where),
         max_depth_m=float(d["max_depth_m"]),
         waterline_band_m=float(d["waterline_band_m"]),
         sensors=Sensors(**{k: float(x) for k, x in d["sensors"].items()}),

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from gcs.control.kernels import allocate, pack_allocation
 from sim.vehicle import Vehicle
@@ -19,17 +20,17 @@ from sim.vehicle import Vehicle
 
 @dataclass(frozen=True, slots=True)
 class Allocation:
-    forces: np.ndarray  # N, after saturation
-    commands: np.ndarray  # normalised, in [-1, 1]
-    tau_applied: np.ndarray  # T forces
-    saturated: np.ndarray  # per thruster
+    forces: NDArray[np.float64]  # N, after saturation
+    commands: NDArray[np.float64]  # normalised, in [-1, 1]
+    tau_applied: NDArray[np.float64]  # T forces
+    saturated: NDArray[np.bool_]  # per thruster
 
 
 class Allocator:
-    def __init__(self, vehicle: Vehicle):
+    def __init__(self, vehicle: Vehicle) -> None:
         self.vehicle = vehicle
         self.T = vehicle.thruster_matrix()
-        self.T_inv = np.linalg.pinv(self.T)
+        self.T_inv = np.asarray(np.linalg.pinv(self.T), dtype=np.float64)  # (typed: float64, no copy)
         self.lo, self.hi = vehicle.thruster_limits()
         # The largest wrench each axis can have on its own, for scaling pilot input.
         with np.errstate(divide="ignore"):
@@ -40,7 +41,7 @@ class Allocator:
 
         self.vector = pack_allocation(self.T, self.T_inv, self.lo, self.hi)
 
-    def allocate(self, tau) -> Allocation:
+    def allocate(self, tau: ArrayLike) -> Allocation:
         """The compiled :func:`gcs.control.kernels.allocate`, which the batch runs use too."""
         f, c, a = np.empty(6), np.empty(6), np.empty(6)
         sat = np.empty(6, dtype=bool)

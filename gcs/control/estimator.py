@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numpy.typing import NDArray
 
+from sim.jit import njit
 from sim.sensors import SensorSample
 
 ATTITUDE_FIELDS = ("roll", "pitch", "yaw", "p", "q", "r")
@@ -29,7 +31,7 @@ NF = 4
 
 
 @njit(cache=True)
-def filter_update(F, alpha: float, beta: float, t: float, z_meas: float):
+def filter_update(F: NDArray[np.float64], alpha: float, beta: float, t: float, z_meas: float) -> tuple[float, float]:
     """Feed one depth reading at time t to the filter state F; return (depth, depth rate).
     Compiled: the station's tick and the batch runs call this one definition."""
     if F[F_ON] == 0.0:
@@ -57,7 +59,7 @@ def filter_gains(alpha: float) -> tuple[float, float]:
 
 
 class DepthRateFilter:
-    def __init__(self, alpha: float = 0.5):
+    def __init__(self, alpha: float = 0.5) -> None:
         self.alpha, self.beta = filter_gains(alpha)
         self.state = np.zeros(NF)
 
@@ -90,13 +92,13 @@ class HeldReadings:
     value is too old to fly on. Before the first valid reading the held value is 0.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._held: dict[str, float] = {}
         self.depth_valid = False
         self.attitude_valid = False
 
     def fill(self, s: SensorSample) -> SensorSample:
-        subst = {}
+        subst: dict[str, Any] = {}  # float fields only; Any: replace() also takes the bool ones
         self.depth_valid = math.isfinite(s.depth_m)
         if self.depth_valid:
             self._held["depth_m"] = s.depth_m

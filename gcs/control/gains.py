@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from gcs.shared.units import deg
 from sim.errors import RangeError
@@ -54,7 +56,7 @@ class AxisGains:
     k_i: float = 0.0
     i_limit: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for names, (lo, hi), why, infinite in _LIMITS:
             for name in names:
                 v = getattr(self, name)
@@ -64,7 +66,7 @@ class AxisGains:
                     raise GainError(name, v, allowed, f"{name} = {v} is outside the allowed range "
                                                       f"{allowed}: {why}")
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         """JSON form: infinite d as null."""
         d = asdict(self)
         for k in ("d_p", "d_d"):
@@ -73,7 +75,7 @@ class AxisGains:
         return d
 
     @classmethod
-    def from_json(cls, data: dict) -> AxisGains:
+    def from_json(cls, data: Mapping[str, Any]) -> AxisGains:
         data = dict(data)
         for k in ("d_p", "d_d"):
             if k in data and data[k] is None:
@@ -88,7 +90,7 @@ class GainSet:
     depth: AxisGains
     yaw: AxisGains
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"depth": self.depth.to_json(), "yaw": self.yaw.to_json()}
 
 
@@ -118,7 +120,7 @@ def preset(name: str) -> GainSet:
                          f"name = {name!r} is not a preset; allowed: {', '.join(PRESETS)}") from None
 
 
-def load_gains(ref) -> GainSet:
+def load_gains(ref: object) -> GainSet:
     """A preset name, a gain file (JSON ``{"depth": {...}, "yaw": {...}}``, as ``gcs tune``
     writes it), or that content as a dict."""
     if isinstance(ref, GainSet):

@@ -21,11 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numpy.typing import NDArray
 
 from gcs.control.gains import AxisGains, GainSet
 from gcs.control.saturation import u_term
 from sim.dynamics import euler_trig, rotation_terms
+from sim.jit import njit
 from sim.model import VehicleModel
 from sim.sensors import wrap_pi
 
@@ -58,7 +59,7 @@ NG_AXIS = len(G_FIELDS)
 NG = 2 * NG_AXIS
 
 
-def pack_model(model: VehicleModel) -> np.ndarray:
+def pack_model(model: VehicleModel) -> NDArray[np.float64]:
     Q = np.zeros(NQ)
     Q[Q_M : Q_M + 36] = model.M.ravel()
     Q[Q_MASS] = model.vehicle.mass_kg
@@ -74,7 +75,8 @@ def pack_model(model: VehicleModel) -> np.ndarray:
     return Q
 
 
-def pack_allocation(T: np.ndarray, T_inv: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def pack_allocation(T: NDArray[np.float64], T_inv: NDArray[np.float64], lo: NDArray[np.float64],
+                    hi: NDArray[np.float64]) -> NDArray[np.float64]:
     A = np.zeros(NA)
     A[A_T : A_T + 36] = T.ravel()
     A[A_TINV : A_TINV + 36] = T_inv.ravel()
@@ -87,7 +89,7 @@ def axis_vector(g: AxisGains) -> list[float]:
     return [float(getattr(g, f)) for f in G_FIELDS]
 
 
-def pack_gains(gains: GainSet, out: np.ndarray | None = None) -> np.ndarray:
+def pack_gains(gains: GainSet, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     G = np.zeros(NG) if out is None else out
     G[:NG_AXIS] = axis_vector(gains.depth)
     G[NG_AXIS:] = axis_vector(gains.yaw)
@@ -95,7 +97,10 @@ def pack_gains(gains: GainSet, out: np.ndarray | None = None) -> np.ndarray:
 
 
 @njit(cache=True)
-def nlpd_plus_kernel(Q, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, G6, has, extra, tau):
+def nlpd_plus_kernel(Q: NDArray[np.float64], eta: NDArray[np.float64], nu: NDArray[np.float64],
+                     eta_d: NDArray[np.float64], eta_d_dot: NDArray[np.float64], eta_d_ddot: NDArray[np.float64],
+                     e_dot: NDArray[np.float64], G6: NDArray[np.float64], has: NDArray[np.bool_],
+                     extra: NDArray[np.float64], tau: NDArray[np.float64]) -> None:
     """Eq 58 (corrected) in 6 DOF; ``G6[j]`` the (b_p, d_p, mu_p, b_d, d_d, mu_d) of DOF j where
     ``has[j]``; ``extra`` is subtracted with the feedback. Writes the body wrench into ``tau``."""
     cf, sf, ct, st, cp, sp = euler_trig(eta)
@@ -214,7 +219,9 @@ def nlpd_plus_kernel(Q, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, G6, has, e
 
 
 @njit(cache=True)
-def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto_yaw, integral, tau, err):
+def tick_law(Q: NDArray[np.float64], G: NDArray[np.float64], z: float, w_z: float, roll: float, pitch: float,
+             yaw: float, p: float, q: float, r: float, psi_dot: float, ref: NDArray[np.float64], auto_z: bool,
+             auto_yaw: bool, integral: NDArray[np.float64], tau: NDArray[np.float64], err: NDArray[np.float64]) -> None:
     """The station's law for one tick. ``ref`` = (z_d, z_d', z_d'', psi_d, psi_d', psi_d'',
     z_r', psi_r'): the feed-forward's reference, then the rates the rate errors are taken
     against (the same rates unless the feed-forward looks ahead, gcs.flight.core.StationCore.set_model);
@@ -264,7 +271,8 @@ def tick_law(Q, G, z, w_z, roll, pitch, yaw, p, q, r, psi_dot, ref, auto_z, auto
 
 
 @njit(cache=True)
-def allocate(A, tau, forces, commands, applied, sat) -> bool:
+def allocate(A: NDArray[np.float64], tau: NDArray[np.float64], forces: NDArray[np.float64],
+             commands: NDArray[np.float64], applied: NDArray[np.float64], sat: NDArray[np.bool_]) -> bool:
     """f = T^-1 tau, each thruster clipped to its limits, commands f / limit, and the wrench
     actually applied T f (docs/paper.md §9). Returns whether any thruster saturated."""
     any_sat = False
@@ -289,7 +297,9 @@ def allocate(A, tau, forces, commands, applied, sat) -> bool:
 
 
 @njit(cache=True)
-def integrate_axes(integral, last_t, t, on_z, on_yaw, G, e_z, e_yaw, wanted, applied):
+def integrate_axes(integral: NDArray[np.float64], last_t: NDArray[np.float64], t: float, on_z: bool, on_yaw: bool,
+                   G: NDArray[np.float64], e_z: float, e_yaw: float, wanted: NDArray[np.float64],
+                   applied: NDArray[np.float64]) -> None:
     """Integral action (docs/paper.md §12) after one tick at time t: I += k_i e dt, clamped to
     i_limit, and only unwinding along an axis whose wrench the thrusters could not deliver.
     ``last_t[0]`` is the time of the previous call (NaN before the first)."""

@@ -17,7 +17,10 @@ g(eta) is Fossen's restoring vector, the negative of the paper's eq 12 (docs/pap
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from gcs.control.gains import AxisGains
 from gcs.control.kernels import axis_vector, nlpd_plus_kernel, pack_model
@@ -26,16 +29,17 @@ from sim.model import VehicleModel, jacobian
 from sim.sensors import wrap_pi
 
 
-def tracking_error(eta, eta_d) -> np.ndarray:
+def tracking_error(eta: ArrayLike, eta_d: ArrayLike) -> NDArray[np.float64]:
     """e = eta - eta_d with the angle errors wrapped to (-pi, pi], the short way round
     (docs/paper.md §7)."""
-    e = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
+    e: NDArray[np.float64] = np.asarray(eta, dtype=float) - np.asarray(eta_d, dtype=float)
     for j in (3, 4, 5):
         e[j] = wrap_pi(e[j])
     return e
 
 
-def feedback(e, e_dot, gains: list[AxisGains | None]) -> np.ndarray:
+def feedback(e: NDArray[np.float64], e_dot: NDArray[np.float64],
+             gains: Sequence[AxisGains | None]) -> NDArray[np.float64]:
     """K_p(.) e + K_d(.) e' as the sum of saturation terms, per DOF (zero where no gains)."""
     out = np.zeros(6)
     for j, g in enumerate(gains):
@@ -44,22 +48,24 @@ def feedback(e, e_dot, gains: list[AxisGains | None]) -> np.ndarray:
     return out
 
 
-def nlpd(model: VehicleModel, eta, e, e_dot, gains) -> np.ndarray:
+def nlpd(model: VehicleModel, eta: NDArray[np.float64], e: NDArray[np.float64], e_dot: NDArray[np.float64],
+         gains: Sequence[AxisGains | None]) -> NDArray[np.float64]:
     """Eq 40: set-point regulation with gravity and buoyancy compensation."""
     return model.restoring(eta) - jacobian(eta).T @ feedback(e, e_dot, gains)
 
 
-def model_vector(model: VehicleModel) -> np.ndarray:
+def model_vector(model: VehicleModel) -> NDArray[np.float64]:
     """The model packed for the compiled law, once per model."""
-    Q = getattr(model, "_law_vector", None)
+    Q: NDArray[np.float64] | None = getattr(model, "_law_vector", None)
     if Q is None:
-        Q = model._law_vector = pack_model(model)
+        Q = model._law_vector = pack_model(model)  # type: ignore[attr-defined]  # a cache kept on the model
     return Q
 
 
 def nlpd_plus(
-    model: VehicleModel, eta, nu, eta_d, eta_d_dot, eta_d_ddot, e_dot, gains, extra=None
-) -> np.ndarray:
+    model: VehicleModel, eta: ArrayLike, nu: ArrayLike, eta_d: ArrayLike, eta_d_dot: ArrayLike,
+    eta_d_ddot: ArrayLike, e_dot: ArrayLike, gains: Sequence[AxisGains | None], extra: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Eq 58 as corrected (docs/paper.md §2): tracking with model feed-forward. ``extra`` is an
     earth-frame term subtracted with the feedback (the integral action, docs/paper.md §12).
     Returns the body wrench tau. The arithmetic is the compiled
@@ -70,7 +76,9 @@ def nlpd_plus(
         if g is not None:
             has[j] = True
             G6[j] = axis_vector(g)[:6]
-    f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+    def f(v: ArrayLike) -> NDArray[np.float64]:
+        return np.ascontiguousarray(v, dtype=float)
+
     tau = np.empty(6)
     nlpd_plus_kernel(model_vector(model), f(eta), f(nu), f(eta_d), f(eta_d_dot), f(eta_d_ddot), f(e_dot),
                      G6, has, np.zeros(6) if extra is None else f(extra), tau)

@@ -11,10 +11,16 @@ trajectories only as figures; the reproduction's own are in docs/paper.md §10.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from sim.jit import njit
+
+#: what :meth:`MinJerkTrajectory.shown` applies to the waypoints' values (``float``: nothing)
+Convert = Callable[[NDArray[np.float64]], ArrayLike]
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,7 +31,7 @@ class RefSample:
 
 
 class Setpoint:
-    def __init__(self, value: float):
+    def __init__(self, value: float) -> None:
         self.value = float(value)
 
     def sample(self, t: float) -> RefSample:
@@ -42,7 +48,8 @@ class Setpoint:
 class MinJerkTrajectory:
     """Waypoints ``[(t, value), ...]`` with strictly increasing t, in the caller's time base."""
 
-    def __init__(self, waypoints, t0: float = 0.0, field: str = "waypoints"):
+    def __init__(self, waypoints: Iterable[tuple[float, float]], t0: float = 0.0,
+                 field: str = "waypoints") -> None:
         pts = [(float(t), float(v)) for t, v in waypoints]
         if len(pts) < 1:
             raise ValueError(f"{field} = [] needs at least one [t, value] pair")
@@ -55,14 +62,14 @@ class MinJerkTrajectory:
                 )
         self._init(np.array([p[0] for p in pts], dtype=float), np.array([p[1] for p in pts], dtype=float), t0)
 
-    def _init(self, t, v, t0) -> None:
+    def _init(self, t: NDArray[np.float64], v: NDArray[np.float64], t0: float) -> None:
         self._t, self._v = t, v
         self.t0 = float(t0)
         self._out = np.zeros(3)
-        self._shown: tuple | None = None  # (conv, [[t, conv(v)], ...]) once shown
+        self._shown: tuple[Convert, NDArray[np.float64]] | None = None  # (conv, [[t, conv(v)], ...]) once shown
 
     @classmethod
-    def from_arrays(cls, t: np.ndarray, v: np.ndarray, t0: float = 0.0) -> MinJerkTrajectory:
+    def from_arrays(cls, t: NDArray[np.float64], v: NDArray[np.float64], t0: float = 0.0) -> MinJerkTrajectory:
         """From waypoints already checked (:func:`waypoint_array`, in the server): no loop over
         them, so a trajectory of any legal size costs the control loop the same."""
         self = cls.__new__(cls)
@@ -78,9 +85,9 @@ class MinJerkTrajectory:
         return float(self._t[-1])
 
     def done(self, t: float) -> bool:
-        return t - self.t0 >= self._t[-1]
+        return bool(t - self.t0 >= self._t[-1])
 
-    def shown(self, conv) -> np.ndarray:
+    def shown(self, conv: Convert) -> NDArray[np.float64]:
         """The waypoints as an (n, 2) array of ``[t, conv(value)]`` rows for the flight's state,
         built once: the state is read several times a second and crosses to the server with
         every reply and status, and a trajectory can have twenty thousand waypoints. An array
@@ -105,8 +112,8 @@ class MinJerkTrajectory:
 WAYPOINT_RANGES = {"depth_m": (0.0, 11_000.0, " m"), "yaw_deg": (-3600.0, 3600.0, " deg")}
 
 
-def waypoint_array(field: str, pts, lo: float | None = None, hi: float | None = None,
-                   unit: str | None = None) -> np.ndarray:
+def waypoint_array(field: str, pts: object, lo: float | None = None, hi: float | None = None,
+                   unit: str | None = None) -> NDArray[np.float64]:
     """``[[t, value], ...]`` checked (pairs of finite numbers, t in [0, 86400] s, value in
     [lo, hi], times strictly increasing) into an (n, 2) array; a RangeError names the first
     element that is wrong, its value and what is allowed. Run where a trajectory is received
@@ -115,6 +122,8 @@ def waypoint_array(field: str, pts, lo: float | None = None, hi: float | None = 
 
     if lo is None:
         lo, hi, unit = WAYPOINT_RANGES[field]
+    elif hi is None:
+        raise TypeError("waypoint_array: hi is required with lo")
     if not isinstance(pts, (list, tuple)) or not pts:
         raise RangeError(field, pts, "a non-empty list of [t, value]",
                          f"{field} must be a non-empty list of [t, value]")
@@ -137,7 +146,8 @@ def waypoint_array(field: str, pts, lo: float | None = None, hi: float | None = 
 
 
 @njit(cache=True)
-def minjerk_sample(ts, vs, n: int, tau: float, out):
+def minjerk_sample(ts: NDArray[np.float64], vs: NDArray[np.float64], n: int, tau: float,
+                   out: NDArray[np.float64]) -> None:
     """Position, velocity and acceleration at ``tau`` (time since the start) of the minimum-jerk
     path through the first ``n`` waypoints ``(ts[i], vs[i])``, into ``out[0:3]``. Compiled: the
     station's references and the batch runs call this one definition."""
@@ -170,7 +180,8 @@ def minjerk_sample(ts, vs, n: int, tau: float, out):
     out[2] = dv * dds / (T * T)
 
 
-def moves(segments, hold_until: float | None = None):
+def moves(segments: Iterable[tuple[float, float, float, float]], hold_until: float | None = None
+          ) -> list[tuple[float, float]]:
     """Waypoints from minimum-jerk moves ``[(t_start, t_end, v_from, v_to), ...]``."""
     pts: list[tuple[float, float]] = []
     for ts, te, va, vb in segments:

@@ -14,10 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from sim.jit import njit
 
 
-def _linear_slope(b, d, mu):
+def _linear_slope(b: ArrayLike, d: ArrayLike, mu: ArrayLike) -> NDArray[np.float64]:
     """b d^(mu-1): the slope inside the linear region; b when d is infinite (the linear law)."""
     d = np.asarray(d, dtype=float)
     finite = np.isfinite(d)
@@ -30,29 +32,31 @@ def u_term(h: float, b: float, d: float, mu: float) -> float:
     """u(h; b, d, mu) of eq 36 for one value: the definition the control law (compiled, in
     :mod:`gcs.control.kernels`) and :func:`nl_term` both use."""
     a = abs(h)
+    # float(): a float to a float power is typed Any (a negative base could give a complex)
     if a > d:
-        return b * a**mu * (1.0 if h > 0.0 else -1.0)
+        return float(b * a**mu * (1.0 if h > 0.0 else -1.0))
     if math.isinf(d):
         return b * h
-    return b * d ** (mu - 1.0) * h
+    return float(b * d ** (mu - 1.0) * h)
 
 
 @njit(cache=True)
-def _u_each(h, b, d, mu, out):
+def _u_each(h: NDArray[np.float64], b: NDArray[np.float64], d: NDArray[np.float64], mu: NDArray[np.float64],
+            out: NDArray[np.float64]) -> None:
     for i in range(h.size):
         out[i] = u_term(h[i], b[i], d[i], mu[i])
 
 
-def nl_term(h, b, d, mu):
+def nl_term(h: ArrayLike, b: ArrayLike, d: ArrayLike, mu: ArrayLike) -> float | NDArray[np.float64]:
     """u(h; b, d, mu) of eq 36, elementwise over numpy arrays (scalars give a float)."""
     arrs = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (h, b, d, mu)))
     flat = [np.array(a, dtype=float).ravel() for a in arrs]  # copies: broadcast views are read-only
     out = np.empty_like(flat[0])
-    _u_each(*flat, out)
+    _u_each(flat[0], flat[1], flat[2], flat[3], out)
     return float(out[0]) if arrs[0].ndim == 0 else out.reshape(arrs[0].shape)
 
 
-def nl_gain(h, b, d, mu):
+def nl_gain(h: ArrayLike, b: ArrayLike, d: ArrayLike, mu: ArrayLike) -> float | NDArray[np.float64]:
     """The equivalent gain k(h) = u(h)/h of eq 38-39 (k_p with the error, k_d with its rate)."""
     h = np.asarray(h, dtype=float)
     outside = np.abs(h) > d
@@ -65,7 +69,8 @@ kp_gain = nl_gain
 kd_gain = nl_gain
 
 
-def nl_potential(e, b, d, mu):
+def nl_potential(e: ArrayLike, b: float | NDArray[np.float64], d: float | NDArray[np.float64],
+                 mu: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
     """P(e) = integral_0^e u(xi) d xi: the potential-energy term of the Lyapunov function (48)."""
     e = np.asarray(e, dtype=float)
     a = np.abs(e)

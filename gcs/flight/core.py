@@ -13,11 +13,14 @@ between ticks; each validates fully before it changes anything.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from gcs.control.allocation import Allocator
+from gcs.control.allocation import Allocation, Allocator
 from gcs.control.estimator import DepthRateFilter, yaw_rate
 from gcs.control.gains import PAPER_CASE2, GainSet
 from gcs.control.kernels import NG, integrate_axes, pack_gains, tick_law
@@ -53,7 +56,7 @@ class PilotInput:
         return now - self.received <= PILOT_TIMEOUT_S
 
 
-def _finite(field: str, v, lo: float, hi: float, unit: str = "") -> float:
+def _finite(field: str, v: object, lo: float, hi: float, unit: str = "") -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise CommandError(field, v, f"[{lo}, {hi}]{unit}", f"{field} = {v} is not a finite number")
     if not lo <= v <= hi:
@@ -95,13 +98,13 @@ class StationCore:
         coriolis: bool = True,
         max_depth_m: float | None = None,
         depth_filter_alpha: float = 0.5,
-    ):
+    ) -> None:
         warm_up()
         self.vehicle = vehicle
         self.model = VehicleModel(vehicle, coriolis=coriolis)
         self.allocator = Allocator(vehicle)
         #: what a vehicle with a mixer of its own applies of an allocation (gcs.link.WatchedLink.predict)
-        self.vehicle_applies = None
+        self.vehicle_applies: Callable[[Allocation], Allocation] | None = None
         self.depth_filter = DepthRateFilter(depth_filter_alpha)
         self._G = np.zeros(NG)
         self.gains = gains
@@ -199,7 +202,7 @@ class StationCore:
         pack_gains(gains, self._G)  # the compiled law's form of them
         self._gains = gains
 
-    def check_depth(self, field: str, v) -> float:
+    def check_depth(self, field: str, v: object) -> float:
         return _finite(field, v, 0.0, self.max_depth_m, " m")
 
     def set_setpoint(self, depth_m: float | None = None, yaw_deg: float | None = None) -> None:
@@ -210,7 +213,8 @@ class StationCore:
         if y is not None:
             self.yaw_ref = Setpoint(wrap_pi(deg(y)))
 
-    def set_trajectory(self, depth_m=None, yaw_deg=None) -> None:
+    def set_trajectory(self, depth_m: Sequence[Any] | NDArray[np.float64] | None = None,
+                       yaw_deg: Sequence[Any] | NDArray[np.float64] | None = None) -> None:
         """Waypoints ``[[t, value], ...]`` (or the (n, 2) arrays :func:`gcs.control.reference.waypoint_array`
         made of them where the command was received) with t relative to now. If the first
         waypoint is later than now, the move starts from the present reference. On arrays, the
@@ -254,14 +258,15 @@ class StationCore:
             for r in (self.depth_ref, self.yaw_ref)
         )
 
-    def set_pilot_input(self, now: float, surge=0.0, sway=0.0, heave=0.0, yaw=0.0) -> None:
-        vals = {}
+    def set_pilot_input(self, now: float, surge: float = 0.0, sway: float = 0.0, heave: float = 0.0,
+                        yaw: float = 0.0) -> None:
+        vals: dict[str, float] = {}
         for name, v in (("surge", surge), ("sway", sway), ("heave", heave), ("yaw", yaw)):
             vals[name] = _finite(name, v, -1.0, 1.0)
         self.pilot = PilotInput(**vals, received=now)
 
     # --- the tick ------------------------------------------------------------------------
-    def tick(self, s: SensorSample, now: float, wall_time: float = 0.0):
+    def tick(self, s: SensorSample, now: float, wall_time: float = 0.0) -> tuple[NDArray[np.float64], TelemetrySample]:
         """One control period. Returns (normalised thruster commands, TelemetrySample)."""
         self.t = s.t
         if self._rehold:
@@ -344,7 +349,8 @@ class StationCore:
         self.last = sample
         return alloc.commands, sample
 
-    def _integrate(self, t: float, e_z: float, e_yaw: float, tau_wanted, tau_applied) -> None:
+    def _integrate(self, t: float, e_z: float, e_yaw: float, tau_wanted: NDArray[np.float64],
+                   tau_applied: NDArray[np.float64]) -> None:
         """Integral action with anti-windup: clamp to i_limit, and stop integrating along an
         axis whose wrench the thrusters could not deliver (conditional integration)."""
         integrate_axes(self.integral, self._t_int, t, self.auto_depth and not self.surfacing,
@@ -361,6 +367,6 @@ class StationCore:
         self.allocator = Allocator(vehicle)
         self.ff_lead_s = {Z: float(lead_s[0]), YAW: float(lead_s[1])}
 
-    def _ahead(self, ref, now: RefSample, t: float, axis: int) -> RefSample:
+    def _ahead(self, ref: Setpoint | MinJerkTrajectory, now: RefSample, t: float, axis: int) -> RefSample:
         lead = self.ff_lead_s[axis]
         return now if lead <= 0.0 else ref.sample(t + lead)

@@ -23,17 +23,19 @@ import os
 import time
 from collections import deque
 from collections.abc import Callable
+from typing import Any, cast
 
 from gcs.control.gains import PAPER_CASE2, GainSet
-from gcs.control.reference import MinJerkTrajectory
+from gcs.control.reference import Convert, MinJerkTrajectory, Setpoint
 from gcs.flight.commands import VEHICLE_FACTS, Command
 from gcs.flight.core import StationCore
 from gcs.flight.failsafe import FailsafeConfig, FlightFailsafes
 from gcs.flight.loop import ControlLoop
 from gcs.identify.command import model_state
-from gcs.link import WAITING, ArmingLink, Deferred, PacedLink, VehicleLink, WatchedLink
+from gcs.link import WAITING, ArmingLink, Deferred, PacedLink, SimulatedLink, VehicleLink, WatchedLink
 from gcs.shared import bus
 from gcs.shared.alarms import Alarms
+from gcs.shared.clock import Clock
 from gcs.shared.errors import Conflict, Unavailable
 from gcs.shared.telemetry import TelemetrySample
 from gcs.shared.units import to_deg
@@ -47,7 +49,7 @@ log = logging.getLogger(__name__)
 SATURATION_ALARM_S = 1.0
 #: A reply is ``("ok", result, state)`` or ``("error", kind, field, value, allowed, message)``
 #: with kind "range" (HTTP 422), "conflict" (409) or "lost" (503): gcs.shared.errors.
-Reply = tuple
+Reply = tuple[Any, ...]
 ReplyFn = Callable[[Reply], None]
 
 
@@ -70,10 +72,10 @@ def _refusal_of(command: Command, exc: Exception) -> Reply:
 
 
 class Flight:
-    def __init__(self, vehicle: Vehicle, link: VehicleLink, clock, *, rate_hz: float = 20.0,
+    def __init__(self, vehicle: Vehicle, link: VehicleLink, clock: Clock, *, rate_hz: float = 20.0,
                  time_scale: float = 1.0, gains: GainSet = PAPER_CASE2,
                  failsafe: FailsafeConfig | None = None,
-                 out: Callable[[str, object], None] | None = None):
+                 out: Callable[[str, object], None] | None = None) -> None:
         failsafe = failsafe or FailsafeConfig()
         if not link.simulated and time_scale != 1.0:
             raise RangeError("time_scale", time_scale, "1 (only the simulator can run faster than real time)")
@@ -96,7 +98,7 @@ class Flight:
         #: set by the server (PilotPresence): someone holds the control lease
         self.pilot_connected = False
         #: what the control process obtained from the OS (gcs.flight.process.realtime)
-        self.realtime: dict = {"realtime": False, "why": "runs in the server process"}
+        self.realtime: dict[str, Any] = {"realtime": False, "why": "runs in the server process"}
         self.status_queries = 0  # status requests the loop answered (gcs.flight.commands.QueryStatus)
         self._saturated_since: float | None = None
         if isinstance(link, PacedLink):
@@ -106,7 +108,7 @@ class Flight:
         if isinstance(link, WatchedLink):
             self.core.vehicle_applies = link.predict
         #: the nominal model's overlay (gcs.flight.commands.SetModel; None: the vehicle file) and its view
-        self.model_overlay: dict | None = None
+        self.model_overlay: dict[str, Any] | None = None
         self.model_view = model_state(vehicle, None)
 
     # --- commands ------------------------------------------------------------------------
@@ -130,7 +132,7 @@ class Flight:
             if reply is not None:
                 reply(r)
 
-    def apply_now(self, command: Command, source: str, reply: ReplyFn | None = None):
+    def apply_now(self, command: Command, source: str, reply: ReplyFn | None = None) -> object:
         """Apply one command at once (the loop's defined point: between ticks, or inside the
         guard for the failsafes' own) and publish it if it took effect."""
         t = self.core.t
@@ -182,10 +184,10 @@ class Flight:
         self.alarms.set("loop_overrun", recent, "control loop missed its deadline")
 
     # --- views -----------------------------------------------------------------------------
-    def state(self) -> dict:
+    def state(self) -> dict[str, Any]:
         """What the commands set, right now: the server answers and reads from this."""
         core = self.core
-        env = self.link.environment.to_dict() if self.link.simulated else None
+        env = cast(SimulatedLink, self.link).environment.to_dict() if self.link.simulated else None
         return {
             "t": core.t,
             "armed": core.armed,
@@ -200,11 +202,13 @@ class Flight:
             "model_overlay": self.model_overlay,  # as given: what a mission upload is checked on
         }
 
-    def trajectory(self) -> dict:
+    def trajectory(self) -> dict[str, Any]:
         core = self.core
-        out = {"active": core.trajectory_active(), "elapsed_s": 0.0, "duration_s": 0.0,
+        out: dict[str, Any] = {"active": core.trajectory_active(), "elapsed_s": 0.0, "duration_s": 0.0,
                "depth_m": None, "yaw_deg": None, "t0": {}}
-        for key, ref, conv in (("depth_m", core.depth_ref, float), ("yaw_deg", core.yaw_ref, to_deg)):
+        axes: tuple[tuple[str, Setpoint | MinJerkTrajectory, Convert], ...] = (
+            ("depth_m", core.depth_ref, float), ("yaw_deg", core.yaw_ref, to_deg))
+        for key, ref, conv in axes:
             if isinstance(ref, MinJerkTrajectory):
                 out[key] = ref.shown(conv)
                 out["duration_s"] = max(out["duration_s"], ref.duration)
@@ -212,7 +216,7 @@ class Flight:
                 out["t0"][key] = ref.t0
         return out
 
-    def status(self, window_ticks: int | None = None, *, raw: bool = False) -> dict:
+    def status(self, window_ticks: int | None = None, *, raw: bool = False) -> dict[str, Any]:
         """The control side's status. ``raw``: the loop's timing as the samples since the last
         raw status (:meth:`LoopStats.take_new`), for the server to compute the percentiles."""
         loop, link = self.loop, self.link
@@ -236,7 +240,7 @@ class Flight:
             "last_telemetry": None if self.core.last is None else self.core.last.to_dict(),
         }
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """What a dive's metadata says about the flight (vehicle, link, rate, limits)."""
         return {"vehicle": self.vehicle.name, "link": self.link.kind, "simulated": bool(self.link.simulated),
                 "rate_hz": self.loop.rate_hz, "time_scale": self.loop.time_scale,

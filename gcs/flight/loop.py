@@ -19,11 +19,15 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from gcs.flight.core import StationCore
+from gcs.link import VehicleLink
+from gcs.shared.clock import Clock
 from gcs.shared.telemetry import TelemetrySample
 from sim.sensors import SensorSample
 
@@ -36,7 +40,7 @@ PACE_MARGIN_S = 0.0015
 PACE_SLEW = 0.1
 
 
-def _tail(d: deque, n: int) -> list:
+def _tail(d: deque[float], n: int) -> list[float]:
     """The last ``n`` items of ``d``, reached from its end (a few per status, not the window)."""
     return [d[i] for i in range(-n, 0)] if n < 64 else list(d)[len(d) - n:]
 
@@ -44,7 +48,7 @@ def _tail(d: deque, n: int) -> list:
 class LoopStats:
     """Wake-up lateness (jitter) over a recent window, tick durations, overruns and misses."""
 
-    def __init__(self, window: int = 4000):
+    def __init__(self, window: int = 4000) -> None:
         self.jitter_s: deque[float] = deque(maxlen=window)
         self.tick_s: deque[float] = deque(maxlen=window)
         self.ticks = 0
@@ -54,7 +58,7 @@ class LoopStats:
         self.jitter_max_s = 0.0  # over the whole run, not just the window
         self._taken = 0  # ticks whose samples take_new() has handed out
 
-    def take_new(self) -> dict:
+    def take_new(self) -> dict[str, Any]:
         """The counters, and the samples of the ticks since the last call (at most a window's):
         what the control process sends the server, which keeps its own copy and computes the
         percentiles there (:meth:`absorb`), never on the loop's thread."""
@@ -64,20 +68,20 @@ class LoopStats:
                 "jitter_max_s": self.jitter_max_s, "jitter_s": _tail(self.jitter_s, n),
                 "tick_s": _tail(self.tick_s, n)}
 
-    def absorb(self, new: dict) -> None:
+    def absorb(self, new: dict[str, Any]) -> None:
         """The server's copy: take what :meth:`take_new` sent from the control process."""
         self.jitter_s.extend(new["jitter_s"])
         self.tick_s.extend(new["tick_s"])
         self.ticks, self.overruns, self.missed = new["ticks"], new["overruns"], new["missed_deadlines"]
         self.jitter_max_s = new["jitter_max_s"]
 
-    def summary(self, window: int | None = None) -> dict:
+    def summary(self, window: int | None = None) -> dict[str, Any]:
         """Percentiles over the last ``window`` ticks (all that are kept when None)."""
         n = len(self.jitter_s) if window is None else min(window, len(self.jitter_s))
         j = np.fromiter(self.jitter_s, float, len(self.jitter_s))[len(self.jitter_s) - n:] * 1e3
         d = np.fromiter(self.tick_s, float, len(self.tick_s))[len(self.tick_s) - n:] * 1e3
 
-        def pct(a, q):
+        def pct(a: NDArray[np.float64], q: float) -> float:
             return float(np.percentile(a, q)) if a.size else 0.0
 
         return {
@@ -94,8 +98,8 @@ class LoopStats:
 
 
 class ControlLoop:
-    def __init__(self, core: StationCore, link, clock, *, rate_hz: float = 20.0,
-                 time_scale: float = 1.0):
+    def __init__(self, core: StationCore, link: VehicleLink, clock: Clock, *, rate_hz: float = 20.0,
+                 time_scale: float = 1.0) -> None:
         lo, hi = RATE_RANGE_HZ
         if not (math.isfinite(rate_hz) and lo <= rate_hz <= hi):
             raise ValueError(f"rate = {rate_hz} is outside the allowed range [{lo:g}, {hi:g}] Hz")
@@ -149,7 +153,7 @@ class ControlLoop:
                 log.exception("telemetry subscriber failed")
         return tel
 
-    def _schedule(self, max_ticks: int | None):
+    def _schedule(self, max_ticks: int | None) -> Iterator[float]:
         """The deadlines to sleep until; resuming after each sleep runs that deadline's tick."""
         self._running = True
         deadline = self.clock.now()
@@ -185,7 +189,8 @@ class ControlLoop:
         nearest expected arrival (plus the margin) is wrapped to half a period each side and
         corrected by at most PACE_SLEW of a period per tick, so the grid locks onto the vehicle
         in a few ticks and follows its clock's drift without a jump."""
-        arrival = self.pace()
+        pace = self.pace
+        arrival = None if pace is None else pace()
         if arrival is None:
             return 0.0
         p = self.wall_period_s

@@ -29,6 +29,7 @@ import sys
 import time
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 from gcs.flight import commands as cmd
 from gcs.flight.build import build_flight
@@ -51,10 +52,10 @@ KEEP_MARGIN_S = 10.0
 MCL_CURRENT, MCL_FUTURE = 1, 2
 
 
-def realtime(priority: int = FIFO_PRIORITY) -> dict:
+def realtime(priority: int = FIFO_PRIORITY) -> dict[str, Any]:
     """Ask for SCHED_FIFO and locked memory; say what was granted and, if not, why.
     ``GCS_REALTIME=0`` in the environment asks for neither (the benchmark's comparison)."""
-    out: dict = {"realtime": False, "scheduler": "SCHED_OTHER", "priority": 0, "memory_locked": False}
+    out: dict[str, Any] = {"realtime": False, "scheduler": "SCHED_OTHER", "priority": 0, "memory_locked": False}
     if os.environ.get("GCS_REALTIME") == "0":
         return {**out, "why": "not asked for (GCS_REALTIME=0)"}
     why = []
@@ -77,7 +78,7 @@ def realtime(priority: int = FIFO_PRIORITY) -> dict:
 
 
 class ControlProcess:
-    def __init__(self, part: dict, socket_path: Path):
+    def __init__(self, part: dict[str, Any], socket_path: Path) -> None:
         self.part = part
         self.path = socket_path
         self.channel: chan.Channel | None = None
@@ -93,7 +94,7 @@ class ControlProcess:
         #: the telemetry as TELEMETRY_ALONE, which the next server records but does not show), in
         #: order, handed over when a server attaches: the dive holds what was flown meanwhile
         keep = int((self.orphan_timeout_s + KEEP_MARGIN_S) * float(part.get("rate_hz", 20.0))) + 1000
-        self.unsent: deque = deque(maxlen=min(keep, 200_000))
+        self.unsent: deque[tuple[str, object]] = deque(maxlen=min(keep, 200_000))
         self._heard = time.monotonic()  # the last message from the server (any: it pings)
         self._silent = False  # that was too long ago: the flight has no pilot meanwhile
         self._told_presence = False  # what the server last said of its pilot
@@ -103,7 +104,7 @@ class ControlProcess:
         loop.before_tick = self._before_tick
 
     # --- channel ------------------------------------------------------------------------------
-    def _out(self, topic: str, payload) -> None:
+    def _out(self, topic: str, payload: object) -> None:
         if self.channel is None:  # kept for the next server: what happened meanwhile
             if topic == bus.TELEMETRY:
                 self.unsent.append((bus.TELEMETRY_ALONE, payload))
@@ -170,7 +171,7 @@ class ControlProcess:
             reply = None if rid == 0 else (lambda r, rid=rid: self._reply(rid, r))
             self.flight.submit(command, source, reply)
 
-    def _reply(self, rid: int, r) -> None:
+    def _reply(self, rid: int, r: tuple[Any, ...]) -> None:
         if self.channel is not None:
             self.channel.send("reply", rid, r)
 
@@ -229,6 +230,8 @@ class ControlProcess:
         """Part of what was produced with no server attached, in order, to the new one: at most
         HANDOVER_PER_IDLE messages, and none once the tick's time left is short."""
         c = self.channel
+        if c is None:  # (called with a server attached)
+            return
         for _ in range(HANDOVER_PER_IDLE):
             if not self.unsent or next_deadline - time.monotonic() < 0.004:
                 break

@@ -12,10 +12,15 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+from numpy.typing import ArrayLike
 
 from sim.environment import Environment
 from sim.sensors import SensorSample
+
+if TYPE_CHECKING:
+    from gcs.control.allocation import Allocation
 
 #: What :attr:`Deferred.poll` returns while the vehicle has not answered yet.
 WAITING = object()
@@ -39,23 +44,25 @@ class VehicleLink(Protocol):
     kind: str
     #: True when the vehicle is the simulator (disturbances, faster than real time)
     simulated: bool
-    #: False while the link knows it cannot reach the vehicle
-    ok: bool
     #: why the link is not ok, in words for the pilot (None when it is)
     problem: str | None
     #: (code, severity, message) the link wants in the event log; drained by the failsafes
-    notes: deque
+    notes: deque[tuple[str, str, str]]
+
+    @property
+    def ok(self) -> bool:
+        """False while the link knows it cannot reach the vehicle (an attribute or a property)."""
 
     def read(self) -> SensorSample | None:
         """The newest sensor sample, or None when there is none yet."""
 
-    def send(self, commands) -> None:
+    def send(self, commands: ArrayLike) -> None:
         """Six normalised thruster commands in [-1, 1], for one control period."""
 
     def neutral(self) -> None:
         """Zero thrust now (stopping, watchdog); safe to call from any thread."""
 
-    def health(self) -> dict:
+    def health(self) -> dict[str, Any]:
         """Link-specific counters for the status (frames, errors...)."""
 
     def close(self) -> None:
@@ -64,10 +71,24 @@ class VehicleLink(Protocol):
 
 @runtime_checkable
 class SimulatedLink(VehicleLink, Protocol):
-    environment: Environment
+    @property
+    def environment(self) -> Environment:
+        """The perturbations in force."""
 
     def set_environment(self, env: Environment) -> None:
         """Perturb the simulated world (extra buoyancy, damping, current)."""
+
+
+class _Arms(Protocol):
+    def arm(self) -> None: ...
+
+
+class ArmsTheStation(Protocol):
+    """What :meth:`ArmingLink.arming` needs of the flight (gcs.flight.flight.Flight, which this
+    layer may not import): its core, to arm the station once the vehicle has."""
+
+    @property
+    def core(self) -> _Arms: ...
 
 
 @runtime_checkable
@@ -76,7 +97,7 @@ class ArmingLink(VehicleLink, Protocol):
         """Called once by the flight: ``report(fact)`` tells it what the vehicle did on its own
         that the station must follow ("disarmed"; gcs.flight.commands.VEHICLE_FACTS)."""
 
-    def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
+    def arming(self, flight: ArmsTheStation, *, arm: bool, accept_vehicle_failsafes: bool = False) -> Deferred | None:
         """Ask the vehicle to arm or disarm; a :class:`Deferred` answered by it."""
 
 
@@ -96,7 +117,7 @@ class WatchedLink(VehicleLink, Protocol):
         """The period the link-lost timeout counts: the samples' as they arrive, floored at the
         control period."""
 
-    def predict(self, alloc):
+    def predict(self, alloc: Allocation) -> Allocation:
         """What the vehicle applies of the loop's allocation (its own mixer and authority): the
         :class:`gcs.control.allocation.Allocation` the telemetry reports; its commands unchanged."""
 

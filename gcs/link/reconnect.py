@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from typing import Protocol, TypeVar
 
 BACKOFF_S = (0.05, 1.0)  # first retry delay, cap; doubled on each failed attempt
 
+C = TypeVar("C")  # the link's connection
 
-def reopen(wake: threading.Event, delay: float, open_fn: Callable[[], object],
-           errors: tuple[type[BaseException], ...]) -> tuple[object | None, float, bool]:
+
+def reopen(wake: threading.Event, delay: float, open_fn: Callable[[], C],
+           errors: tuple[type[BaseException], ...]) -> tuple[C | None, float, bool]:
     """``(connection or None, next delay, closing)`` after one wait and one attempt."""
     if wake.wait(delay):
         return None, delay, True
@@ -27,7 +30,16 @@ def reopen(wake: threading.Event, delay: float, open_fn: Callable[[], object],
     return conn, BACKOFF_S[0], False
 
 
-def stop_threads(link, timeout: float = 1.0) -> None:
+class Threaded(Protocol):
+    """What :func:`stop_threads` needs of a link (the serial and MAVLink links have it)."""
+
+    _lock: threading.Condition
+    _closing: bool
+    _wake: threading.Event
+    _threads: list[threading.Thread]
+
+
+def stop_threads(link: Threaded, timeout: float = 1.0) -> None:
     """End a link's reader and writer: ``_closing`` under its lock (the writer drains what is
     queued first), the reconnection wait cut short, each thread joined."""
     with link._lock:

@@ -33,15 +33,20 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import serial
+from numpy.typing import ArrayLike, NDArray
 
 from gcs.link import protocol as proto
 from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
 from gcs.link.samples import from_wire
 from sim.errors import RangeError
 from sim.sensors import ATMOSPHERE_PA, SensorSample
+
+if TYPE_CHECKING:
+    from gcs.link.mavlink.url import MavlinkUrl
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +67,7 @@ class LinkSpec:
     kind: str  # "sim", "serial" or "mavlink"
     path: str | None = None
     baud: int = proto.DEFAULT_BAUD
-    mavlink: object = None  # gcs.link.mavlink.MavlinkUrl
+    mavlink: MavlinkUrl | None = None  # kind "mavlink"
 
 
 def parse_link_spec(spec: str) -> LinkSpec:
@@ -89,7 +94,7 @@ def parse_link_spec(spec: str) -> LinkSpec:
         try:
             baud = int(value)
         except ValueError:
-            baud = None
+            baud = -1  # not a baud: refused below
         if baud not in SERIAL_BAUDS:
             raise RangeError("baud", value, ", ".join(map(str, SERIAL_BAUDS)),
                              f"baud = {value} is not allowed; allowed: {', '.join(map(str, SERIAL_BAUDS))}")
@@ -98,8 +103,9 @@ def parse_link_spec(spec: str) -> LinkSpec:
 
 def check_budget(baud: int, sensor_rate_hz: float) -> float:
     """The vehicle-to-station line load at this baud; refuses a line that cannot carry it."""
-    rates = {proto.SensorSample: sensor_rate_hz, proto.Status: 1.0 / proto.STATUS_S,
-             proto.Heartbeat: 1.0 / proto.HEARTBEAT_S}
+    rates: dict[type[proto.Message] | proto.MessageType, float] = {
+        proto.SensorSample: sensor_rate_hz, proto.Status: 1.0 / proto.STATUS_S,
+        proto.Heartbeat: 1.0 / proto.HEARTBEAT_S}
     load = proto.link_load(rates, baud)
     if load > 0.9:
         ok = [b for b in SERIAL_BAUDS if proto.link_load(rates, b) <= 0.9]
@@ -119,7 +125,7 @@ class SerialLink:
 
     def __init__(self, path: str, *, baud: int = proto.DEFAULT_BAUD, rho_g: float,
                  surface_pressure_pa: float = ATMOSPHERE_PA, sensor_rate_hz: float = 20.0,
-                 name: str = "gcs"):
+                 name: str = "gcs") -> None:
         if baud not in SERIAL_BAUDS:
             raise RangeError("baud", baud, ", ".join(map(str, SERIAL_BAUDS)))
         self.load = check_budget(baud, sensor_rate_hz)
@@ -133,10 +139,10 @@ class SerialLink:
         #: station drains it from the loop (deque appends and pops are thread-safe)
         self.notes: deque[tuple[str, str, str]] = deque(maxlen=100)
         self._lock = threading.Condition()
-        self._port: serial.SerialBase | None = None
+        self._port: serial.Serial | None = None
         self._gen = 0  # connection generation: frames queued for an old connection are dropped
         self._ctrl: list[bytes] = []
-        self._cmd: np.ndarray | None = None
+        self._cmd: NDArray[np.float64] | None = None
         self._cmd_seq = 0
         self._write_error: Exception | None = None
         self._closing = False
@@ -150,7 +156,7 @@ class SerialLink:
         self._hello_sent = -math.inf
         self.handshake = "none"  # none | pending | ok | mismatch
         self.problem: str | None = "not opened"
-        self.vehicle: dict | None = None
+        self.vehicle: dict[str, Any] | None = None
         self.vehicle_state = proto.StateFlag(0)
         self.vehicle_error: int = proto.ErrorCode.NONE
         self.sensor_frames = 0
@@ -173,7 +179,7 @@ class SerialLink:
         """The newest sensor sample of the present connection, or None; never waits."""
         return self._latest if self.ok else None
 
-    def send(self, commands) -> None:
+    def send(self, commands: ArrayLike) -> None:
         """Queue six normalised commands; replaces a command not yet written."""
         c = np.asarray(commands, dtype=float)
         if c.shape != (6,) or not np.all(np.isfinite(c)):
@@ -205,11 +211,11 @@ class SerialLink:
         stop_threads(self)
         self._detach(None)
 
-    def _open_port(self) -> serial.SerialBase:
+    def _open_port(self) -> serial.Serial:
         return serial.serial_for_url(self.path, baudrate=self.baud, timeout=READ_TIMEOUT_S,
                                      write_timeout=WRITE_TIMEOUT_S)
 
-    def _attach(self, port) -> None:
+    def _attach(self, port: serial.Serial) -> None:
         with self._lock:
             self._port = port
             self._gen += 1
@@ -383,7 +389,8 @@ class SerialLink:
                 closing = self._closing
                 data = b"".join(frames)
                 if cmd is not None and self.handshake == "ok" and port is not None:
-                    data += proto.encode_frame(proto.ThrusterCommand(seq=self._cmd_seq, commands=cmd))
+                    data += proto.encode_frame(proto.ThrusterCommand(
+                        seq=self._cmd_seq, commands=cmd))  # type: ignore[arg-type]  # stored as a tuple (__post_init__)
                     self._cmd_seq = (self._cmd_seq + 1) & 0xFFFFFFFF
                     self.commands_sent += 1
             if port is not None and data and gen == self._gen:
@@ -397,7 +404,7 @@ class SerialLink:
                 return
 
     # --- views -------------------------------------------------------------------------------
-    def health(self) -> dict:
+    def health(self) -> dict[str, Any]:
         """Connection state and counters, for the station status under ``link``."""
         age = time.monotonic() - self._latest_rx
         return {

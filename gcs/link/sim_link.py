@@ -8,6 +8,9 @@ simulated vehicle in lock-step with the loop whatever the time scale.
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
+
+from numpy.typing import ArrayLike
 
 from sim.environment import Environment
 from sim.sensors import SensorSample
@@ -19,18 +22,18 @@ class SimLink:
     kind = "sim"
     simulated = True
 
-    def __init__(self, vehicle: Vehicle, period_s: float, *, seed: int = 0, **sim_kw):
+    def __init__(self, vehicle: Vehicle, period_s: float, *, seed: int = 0, **sim_kw: Any) -> None:
         self.sim = Simulator(vehicle, seed=seed, **sim_kw)
         self.period_s = period_s
         self.ok = True
         self.problem: str | None = None
-        self.notes: deque = deque(maxlen=100)
+        self.notes: deque[tuple[str, str, str]] = deque(maxlen=100)
 
     def read(self) -> SensorSample | None:
         """The newest sensor sample (None when the link has none; never for the simulator)."""
         return self.sim.sense()
 
-    def send(self, commands) -> None:
+    def send(self, commands: ArrayLike) -> None:
         """Apply six normalised commands for one control period."""
         self.sim.step(commands, self.period_s)
 
@@ -45,7 +48,7 @@ class SimLink:
     def environment(self) -> Environment:
         return self.sim.environment
 
-    def health(self) -> dict:
+    def health(self) -> dict[str, Any]:
         return {}
 
     def close(self) -> None:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from gcs.shared.bus import SEVERITIES  # one scale for events and alarms
 
@@ -15,7 +17,7 @@ class Alarm:
     severity: str
     since: float
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"code": self.code, "message": self.message, "severity": self.severity,
                 "since": self.since}
 
@@ -24,7 +26,7 @@ class Alarms:
     """The active alarms. ``on_change(action, alarm)`` is told of each raise and clear: the
     station publishes it on its bus, the control process sends it to the server."""
 
-    def __init__(self, on_change=None):
+    def __init__(self, on_change: Callable[[str, Alarm], None] | None = None) -> None:
         self._active: dict[str, Alarm] = {}
         self.on_change = on_change
 

@@ -21,6 +21,7 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Any
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +68,7 @@ class Event:
     wall_time: float = 0.0
     id: int = 0
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
 
@@ -77,9 +78,9 @@ class AcceptedCommand:
 
     t: float  # vehicle time of the last tick before it was applied
     name: str  # e.g. "set_setpoint": stable, recorded in the dive files
-    args: dict
+    args: dict[str, Any]
     source: str  # "api", "websocket", "failsafe", "station", "mission"
-    state: dict | None = None  # the control state right after it (gains, environment...)
+    state: dict[str, Any] | None = None  # the control state right after it (gains, environment...)
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class Shown:
 
     t: float
     text: str
-    data: dict
+    data: dict[str, Any]
     rewound: bool = False
 
 
@@ -97,7 +98,7 @@ Subscriber = Callable[[object], None]
 
 
 class Bus:
-    def __init__(self):
+    def __init__(self) -> None:
         self._subs: dict[str, list[Subscriber]] = {t: [] for t in TOPICS}
         #: Failures per subscriber name, for the status and the tests.
         self.failures: dict[str, int] = {}
@@ -109,7 +110,7 @@ class Bus:
             raise ValueError(f"topic = {topic!r}; allowed: {', '.join(TOPICS)}")
         self._subs[topic].append(fn)
 
-    def publish(self, topic: str, payload) -> None:
+    def publish(self, topic: str, payload: object) -> None:
         for fn in self._subs[topic]:
             try:
                 fn(payload)
@@ -126,7 +127,7 @@ class Bus:
         """The event loop that owns the subscribers (set when the station starts)."""
         self._aio = loop
 
-    def publish_threadsafe(self, topic: str, payload) -> None:
+    def publish_threadsafe(self, topic: str, payload: object) -> None:
         """Publish from any thread: delivered on the event loop's thread (or here, if none)."""
         aio = self._aio
         if aio is None:

@@ -24,6 +24,7 @@ import stat
 import struct
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 #: Big enough for a trajectory of the API's largest body (256 KiB of JSON) after pickling.
 MAX_MESSAGE = 1 << 20
@@ -63,7 +64,8 @@ def private_dir(folder: Path) -> Path:
 def peer_uid(sock: socket.socket) -> int:
     """The user id of the process at the other end of a Unix socket, as the kernel says."""
     creds = sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, struct.calcsize("3i"))
-    return struct.unpack("3i", creds)[1]
+    uid: int = struct.unpack("3i", creds)[1]
+    return uid
 
 
 def check_peer(sock: socket.socket) -> None:
@@ -124,7 +126,7 @@ class Channel:
         self.lost = 0  # other messages given up because the backlog was full
         self.closed = False
 
-    def send(self, *message) -> None:
+    def send(self, *message: Any) -> None:
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         if len(data) > MAX_MESSAGE:
             raise ValueError(f"message of {len(data)} bytes exceeds the channel's {MAX_MESSAGE}")
@@ -162,9 +164,9 @@ class Channel:
             self.backlog.popleft()
         return not self.backlog
 
-    def receive(self) -> list[tuple]:
+    def receive(self) -> list[tuple[Any, ...]]:
         """Every message waiting now (never blocks). Raises Closed when the other end is gone."""
-        out = []
+        out: list[tuple[Any, ...]] = []
         while True:
             try:
                 data = self.sock.recv(MAX_MESSAGE)
@@ -182,7 +184,7 @@ class Channel:
                 raise Closed("closed by the other end")
             out.append(pickle.loads(data))
 
-    def _closed(self, exc) -> None:
+    def _closed(self, exc: OSError | None) -> None:
         self.closed = True
 
     def close(self) -> None:

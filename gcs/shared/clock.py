@@ -8,6 +8,17 @@ from __future__ import annotations
 
 import asyncio
 import time
+from typing import Protocol
+
+
+class Clock(Protocol):
+    """What the control loop needs of a clock: :class:`WallClock` or :class:`SteppedClock`."""
+
+    def now(self) -> float: ...
+
+    async def sleep_until(self, deadline: float) -> None: ...
+
+    def sleep_until_blocking(self, deadline: float) -> None: ...
 
 
 class WallClock:
@@ -36,7 +47,7 @@ class SteppedClock:
     and check the loop's overrun accounting.
     """
 
-    def __init__(self, start: float = 0.0):
+    def __init__(self, start: float = 0.0) -> None:
         self.t = start
 
     def now(self) -> float:

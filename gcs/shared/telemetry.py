@@ -9,6 +9,7 @@ in the names (``_m``, ``_deg``, ``_n``...) because degrees appear only at the st
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 #: Field name -> (unit, description). Order is the CSV column order.
 FIELDS: dict[str, tuple[str, str]] = {
@@ -72,7 +73,7 @@ class TelemetrySample:
     auto_depth: bool = False
     auto_heading: bool = False
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A plain dict for JSON. Built field by field: ``dataclasses.asdict`` deep-copies and
         costs about ten times more, and this runs on every tick for each consumer."""
         d = {name: getattr(self, name) for name in _NAMES}

@@ -4,7 +4,10 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
+
+if TYPE_CHECKING:
+    from gcs.flight.flight import Flight
 
 #: command name (as recorded in dive files) -> its class; filled as each class is defined
 REGISTRY: dict[str, type[Command]] = {}
@@ -17,15 +20,15 @@ class Command:
     in_replay: ClassVar[bool] = False
     recorded: ClassVar[bool] = True
 
-    def apply(self, f):  # pragma: no cover - every command overrides it
+    def apply(self, f: Flight) -> object:  # pragma: no cover - every command overrides it
         """Change ``f`` (the :class:`gcs.flight.flight.Flight`) or raise; may return a result."""
         raise NotImplementedError
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         """The command's arguments as recorded (JSON-able)."""
         return asdict(self)
 
-    def __init_subclass__(cls, **kw):
+    def __init_subclass__(cls, **kw: Any) -> None:
         super().__init_subclass__(**kw)
         known = REGISTRY.get(cls.name)
         if known is not None and known.__qualname__ != cls.__qualname__:

@@ -4,17 +4,21 @@ failsafes' actions, the control lease, status and shutdown (see :mod:`gcs.flight
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from gcs.control.gains import AxisGains, GainSet, preset
 from gcs.control.reference import waypoint_array
 from gcs.flight.commands.base import Command
-from gcs.link import ArmingLink, ModeLink
+from gcs.link import ArmingLink, Deferred, ModeLink, SimulatedLink
 from gcs.shared.errors import Conflict
 from sim.environment import AXES as ENV_AXES
 from sim.environment import Environment
+
+if TYPE_CHECKING:
+    from gcs.flight.flight import Flight
 
 
 @dataclass(frozen=True)
@@ -25,12 +29,13 @@ class Arm(Command):
     name: ClassVar[str] = "arm"
     accept_vehicle_failsafes: bool = False
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> Deferred | None:
         if isinstance(f.link, ArmingLink):  # the vehicle arms itself: it must say yes first
             return f.link.arming(f, arm=True, accept_vehicle_failsafes=self.accept_vehicle_failsafes)
         f.core.arm()
+        return None
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         """Recorded as before the override existed, unless it was used (then it shows)."""
         return {"accept_vehicle_failsafes": True} if self.accept_vehicle_failsafes else {}
 
@@ -40,10 +45,11 @@ class Disarm(Command):
     name: ClassVar[str] = "disarm"
     in_replay: ClassVar[bool] = True
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> Deferred | None:
         f.core.disarm()  # neutral from this tick, whatever the vehicle answers
         if isinstance(f.link, ArmingLink):
             return f.link.arming(f, arm=False)
+        return None
 
 
 @dataclass(frozen=True)
@@ -54,7 +60,7 @@ class SetModes(Command):
     auto_depth: bool | None = None
     auto_heading: bool | None = None
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         if isinstance(f.link, ModeLink):
             if self.auto_depth and (why := f.link.depth_held_by_vehicle() or f.link.auto_refusal("depth")):
                 raise Conflict(why)
@@ -72,11 +78,11 @@ class SetGains(Command):
     depth: AxisGains | None = None
     yaw: AxisGains | None = None
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         g = f.core.gains
         f.core.set_gains(GainSet(depth=self.depth or g.depth, yaw=self.yaw or g.yaw))
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         return {k: (None if v is None else v.to_json()) for k, v in
                 (("depth", self.depth), ("yaw", self.yaw))}
 
@@ -86,7 +92,7 @@ class ApplyPreset(Command):
     name: ClassVar[str] = "apply_preset"
     preset: str = ""
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.set_gains(preset(self.preset))
 
 
@@ -96,7 +102,7 @@ class SetSetpoint(Command):
     depth_m: float | None = None
     yaw_deg: float | None = None
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.set_setpoint(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
 
 
@@ -111,19 +117,19 @@ class SetTrajectory(Command):
     to the control process as they are (a memory copy to unpickle)."""
 
     name: ClassVar[str] = "set_trajectory"
-    depth_m: tuple | list | np.ndarray | None = None
-    yaw_deg: tuple | list | np.ndarray | None = None
+    depth_m: tuple[Any, ...] | list[Any] | NDArray[np.float64] | None = None
+    yaw_deg: tuple[Any, ...] | list[Any] | NDArray[np.float64] | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("depth_m", "yaw_deg"):
             pts = getattr(self, name)
             if pts is not None and not isinstance(pts, np.ndarray):
                 object.__setattr__(self, name, waypoint_array(name, pts))
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.set_trajectory(depth_m=self.depth_m, yaw_deg=self.yaw_deg)
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         """The waypoint arrays as they are: the loop publishes every accepted command, and
         turning twenty thousand waypoints into lists there cost it milliseconds; the recorder
         makes them JSON in the server (gcs.recording.schemas.jsonable)."""
@@ -134,7 +140,7 @@ class SetTrajectory(Command):
 class CancelTrajectory(Command):
     name: ClassVar[str] = "cancel_trajectory"
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.cancel_trajectory()
 
 
@@ -148,7 +154,7 @@ class PilotInput(Command):
     heave: float = 0.0
     yaw: float = 0.0
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.set_pilot_input(f.clock.now(), surge=self.surge, sway=self.sway, heave=self.heave,
                                yaw=self.yaw)
 
@@ -159,18 +165,18 @@ class SetDisturbance(Command):
 
     name: ClassVar[str] = "set_environment"
     buoyancy_n: float = 0.0
-    damping_scale: dict = field(default_factory=dict)
-    current_mps: tuple = (0.0, 0.0, 0.0)
+    damping_scale: dict[str, float] = field(default_factory=dict)
+    current_mps: tuple[float, ...] = (0.0, 0.0, 0.0)
 
     def environment(self) -> Environment:
         return Environment(buoyancy_n=self.buoyancy_n,
                            damping_scale={**dict.fromkeys(ENV_AXES, 1.0), **self.damping_scale},
-                           current_mps=tuple(self.current_mps))
+                           current_mps=cast(tuple[float, float, float], tuple(self.current_mps)))  # checked there
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         if not f.link.simulated:
             raise Conflict("disturbances exist only on the simulator; this link is hardware")
-        f.link.set_environment(self.environment())
+        cast(SimulatedLink, f.link).set_environment(self.environment())  # a simulated link is one
 
 
 @dataclass(frozen=True)
@@ -179,7 +185,7 @@ class Surface(Command):
 
     name: ClassVar[str] = "surface"
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.surface()
 
 
@@ -191,7 +197,7 @@ class Hold(Command):
     depth: bool = False
     heading: bool = False
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         core = f.core
         if core.trajectory_active():
             core.cancel_trajectory()
@@ -207,7 +213,7 @@ class Rehold(Command):
 
     name: ClassVar[str] = "rehold"
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.rehold()
 
 
@@ -246,7 +252,7 @@ class PilotPresence(Command):
     recorded: ClassVar[bool] = False
     connected: bool = False
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.pilot_connected = self.connected
 
 
@@ -261,7 +267,7 @@ class QueryStatus(Command):
     in_replay: ClassVar[bool] = True
     recorded: ClassVar[bool] = False
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> dict[str, Any]:
         f.status_queries += 1
         return f.status(raw=True)
 
@@ -275,7 +281,7 @@ class Shutdown(Command):
     in_replay: ClassVar[bool] = True
     recorded: ClassVar[bool] = False
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         f.core.disarm()
         f.link.neutral()
         f.loop.stop()

@@ -4,10 +4,14 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from gcs.flight.commands.base import Command
-from gcs.identify.command import prepare_model, set_model, start_manoeuvre
+from gcs.identify.command import PreparedModel, prepare_model, set_model, start_manoeuvre
+
+if TYPE_CHECKING:
+    from gcs.flight.flight import Flight
+    from sim.vehicle import Vehicle
 
 
 @dataclass(frozen=True)
@@ -17,7 +21,7 @@ class StartIdentification(Command):
     recorded command is the dive's marker of the manoeuvre."""
 
     name: ClassVar[str] = "start_identification"
-    axes: tuple = ("heave", "yaw")
+    axes: tuple[str, ...] = ("heave", "yaw")
     depth_m: float | None = None
     yaw_deg: float | None = None
     depth_amplitude_m: float = 0.2
@@ -25,10 +29,10 @@ class StartIdentification(Command):
     duration_s: float = 180.0
     seed: int = 0
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> dict[str, Any]:
         return start_manoeuvre(f, self)
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         return {**asdict(self), "axes": list(self.axes)}
 
 
@@ -40,19 +44,19 @@ class SetModel(Command):
     trajectory (or the identification manoeuvre) runs: its feed-forward would jump."""
 
     name: ClassVar[str] = "set_model"
-    overlay: dict | None = None
+    overlay: dict[str, Any] | None = None
     #: the overlay laid over the vehicle and the model state it gives, built where the command
     #: is made (:meth:`over`) so that the loop only swaps them in
-    prepared: object | None = field(default=None, compare=False, repr=False)
+    prepared: PreparedModel | None = field(default=None, compare=False, repr=False)
 
     @classmethod
-    def over(cls, vehicle, overlay: dict | None) -> SetModel:
+    def over(cls, vehicle: Vehicle, overlay: dict[str, Any] | None) -> SetModel:
         """The command for ``vehicle`` (the flight's), its model built here, off the loop;
         RangeError for an overlay that does not fit the vehicle."""
         return cls(overlay=overlay, prepared=prepare_model(vehicle, overlay))
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         set_model(f, self.overlay, self.prepared)
 
-    def args(self) -> dict:
+    def args(self) -> dict[str, Any]:
         return {"overlay": self.overlay}

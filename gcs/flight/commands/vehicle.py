@@ -8,13 +8,16 @@ when the pilot handed depth hold to the vehicle.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from gcs.flight.commands.base import Command
 from gcs.flight.core import CommandError
 from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.link import MavlinkLink
 from gcs.shared.errors import Conflict
+
+if TYPE_CHECKING:
+    from gcs.flight.flight import Flight
 
 
 @dataclass(frozen=True)
@@ -25,7 +28,7 @@ class VehicleDisarmed(Command):
     needs_control: ClassVar[bool] = False
     in_replay: ClassVar[bool] = True
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         if f.core.armed:
             f.core.disarm()
             f.record_event("vehicle_disarmed_itself", "the vehicle disarmed: the station disarms too", "warning")
@@ -40,7 +43,7 @@ class SetVehicleMode(Command):
     name: ClassVar[str] = "set_vehicle_mode"
     mode: str = "MANUAL"
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> None:
         if self.mode not in ardusub.OFFERED_MODES:
             raise CommandError("mode", self.mode, ", ".join(ardusub.OFFERED_MODES))
         if not isinstance(f.link, MavlinkLink):
@@ -61,7 +64,7 @@ class SetVehicleAuthority(Command):
 
     name: ClassVar[str] = "set_vehicle_authority"
 
-    def apply(self, f):
+    def apply(self, f: Flight) -> dict[str, Any]:
         if not isinstance(f.link, MavlinkLink):
             raise Conflict("the pilot gain exists only on a MAVLink link")
         return f.link.request_full_authority()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from sim.errors import RangeError
 
@@ -28,7 +29,7 @@ DEPTH_OFF = "auto_depth_off"
 HEADING_OFF = "auto_heading_off"
 
 
-def _opt(flag: str, unit: str, help: str, allowed: tuple[str, ...] | None = None):
+def _opt(flag: str, unit: str, help: str, allowed: tuple[str, ...] | None = None) -> dict[str, Any]:
     return {"flag": flag, "unit": unit, "help": help, "allowed": allowed}
 
 
@@ -71,7 +72,9 @@ class FailsafeConfig:
     loop_stall_periods: int = field(default=3, metadata=_opt(
         "--loop-stall-periods", "periods", "the watchdog thread sends neutral when the loop has not ticked this long"))
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
+        lo: float
+        hi: float
         for name, lo, hi in (("link_lost_periods", 1, 100), ("sensor_stale_periods", 1, 1000),
                              ("loop_stall_periods", 1, 100)):
             v = getattr(self, name)
@@ -107,5 +110,5 @@ class FailsafeConfig:
             raise RangeError("max_depth_m", self.max_depth_m, f"(0, {rating_m:g}] m (the vehicle's rating)")
         return float(self.max_depth_m)
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

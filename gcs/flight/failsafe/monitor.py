@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from gcs.control.estimator import HeldReadings
 from gcs.flight.core import PilotInput
@@ -122,7 +123,7 @@ class FailsafeMonitor:
         self.depth_stale = False
         self.attitude_stale = False
         #: per axis ("depth", "heading"): [last reading, since when it repeats while pushed]
-        self._repeat: dict[str, list] = {"depth": [None, None], "heading": [None, None]}
+        self._repeat: dict[str, list[float | None]] = {"depth": [None, None], "heading": [None, None]}
         self.frozen: dict[str, bool] = {"depth": False, "heading": False}
         self._leak = False
         self._too_deep = False
@@ -144,7 +145,7 @@ class FailsafeMonitor:
             sample = self._last_sample
         self._last_sample = sample
         self._link(now, sample, v, d)
-        if self.link_up:
+        if self.link_up and sample is not None:  # (up: this tick's sample is there)
             d.sample = self._vehicle(now, sample, v, d)
         self._pilot_input(now, v, d)
         self._pilot(now, v, d)
@@ -152,7 +153,7 @@ class FailsafeMonitor:
 
     def _link(self, now: float, s: SensorSample | None, v: Vitals, d: Decision) -> None:
         fresh = self._fresh = s is not None and s.t != self._last_t
-        if fresh:
+        if fresh and s is not None:
             self._last_t, self._fresh_at = s.t, now
         age = math.inf if self._fresh_at is None else now - self._fresh_at
         timeout = max(self.link_timeout_s, self.config.link_lost_periods * v.sample_period_s)
@@ -300,7 +301,7 @@ class FailsafeMonitor:
         d.alarms["max_depth"] = (too_deep, "warning",
                                  f"beyond the maximum depth {self.max_depth_m:g} m: no further descent commanded")
 
-    def _stale_edge(self, d: Decision, what: str, stale: bool, was: bool, now: float, at) -> None:
+    def _stale_edge(self, d: Decision, what: str, stale: bool, was: bool, now: float, at: float | None) -> None:
         code = f"{what}_stale"
         msg = f"{what} sensor stale: no valid reading" + (
             "" if at is None else f" for {(now - at) * 1e3:.0f} ms")
@@ -361,7 +362,7 @@ class FailsafeMonitor:
                                   f"no pilot connected (action: {c.pilot_lost_action})")
 
     # --- views -------------------------------------------------------------------------------
-    def state(self, now: float) -> dict:
+    def state(self, now: float) -> dict[str, Any]:
         return {
             "link_up": self.link_up,
             "link_timeout_s": self.link_timeout_s,

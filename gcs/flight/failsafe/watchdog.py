@@ -12,8 +12,13 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from gcs.flight.failsafe.config import EPS
+
+if TYPE_CHECKING:
+    from gcs.flight.loop import ControlLoop
+    from gcs.link import VehicleLink
 
 log = logging.getLogger(__name__)
 
@@ -31,8 +36,8 @@ class LoopWatchdog:
     command for real seconds, while a faster-than-real-time simulator stalls along with the loop.
     """
 
-    def __init__(self, loop, link, *, stall_s: float, now: Callable[[], float] = time.monotonic,
-                 poll_s: float | None = None):
+    def __init__(self, loop: ControlLoop, link: VehicleLink, *, stall_s: float,
+                 now: Callable[[], float] = time.monotonic, poll_s: float | None = None) -> None:
         self.loop = loop
         self.link = link
         self.stall_s = stall_s

@@ -9,6 +9,7 @@ link, the loop, the clock, the alarms and ``record_event``.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 from gcs.flight import commands as cmd
 from gcs.flight.failsafe.config import (
@@ -25,6 +26,9 @@ from gcs.flight.failsafe.monitor import FailsafeMonitor, Vitals
 from gcs.flight.failsafe.watchdog import LoopWatchdog
 from gcs.link import WatchedLink
 from sim.sensors import SensorSample
+
+if TYPE_CHECKING:
+    from gcs.flight.flight import Flight
 
 #: The command each monitor action stands for.
 ACTIONS = {
@@ -49,7 +53,7 @@ VEHICLE_RESTARTED = "vehicle_restarted"
 class FlightFailsafes:
     STALL_ALARM_S = 5.0
 
-    def __init__(self, flight, config: FailsafeConfig):
+    def __init__(self, flight: Flight, config: FailsafeConfig) -> None:
         self.flight = flight
         self.config = config
         loop = flight.loop
@@ -76,13 +80,13 @@ class FlightFailsafes:
                 self.monitor.suspended = {}
                 if core.auto_depth or core.auto_heading:
                     f.apply_now(cmd.SetModes(auto_depth=False, auto_heading=False), source="failsafe")
-        watched = isinstance(link, WatchedLink)
-        if watched:
-            self._link_conditions(link)
+        watched = link if isinstance(link, WatchedLink) else None
+        if watched is not None:
+            self._link_conditions(watched)
         v = Vitals(armed=core.armed, auto_depth=core.auto_depth, auto_heading=core.auto_heading,
                    surfacing=core.surfacing, pilot=core.pilot, pilot_connected=f.pilot_connected,
                    link_ok=bool(link.ok), link_problem=link.problem, push=self.push(),
-                   sample_period_s=link.sample_period_s() if watched else 0.0)
+                   sample_period_s=watched.sample_period_s() if watched is not None else 0.0)
         d = self.monitor.update(now, sample, v)
         for a in d.actions:
             f.apply_now(ACTIONS[a], source="failsafe")
@@ -100,7 +104,7 @@ class FlightFailsafes:
                      "control loop stalled: the watchdog commanded neutral", "critical")
         return d.sample
 
-    def _link_conditions(self, link) -> None:
+    def _link_conditions(self, link: WatchedLink) -> None:
         """The link's own alarms (another driver, streams overridden, depth disagreeing, the
         vehicle's gain or mode): raised and cleared as the link says; the action of one that
         rises (an auto mode off) applied once, as a failsafe command."""
@@ -125,6 +129,6 @@ class FlightFailsafes:
         yaw = tel.tau_yaw_nm / amax[5] if amax[5] else 0.0
         return (float(heave), float(yaw))
 
-    def status(self, now: float) -> dict:
+    def status(self, now: float) -> dict[str, Any]:
         return {**self.monitor.state(now), "surfacing": self.flight.core.surfacing,
                 "loop_stalls": self.watchdog.stalls, "config": self.config.to_json()}

@@ -19,6 +19,11 @@ their axis and are refused, naming the gain and the parameters, while it is less
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 #: ArduSub's defaults (ArduSub/Parameters.cpp)
 JS_DEFAULTS = {"JS_GAIN_DEFAULT": 0.5, "JS_GAIN_MAX": 1.0, "JS_GAIN_MIN": 0.25, "JS_GAIN_STEPS": 4.0,
@@ -43,7 +48,7 @@ def initial_gain(p: dict[str, float]) -> float:
 
 
 class Authority:
-    def __init__(self):
+    def __init__(self) -> None:
         self.params: dict[str, float] = {}
         self.gain: float | None = None  # None until known (parameters read or PilotGain heard)
         self.gain_source: str | None = None
@@ -81,9 +86,10 @@ class Authority:
 
     def fraction(self) -> tuple[float, float, float, float]:
         """The fraction of each axis' maximum the vehicle can apply: its scale, at most 1."""
-        return tuple(min(1.0, s) for s in self.scales())
+        sx, sy, sz, sr = self.scales()
+        return min(1.0, sx), min(1.0, sy), min(1.0, sz), min(1.0, sr)
 
-    def manual_control(self, n) -> tuple[int, int, int, int]:
+    def manual_control(self, n: Sequence[float] | NDArray[np.float64]) -> tuple[int, int, int, int]:
         """(x, y, z, r) for the normalised wrench ``n`` (surge, sway, heave down, yaw in [-1, 1]):
         each divided by its scale, so the vehicle's (pwm − 1500)/400 equals it while it is within
         :meth:`fraction`; beyond, the stick is full and the vehicle clips. The firmware truncates
@@ -118,7 +124,7 @@ class Authority:
                     "presses) or raise the gain on the pilot's joystick")
         return None
 
-    def view(self) -> dict:
+    def view(self) -> dict[str, Any]:
         f = self.fraction()
         return {"pilot_gain": self.gain, "gain_source": self.gain_source, "thr_gain": self.thr_gain,
                 "input_hold": self.input_hold, "roll_pitch": self.roll_pitch,

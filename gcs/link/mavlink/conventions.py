@@ -16,12 +16,20 @@
 from __future__ import annotations
 
 import os
+from typing import Any, TypeAlias
 
 os.environ.setdefault("MAVLINK20", "1")  # MAVLink 2 framing, before pymavlink is imported
 
 import numpy as np  # noqa: E402
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import ardupilotmega as mav  # noqa: E402
+from numpy.typing import ArrayLike, NDArray  # noqa: E402
+from pymavlink import mavutil as mavutil  # noqa: E402  (the link's modules import it from here)
+from pymavlink.dialects.v20 import ardupilotmega  # noqa: E402
+
+#: the dialect's module: its messages, enums and constants (the link's modules import it from here)
+mav = ardupilotmega
+#: a message of the dialect, and a pymavlink connection (``mavutil.mavfile``): pymavlink has no types
+MavMessage: TypeAlias = Any
+MavConnection: TypeAlias = Any
 
 #: ArduSub's custom modes (number -> name), pymavlink's table plus MANUAL where it lacks it
 MODES: dict[int, str] = {**mavutil.mode_mapping_sub, 19: "MANUAL"}
@@ -41,15 +49,16 @@ GCS_SYSTEM, GCS_COMPONENT = 255, mav.MAV_COMP_ID_MISSIONPLANNER
 ARMING_DISARM_CODE = 0
 
 
-def normalised(tau, axis_max) -> np.ndarray:
+def normalised(tau: ArrayLike, axis_max: ArrayLike) -> NDArray[np.float64]:
     """(surge, sway, heave down, yaw) of the wrench ``tau`` (6, N and N m) as fractions of
     each axis' maximum, in [-1, 1]."""
     t = np.asarray(tau, dtype=float)[list(AXES)]
     m = np.asarray(axis_max, dtype=float)[list(AXES)]
-    return np.clip(np.divide(t, m, out=np.zeros(4), where=m > 0.0), -1.0, 1.0)
+    n: NDArray[np.float64] = np.clip(np.divide(t, m, out=np.zeros(4), where=m > 0.0), -1.0, 1.0)
+    return n
 
 
-def manual_control(tau, axis_max) -> tuple[int, int, int, int]:
+def manual_control(tau: ArrayLike, axis_max: ArrayLike) -> tuple[int, int, int, int]:
     """(x, y, z, r) of MANUAL_CONTROL for the wrench ``tau`` at pilot gain 1 (the vehicle's gain
     in force is :class:`gcs.link.mavlink.authority.Authority`'s)."""
     n = normalised(tau, axis_max)
@@ -60,9 +69,10 @@ def manual_control(tau, axis_max) -> tuple[int, int, int, int]:
 NEUTRAL = (0, 0, 500, 0)
 
 
-def axis_inputs(x: int, y: int, z: int, r: int) -> np.ndarray:
+def axis_inputs(x: int, y: int, z: int, r: int) -> NDArray[np.float64]:
     """The inverse: normalised (surge, sway, heave down, yaw) in [-1, 1] of one MANUAL_CONTROL."""
-    return np.clip(np.array([x / 1000.0, y / 1000.0, (500.0 - z) / 500.0, r / 1000.0]), -1.0, 1.0)
+    n: NDArray[np.float64] = np.clip(np.array([x / 1000.0, y / 1000.0, (500.0 - z) / 500.0, r / 1000.0]), -1.0, 1.0)
+    return n
 
 
 def streams(rate_hz: float, pressure: int = mav.MAVLINK_MSG_ID_SCALED_PRESSURE2) -> dict[int, float]:

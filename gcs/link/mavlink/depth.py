@@ -48,7 +48,7 @@ def tolerance_m(depth_m: float) -> float:
 
 
 class DepthSource:
-    def __init__(self, rho_g: float, *, water_baro: int = 1, asked_period_s: float = 0.02):
+    def __init__(self, rho_g: float, *, water_baro: int = 1, asked_period_s: float = 0.02) -> None:
         if water_baro not in (0, 1, 2):
             raise ValueError(f"water_baro = {water_baro} is outside the allowed range [0, 2]")
         self.rho_g = rho_g
@@ -64,7 +64,7 @@ class DepthSource:
         self.autopilot_rx = -math.inf
         self._surface: deque[tuple[float, float]] = deque()
         self.surface_pressure_pa: float | None = None
-        self.surface_from = None  # "autopilot depth" | "pressure"
+        self.surface_from: str | None = None  # "autopilot depth" | "pressure"
         self._disagree_since: float | None = None
         self.disagreement_m = math.nan
 

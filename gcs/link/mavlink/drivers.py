@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 #: a sender's inputs this recent count as "streaming inputs" (Cockpit sends MANUAL_CONTROL at 10 Hz)
 INPUTS_RECENT_S = 2.0
@@ -43,7 +44,7 @@ class Sender:
 
 
 class OtherDrivers:
-    def __init__(self, own: tuple[int, int]):
+    def __init__(self, own: tuple[int, int]) -> None:
         self.own = own
         #: the vehicle's GCS system id (from its parameters; 255 until they are read)
         self.gcs_sysid = own[0]
@@ -58,7 +59,7 @@ class OtherDrivers:
             return None
         s = self.senders.get((sysid, compid))
         new = s is None
-        if new:
+        if s is None:
             s = self.senders[(sysid, compid)] = Sender(sysid, compid, now, now)
         s.last_t = now
         if is_input:
@@ -89,7 +90,7 @@ class OtherDrivers:
                 "the vehicle takes the last writer's inputs, and its heartbeats hide the station's loss from "
                 "the vehicle's GCS failsafe")
 
-    def view(self, now: float) -> list[dict]:
+    def view(self, now: float) -> list[dict[str, Any]]:
         return [{"system": s.sysid, "component": s.compid, "heartbeats": s.heartbeats, "inputs": s.inputs,
                  "last_seen_s": round(now - s.last_t, 2), "present": now - s.last_t < GONE_S}
                 for s in self._all()]

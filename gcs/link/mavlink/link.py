@@ -26,13 +26,16 @@ import logging
 import math
 import time
 from collections import deque
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from gcs.link import WAITING, Deferred
+from gcs.link import WAITING, ArmsTheStation, Deferred
 from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.authority import GAIN_INC, gain_button, presses_to_full
-from gcs.link.mavlink.conventions import mav
+from gcs.link.mavlink.conventions import MavMessage, mav
 from gcs.link.mavlink.session import (
     COMMAND_TIMEOUT_S,
     COMMAND_TRIES,
@@ -46,11 +49,15 @@ from gcs.link.mavlink.session import (
     ArmRequest,
     VehicleSession,
 )
-from gcs.link.mavlink.transport import HEARTBEAT_S, IO_PRIORITY, MavlinkLinkError, plausible_header
+from gcs.link.mavlink.transport import HEARTBEAT_S, IO_PRIORITY, Manual, MavlinkLinkError, plausible_header
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.shared.errors import Conflict
 from sim.sensors import SensorSample
 from sim.vehicle import Vehicle, forces_from_commands
+
+if TYPE_CHECKING:
+    from gcs.control.allocation import Allocation
+    from gcs.link.mavlink.mixer import MotorMap
 
 __all__ = [
     "ARM_TIMEOUT_S", "COMMAND_TIMEOUT_S", "COMMAND_TRIES", "FOREIGN_LIST_S", "HEARTBEAT_LOST_S", "HEARTBEAT_S",
@@ -73,7 +80,7 @@ class MavlinkLink(VehicleSession):
     simulated = False
 
     def __init__(self, url: MavlinkUrl, vehicle: Vehicle, *, rate_hz: float,
-                 clock=time.monotonic):
+                 clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(url, vehicle, rate_hz=rate_hz, clock=clock)
         self.T = vehicle.thruster_matrix()
         self.lo, self.hi = vehicle.thruster_limits()
@@ -84,10 +91,11 @@ class MavlinkLink(VehicleSession):
         self.manual_sent = 0
         self.manual_invalid = 0
         self._latency: deque[float] = deque(maxlen=LATENCY_KEEP)
-        self._latency_view: tuple[float, dict] | None = None  # (when, percentiles) last computed
+        self._latency_view: tuple[float, dict[str, Any]] | None = None  # (when, percentiles) last computed
         self.stale_periods = 0  # MANUAL_CONTROL sent from a sample already used
         self._last_used_rx: float | None = None
         self._read_rx: float | None = None
+        self.motor_map: MotorMap | None
         try:
             from gcs.link.mavlink.mixer import MotorMap
 
@@ -95,8 +103,9 @@ class MavlinkLink(VehicleSession):
         except ValueError:
             self.motor_map = None  # a frame other than the vectored one: no mixer model
         self._buttons: deque[int] = deque()  # button masks for the next MANUAL_CONTROLs
-        self.authority_request: dict | None = None
-        self._normalised: tuple | None = None  # (commands, their normalised wrench) of the last predict()
+        self.authority_request: dict[str, Any] | None = None
+        #: (commands, their normalised wrench) of the last predict()
+        self._normalised: tuple[object, NDArray[np.float64]] | None = None
 
     # --- the link interface ------------------------------------------------------------------
     @property
@@ -116,7 +125,7 @@ class MavlinkLink(VehicleSession):
         """When (station clock) the newest ATTITUDE arrived: the loop ticks just after it."""
         return None if self._latest_rx is None else self._latest_rx
 
-    def send(self, commands) -> None:
+    def send(self, commands: ArrayLike | None) -> None:
         """The wrench the loop's thruster commands apply, as the next MANUAL_CONTROL."""
         c = np.asarray(commands, dtype=float)
         if c.shape != (6,) or not np.all(np.isfinite(c)):
@@ -127,7 +136,7 @@ class MavlinkLink(VehicleSession):
             self._manual = (x, y, z, r, self._read_rx)
             self._lock.notify()
 
-    def _normalise(self, commands, c) -> np.ndarray:
+    def _normalise(self, commands: object, c: NDArray[np.float64]) -> NDArray[np.float64]:
         """The wrench the thruster commands apply, as fractions of each axis' maximum; the one
         :meth:`predict` computed this tick for the same commands is taken, not computed again."""
         cached = self._normalised
@@ -141,11 +150,11 @@ class MavlinkLink(VehicleSession):
             self._lock.notify()
 
     # --- arming and modes (called on the loop's thread; they only queue) ---------------------
-    def attach(self, report) -> None:
+    def attach(self, report: Callable[[str], None]) -> None:
         """What the vehicle does on its own that the station must follow, told by name."""
         self.report = report
 
-    def arming(self, flight, *, arm: bool, accept_vehicle_failsafes: bool = False):
+    def arming(self, flight: ArmsTheStation, *, arm: bool, accept_vehicle_failsafes: bool = False) -> Deferred | None:
         """Arm or disarm the vehicle; answered by its COMMAND_ACK. On an accepted arm the
         station arms too; a refusal is a Conflict (409) with the vehicle's answer."""
         if self.target is None:
@@ -158,7 +167,7 @@ class MavlinkLink(VehicleSession):
                 raise Conflict("arming refused before asking the vehicle: " + "; ".join(problems))
         req = self.request_arming(arm)
 
-        def poll():
+        def poll() -> object:
             if not req.done:
                 if self.clock() - req.sent_at <= ARM_TIMEOUT_S:
                     return WAITING
@@ -178,7 +187,7 @@ class MavlinkLink(VehicleSession):
 
         return Deferred(poll)
 
-    def request_full_authority(self) -> dict:
+    def request_full_authority(self) -> dict[str, Any]:
         """Bring the vehicle to pilot gain 1, on the pilot's explicit choice: JS_GAIN_MAX = 1 if
         lower and JS_GAIN_DEFAULT = 1 (the gain the vehicle boots with), then the gain_inc button
         (the one whose BTNn_FUNCTION is 42) pressed until the gain is JS_GAIN_MAX. Each press is
@@ -234,14 +243,14 @@ class MavlinkLink(VehicleSession):
         super().close()
 
     # --- the pilot's input, as the writer writes it ------------------------------------------
-    def _manual_message(self, manual: tuple):
+    def _manual_message(self, manual: Manual) -> MavMessage | None:
         if self.target is None:
             return None
         with self._lock:
             buttons = self._buttons.popleft() if self._buttons else 0
         return mav.MAVLink_manual_control_message(self.target, *manual[:4], buttons)
 
-    def _manual_written(self, manual: tuple) -> None:
+    def _manual_written(self, manual: Manual) -> None:
         self.manual_sent += 1
         self._account(manual[4])
 
@@ -287,7 +296,7 @@ class MavlinkLink(VehicleSession):
     def sample_period_s(self) -> float:
         return self.streams.sample_period_s()
 
-    def predict(self, alloc):
+    def predict(self, alloc: Allocation) -> Allocation:
         """What the vehicle applies of the loop's allocation (the telemetry reports this): the
         MANUAL_CONTROL the commands become, within the authority the gain leaves, through
         ArduSub's own mixer (``output_armed_stabilizing_vectored``: each motor clipped on its own,
@@ -332,7 +341,7 @@ class MavlinkLink(VehicleSession):
         return self.authority.refusal(axis)
 
     # --- views -------------------------------------------------------------------------------
-    def latency(self) -> dict:
+    def latency(self) -> dict[str, Any]:
         """Percentiles of the kept latencies, recomputed at most every LATENCY_EVERY_S: the status
         that shows them is built on the loop's thread four times a second, and sorting 20,000
         samples each time would cost it about 1.6 ms."""
@@ -347,7 +356,7 @@ class MavlinkLink(VehicleSession):
         self._latency_view = (now, view)
         return view
 
-    def health(self) -> dict:
+    def health(self) -> dict[str, Any]:
         conn = self._conn
         parser = conn.mav if conn is not None else None
         now = self.clock()

@@ -39,6 +39,7 @@ from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from sim.vehicle import Vehicle, commands_from_forces, forces_from_commands
 
@@ -161,7 +162,7 @@ def throttle_bidirectional(thr01: float) -> float:
 
 
 def vectored(inputs: MotorInputs | Sequence[float], params: Mapping[str, float] | None = None, *,
-             throttle_thrust_max: float = 1.0) -> np.ndarray:
+             throttle_thrust_max: float = 1.0) -> NDArray[np.float64]:
     """``output_armed_stabilizing_vectored``: the six motor outputs in [-1, 1] (motor 1 first).
 
     ``inputs`` is a :class:`MotorInputs` (or the same six numbers in its order: roll, pitch, yaw,
@@ -179,11 +180,12 @@ def vectored(inputs: MotorInputs | Sequence[float], params: Mapping[str, float] 
         fwd[cut] = min(max(forward, -limit), limit)
     linear = T * F[:, THROTTLE] + fwd * F[:, FORWARD] + lateral * F[:, LATERAL]
     direction = np.array([_param(params, f"MOT_{i}_DIRECTION") for i in range(1, 7)])
-    return np.clip(direction * (rpy + linear), -1.0, 1.0)
+    outputs: NDArray[np.float64] = np.clip(direction * (rpy + linear), -1.0, 1.0)
+    return outputs
 
 
-def motor_pwm(outputs: Sequence[float], params: Mapping[str, float] | None = None, *,
-              spinning: bool = True) -> np.ndarray:
+def motor_pwm(outputs: ArrayLike, params: Mapping[str, float] | None = None, *,
+              spinning: bool = True) -> NDArray[np.int_]:
     """``calc_thrust_to_pwm``: the servo pulses (int) of motor outputs in [-1, 1], truncated toward
     zero; all 1500 when the motors are not spinning (disarmed: SHUT_DOWN / GROUND_IDLE)."""
     out = np.asarray(outputs, dtype=float)
@@ -192,7 +194,8 @@ def motor_pwm(outputs: Sequence[float], params: Mapping[str, float] | None = Non
     up = _param(params, "MOT_PWM_MAX") - 1500.0
     down = 1500.0 - _param(params, "MOT_PWM_MIN")
     pwm = 1500.0 + np.where(out > 0.0, out * up, out * down)
-    return np.trunc(pwm).astype(int)
+    pulses: NDArray[np.int_] = np.trunc(pwm).astype(int)
+    return pulses
 
 
 # --- ArduSub motors -> the simulator's thrusters ---------------------------------------------
@@ -201,7 +204,7 @@ def motor_pwm(outputs: Sequence[float], params: Mapping[str, float] | None = Non
 ZERO_FORCE, ZERO_LEVER_M = 0.05, 0.005
 
 
-def _geometry_signs(vehicle: Vehicle, index: Sequence[int]) -> np.ndarray:
+def _geometry_signs(vehicle: Vehicle, index: Sequence[int]) -> NDArray[np.float64]:
     """+1 where motor k's positive output pushes along its thruster's direction, -1 against it.
     Compares (forward, lateral, yaw, throttle-up) of each factor row, and roll where the row has
     it, with (X, Y, N, -Z, K) of the thruster's column; ValueError naming the motor otherwise."""
@@ -236,7 +239,7 @@ class MotorMap:
     """ArduSub motor outputs -> the simulator's thruster commands, for a vehicle file with an
     ``[ardusub]`` table (FRAME_CONFIG 1 only)."""
 
-    def __init__(self, vehicle: Vehicle):
+    def __init__(self, vehicle: Vehicle) -> None:
         if vehicle.ardusub is None:
             raise ValueError(f"vehicle = {vehicle.name!r} has no [ardusub] table: not an ArduSub frame")
         if vehicle.ardusub.frame_config != 1:
@@ -251,7 +254,7 @@ class MotorMap:
         self.T = vehicle.thruster_matrix()
         self.lo, self.hi = vehicle.thruster_limits()
 
-    def thruster_commands(self, outputs: Sequence[float]) -> np.ndarray:
+    def thruster_commands(self, outputs: ArrayLike) -> NDArray[np.float64]:
         """The (6,) command vector in thruster order, in [-1, 1], that ``Simulator.step`` takes.
 
         Motor k's output t drives its thruster at s_k t (s_k its geometric sign): the ESC turns
@@ -262,14 +265,14 @@ class MotorMap:
         commands[self.index] = self.signs * out
         return commands
 
-    def thruster_forces(self, outputs: Sequence[float]) -> np.ndarray:
+    def thruster_forces(self, outputs: ArrayLike) -> NDArray[np.float64]:
         """Steady thrust of each thruster (N, thruster order) for motor outputs."""
         return forces_from_commands(self.thruster_commands(outputs), self.lo, self.hi)
 
-    def commands_for_forces(self, forces: Sequence[float]) -> np.ndarray:
+    def commands_for_forces(self, forces: ArrayLike) -> NDArray[np.float64]:
         """Thruster forces (N) -> commands, the simulator's own inverse map."""
         return commands_from_forces(np.asarray(forces, dtype=float), self.lo, self.hi)
 
-    def applied_wrench(self, outputs: Sequence[float]) -> np.ndarray:
+    def applied_wrench(self, outputs: ArrayLike) -> NDArray[np.float64]:
         """T f: the body wrench (X, Y, Z down, K, M, N) the motor outputs give at steady thrust."""
         return self.T @ self.thruster_forces(outputs)

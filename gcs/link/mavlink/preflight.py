@@ -9,11 +9,13 @@ request skips the failsafe checks (a bench test with the vehicle on a stand), ne
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 #: the vehicle's GCS system id, by firmware generation (SYSID_MYGCS up to 4.6, MAV_GCS_SYSID after)
 GCS_SYSID_PARAMS = ("SYSID_MYGCS", "MAV_GCS_SYSID", "MAV_GCS_SYSID_HI")
 
 #: parameter -> (a check of its value, the allowed values in words, why)
-REQUIRED = {
+REQUIRED: dict[str, tuple[Callable[[float], bool], str, str]] = {
     "FS_GCS_ENABLE": (lambda v: v in (2.0, 4.0), "2 (disarm) or 4 (surface)",
                       "if the station dies or the tether breaks, only the vehicle can act on the lost heartbeat"),
     "FS_PILOT_INPUT": (lambda v: v == 2.0, "2 (disarm)",

@@ -30,12 +30,13 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.authority import WATCHED as AUTHORITY_PARAMS
 from gcs.link.mavlink.authority import Authority
-from gcs.link.mavlink.conventions import mav
+from gcs.link.mavlink.conventions import MavMessage, mav
 from gcs.link.mavlink.depth import DepthSource
 from gcs.link.mavlink.drivers import INPUTS_RECENT_S, OtherDrivers
 from gcs.link.mavlink.preflight import GCS_SYSID_PARAMS, failsafe_problems, gcs_sysid, gcs_sysid_problem
@@ -87,13 +88,13 @@ class VehicleSession(MavlinkTransport):
     """The vehicle's state as its messages tell it, and what the station asks of it."""
 
     def __init__(self, url: MavlinkUrl, vehicle: Vehicle, *, rate_hz: float,
-                 clock=time.monotonic):
+                 clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(url, clock=clock)
         self.vehicle = vehicle
         self.rate_hz = rate_hz
         self.rho_g = vehicle.water_density_kgm3 * vehicle.gravity_mps2
         #: set by the flight: ``report(command)`` submits what the vehicle reports (its disarming)
-        self.report = None
+        self.report: Callable[[str], None] | None = None
         # the vehicle
         self.target: int | None = None
         self.target_component = 1
@@ -123,13 +124,15 @@ class VehicleSession(MavlinkTransport):
         self.stream_acks: dict[str, str] = {}
         self._stream_todo: list[tuple[int, float]] = []
         self.streams_ready_at: float | None = None
-        self._pending_cmd: tuple | None = None  # (command id, params, sent_at, tries)
-        self._cmd_queue: deque = deque()
+        #: (command id, params, sent_at, tries) of the COMMAND_LONG awaiting its ACK
+        self._pending_cmd: tuple[int, tuple[float, ...], float, int] | None = None
+        self._cmd_queue: deque[tuple[int, tuple[float, ...]]] = deque()
         # samples
         self._att = None
         self._att_rx = -math.inf
         self.attitude_msgs = 0
-        self.attitude_gap = (0.0, None)  # (longest interval between ATTITUDEs at the reader, vehicle time)
+        #: (longest interval between ATTITUDEs at the reader, vehicle time)
+        self.attitude_gap: tuple[float, float | None] = (0.0, None)
         self._hud_depth = math.nan
         self._battery_v = math.nan
         self._latest: SensorSample | None = None
@@ -177,7 +180,7 @@ class VehicleSession(MavlinkTransport):
         return req
 
     # --- the command queue -------------------------------------------------------------------
-    def _command_msg(self, command: int, *params: float):
+    def _command_msg(self, command: int, *params: float) -> MavMessage:
         p = list(params) + [0.0] * (7 - len(params))
         return mav.MAVLink_command_long_message(self.target or 0, self.target_component, command, 0, *p)
 
@@ -260,7 +263,7 @@ class VehicleSession(MavlinkTransport):
                         self.target, self.target_component, stream, max(1, round(groups[stream])), 1))
 
     # --- what the vehicle says ---------------------------------------------------------------
-    def _handle(self, m) -> None:
+    def _handle(self, m: MavMessage) -> None:
         kind = m.get_type()
         if kind == "BAD_DATA":
             return  # counted by the parser (total_receive_errors)
@@ -313,7 +316,7 @@ class VehicleSession(MavlinkTransport):
         elif kind == "AUTOPILOT_VERSION":
             self.firmware = ardusub.firmware_version(m.flight_sw_version)
 
-    def _driver(self, kind: str, m) -> None:
+    def _driver(self, kind: str, m: MavMessage) -> None:
         """A message from a sender the vehicle takes for its GCS (other than the station)."""
         hb = kind == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS
         new = self.drivers.seen(kind, m.get_srcSystem(), m.get_srcComponent(), self.clock(), gcs_heartbeat=hb)
@@ -329,7 +332,7 @@ class VehicleSession(MavlinkTransport):
             if digits and self.authority.named_value("PilotGain", int(digits) / 100.0):
                 self.notes.append(("vehicle_authority", "info", f"vehicle pilot gain {digits} % ({text})"))
 
-    def _other(self, src: int, m) -> None:
+    def _other(self, src: int, m: MavMessage) -> None:
         if m.get_type() == "HEARTBEAT" and m.type == mav.MAV_TYPE_GCS:
             return  # a ground station's heartbeat (ours echoed by a router, or another's): not a vehicle
         if src not in self.others:
@@ -339,7 +342,7 @@ class VehicleSession(MavlinkTransport):
                                f"system id {src} on the link ignored ({m.get_type()}): not a submarine"))
         self.others[src] = self.others.get(src, 0) + 1
 
-    def _on_vehicle(self, m) -> None:
+    def _on_vehicle(self, m: MavMessage) -> None:
         self.target = m.get_srcSystem()
         self.target_component = m.get_srcComponent()
         self.autopilot = m.autopilot
@@ -401,7 +404,7 @@ class VehicleSession(MavlinkTransport):
             self._param_state = "done"
             self._params_done()
 
-    def _on_heartbeat(self, m, now: float) -> None:
+    def _on_heartbeat(self, m: MavMessage, now: float) -> None:
         was_lost = now - self._hb_rx >= HEARTBEAT_LOST_S and self.heartbeats > 0
         self._hb_rx = now
         self.heartbeats += 1
@@ -422,7 +425,7 @@ class VehicleSession(MavlinkTransport):
         if was_lost:
             self._start_session()  # the vehicle may have rebooted: ask again
 
-    def _on_attitude(self, m, now: float) -> None:
+    def _on_attitude(self, m: MavMessage, now: float) -> None:
         depth, source = self.depth.depth(now)
         if source != self.depth_source and source is not None:
             self.notes.append(("depth_source", "info" if source == self.depth.message else "warning",
@@ -443,7 +446,7 @@ class VehicleSession(MavlinkTransport):
             # control rate: what the link-lost timeout is up against on this link
             self.attitude_gap = (now - prev_rx, s.t)
 
-    def _on_command_ack(self, m) -> None:
+    def _on_command_ack(self, m: MavMessage) -> None:
         p = self._pending_cmd
         if p is not None and m.command == p[0]:
             self._pending_cmd = None
@@ -491,7 +494,7 @@ class VehicleSession(MavlinkTransport):
             self._queue(mav.MAVLink_request_data_stream_message(self.target, self.target_component,
                                                                 stream, max(1, round(hz)), 1))
 
-    def _on_param(self, m, now: float) -> None:
+    def _on_param(self, m: MavMessage, now: float) -> None:
         """A PARAM_VALUE: the answer to one of the station's reads by name (index −1), a write's
         echo, or one of another client's list download (index ≥ 0: the station never asks by
         index), during which the vehicle's streams run four times slower."""

@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 from gcs.link.mavlink.conventions import mav
 
@@ -47,7 +49,7 @@ MIN_INTERVAL_S = 0.003
 @dataclass
 class _Stream:
     want_hz: float
-    arrivals: deque = field(default_factory=lambda: deque(maxlen=KEEP + 1))
+    arrivals: deque[float] = field(default_factory=lambda: deque(maxlen=KEEP + 1))
     off_since: float | None = None
     next_try: float = -math.inf
     backoff_s: float = REASSERT_AFTER_S
@@ -61,7 +63,7 @@ class _Stream:
 class StreamWatch:
     """Measured intervals of the streams the station asked for; which to ask for again."""
 
-    def __init__(self, want: dict[int, float], floor_period_s: float):
+    def __init__(self, want: dict[int, float], floor_period_s: float) -> None:
         self.floor_period_s = floor_period_s
         self.streams = {msg_id: _Stream(hz) for msg_id, hz in want.items()}
         self.overrides: deque[tuple[float, int]] = deque()  # (when, message id) of each re-assertion
@@ -107,7 +109,7 @@ class StreamWatch:
         firmware's fastest interval."""
         return min(self.streams[msg_id].want_hz * self.boost, 1.0 / MIN_INTERVAL_S)
 
-    def nudges(self, now: float, ids) -> list[int]:
+    def nudges(self, now: float, ids: Iterable[int]) -> list[int]:
         """Of the streams ``ids`` (the ones the loop flies on), those silent for NUDGE_PERIODS of
         their asked period: the link asks the vehicle for one of each at once
         (``MAV_CMD_REQUEST_MESSAGE``, which ArduPilot sends in its next pass without touching the
@@ -180,7 +182,7 @@ class StreamWatch:
                 f"{len(self.overrides)} times in {OVERRIDE_WINDOW_S:g} s; every ground station behind the "
                 "router shares them (set the other station's stream rates to leave them alone)")
 
-    def view(self) -> dict:
+    def view(self) -> dict[str, dict[str, Any]]:
         out = {}
         for msg_id, s in self.streams.items():
             name = mav.mavlink_map[msg_id].msgname if msg_id in mav.mavlink_map else str(msg_id)

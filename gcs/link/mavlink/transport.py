@@ -23,9 +23,11 @@ import select
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
+from typing import Any
 
 from gcs.link.mavlink import conventions as ardusub
-from gcs.link.mavlink.conventions import mav, mavutil
+from gcs.link.mavlink.conventions import MavConnection, MavMessage, mav, mavutil
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
 
@@ -34,8 +36,12 @@ HEARTBEAT_S = 1.0
 #: above the loop, so a sample is parsed before the tick that flies on it)
 IO_PRIORITY = 11
 
+#: the pilot's input for the next MANUAL_CONTROL: (x, y, z, r, arrival time of the sample it
+#: was computed from, or None)
+Manual = tuple[int, int, int, int, float | None]
 
-def plausible_header(buf, i: int) -> bool:
+
+def plausible_header(buf: bytes | bytearray, i: int) -> bool:
     """Could the frame that starts at ``buf[i]`` be a real one, as far as its header is read?
     A known message id, a payload no longer than that message's, no unknown incompatibility
     flag (MAVLink 2: only signing). True while too little of the header has arrived to say."""
@@ -66,14 +72,14 @@ class MavlinkTransport:
     """The connection, the reader and the writer. The layer above overrides the hooks at the
     end (what a message means, what each reader pass does, how the pilot's input is written)."""
 
-    def __init__(self, url: MavlinkUrl, *, clock=time.monotonic):
+    def __init__(self, url: MavlinkUrl, *, clock: Callable[[], float] = time.monotonic) -> None:
         self.url = url
         self.clock = clock
         self.notes: deque[tuple[str, str, str]] = deque(maxlen=200)
-        self._conn = None
+        self._conn: MavConnection | None = None
         self._lock = threading.Condition()
-        self._out: list = []
-        self._manual: tuple | None = None  # (x, y, z, r, sample arrival time or None)
+        self._out: list[MavMessage] = []
+        self._manual: Manual | None = None
         self._closing = False
         self._wake = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -109,7 +115,7 @@ class MavlinkTransport:
             except OSError:
                 pass
 
-    def _realtime_thread(self, target) -> None:
+    def _realtime_thread(self, target: Callable[[], None]) -> None:
         if os.environ.get("GCS_REALTIME") != "0":
             try:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(IO_PRIORITY))
@@ -118,9 +124,9 @@ class MavlinkTransport:
                 pass
         target()
 
-    def _connect(self):
+    def _connect(self) -> MavConnection:
         u = self.url
-        kw = dict(source_system=ardusub.GCS_SYSTEM, source_component=ardusub.GCS_COMPONENT,
+        kw: dict[str, Any] = dict(source_system=ardusub.GCS_SYSTEM, source_component=ardusub.GCS_COMPONENT,
                   dialect="ardupilotmega", robust_parsing=True)
         if u.scheme == "serial":
             return mavutil.mavlink_connection(u.path, baud=u.baud, **kw)
@@ -129,7 +135,7 @@ class MavlinkTransport:
         return mavutil.mavlink_connection(u.device, **kw)
 
     # --- sending -----------------------------------------------------------------------------
-    def _queue(self, msg) -> None:
+    def _queue(self, msg: MavMessage) -> None:
         with self._lock:
             self._out.append(msg)
             self._lock.notify()
@@ -171,22 +177,23 @@ class MavlinkTransport:
             except OSError:
                 pass
 
-    def _recv(self, conn) -> bytes:
+    def _recv(self, conn: MavConnection) -> bytes:
         fd = conn.port.fileno() if hasattr(conn.port, "fileno") else conn.fd
         r, _, _ = select.select([fd], [], [], 0.01)
         if not r:
             return b""
         if self.url.scheme == "tcp":
             try:
-                data = conn.port.recv(65536)
+                data: bytes = conn.port.recv(65536)
             except (BlockingIOError, InterruptedError):
                 return b""
             if not data:
                 raise ConnectionError("closed by the vehicle")
             return data
-        return conn.recv(65536) or b""
+        chunk: bytes = conn.recv(65536) or b""
+        return chunk
 
-    def _parse(self, conn, data: bytes) -> list:
+    def _parse(self, conn: MavConnection, data: bytes) -> list[MavMessage]:
         """The messages in ``data``, through pymavlink's parser, so that garbage costs only itself.
 
         * A frame that fails (bad CRC, a truncated packet completed by the next one's bytes, a
@@ -257,7 +264,7 @@ class MavlinkTransport:
             self._each_pass(now)
 
     # --- what the layer above supplies -------------------------------------------------------
-    def _handle(self, m) -> None:
+    def _handle(self, m: MavMessage) -> None:
         """One message the parser produced (BAD_DATA included), on the reader's thread."""
 
     def _each_pass(self, now: float) -> None:
@@ -266,9 +273,9 @@ class MavlinkTransport:
     def _reconnected(self) -> None:
         """A lost connection is open again: whatever was known of the vehicle is stale."""
 
-    def _manual_message(self, manual: tuple):
+    def _manual_message(self, manual: Manual) -> MavMessage | None:
         """The MANUAL_CONTROL to write for the newest ``_manual``, or None to drop it."""
         return None
 
-    def _manual_written(self, manual: tuple) -> None:
+    def _manual_written(self, manual: Manual) -> None:
         """``_manual_message(manual)`` has been written."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ipaddress
 from dataclasses import dataclass, replace
+from typing import Any, NoReturn
 
 from sim.errors import RangeError
 
@@ -48,7 +49,7 @@ class MavlinkUrl:
         return self.device + ("?" + "&".join(opts) if opts else "")
 
 
-def _refuse(field: str, value, allowed: str, why: str):
+def _refuse(field: str, value: object, allowed: str, why: str) -> NoReturn:
     raise RangeError(field, value, allowed, f"{field} = {value!r} {why}; allowed: {allowed}")
 
 
@@ -95,8 +96,8 @@ OPTIONS = {"baud": (MAVLINK_BAUDS, ", ".join(map(str, MAVLINK_BAUDS))), "baro": 
            "sysid": (tuple(range(1, 256)), "1-255")}
 
 
-def _options(query: str, *, serial: bool) -> dict:
-    out = {}
+def _options(query: str, *, serial: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {}  # (Any: spread into MavlinkUrl's int fields)
     for item in filter(None, query.split("&")):
         key, eq, value = item.partition("=")
         if key not in OPTIONS or not eq:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from gcs.link.protocol.errors import FieldValueError, FrameError
 
@@ -28,7 +28,7 @@ def check_uint(owner: str, name: str, value: object, bits: int) -> int:
 
 def to_float(owner: str, name: str, value: object) -> float:
     try:
-        return float(value)  # type: ignore[arg-type]
+        return float(value)  # type: ignore[arg-type]  # anything else raises, refused below
     except (TypeError, ValueError):
         raise ValueError(f"{owner}.{name} = {value!r} must be a number") from None
 
@@ -57,7 +57,7 @@ def check_f64(owner: str, name: str, value: object) -> float:
     return v
 
 
-def unpack_body(cls: type, body_struct: struct.Struct, body: bytes) -> tuple:
+def unpack_body(cls: type, body_struct: struct.Struct, body: bytes) -> tuple[Any, ...]:
     """Unpack a body, refusing a wrong length as frame damage."""
     if len(body) != body_struct.size:
         raise FrameError(f"{cls.__name__} body is {len(body)} bytes, expected {body_struct.size}")

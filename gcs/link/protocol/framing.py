@@ -39,7 +39,8 @@ def encode_frame(msg: Message, *, version: int = PROTOCOL_VERSION) -> bytes:
     """
     payload = HEADER.pack(msg.TYPE, version) + msg.encode()
     payload += CRC.pack(crc16(payload))
-    return cobs.encode(payload) + b"\x00"
+    encoded: bytes = cobs.encode(payload)  # cobs has no types
+    return encoded + b"\x00"
 
 
 def decode_frame(frame: bytes) -> Message:
