@@ -55,3 +55,16 @@ def folder(tmp_path_factory):
 def recording_station(folder):
     """A real `gcs run` recording into ``folder``, ten times faster than real time."""
     yield from running("--recordings", str(folder), time_scale=10.0)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The modules with the most slow tests first, each module's tests in their own order. With
+    the suite on several workers (one module per worker at a time, `--dist loadfile`), the long
+    modules then start at once instead of being the last ones left running on one worker."""
+    weight: dict[str, int] = {}
+    for item in items:
+        weight.setdefault(item.module.__name__, 0)
+        if item.get_closest_marker("slow") is not None:
+            weight[item.module.__name__] += 1
+    order = {id(item): i for i, item in enumerate(items)}
+    items.sort(key=lambda item: (-weight[item.module.__name__], order[id(item)]))
