@@ -15,7 +15,6 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
 
 @dataclass(frozen=True)
@@ -37,6 +36,9 @@ class Oscillation:
 def _alternating(x: np.ndarray, threshold: float) -> list[int]:
     """Indices of the maxima and minima of ``x`` with a prominence of at least 2·threshold,
     in time order, forced to alternate (of two maxima in a row the higher is kept)."""
+    # scipy.signal costs 0.7 s to import: loaded when first used, not by every station as it starts
+    from scipy.signal import find_peaks
+
     peaks, _ = find_peaks(x, prominence=2.0 * threshold)
     troughs, _ = find_peaks(-x, prominence=2.0 * threshold)
     out: list[tuple[int, int]] = []
