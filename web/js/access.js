@@ -1,3 +1,4 @@
+// @ts-check
 // Access on the dashboard: the login overlay, the role badge, who holds control, take/release,
 // and the command controls disabled for an observer or a pilot who does not hold control.
 // The state itself lives in auth.js; this module only shows it and acts on it.
@@ -34,41 +35,69 @@ const COMMAND_SURFACES = ["depth-gauge", "compass"];
 
 // ---- disabled/title guard -----------------------------------------------------------------------
 
+/** A guarded control: an HTML element, or an SVG instrument. */
+/** @typedef {HTMLElement | SVGElement} Lockable */
+/** An accessor property of a DOM prototype (`disabled`, `title`). */
+/** @typedef {{get: (this: Element) => unknown, set: (this: Element, v: unknown) => void}} Accessor */
+/**
+ * @typedef {{dis: Accessor | null, tit: Accessor | null, wantDisabled: boolean, wantTitle: string | null,
+ *   reason: string | null}} Guard
+ */
+
+/** @type {WeakMap<Lockable, Guard>} */
 const guards = new WeakMap();
 
+/**
+ * The setter (and getter) of `prop` on the node's prototype chain, or null without one.
+ * @param {Element} node
+ * @param {string} prop
+ * @returns {Accessor | null}
+ */
 function protoProp(node, prop) {
   for (let p = Object.getPrototypeOf(node); p; p = Object.getPrototypeOf(p)) {
     const d = Object.getOwnPropertyDescriptor(p, prop);
-    if (d && d.set) return d;
+    if (d && d.set) return /** @type {Accessor} */ (d);
   }
   return null;
 }
 
+/**
+ * @param {Lockable} node
+ * @returns {Guard}
+ */
 function guard(node) {
   let g = guards.get(node);
   if (g) return g;
   const dis = protoProp(node, "disabled");
   const tit = node instanceof HTMLElement ? protoProp(node, "title") : null;
-  g = { dis, tit, wantDisabled: dis ? dis.get.call(node) : false, wantTitle: node.getAttribute("title"), reason: null };
+  /** @type {Guard} */
+  const made = { dis, tit, wantDisabled: dis ? /** @type {boolean} */ (dis.get.call(node)) : false, wantTitle: node.getAttribute("title"), reason: null };
+  g = made;
   if (dis) {
     Object.defineProperty(node, "disabled", {
       configurable: true,
       get: () => dis.get.call(node),
-      set: (v) => { g.wantDisabled = !!v; dis.set.call(node, g.wantDisabled || g.reason !== null); },
+      set: (v) => { made.wantDisabled = !!v; dis.set.call(node, made.wantDisabled || made.reason !== null); },
     });
   }
   if (tit) {
     Object.defineProperty(node, "title", {
       configurable: true,
       get: () => tit.get.call(node),
-      set: (v) => { g.wantTitle = String(v); if (g.reason === null) tit.set.call(node, g.wantTitle); },
+      set: (v) => { made.wantTitle = String(v); if (made.reason === null) tit.set.call(node, made.wantTitle); },
     });
   }
-  guards.set(node, g);
-  return g;
+  guards.set(node, made);
+  return made;
 }
 
-/** Disable `node` with `reason` as its tooltip, or (reason null) give back its own state. */
+/**
+ * Disable `node` with `reason` as its tooltip, or (reason null) give back its own state.
+ * @param {Lockable} node
+ * @param {string | null} reason
+ * @param {string} kind
+ * @param {{titleOnly?: boolean}} [opts]
+ */
 function setLocked(node, reason, kind, { titleOnly = false } = {}) {
   const g = guard(node);
   if (g.reason === reason) return;
@@ -193,7 +222,7 @@ export class AccessUi {
     });
     // Locked instruments (SVG): their clicks never reach the set-point handlers.
     window.addEventListener("click", (e) => {
-      const hit = e.target instanceof Element ? e.target.closest("[data-locked]") : null;
+      const hit = e.target instanceof Element ? /** @type {Lockable | null} */ (e.target.closest("[data-locked]")) : null;
       if (hit && COMMAND_SURFACES.includes(hit.id)) {
         e.stopPropagation();
         e.preventDefault();
@@ -211,6 +240,7 @@ export class AccessUi {
 
   // ---- state → DOM ------------------------------------------------------------------------------
 
+  /** @param {import("./auth.js").AuthEvent} ev */
   _onAuth(ev) {
     if (ev.type === "login") {
       this.showLogin(ev.reason);
@@ -222,6 +252,7 @@ export class AccessUi {
     if (ev.type === "change") this.render();
   }
 
+  /** @param {{transition: import("./auth.js").Transition, control: import("../types/wire").ControlState, source: string}} ev */
   _controlToast({ transition, control, source }) {
     if (transition === "lost") {
       const h = control.holder;
@@ -234,6 +265,7 @@ export class AccessUi {
     }
   }
 
+  /** @param {import("../types/wire").OtherMessage} m */
   _onMessage(m) {
     const ctl = errorFor(m, "control");
     if (ctl) this.refreshControl();
@@ -262,7 +294,7 @@ export class AccessUi {
     this.holderEl.dataset.youHold = String(!!you);
     this.holderEl.dataset.known = String(known);
     this.holderEl.dataset.held = String(!!h);
-    this.holderEl.querySelector(".txt").textContent = !known ? "Control: —" : you ? "Control: you" : h ? `Control: ${h.name || h.client_id}` : "Control: nobody";
+    /** @type {HTMLElement} */ (this.holderEl.querySelector(".txt")).textContent = !known ? "Control: —" : you ? "Control: you" : h ? `Control: ${h.name || h.client_id}` : "Control: nobody";
     this.holderEl.title = !known ? "Who holds the control lease (known once connected)"
       : you ? `You hold control (${describeHolder(h)}); other pilots' commands are refused`
         : h ? `${describeHolder(h)} holds control${role === "pilot" ? "; Take control to fly" : ""}`
@@ -305,12 +337,12 @@ export class AccessUi {
     n.dataset.kind = kind;
     if (block) {
       const h = auth.control.holder;
-      n.querySelector(".an-tag").textContent = kind === "observer" ? "OBSERVER" : "NO CONTROL";
-      n.querySelector(".an-text").textContent = kind === "observer"
+      /** @type {HTMLElement} */ (n.querySelector(".an-tag")).textContent = kind === "observer" ? "OBSERVER" : "NO CONTROL";
+      /** @type {HTMLElement} */ (n.querySelector(".an-text")).textContent = kind === "observer"
         ? "View only: this token sees everything and commands nothing."
         : `${describeHolder(h)} holds control. Your commands are disabled.`;
       $("access-notice-take").hidden = kind !== "control";
-      $("access-notice-take").disabled = this._busy;
+      /** @type {HTMLButtonElement} */ ($("access-notice-take")).disabled = this._busy;
     }
   }
 
@@ -363,6 +395,7 @@ export class AccessUi {
 
   // ---- login overlay ----------------------------------------------------------------------------
 
+  /** @param {unknown} reason */
   showLogin(reason) {
     this.sessionMode = false;
     const text = $("login-text");
@@ -405,7 +438,7 @@ export class AccessUi {
 
   async submitLogin() {
     const err = $("login-error");
-    const submit = $("login-submit");
+    const submit = /** @type {HTMLButtonElement} */ ($("login-submit"));
     const typed = tokenFromInput(this.tokenIn.value);
     const token = typed ?? auth.token;
     if (!token) {

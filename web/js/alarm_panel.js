@@ -1,3 +1,4 @@
+// @ts-check
 // The alarm panel: the station's alarms that a pilot must see (GET /api/v1/alarms), critical
 // ones staying until a pilot acknowledges them (POST /api/v1/alarms/ack), and the history of
 // alarms and station events, newest first, scrollable. Observers see the same list without the
@@ -12,23 +13,33 @@ const HISTORY_MAX = 500;
 const BEEP_EVERY_MS = 2500;
 const SOUND_KEY = "gcs-alarm-sound";
 
+/** @typedef {import("../types/wire").PanelAlarm} PanelAlarm */
+/** @typedef {import("../types/wire").AlarmsAnswer} AlarmsAnswer */
+/** @typedef {import("../types/wire").AckAnswer} AckAnswer */
+/** @typedef {import("../types/wire").StationEvent} StationEvent */
+/** @typedef {{wall: number, severity: string, text: string}} HistoryLine */
+
+/** @param {unknown} wall seconds since the epoch */
 function clockTime(wall) {
   if (!Number.isFinite(wall)) return "—";
-  return new Date(wall * 1000).toLocaleTimeString([], { hour12: false });
+  return new Date(/** @type {number} */ (wall) * 1000).toLocaleTimeString([], { hour12: false });
 }
 
 export class AlarmPanel {
+  /** @param {import("../types/globals").GcsHandle} gcs */
   constructor(gcs) {
     this.gcs = gcs;
     this.card = $("alarm-panel");
     this.list = $("alarm-list");
     this.history = $("alarm-history");
-    this.sound = $("alarm-sound");
+    this.sound = /** @type {HTMLInputElement} */ ($("alarm-sound"));
     this.ackAll = $("alarm-ack-all");
+    /** @type {PanelAlarm[]} */
     this.rows = [];
     this.afterAlarm = 0;
     this.afterEvent = 0;
     this.beeps = 0;
+    /** @type {AudioContext | null} */
     this.audio = null;
     this._key = "";
     try { this.sound.checked = localStorage.getItem(SOUND_KEY) === "1"; } catch { /* private mode */ }
@@ -49,11 +60,12 @@ export class AlarmPanel {
 
   async poll() {
     try {
-      const [alarms, events] = await Promise.all([
+      const [alarms, events] = /** @type {[AlarmsAnswer, StationEvent[]]} */ (await Promise.all([
         request("GET", `/alarms?after=${this.afterAlarm}`),
         request("GET", `/events?after=${this.afterEvent}`),
-      ]);
+      ]));
       this.render(alarms.panel);
+      /** @type {HistoryLine[]} */
       const lines = [];
       for (const h of alarms.history) {
         this.afterAlarm = Math.max(this.afterAlarm, h.id);
@@ -68,15 +80,17 @@ export class AlarmPanel {
     } catch { /* the status bar says when the station is unreachable */ }
   }
 
+  /** @param {HistoryLine} line */
   _historyLine({ wall, severity, text }) {
     const n = Number(this.history.dataset.count || 0) + 1;
     this.history.dataset.count = String(n);
     const item = el("li", { class: `hist hist-${severity || "info"}`, "data-testid": `history-${n}` },
       el("span", { class: "mono muted", text: clockTime(wall) }), " ", el("span", { text }));
     this.history.prepend(item);
-    while (this.history.childElementCount > HISTORY_MAX) this.history.lastElementChild.remove();
+    while (this.history.childElementCount > HISTORY_MAX) /** @type {Element} */ (this.history.lastElementChild).remove();
   }
 
+  /** @param {PanelAlarm[]} rows */
   render(rows) {
     const key = JSON.stringify([rows, this.observer]);
     if (key === this._key) return;
@@ -104,15 +118,17 @@ export class AlarmPanel {
     this.list.replaceChildren(...items);
   }
 
+  /** @param {string | null} code one alarm, or null for all */
   async acknowledge(code) {
     try {
-      const r = await request("POST", "/alarms/ack", code ? { code } : {});
+      const r = /** @type {AckAnswer} */ (await request("POST", "/alarms/ack", code ? { code } : {}));
       this.render(r.panel);
     } catch (e) {
       this.list.prepend(el("li", { class: "form-error", text: `acknowledge failed: ${e.message}` }));
     }
   }
 
+  /** @returns {AudioContext | null} */
   _audio() {
     if (this.audio) return this.audio;
     const Ctx = window.AudioContext || window.webkitAudioContext;

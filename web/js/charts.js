@@ -1,3 +1,4 @@
+// @ts-check
 // Live uPlot charts over the telemetry ring buffers.
 // Redraws are throttled (≤ 20/s, fewer for long windows) and long windows are thinned so each
 // series has at most ~1.5 points per horizontal pixel.
@@ -5,6 +6,21 @@
 import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
 import { el } from "./dom.js";
 import { fmtHeading, fmtQty, fmtTimeTicks } from "./format.js";
+
+/** @typedef {import("./telemetry.js").TelemetryStore} TelemetryStore */
+/** @typedef {import("./telemetry.js").Column} Column */
+/**
+ * A chart: the store's columns it plots, each series's style and readout, its y axes.
+ * @typedef {{
+ *   id: string,
+ *   cols: Column[],
+ *   wrap?: boolean[],
+ *   compact?: boolean,
+ *   series: {label: string, stroke: string, width: number, dash?: number[], unit: string, digits: number, scale?: string}[],
+ *   axes: {unit: string, invert?: boolean, stroke?: string, symmetric?: boolean, scale?: string}[],
+ * }} ChartDef
+ */
+/** @typedef {{def: ChartDef, u: uPlot, body: HTMLElement, chips: HTMLElement[], data: (number | null)[][]}} Chart */
 
 const C = {
   meas: "#e8edf3",
@@ -18,7 +34,10 @@ const C = {
   thrust: ["#60a5fa", "#f87171", "#fbbf24", "#34d399", "#c084fc", "#f472b6"],
 };
 
-/** Chart definitions: columns from TelemetryStore, series styling, axis units. */
+/**
+ * Chart definitions: columns from TelemetryStore, series styling, axis units.
+ * @type {ChartDef[]}
+ */
 const DEFS = [
   {
     id: "chart-depth",
@@ -68,6 +87,7 @@ const DEFS = [
 
 const WINDOWS_S = [10, 30, 60, 120, 300];
 
+/** @param {number} windowS */
 function redrawIntervalMs(windowS) {
   if (windowS <= 30) return 50;
   if (windowS <= 60) return 100;
@@ -75,7 +95,12 @@ function redrawIntervalMs(windowS) {
   return 250;
 }
 
-/** y range that always includes a minimum span, optionally symmetric about 0. */
+/**
+ * y range that always includes a minimum span, optionally symmetric about 0.
+ * @param {number} minSpan
+ * @param {boolean | undefined} symmetric
+ * @returns {uPlot.Range.Function}
+ */
 function yRange(minSpan, symmetric) {
   return (u, lo, hi) => {
     if (lo === null || hi === null || !Number.isFinite(lo) || !Number.isFinite(hi)) return [-minSpan, minSpan];
@@ -89,13 +114,16 @@ function yRange(minSpan, symmetric) {
   };
 }
 
+/** @type {{[unit: string]: number}} */
 const MIN_SPAN = { m: 0.05, "°": 5, N: 1, "N·m": 0.1 };
 
 export class Charts {
+  /** @param {TelemetryStore} store */
   constructor(store) {
     this.store = store;
     this.windowS = 30;
     this.paused = false;
+    /** @type {Chart[]} */
     this.charts = [];
     this._lastDraw = 0;
     this._raf = 0;
@@ -106,6 +134,7 @@ export class Charts {
     this._raf = requestAnimationFrame(this._loop);
   }
 
+  /** @param {string | number} seconds */
   setWindow(seconds) {
     const s = Number(seconds);
     if (!WINDOWS_S.includes(s)) return;
@@ -113,13 +142,15 @@ export class Charts {
     this._lastDraw = 0;
   }
 
+  /** @param {boolean} p */
   setPaused(p) {
     this.paused = p;
     this._lastDraw = 0;
   }
 
+  /** @param {ChartDef} def */
   _build(def) {
-    const root = document.getElementById(def.id);
+    const root = /** @type {HTMLElement} */ (document.getElementById(def.id)); // in index.html
     const head = el("div", { class: "chart-head" }, el("span", { class: "chart-title", text: root.dataset.title || "" }));
     const chips = def.series.map((s) => {
       const val = el("span", { class: def.compact ? "chip-val chip-val-compact mono" : "chip-val mono", text: "—" });
@@ -132,9 +163,11 @@ export class Charts {
     root.append(head, body);
 
     const self = this;
+    /** @type {{[key: string]: uPlot.Scale}} */
     const scales = {
       x: { time: false, range: () => [self._tMin, self._tMin + self.windowS] },
     };
+    /** @type {uPlot.Axis[]} */
     const axes = [
       {
         stroke: C.axis,
@@ -169,6 +202,7 @@ export class Charts {
       // An empty right axis keeps every chart's plot area the same width (aligned time axes).
       axes.push({ scale: def.axes[0].scale || "y", side: 1, size: 46, grid: { show: false }, ticks: { show: false }, values: () => [], label: "", labelSize: 12 });
     }
+    /** @type {uPlot.Series[]} */
     const series = [{}].concat(def.series.map((s) => ({
       label: s.label,
       stroke: s.stroke,
@@ -179,6 +213,7 @@ export class Charts {
       spanGaps: false,
     })));
 
+    /** @type {uPlot.Options} */
     const opts = {
       width: 400,
       height: 120,
@@ -192,8 +227,10 @@ export class Charts {
         setCursor: [(u) => self._updateChips(chart, u.cursor.idx)],
       },
     };
+    /** @type {(number | null)[][]} */
     const empty = [[], ...def.cols.map(() => [])];
-    const u = new uPlot(opts, empty, body);
+    const u = new uPlot(opts, /** @type {uPlot.AlignedData} */ (empty), body);
+    /** @type {Chart} */
     const chart = { def, u, body, chips, data: empty };
     this.charts.push(chart);
 
@@ -205,6 +242,10 @@ export class Charts {
     ro.observe(body);
   }
 
+  /**
+   * @param {Chart} chart
+   * @param {number | null | undefined} idx the cursor's sample, or the newest one
+   */
   _updateChips(chart, idx) {
     const d = chart.data;
     const n = d[0].length;
@@ -217,6 +258,7 @@ export class Charts {
     });
   }
 
+  /** @param {number} now */
   _loop(now) {
     this._raf = requestAnimationFrame(this._loop);
     if (this.paused || document.hidden) return;
@@ -239,12 +281,13 @@ export class Charts {
       const data = store.window(tMin, chart.def.cols, stride);
       if (chart.def.wrap) unwrapAngles(data, chart.def.wrap);
       chart.data = data;
-      chart.u.setData(data, true);
+      chart.u.setData(/** @type {uPlot.AlignedData} */ (data), true);
       if (chart.u.cursor.idx === null || chart.u.cursor.idx === undefined) this._updateChips(chart, null);
     }
   }
 }
 
+/** @param {number} d */
 const wrap180 = (d) => {
   const w = (((d + 180) % 360) + 360) % 360 - 180;
   return w === -180 ? 180 : w;
@@ -254,13 +297,17 @@ const wrap180 = (d) => {
  * Unwrap angles in place so a heading crossing ±180° draws as one continuous line (axis labels
  * and readouts are wrapped back). The first wrapped column sets the turn count; the others are
  * shifted by whole turns to stay within 180° of it at the start of the window.
+ * @param {(number | null)[][]} data
+ * @param {boolean[]} wrapFlags
  */
 function unwrapAngles(data, wrapFlags) {
+  /** @type {number | null} */
   let anchor = null;
   wrapFlags.forEach((wrap, k) => {
     if (!wrap) return;
     const col = data[k + 1];
-    let prevRaw = null, prevOut = null;
+    /** @type {number | null} */
+    let prevRaw = null, prevOut = null; // (prevOut is a number once prevRaw is)
     for (let i = 0; i < col.length; i++) {
       const v = col[i];
       if (v === null) continue;
@@ -270,7 +317,7 @@ function unwrapAngles(data, wrapFlags) {
         else anchor = v;
         col[i] = out;
       } else {
-        col[i] = prevOut + wrap180(v - prevRaw);
+        col[i] = /** @type {number} */ (prevOut) + wrap180(v - prevRaw);
       }
       prevRaw = v;
       prevOut = col[i];
@@ -278,6 +325,7 @@ function unwrapAngles(data, wrapFlags) {
   });
 }
 
+/** @param {number} v */
 function trimNum(v) {
   if (v === 0) return "0";
   const a = Math.abs(v);

@@ -1,3 +1,4 @@
+// @ts-check
 // Dive log page: the recorded dives, each with its summary, a depth sparkline, downloads
 // (MCAP, CSV), replay (switches the station's dashboard to that dive) and delete.
 // The list is polled every few seconds so a dive being recorded shows up and grows.
@@ -7,10 +8,16 @@ import { auth } from "./auth.js";
 import { $, el, toast } from "./dom.js";
 import { fmtQty } from "./format.js";
 
+/** @typedef {import("../types/wire").DiveRow} DiveRow */
+/** @typedef {import("../types/wire").DiveDetails} DiveDetails */
+/** @typedef {import("../types/wire").DiveProfile} DiveProfile */
+/** @typedef {import("../types/wire").Status} Status */
+
 const POLL_MS = 3000;
 const PROFILE_POINTS = 160;
 
 
+/** @param {unknown} s seconds */
 function duration(s) {
   if (typeof s !== "number" || !Number.isFinite(s)) return "—";
   const h = Math.floor(s / 3600);
@@ -19,6 +26,7 @@ function duration(s) {
   return h ? `${h} h ${String(m).padStart(2, "0")} min` : m ? `${m} min ${sec.toFixed(0).padStart(2, "0")} s` : `${sec.toFixed(1)} s`;
 }
 
+/** @param {number} n */
 function bytes(n) {
   if (!Number.isFinite(n)) return "—";
   if (n < 1024) return `${n} B`;
@@ -26,20 +34,25 @@ function bytes(n) {
   return `${(n / 1024 ** 2).toFixed(1)} MB`;
 }
 
+/** @param {string | null} iso */
 function when(iso) {
   if (!iso) return "—";
   const d = new Date(iso);
   return Number.isNaN(d.getTime()) ? iso : d.toLocaleString();
 }
 
-/** Depth profile as a sparkline: depth grows downwards, the max envelope shaded. */
+/**
+ * Depth profile as a sparkline: depth grows downwards, the max envelope shaded.
+ * @param {HTMLCanvasElement} canvas
+ * @param {Partial<DiveProfile> | null | undefined} prof
+ */
 function drawProfile(canvas, prof) {
   const dpr = window.devicePixelRatio || 1;
   const w = canvas.clientWidth || 220;
   const h = canvas.clientHeight || 56;
   canvas.width = Math.round(w * dpr);
   canvas.height = Math.round(h * dpr);
-  const g = canvas.getContext("2d");
+  const g = /** @type {CanvasRenderingContext2D} */ (canvas.getContext("2d"));
   g.setTransform(dpr, 0, 0, dpr, 0, 0);
   g.clearRect(0, 0, w, h);
   const t = prof?.time_s ?? [];
@@ -54,7 +67,9 @@ function drawProfile(canvas, prof) {
   }
   const t0 = t[0], t1 = t[t.length - 1];
   const dMax = Math.max(0.1, ...mx);
+  /** @param {number} v */
   const x = (v) => 2 + ((v - t0) / (t1 - t0 || 1)) * (w - 4);
+  /** @param {number} v */
   const y = (v) => 3 + (Math.max(0, v) / dMax) * (h - 6);
   g.strokeStyle = "rgba(148,163,184,0.25)";
   g.beginPath(); g.moveTo(0, y(0)); g.lineTo(w, y(0)); g.stroke();
@@ -74,29 +89,41 @@ function drawProfile(canvas, prof) {
   g.fillText(`${dMax.toFixed(2)} m`, w - 44, h - 4);
 }
 
+/**
+ * @param {string} label
+ * @param {string} value
+ * @param {string} [title]
+ */
 function stat(label, value, title) {
   return el("div", { class: "dive-stat", title, dataset: { stat: label } }, el("span", { class: "dive-stat-label", text: label }), el("span", { class: "mono dive-stat-value", text: value }));
 }
 
 /** Every card lists the same statistics in the same order, so the columns line up from card
  *  to card; the ones read from the dive's details show "—" until they arrive. */
+/** @type {[string, string | null][]} */
 const DETAIL_STATS = [
   ["Mean depth", null], ["RMSE depth", "while auto depth was on"], ["RMSE yaw", "while auto heading was on"],
   ["INT z", "sum of |τ_z| over the auto-depth samples (the paper's INT)"],
   ["INT ψ", "sum of |τ_ψ| over the auto-heading samples (the paper's INT)"], ["Alarms", null], ["Vehicle", null],
 ];
 
+/**
+ * @param {HTMLElement} node
+ * @param {string} label
+ * @param {string} value
+ * @param {string} [title]
+ */
 function setStat(node, label, value, title) {
-  const box = node.querySelector(`.dive-stat[data-stat="${label}"]`);
+  const box = /** @type {HTMLElement | null} */ (node.querySelector(`.dive-stat[data-stat="${label}"]`));
   if (!box) return;
-  box.querySelector(".dive-stat-value").textContent = value;
+  /** @type {HTMLElement} */ (box.querySelector(".dive-stat-value")).textContent = value;
   if (title !== undefined) box.title = title;
 }
 
 /** The live vehicle's armed state and DISARM, on this page too: disarming must be one action
  *  away whatever the pilot is looking at. If a dashboard elsewhere holds control, DISARM takes
  *  control first (stopping the thrusters wins over the lease). */
-class LiveDisarm {
+export class LiveDisarm {
   constructor() {
     this.pill = $("status-armed");
     this.button = $("disarm-button");
@@ -112,6 +139,7 @@ class LiveDisarm {
     setInterval(() => this.poll(), 1000);
   }
 
+  /** @param {boolean} armed */
   show(armed) {
     this.armed = armed;
     this.pill.dataset.armed = String(armed);
@@ -120,17 +148,17 @@ class LiveDisarm {
   }
 
   async poll() {
-    try { this.show(!!(await request("GET", "/status")).armed); } catch { /* the list says so */ }
+    try { this.show(!!(/** @type {Status} */ (await request("GET", "/status"))).armed); } catch { /* the list says so */ }
   }
 
   async disarm() {
     try {
       try {
-        this.show(!!(await request("POST", "/disarm")).armed);
+        this.show(!!(/** @type {Status} */ (await request("POST", "/disarm"))).armed);
       } catch (e) {
         if (e.status !== 409) throw e;
         await request("POST", "/control/take", { name: "dive log" });
-        this.show(!!(await request("POST", "/disarm")).armed);
+        this.show(!!(/** @type {Status} */ (await request("POST", "/disarm"))).armed);
       }
       toast("Disarmed", "ok", 2500);
     } catch (e) {
@@ -139,14 +167,16 @@ class LiveDisarm {
   }
 }
 
-class DiveLog {
+export class DiveLog {
   constructor() {
     this.list = $("dives-list");
+    /** @type {Map<string, {node: HTMLElement, key: string}>} */
     this.rows = new Map(); // id -> {node, key}
     this.msg = $("dives-message");
+    /** @type {string | null} */
     this.pendingDelete = null;
     $("dives-refresh").addEventListener("click", () => this.load());
-    const dlg = $("delete-dialog");
+    const dlg = /** @type {HTMLDialogElement} */ ($("delete-dialog"));
     dlg.addEventListener("close", () => {
       const id = this.pendingDelete;
       this.pendingDelete = null;
@@ -156,15 +186,20 @@ class DiveLog {
     setInterval(() => { if (!document.hidden) this.load(); }, POLL_MS);
   }
 
+  /**
+   * @param {string} text
+   * @param {string} [kind]
+   */
   say(text, kind = "ok") {
     this.msg.textContent = text;
     this.msg.dataset.kind = kind;
   }
 
   async load() {
+    /** @type {DiveRow[]} */
     let dives;
     try {
-      const [list, status] = await Promise.all([request("GET", "/recordings"), request("GET", "/status").catch(() => null)]);
+      const [list, status] = /** @type {[DiveRow[], Status | null]} */ (await Promise.all([request("GET", "/recordings"), request("GET", "/status").catch(() => null)]));
       dives = list;
       const rec = status?.recording;
       $("dives-folder").textContent = rec ? `${rec.folder}${rec.ok ? "" : ` — ${rec.error}`}` : "recording off";
@@ -177,6 +212,7 @@ class DiveLog {
     $("dives-count").dataset.count = String(dives.length);
     $("dives-empty").hidden = dives.length > 0;
     const seen = new Set();
+    /** @type {HTMLElement | null} */
     let prev = null;
     for (const d of dives) {
       seen.add(d.id);
@@ -200,6 +236,7 @@ class DiveLog {
     }
   }
 
+  /** @param {DiveRow} d */
   render(d) {
     const id = d.id;
     const enc = encodeURIComponent(id);
@@ -238,16 +275,21 @@ class DiveLog {
     return node;
   }
 
+  /**
+   * @param {DiveRow} d
+   * @param {HTMLElement} node its card (render)
+   */
   async details(d, node) {
     const enc = encodeURIComponent(d.id);
     try {
-      const [info, prof] = await Promise.all([request("GET", `/recordings/${enc}`), request("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]);
-      drawProfile(node.querySelector("canvas"), prof);
-      const report = info.recovery?.report;
-      if (report) {
-        const p = node.querySelector(".dive-damage");
+      const [info, prof] = /** @type {[DiveDetails, DiveProfile]} */ (await Promise.all([request("GET", `/recordings/${enc}`), request("GET", `/recordings/${enc}/profile?points=${PROFILE_POINTS}`)]));
+      drawProfile(/** @type {HTMLCanvasElement} */ (node.querySelector("canvas")), prof);
+      const recovery = info.recovery;
+      const report = recovery?.report;
+      if (recovery && report) {
+        const p = /** @type {HTMLElement} */ (node.querySelector(".dive-damage"));
         p.hidden = false;
-        p.textContent = `Recovered: ${report} (original kept as ${info.recovery.original ?? "?"})`;
+        p.textContent = `Recovered: ${report} (original kept as ${recovery.original ?? "?"})`;
       }
       const s = info.summary;
       if (!s) return;
@@ -266,6 +308,7 @@ class DiveLog {
     }
   }
 
+  /** @param {string} id */
   async replay(id) {
     try {
       await request("POST", "/replay", { recording: id });
@@ -275,13 +318,16 @@ class DiveLog {
     }
   }
 
+  /** @param {string} id */
   askDelete(id) {
     this.pendingDelete = id;
-    $("delete-dialog-text").textContent = `${id} will be removed from ${$("dives-folder").textContent.split(" — ")[0]} for good.`;
-    $("delete-dialog").returnValue = "";
-    $("delete-dialog").showModal();
+    $("delete-dialog-text").textContent = `${id} will be removed from ${($("dives-folder").textContent ?? "").split(" — ")[0]} for good.`;
+    const dlg = /** @type {HTMLDialogElement} */ ($("delete-dialog"));
+    dlg.returnValue = "";
+    dlg.showModal();
   }
 
+  /** @param {string} id */
   async remove(id) {
     try {
       await request("DELETE", `/recordings/${encodeURIComponent(id)}`);

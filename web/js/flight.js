@@ -1,10 +1,24 @@
+// @ts-check
 // Flight controls: arm/disarm with confirmation, auto-depth / auto-heading, typed setpoints.
 
 import { api, ApiError } from "./api.js";
 import { $, flash, parseNum } from "./dom.js";
 import { fmtHeading, fmtQty } from "./format.js";
 
-/** What arming will do, in the pilot's words, from the live modes and the present state. */
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").Modes} Modes */
+/** @typedef {import("../types/wire").Sample} Sample */
+/** @typedef {import("../types/wire").SetpointIn} SetpointIn */
+/** @typedef {"auto_depth" | "auto_heading"} ModeName */
+/** @type {[ModeName, string][]} */
+const MODE_TOGGLES = [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]];
+
+/**
+ * What arming will do, in the pilot's words, from the live modes and the present state.
+ * @param {Partial<Modes> | null | undefined} modes
+ * @param {Partial<Sample> | null | undefined} tel
+ * @returns {{text: string, depth: number | null, heading: number | null}}
+ */
 export function armPlan(modes, tel) {
   const depth = Math.max(0, Number(tel?.depth_m));
   const heading = Number(tel?.yaw_deg);
@@ -16,16 +30,20 @@ export function armPlan(modes, tel) {
 }
 
 export class FlightControls {
-  /** @param {(st:object)=>void} onStatus receives the status returned by arm/disarm */
+  /** @param {(st: Status) => void} onStatus receives the status returned by arm/disarm */
   constructor(onStatus) {
     this.onStatus = onStatus;
     this.armed = false;
     this.maxDepth = Infinity;
+    /** @type {Record<ModeName, number>} */
     this.pendingMode = { auto_depth: 0, auto_heading: 0 };
+    /** @type {Modes} */
     this.modes = { auto_depth: false, auto_heading: false };
     this.err = $("setpoint-error");
     this.armBtn = $("arm-button");
-    this.dialog = $("arm-dialog");
+    this.dialog = /** @type {HTMLDialogElement} */ ($("arm-dialog"));
+    /** what the arm dialog, once confirmed, does */
+    this._dialogWantsArm = false;
 
     // Disarming is one action (no dialog); arming asks first, saying what will happen.
     this.armBtn.addEventListener("click", () => (this.armed ? this._doArm(false) : this.openArmDialog()));
@@ -33,26 +51,30 @@ export class FlightControls {
       if (this.dialog.returnValue === "confirm") this._doArm(this._dialogWantsArm);
     });
 
-    for (const [mode, id] of [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]]) {
-      const box = $(id);
+    for (const [mode, id] of MODE_TOGGLES) {
+      const box = /** @type {HTMLInputElement} */ ($(id));
       box.addEventListener("change", () => this.setMode(mode, box.checked));
     }
     $("setpoint-depth-form").addEventListener("submit", (e) => {
       e.preventDefault();
-      const v = parseNum($("setpoint-depth").value);
+      const v = parseNum(/** @type {HTMLInputElement} */ ($("setpoint-depth")).value);
       if (!Number.isFinite(v)) return this._error("depth setpoint must be a number", "setpoint-depth");
       if (v < 0 || v > this.maxDepth) return this._error(`depth ${v} m is outside [0, ${this.maxDepth}] m`, "setpoint-depth");
       this.setSetpoint({ depth_m: v });
     });
     $("setpoint-yaw-form").addEventListener("submit", (e) => {
       e.preventDefault();
-      const v = parseNum($("setpoint-yaw").value);
+      const v = parseNum(/** @type {HTMLInputElement} */ ($("setpoint-yaw")).value);
       if (!Number.isFinite(v)) return this._error("heading setpoint must be a number", "setpoint-yaw");
       this.setSetpoint({ yaw_deg: v });
     });
     for (const id of ["setpoint-depth", "setpoint-yaw"]) $(id).addEventListener("input", () => { $(id).classList.remove("invalid"); this.err.textContent = ""; });
   }
 
+  /**
+   * @param {string} msg
+   * @param {string} [inputId] the field to mark invalid
+   */
   _error(msg, inputId) {
     this.err.textContent = msg;
     this.err.dataset.kind = "err";
@@ -94,6 +116,7 @@ export class FlightControls {
     }
   }
 
+  /** @param {boolean} arm */
   async _doArm(arm) {
     try {
       const st = arm ? await api.arm() : await api.disarm();
@@ -106,6 +129,7 @@ export class FlightControls {
     }
   }
 
+  /** @param {boolean} armed */
   setArmed(armed) {
     this.armed = armed;
     this.armBtn.dataset.armed = String(armed);
@@ -113,9 +137,14 @@ export class FlightControls {
     this.armBtn.title = armed ? "Thrusters are enabled — click to disarm" : "Thrusters are disabled — click to arm";
   }
 
+  /**
+   * @param {ModeName} mode
+   * @param {boolean} on
+   */
   async setMode(mode, on) {
     this.pendingMode[mode] += 1;
     try {
+      /** @type {Modes & {modes?: Modes}} */
       const res = await api.setModes({ [mode]: on });
       if (res && typeof res === "object") this.setModes(res.modes ?? res, true);
       this.err.textContent = "";
@@ -128,23 +157,30 @@ export class FlightControls {
     }
   }
 
-  /** Update the toggles (skipped for a mode whose change is in flight unless forced). */
+  /**
+   * Update the toggles (skipped for a mode whose change is in flight unless forced).
+   * @param {Partial<Modes> | null | undefined} modes
+   * @param {boolean} [force]
+   */
   setModes(modes, force = false) {
     if (!modes) return;
-    for (const [mode, id] of [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]]) {
-      if (typeof modes[mode] !== "boolean") continue;
+    for (const [mode, id] of MODE_TOGGLES) {
+      const on = modes[mode];
+      if (typeof on !== "boolean") continue;
       if (!force && this.pendingMode[mode] > 0) continue;
-      this.modes[mode] = modes[mode];
-      $(id).checked = modes[mode];
-      $(id).closest(".mode-row").classList.toggle("on", modes[mode]);
+      this.modes[mode] = on;
+      /** @type {HTMLInputElement} */ ($(id)).checked = on;
+      /** @type {Element} */ ($(id).closest(".mode-row")).classList.toggle("on", on);
     }
   }
 
+  /** @param {Sample} s */
   updateTargets(s) {
     $("auto-depth-target").textContent = `→ ${fmtQty(s.depth_ref_m, 2, "m")}`;
     $("auto-heading-target").textContent = `→ ${fmtHeading(s.yaw_ref_deg)}`;
   }
 
+  /** @param {SetpointIn} sp one axis (the other is left as it is) */
   async setSetpoint(sp) {
     try {
       await api.setSetpoint(sp);
@@ -152,8 +188,8 @@ export class FlightControls {
       const what = isDepth ? `depth ${fmtQty(sp.depth_m, 2, "m")}` : `heading ${fmtHeading(sp.yaw_deg)}`;
       const off = isDepth ? !this.modes.auto_depth : !this.modes.auto_heading;
       flash(this.err, `target ${what}${off ? ` (auto ${isDepth ? "depth" : "heading"} is off)` : ""}`, "ok", 3000);
-      if ("depth_m" in sp) $("setpoint-depth").value = String(+sp.depth_m.toFixed(3));
-      if ("yaw_deg" in sp) $("setpoint-yaw").value = String(+sp.yaw_deg.toFixed(1));
+      if ("depth_m" in sp) /** @type {HTMLInputElement} */ ($("setpoint-depth")).value = String(+(/** @type {number} */ (sp.depth_m)).toFixed(3));
+      if ("yaw_deg" in sp) /** @type {HTMLInputElement} */ ($("setpoint-yaw")).value = String(+(/** @type {number} */ (sp.yaw_deg)).toFixed(1));
     } catch (e) {
       if (e instanceof ApiError && e.status === 422) {
         const fe = e.fieldErrors();

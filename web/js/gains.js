@@ -1,3 +1,4 @@
+// @ts-check
 // Gain editor for the saturation-based PD+ depth and yaw controllers.
 // Each axis has P and D terms with gains b, d (or ∞ = linear) and μ. Their allowed ranges, units
 // and the presets come from the station (GET /api/v1/schema, schema.js); this module only lays
@@ -8,7 +9,23 @@ import { $, el, flash, parseNum } from "./dom.js";
 import { SaturationPlot } from "./saturation.js";
 import { boundsOf, checkValue, loadSchema, prettyUnit } from "./schema.js";
 
+/** @typedef {import("../types/wire").AxisGains} AxisGains */
+/** @typedef {import("../types/wire").GainSet} GainSet */
+/** @typedef {import("../types/wire").GainFieldSpec} GainFieldSpec */
+/** @typedef {import("../types/wire").GainAxisSchema} GainAxisSchema */
+/** @typedef {import("../types/wire").SchemaDocument} SchemaDocument */
+/** @typedef {import("../types/wire").Sample} Sample */
+/** Gain values by field name: a number (NaN when the typed text is not one), null for ∞. */
+/** @typedef {{[field: string]: number | null}} GainValues */
+/** @typedef {{[field: string]: Partial<GainFieldSpec>}} FieldSpecs */
+/** A slider's scale: linear over [lo, hi], or over log10 of the value in [lo, hi]. */
+/** @typedef {{log: boolean, lo: number, hi: number, steps: number}} Scale */
+/** @typedef {"depth" | "yaw"} Axis */
+/** @typedef {"p" | "d"} Term */
+/** @typedef {import("./saturation.js").Law} Law */
+
 /** The fields this editor shows (the others, k_i and i_limit, are kept as the station has them). */
+/** @type {(keyof AxisGains)[]} */
 export const FIELDS = ["b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d"];
 
 // Layout only: titles, the symbol of each term's input, and the default half-width of its plot
@@ -24,15 +41,26 @@ const AXES = {
   },
 };
 
+/** @type {Term[]} */
+const TERMS = ["p", "d"];
+/** @type {Axis[]} */
+const AXIS_NAMES = ["depth", "yaw"];
+
 // Sliders: a field whose range is narrow (μ in [0, 1]) slides linearly over it; one that spans
 // decades (b, d) or is unbounded slides on log10 of the value over these decades (what is useful
 // to reach by dragging), within its allowed range. Typing reaches the whole range.
+/** @type {{[kind: string]: [number, number]}} */
 const LOG_DECADES = { b: [-3, 3], d: [-3, 1] };
 const LOG_WHEN_RATIO = 100; // a positive range wider than two decades is a log slider
 const LOG_STEPS = 600;
 const LIN_STEPS = 100;
 
-/** The slider scale of a field from its schema spec, or null (slider off) without one. */
+/**
+ * The slider scale of a field from its schema spec, or null (slider off) without one.
+ * @param {string} kind b | d | mu
+ * @param {Partial<GainFieldSpec> | null | undefined} spec
+ * @returns {Scale | null}
+ */
 export function sliderScale(kind, spec) {
   if (!spec) return null;
   const { lo, hi } = boundsOf(spec);
@@ -43,6 +71,11 @@ export function sliderScale(kind, spec) {
            steps: LOG_STEPS };
 }
 
+/**
+ * @param {Scale | null | undefined} scale
+ * @param {number} v
+ * @returns {string} the slider's value
+ */
 export function toSlider(scale, v) {
   if (!scale || !Number.isFinite(v)) return "0";
   let s;
@@ -55,16 +88,24 @@ export function toSlider(scale, v) {
   return String(Math.round(Math.max(0, Math.min(scale.steps, s))));
 }
 
+/**
+ * @param {Scale} scale
+ * @param {string | number} s the slider's value
+ */
 export function fromSlider(scale, s) {
   if (scale.log) return Number((10 ** (scale.lo + ((scale.hi - scale.lo) * Number(s)) / scale.steps)).toPrecision(3));
   return scale.lo + ((scale.hi - scale.lo) * Number(s)) / scale.steps;
 }
 
+/** @param {string} field */
 function kindOf(field) {
   return field.split("_")[0]; // b | d | mu
 }
 
-/** Full precision (shortest round-trip form) so Apply never alters a value nobody edited. */
+/**
+ * Full precision (shortest round-trip form) so Apply never alters a value nobody edited.
+ * @param {number | null} v
+ */
 function fmtValue(v) {
   if (v === null) return "";
   return String(v);
@@ -74,8 +115,13 @@ function fmtValue(v) {
  * Client-side checks against the station's ranges (`specs`: the schema's fields of an axis),
  * worded like its 422 messages; returns {field: message}. A field without a spec is only
  * checked to be a number (or null); the station checks it when it is sent.
+ * @param {{[field: string]: unknown}} g
+ * @param {FieldSpecs | null | undefined} specs
+ * @param {string[]} [fields]
+ * @returns {{[field: string]: string}}
  */
 export function validateGains(g, specs, fields = FIELDS) {
+  /** @type {{[field: string]: string}} */
   const errs = {};
   for (const f of fields) {
     const v = g[f];
@@ -86,6 +132,10 @@ export function validateGains(g, specs, fields = FIELDS) {
   return errs;
 }
 
+/**
+ * @param {GainValues | null | undefined} a
+ * @param {GainValues | null | undefined} b
+ */
 function sameGains(a, b) {
   if (!a || !b) return false;
   return FIELDS.every((f) => {
@@ -96,27 +146,47 @@ function sameGains(a, b) {
 }
 
 class AxisEditor {
+  /**
+   * @param {Axis} axis
+   * @param {HTMLElement} container
+   * @param {() => void} onApplied
+   */
   constructor(axis, container, onApplied) {
     this.axis = axis;
     this.cfg = AXES[axis];
+    /** @type {GainValues | null} */
     this.applied = null;
+    /** @type {Set<string>} */
     this.typed = new Set(); // fields the pilot changed before the station's gains arrived
     this.onApplied = onApplied;
+    /** @type {FieldSpecs | null} */
     this.specs = null; // the schema's fields of this axis: ranges, units, descriptions
+    /** @type {{[field: string]: Scale | null}} */
     this.scales = {};
+    /** @type {{[field: string]: HTMLInputElement}} */
     this.inputs = {};
+    /** @type {{[field: string]: HTMLInputElement}} */
     this.sliders = {};
+    /** @type {{[field: string]: HTMLElement}} */
     this.errors = {};
+    /** @type {{[field: string]: HTMLInputElement}} the ∞ boxes of the d fields */
     this.infs = {};
+    /** @type {{[field: string]: HTMLElement}} */
     this.symbols = {};
+    /** @type {{[field: string]: HTMLElement}} */
     this.unitEls = {};
+    /** @type {{[term: string]: HTMLElement}} */
     this.heads = {};
+    /** @type {Record<Term, SaturationPlot>} */
+    this.plots = /** @type {Record<Term, SaturationPlot>} */ ({});
+    /** @type {{[field: string]: number}} */
     this.lastFiniteD = { d_p: 0.1, d_d: 0.1 };
+    /** @type {{[field: string]: string}} */
     this.serverErrors = {};
     this.root = el("div", { class: "gain-editor", id: `gains-editor-${axis}` });
     const terms = el("div", { class: "gain-terms" });
     const plots = el("div", { class: "gain-plots" });
-    for (const term of ["p", "d"]) {
+    for (const term of TERMS) {
       const { block, figure } = this._termBlock(term);
       terms.append(block);
       plots.append(figure);
@@ -135,17 +205,21 @@ class AxisEditor {
     this._refresh();
   }
 
-  /** Ranges, units and descriptions of this axis from the station's schema (gains.axes[axis]). */
+  /**
+   * Ranges, units and descriptions of this axis from the station's schema (gains.axes[axis]).
+   * @param {Partial<GainAxisSchema> | null | undefined} axisSchema
+   */
   applySchema(axisSchema) {
     const fields = axisSchema?.fields;
     if (!fields) return;
     this.specs = fields;
-    for (const term of ["p", "d"]) {
+    for (const term of TERMS) {
       const t = this.cfg.terms[term];
+      /** @type {Partial<import("../types/wire").GainTermSchema>} */
       const ts = axisSchema.terms?.[term] ?? {};
       const hLabel = `${t.h} (${prettyUnit(ts.h_unit)})`;
       this.heads[term].textContent = `h = ${hLabel}`;
-      this[`plot_${term}`].setLabels(hLabel, `${t.u} (${prettyUnit(ts.u_unit)})`);
+      this.plots[term].setLabels(hLabel, `${t.u} (${prettyUnit(ts.u_unit)})`);
     }
     for (const f of FIELDS) {
       const spec = fields[f];
@@ -161,20 +235,25 @@ class AxisEditor {
     this._refresh();
   }
 
+  /** @param {Term} term */
   _termBlock(term) {
     const t = this.cfg.terms[term];
     const rows = el("div", { class: "gain-rows" });
-    for (const kind of ["b", "d", "mu"]) rows.append(this._row(kind, term));
+    for (const kind of /** @type {const} */ (["b", "d", "mu"])) rows.append(this._row(kind, term));
     this.heads[term] = el("span", { class: "muted small", text: `h = ${t.h}` });
     const block = el("div", { class: "gain-term" },
       el("div", { class: "gain-term-head" }, el("h3", { text: t.name }), this.heads[term]),
       rows);
     const canvas = el("canvas", { class: "sat-plot", id: `gain-${this.axis}-plot-${term}` });
-    this[`plot_${term}`] = new SaturationPlot(canvas, { hLabel: t.h, uLabel: t.u, hRange: t.hRange });
+    this.plots[term] = new SaturationPlot(canvas, { hLabel: t.h, uLabel: t.u, hRange: t.hRange });
     const figure = el("figure", { class: "gain-plot" }, el("figcaption", { text: `${t.name}: u(h)` }), canvas);
     return { block, figure };
   }
 
+  /**
+   * @param {"b" | "d" | "mu"} kind
+   * @param {Term} term
+   */
   _row(kind, term) {
     const f = `${kind}_${term}`;
     const id = `gain-${this.axis}-${f}`;
@@ -196,14 +275,16 @@ class AxisEditor {
       this._refresh();
     });
     slider.addEventListener("input", () => {
-      if (!this.scales[f]) return;
+      const scale = this.scales[f];
+      if (!scale) return;
       if (this.applied === null) this.typed.add(f);
       delete this.serverErrors[f];
-      input.value = fmtValue(fromSlider(this.scales[f], slider.value));
+      input.value = fmtValue(fromSlider(scale, slider.value));
       this._refresh();
     });
     const sym = el("label", { class: "gain-sym", for: id, title: f }, symbol, el("sub", { text: term.toUpperCase() }));
     this.symbols[f] = sym;
+    /** @type {HTMLElement[]} */
     const cells = [sym, slider, input];
     if (kind === "d") {
       const inf = el("input", { type: "checkbox", id: `${id}-inf`, "aria-label": `${this.axis} ${f} infinite` });
@@ -231,8 +312,12 @@ class AxisEditor {
     return el("div", { class: "gain-row-wrap" }, el("div", { class: "gain-row" }, ...cells), err);
   }
 
-  /** The values in the fields (NaN for junk, null for ∞). */
+  /**
+   * The values in the fields (NaN for junk, null for ∞).
+   * @returns {GainValues}
+   */
   values() {
+    /** @type {GainValues} */
     const g = {};
     for (const f of FIELDS) {
       if (kindOf(f) === "d" && this.infs[f].checked) g[f] = null;
@@ -241,6 +326,7 @@ class AxisEditor {
     return g;
   }
 
+  /** @param {GainValues} g */
   setFields(g) {
     for (const f of FIELDS) {
       const v = g[f];
@@ -256,6 +342,10 @@ class AxisEditor {
     this._refresh();
   }
 
+  /**
+   * @param {GainValues} g
+   * @param {{overwrite?: boolean}} [opts]
+   */
   setApplied(g, { overwrite = false } = {}) {
     const wasDirty = this.isDirty();
     const typed = overwrite ? new Set() : this.typed; // edits made before the first load
@@ -265,11 +355,11 @@ class AxisEditor {
     if (typed.size) {
       // the station's values everywhere except where the pilot already typed: those stay,
       // and the editor shows them as not yet applied
-      const kept = [...typed].map((f) => [f, this.inputs[f].value, this.infs[f]?.checked]);
+      const kept = [...typed].map((f) => /** @type {const} */ ([f, this.inputs[f].value, this.infs[f]?.checked]));
       this.setFields(g);
       for (const [f, text, inf] of kept) {
         this.inputs[f].value = text;
-        if (this.infs[f]) this.infs[f].checked = inf;
+        if (this.infs[f]) this.infs[f].checked = /** @type {boolean} */ (inf);
         const v = parseNum(text);
         if (Number.isFinite(v)) this.sliders[f].value = toSlider(this.scales[f], v);
       }
@@ -298,15 +388,18 @@ class AxisEditor {
     this.applyBtn.disabled = true;
     try {
       // Keep fields this editor does not show (e.g. k_i, i_limit) as the station has them.
-      const res = await api.setGains(this.axis, { ...(this.applied ?? {}), ...g });
-      this.applied = res && typeof res === "object" && "b_p" in res ? res : g;
+      // (the 422 of the station says which field, if any, is not a number)
+      const body = /** @type {import("../types/wire").GainsIn} */ ({ ...(this.applied ?? {}), ...g });
+      /** @type {unknown} */
+      const res = await api.setGains(this.axis, body);
+      this.applied = res && typeof res === "object" && "b_p" in res ? /** @type {GainValues} */ (res) : g;
       this.setFields(this.applied);
       flash(this.message, "applied", "ok", 3000);
       this.onApplied?.();
     } catch (e) {
       if (e instanceof ApiError && e.status === 422) {
         this.serverErrors = e.fieldErrors();
-        const unplaced = Object.entries(this.serverErrors).filter(([f]) => !FIELDS.includes(f)).map(([, m]) => m);
+        const unplaced = Object.entries(this.serverErrors).filter(([f]) => !(/** @type {string[]} */ (FIELDS)).includes(f)).map(([, m]) => m);
         flash(this.message, unplaced.length ? unplaced.join("; ") : "rejected by the station", "err", 0);
       } else {
         flash(this.message, `not applied: ${e.message}`, "err", 0);
@@ -334,9 +427,10 @@ class AxisEditor {
         this.inputs[f].placeholder = inf ? "∞" : "";
         // an angle in radians: its value in degrees beside the unit
         const unit = this.specs?.[f]?.unit ?? "";
+        const v = g[f];
         if (unit.startsWith("rad")) {
-          this.unitEls[f].textContent = !inf && g[f] > 0
-            ? `${unit} ≈ ${((g[f] * 180) / Math.PI).toFixed(1)}°${unit.slice(3)}` : unit;
+          this.unitEls[f].textContent = !inf && v !== null && v > 0
+            ? `${unit} ≈ ${((v * 180) / Math.PI).toFixed(1)}°${unit.slice(3)}` : unit;
         }
       }
     }
@@ -348,34 +442,43 @@ class AxisEditor {
     this.root.dataset.valid = String(!invalid);
     this.root.dataset.dirty = String(dirty);
     const ap = this.applied;
+    /** @param {Term} term */
     const ok = (term) => ["b", "d", "mu"].every((k) => !errs[`${k}_${term}`]);
-    this.plot_p.set({ b: g.b_p, d: g.d_p, mu: g.mu_p }, ap ? { b: ap.b_p, d: ap.d_p, mu: ap.mu_p } : null, ok("p"));
-    this.plot_d.set({ b: g.b_d, d: g.d_d, mu: g.mu_d }, ap ? { b: ap.b_d, d: ap.d_d, mu: ap.mu_d } : null, ok("d"));
+    // b and μ are numbers (NaN when not typed as one); only d is null (∞)
+    this.plots.p.set(/** @type {Law} */ ({ b: g.b_p, d: g.d_p, mu: g.mu_p }), ap ? /** @type {Law} */ ({ b: ap.b_p, d: ap.d_p, mu: ap.mu_p }) : null, ok("p"));
+    this.plots.d.set(/** @type {Law} */ ({ b: g.b_d, d: g.d_d, mu: g.mu_d }), ap ? /** @type {Law} */ ({ b: ap.b_d, d: ap.d_d, mu: ap.mu_d }) : null, ok("d"));
   }
 
+  /**
+   * @param {number} hp
+   * @param {number} hd
+   */
   setLive(hp, hd) {
-    this.plot_p.setLive(hp);
-    this.plot_d.setLive(hd);
+    this.plots.p.setLive(hp);
+    this.plots.d.setLive(hd);
   }
 }
 
 export class GainsPanel {
   constructor() {
     const box = $("gains-editors");
+    /** @type {Record<Axis, AxisEditor>} */
     this.editors = {
       depth: new AxisEditor("depth", box, () => this._markPresets()),
       yaw: new AxisEditor("yaw", box, () => this._markPresets()),
     };
+    /** @type {{[name: string]: GainSet} | null} */
     this.presets = null;
     this.message = $("gains-message");
-    for (const axis of ["depth", "yaw"]) $(`gains-axis-${axis}`).addEventListener("click", () => this.showAxis(axis));
+    for (const axis of AXIS_NAMES) $(`gains-axis-${axis}`).addEventListener("click", () => this.showAxis(axis));
     this.showAxis("depth");
     $("gains-preset-case1").addEventListener("click", () => this.applyPreset("paper-case1"));
     $("gains-preset-case2").addEventListener("click", () => this.applyPreset("paper-case2"));
   }
 
+  /** @param {Axis} axis */
   showAxis(axis) {
-    for (const a of ["depth", "yaw"]) {
+    for (const a of AXIS_NAMES) {
       $(`gains-axis-${a}`).setAttribute("aria-selected", String(a === axis));
       this.editors[a].root.hidden = a !== axis;
     }
@@ -396,19 +499,25 @@ export class GainsPanel {
     }
   }
 
+  /** @param {SchemaDocument | null | undefined} schema */
   applySchema(schema) {
     const gs = schema?.gains;
     if (!gs) return;
-    for (const axis of ["depth", "yaw"]) this.editors[axis].applySchema(gs.axes?.[axis]);
+    for (const axis of AXIS_NAMES) this.editors[axis].applySchema(gs.axes?.[axis]);
     this.presets = gs.presets ?? null;
     if (this.presets) {
-      const describe = (p) => ["depth", "yaw"].map((a) => `${a}: ${FIELDS.map((f) => `${f}=${p[a][f] === null ? "∞" : p[a][f]}`).join(" ")}`).join("\n");
+      /** @param {GainSet} p */
+      const describe = (p) => AXIS_NAMES.map((a) => `${a}: ${FIELDS.map((f) => `${f}=${p[a][f] === null ? "∞" : p[a][f]}`).join(" ")}`).join("\n");
       if (this.presets["paper-case1"]) $("gains-preset-case1").title = describe(this.presets["paper-case1"]);
       if (this.presets["paper-case2"]) $("gains-preset-case2").title = describe(this.presets["paper-case2"]);
     }
     this._markPresets();
   }
 
+  /**
+   * @param {Partial<GainSet> | null | undefined} g
+   * @param {boolean} overwrite
+   */
   _setAll(g, overwrite) {
     if (g?.depth) this.editors.depth.setApplied(g.depth, { overwrite });
     if (g?.yaw) this.editors.yaw.setApplied(g.yaw, { overwrite });
@@ -425,6 +534,7 @@ export class GainsPanel {
     }
   }
 
+  /** @param {string} name */
   async applyPreset(name) {
     try {
       const g = await api.applyPreset(name);
@@ -443,9 +553,13 @@ export class GainsPanel {
     } catch { /* keep what we have */ }
   }
 
-  /** Live operating point on the u(h) plots from a telemetry sample. */
+  /**
+   * Live operating point on the u(h) plots from a telemetry sample.
+   * @param {Sample} s
+   */
   updateLive(s) {
     const rad = Math.PI / 180;
+    /** @param {unknown} v */
     const num = (v) => (typeof v === "number" ? v : NaN);
     this.editors.depth.setLive(num(s.depth_err_m), num(s.depth_rate_mps) - num(s.depth_rate_ref_mps));
     this.editors.yaw.setLive(num(s.yaw_err_deg) * rad, (num(s.yaw_rate_dps) - num(s.yaw_rate_ref_dps)) * rad);

@@ -1,3 +1,4 @@
+// @ts-check
 // The pilot's instruments, drawn in SVG: vertical depth gauge, heading compass, attitude indicator.
 
 import { svg, wrap180, clamp } from "./dom.js";
@@ -5,6 +6,7 @@ import { fmtHeading } from "./format.js";
 
 const NICE_RANGES = [0.5, 1, 1.5, 2, 3, 5, 10, 20, 30, 50, 100, 200, 300, 500, 1000, 2000, 5000, 10000];
 
+/** @param {number} range */
 function niceStep(range) {
   const raw = range / 5;
   const p = 10 ** Math.floor(Math.log10(raw));
@@ -12,11 +14,20 @@ function niceStep(range) {
   return 10 * p;
 }
 
+/**
+ * @param {number} v
+ * @param {number} step
+ */
 function fmtDepthLabel(v, step) {
   return step < 0.1 ? v.toFixed(2) : step < 1 ? v.toFixed(1) : v.toFixed(0);
 }
 
-/** Map a client (mouse) point into an SVG's user coordinates. */
+/**
+ * Map a client (mouse) point into an SVG's user coordinates.
+ * @param {SVGSVGElement} el
+ * @param {number} clientX
+ * @param {number} clientY
+ */
 function svgPoint(el, clientX, clientY) {
   const pt = el.createSVGPoint();
   pt.x = clientX;
@@ -45,6 +56,19 @@ export class DepthGauge {
     this.bottom = 330;
     this.x0 = 40;
     this.x1 = 62;
+    // the parts _build() draws
+    /** @type {SVGRectElement} */
+    this.fill;
+    /** @type {SVGGElement} */
+    this.floor;
+    /** @type {SVGGElement} */
+    this.ticks;
+    /** @type {SVGGElement} */
+    this.targetG;
+    /** @type {SVGGElement} */
+    this.pointer;
+    /** @type {SVGGElement} */
+    this.hoverG;
     this._build();
     root.addEventListener("click", (e) => {
       const d = this._depthAt(e);
@@ -94,6 +118,7 @@ export class DepthGauge {
     this._drawTicks();
   }
 
+  /** @param {number} m */
   setMaxDepth(m) {
     if (Number.isFinite(m) && m > 0 && m !== this.maxDepth) {
       this.maxDepth = m;
@@ -101,7 +126,10 @@ export class DepthGauge {
     }
   }
 
-  /** Floor depth in m (NaN/null: unknown); drawn as the bottom and kept in the auto range. */
+  /**
+   * Floor depth in m (NaN/null: unknown); drawn as the bottom and kept in the auto range.
+   * @param {number} m
+   */
   setFloorDepth(m) {
     const v = Number.isFinite(m) && m > 0 ? m : NaN;
     if (v === this.floorDepth || (Number.isNaN(v) && Number.isNaN(this.floorDepth))) return;
@@ -109,7 +137,10 @@ export class DepthGauge {
     this._recomputeRange(true);
   }
 
-  /** "auto", "max" or a number of metres. */
+  /**
+   * "auto", "max" or a number of metres.
+   * @param {string} mode
+   */
   setRangeMode(mode) {
     this.rangeMode = mode;
     this._recomputeRange(true);
@@ -135,6 +166,7 @@ export class DepthGauge {
     }
   }
 
+  /** @param {number} d */
   _y(d) {
     return this.top + (clamp(d, 0, this.range) / this.range) * (this.bottom - this.top);
   }
@@ -153,6 +185,7 @@ export class DepthGauge {
     this.root.dataset.range = String(this.range);
   }
 
+  /** @param {MouseEvent} e */
   _depthAt(e) {
     const p = svgPoint(this.root, e.clientX, e.clientY);
     if (p.y < this.top - 6 || p.y > this.bottom + 6) return null;
@@ -161,6 +194,7 @@ export class DepthGauge {
     return Math.round(d / res) * res;
   }
 
+  /** @param {number | null} d */
   _hover(d) {
     if (d === null) {
       this.hoverG.setAttribute("visibility", "hidden");
@@ -169,9 +203,13 @@ export class DepthGauge {
     this.hoverG.setAttribute("visibility", "visible");
     this.hoverG.setAttribute("transform", `translate(0 ${this._y(d)})`);
     const digits = this.range <= 2 ? 2 : this.range <= 20 ? 1 : 0;
-    this.hoverG.querySelector("text").textContent = `${d.toFixed(digits)} m`;
+    /** @type {SVGTextElement} */ (this.hoverG.querySelector("text")).textContent = `${d.toFixed(digits)} m`;
   }
 
+  /**
+   * @param {number} depth measured depth (m; NaN: unknown)
+   * @param {number} target its reference (m; NaN: none)
+   */
   update(depth, target) {
     this.depth = depth;
     this.target = target;
@@ -183,12 +221,12 @@ export class DepthGauge {
     if (Number.isFinite(this.floorDepth) && this.floorDepth < this.range) {
       const y = this._y(this.floorDepth);
       this.floor.setAttribute("visibility", "visible");
-      const rect = this.floor.querySelector("rect");
-      rect.setAttribute("y", y);
-      rect.setAttribute("height", Math.max(0, this.bottom - y));
-      const line = this.floor.querySelector("line");
-      line.setAttribute("y1", y);
-      line.setAttribute("y2", y);
+      const rect = /** @type {SVGRectElement} */ (this.floor.querySelector("rect"));
+      rect.setAttribute("y", String(y));
+      rect.setAttribute("height", String(Math.max(0, this.bottom - y)));
+      const line = /** @type {SVGLineElement} */ (this.floor.querySelector("line"));
+      line.setAttribute("y1", String(y));
+      line.setAttribute("y2", String(y));
     } else {
       this.floor.setAttribute("visibility", "hidden");
     }
@@ -196,11 +234,11 @@ export class DepthGauge {
       const y = this._y(this.depth);
       this.pointer.setAttribute("visibility", "visible");
       this.pointer.setAttribute("transform", `translate(0 ${y})`);
-      this.fill.setAttribute("height", Math.max(0, y - this.top));
+      this.fill.setAttribute("height", String(Math.max(0, y - this.top)));
       this.pointer.classList.toggle("off-scale", this.depth > this.range || this.depth < 0);
     } else {
       this.pointer.setAttribute("visibility", "hidden");
-      this.fill.setAttribute("height", 0);
+      this.fill.setAttribute("height", "0");
     }
     if (Number.isFinite(this.target)) {
       this.targetG.setAttribute("visibility", "visible");
@@ -227,6 +265,17 @@ export class Compass {
     this.cx = 100;
     this.cy = 100;
     this.R = 84;
+    // the parts _build() draws
+    /** @type {SVGGElement} */
+    this.card;
+    /** @type {SVGPathElement} */
+    this.bug;
+    /** @type {SVGPathElement} */
+    this.trend;
+    /** @type {SVGTextElement} */
+    this.readout;
+    /** @type {SVGLineElement} */
+    this.hoverLine;
     this._build();
     root.addEventListener("click", (e) => {
       const h = this._headingAt(e);
@@ -255,7 +304,7 @@ export class Compass {
         class: major ? "tick-major" : "tick-minor",
       }));
       if (major) {
-        const lbl = { 0: "N", 90: "E", 180: "S", 270: "W" }[a] ?? String(a / 10);
+        const lbl = /** @type {{[deg: number]: string}} */ ({ 0: "N", 90: "E", 180: "S", 270: "W" })[a] ?? String(a / 10);
         const tr = R - 22;
         this.card.append(svg("text", {
           x: cx + sx * tr, y: cy + sy * tr + 4, "text-anchor": "middle",
@@ -280,6 +329,7 @@ export class Compass {
     r.append(this.hoverLine);
   }
 
+  /** @param {MouseEvent} e */
   _headingAt(e) {
     if (!Number.isFinite(this.heading)) return null;
     const p = svgPoint(this.root, e.clientX, e.clientY);
@@ -290,6 +340,7 @@ export class Compass {
     return wrap180(Math.round(this.heading + rel));
   }
 
+  /** @param {number | null} h */
   _hover(h) {
     if (h === null) {
       this.hoverLine.setAttribute("visibility", "hidden");
@@ -299,6 +350,11 @@ export class Compass {
     this.hoverLine.setAttribute("transform", `rotate(${h - this.heading} ${this.cx} ${this.cy})`);
   }
 
+  /**
+   * @param {number} heading (deg; NaN: unknown)
+   * @param {number} target its reference (deg; NaN: none)
+   * @param {number} rateDps
+   */
   update(heading, target, rateDps) {
     this.heading = heading;
     this.target = target;
@@ -330,11 +386,21 @@ export class Compass {
 // ---------------------------------------------------------------------------------------------
 
 export class AttitudeIndicator {
+  /** @param {SVGSVGElement} root */
   constructor(root) {
     this.root = root;
     this.W = 200;
     this.H = 150;
     this.pxPerDeg = 2.4;
+    // what _build() draws and where
+    /** @type {number} */
+    this.cx;
+    /** @type {number} */
+    this.cy;
+    /** @type {SVGGElement} */
+    this.horizon;
+    /** @type {SVGPathElement} */
+    this.rollPtr;
     this._build();
   }
 
@@ -385,6 +451,10 @@ export class AttitudeIndicator {
     r.append(svg("rect", { x: 4, y: 4, width: W - 8, height: H - 8, rx: 10, class: "att-frame" }));
   }
 
+  /**
+   * @param {number} rollDeg
+   * @param {number} pitchDeg
+   */
   update(rollDeg, pitchDeg) {
     const roll = Number.isFinite(rollDeg) ? rollDeg : 0;
     const pitch = Number.isFinite(pitchDeg) ? clamp(pitchDeg, -45, 45) : 0;

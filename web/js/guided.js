@@ -1,3 +1,4 @@
+// @ts-check
 // The guided Case 2 assistant of the Tuning tab (POST /api/v1/tuning/guided, gcs/tuning/guided.py):
 // the station proposes each step's gains, runs the experiment on the live vehicle, and says what
 // the telemetry showed (amplitude, period, decay per cycle); the pilot accepts (optionally with
@@ -12,16 +13,33 @@
 import { request } from "./api.js";
 import { $, el } from "./dom.js";
 
+/** @typedef {import("../types/wire").GuidedSession} GuidedSession */
+/** @typedef {import("../types/wire").GuidedIn} GuidedIn */
+/** @typedef {import("../types/wire").GuidedActionIn} GuidedActionIn */
+
+/** @param {string} id */
+const input = (id) => /** @type {HTMLInputElement} */ ($(id));
+/** @param {string} id */
+const button = (id) => /** @type {HTMLButtonElement} */ ($(id));
+
 const api = {
-  session: () => request("GET", "/tuning/guided"),
-  start: (body) => request("POST", "/tuning/guided", body),
-  act: (action, value) => request("POST", "/tuning/guided/action", value === undefined ? { action } : { action, value }),
+  /** @returns {Promise<GuidedSession>} */
+  session: () => /** @type {Promise<GuidedSession>} */ (request("GET", "/tuning/guided")),
+  /** @type {(body: GuidedIn) => Promise<GuidedSession>} */
+  start: (body) => /** @type {Promise<GuidedSession>} */ (request("POST", "/tuning/guided", body)),
+  /** @type {(action: GuidedActionIn["action"], value?: number) => Promise<GuidedSession>} */
+  act: (action, value) => /** @type {Promise<GuidedSession>} */ (request("POST", "/tuning/guided/action", value === undefined ? { action } : { action, value })),
 };
 
+/** @type {{[phase: string]: string}} */
 const PHASE_NAMES = { raise_b_p: "raise b_p", raise_b_d: "raise b_d", mu_p: "adjust μ_p", done: "done" };
+/** @param {number | null | undefined} v */
 const n3 = (v) => (v === null || v === undefined || !Number.isFinite(v) ? "—" : Number(v.toPrecision(3)).toString());
 
-/** The detection rule in words, from the session's own parameters. */
+/**
+ * The detection rule in words, from the session's own parameters.
+ * @param {GuidedSession["detection"]} det
+ */
 export function ruleText(det) {
   return `An oscillation is counted from half-cycles of at least ${det.threshold} ${det.unit} (half peak-to-trough, ` +
     `found by prominence). Sustained: at least ${det.min_cycles} full cycles, each at least ${det.sustained_decay} ` +
@@ -31,6 +49,7 @@ export function ruleText(det) {
 
 export class GuidedPanel {
   constructor() {
+    /** @type {GuidedSession | null} */
     this.session = null;
     $("guided-start").addEventListener("click", () => this.start());
     $("guided-accept").addEventListener("click", () => this.act("accept"));
@@ -49,9 +68,11 @@ export class GuidedPanel {
   }
 
   async start() {
-    const num = (id) => ($(id).value.trim() === "" ? undefined : Number($(id).value));
-    const body = { axis: $("guided-axis").value, setpoint: num("guided-setpoint"), step: num("guided-step"), d_p: num("guided-dp") };
-    for (const k of Object.keys(body)) if (body[k] === undefined) delete body[k];
+    /** @param {string} id */
+    const num = (id) => (input(id).value.trim() === "" ? undefined : Number(input(id).value));
+    /** @type {GuidedIn} */
+    const body = { axis: /** @type {GuidedIn["axis"]} */ (/** @type {HTMLSelectElement} */ ($("guided-axis")).value), setpoint: num("guided-setpoint"), step: num("guided-step"), d_p: num("guided-dp") };
+    for (const k of /** @type {(keyof GuidedIn)[]} */ (Object.keys(body))) if (body[k] === undefined) delete body[k];
     try {
       this.onSession(await api.start(body));
     } catch (e) {
@@ -59,11 +80,13 @@ export class GuidedPanel {
     }
   }
 
+  /** @param {GuidedActionIn["action"]} action */
   async act(action) {
+    /** @type {number | undefined} */
     let value;
     if (action === "accept" && this.session?.proposal?.field) {
-      const typed = Number($("guided-value").value);
-      if ($("guided-value").value.trim() !== "" && typed !== this.session.proposal.value) value = typed;
+      const typed = Number(input("guided-value").value);
+      if (input("guided-value").value.trim() !== "" && typed !== this.session.proposal.value) value = typed;
     }
     try {
       this.onSession(await api.act(action, value));
@@ -72,13 +95,20 @@ export class GuidedPanel {
     }
   }
 
+  /**
+   * @param {string} text
+   * @param {string} [kind]
+   */
   _say(text, kind = "ok") {
     const m = $("guided-message");
     m.textContent = text;
     m.dataset.kind = kind;
   }
 
-  /** A session's state (GET, POST answers and the websocket's {"type": "tuning", "guided"}). */
+  /**
+   * A session's state (GET, POST answers and the websocket's {"type": "tuning", "guided"}).
+   * @param {GuidedSession} s
+   */
   onSession(s) {
     const valueFocused = document.activeElement === $("guided-value");
     const prevProposal = JSON.stringify(this.session?.proposal ?? null);
@@ -89,11 +119,11 @@ export class GuidedPanel {
     st.textContent = `${s.axis}: ${s.state}`;
     $("guided-rule").textContent = ruleText(s.detection);
     const ready = s.state === "ready";
-    $("guided-accept").disabled = !ready;
-    $("guided-undo").disabled = !ready || s.steps.length === 0;
-    $("guided-finish").disabled = !ready;
-    $("guided-abort").disabled = !active;
-    $("guided-start").disabled = active;
+    button("guided-accept").disabled = !ready;
+    button("guided-undo").disabled = !ready || s.steps.length === 0;
+    button("guided-finish").disabled = !ready;
+    button("guided-abort").disabled = !active;
+    button("guided-start").disabled = active;
     this._say(s.message, s.state === "failed" ? "err" : "ok");
     const p = s.proposal;
     const box = $("guided-proposal");
@@ -103,13 +133,13 @@ export class GuidedPanel {
       $("guided-why").textContent = `${PHASE_NAMES[p.phase]}: ${p.why}`;
       $("guided-field").textContent = p.field ?? "";
       $("guided-value").hidden = !p.field;
-      if (!valueFocused && JSON.stringify(p) !== prevProposal) $("guided-value").value = p.value ?? "";
+      if (!valueFocused && JSON.stringify(p) !== prevProposal) input("guided-value").value = String(p.value ?? "");
     }
-    const live = $("guided-live");
+    const live = /** @type {HTMLProgressElement} */ ($("guided-live"));
     live.max = s.live?.duration_s ?? 1;
     live.value = s.live?.t ?? 0;
     const unit = s.detection.unit;
-    $("guided-steps").tBodies[0].replaceChildren(...s.steps.map((x) => {
+    /** @type {HTMLTableElement} */ ($("guided-steps")).tBodies[0].replaceChildren(...s.steps.map((x) => {
       const o = x.oscillation;
       const seen = x.outcome !== "ok" ? x.outcome : o.sustained ? "sustained" : o.died_down ? "died down" : "decaying";
       return el("tr", { "data-testid": `guided-step-${x.index}`, "data-phase": x.phase, "data-sustained": String(o.sustained) },

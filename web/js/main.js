@@ -1,3 +1,4 @@
+// @ts-check
 // Dashboard entry point: wires the station connection to the instruments, charts and tools.
 
 import { api } from "./api.js";
@@ -19,6 +20,9 @@ import { FlightControls } from "./flight.js";
 import { Viewer } from "./viewer.js";
 import { MavlinkVehicle } from "./vehicle_mavlink.js";
 
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").Sample} Sample */
+
 const STALE_MS = 1000;
 const HIDDEN_RATE_HZ = 2;
 
@@ -32,12 +36,13 @@ const trajectory = new TrajectoryPanel();
 const disturbance = new DisturbancePanel();
 const pilot = new PilotInput(socket);
 const charts = new Charts(store);
+/** @type {Status | null} */
 let status = null;
 
 const flight = new FlightControls((st) => applyStatus(st));
-const depthGauge = new DepthGauge($("depth-gauge"), (d) => flight.setSetpoint({ depth_m: d }));
-const compass = new Compass($("compass"), (h) => flight.setSetpoint({ yaw_deg: h }));
-const attitude = new AttitudeIndicator($("attitude"));
+const depthGauge = new DepthGauge(/** @type {SVGSVGElement} */ (/** @type {unknown} */ ($("depth-gauge"))), (d) => flight.setSetpoint({ depth_m: d }));
+const compass = new Compass(/** @type {SVGSVGElement} */ (/** @type {unknown} */ ($("compass"))), (h) => flight.setSetpoint({ yaw_deg: h }));
+const attitude = new AttitudeIndicator(/** @type {SVGSVGElement} */ (/** @type {unknown} */ ($("attitude"))));
 // Login overlay, role badge, control lease; disables the command controls when they may not be used.
 const access = new AccessUi({ socket, pilot });
 
@@ -46,6 +51,7 @@ window.gcs = { store, socket, charts, gains, trajectory, pilot, disturbance, fli
 
 // ---- status -----------------------------------------------------------------------------------
 
+/** @param {Status | null | undefined} st */
 function applyStatus(st) {
   if (!st || typeof st !== "object") return;
   status = st;
@@ -58,7 +64,7 @@ function applyStatus(st) {
     depthGauge.setMaxDepth(maxD);
     trajectory.setMaxDepth(maxD);
     flight.maxDepth = maxD;
-    $("setpoint-depth").max = String(maxD);
+    /** @type {HTMLInputElement} */ ($("setpoint-depth")).max = String(maxD);
   }
   depthGauge.setFloorDepth(Number(st.floor_depth_m));
   if (Number(st.time_scale) > 0) trajectory.timeScale = Number(st.time_scale);
@@ -75,6 +81,7 @@ function applyStatus(st) {
 // ---- telemetry --------------------------------------------------------------------------------
 
 let instrumentsDirty = false;
+/** @param {Sample} s */
 function onSample(s) {
   if (!s.replay) { // a replayed sample's armed state is the recording's (js/safety.js shows it)
     flight.setArmed(!!s.armed);
@@ -90,9 +97,10 @@ function drawInstruments() {
   instrumentsDirty = false;
   const s = store.latest;
   if (!s) return;
-  depthGauge.update(s.depth_m, s.depth_ref_m);
-  compass.update(s.yaw_deg, s.yaw_ref_deg, s.yaw_rate_dps);
-  attitude.update(s.roll_deg, s.pitch_deg);
+  // a field the vehicle did not measure is null: the instruments take NaN for "unknown"
+  depthGauge.update(s.depth_m ?? NaN, s.depth_ref_m ?? NaN);
+  compass.update(s.yaw_deg ?? NaN, s.yaw_ref_deg ?? NaN, s.yaw_rate_dps ?? NaN);
+  attitude.update(s.roll_deg ?? NaN, s.pitch_deg ?? NaN);
   $("depth-readout").textContent = `${fmt(s.depth_m, 3)} m`;
   $("heading-readout").textContent = fmtHeading(s.yaw_deg);
   $("attitude-readout").textContent = `roll ${fmt(s.roll_deg, 1)}°  pitch ${fmt(s.pitch_deg, 1)}°`;
@@ -136,6 +144,7 @@ auth.on((ev) => {
 
 // ---- connection state -------------------------------------------------------------------------
 
+/** @type {ReturnType<typeof setInterval> | 0} */
 let bannerTimer = 0;
 socket.on("state", ({ state, attempt, retryAt, login }) => {
   const banner = $("ws-banner");
@@ -220,6 +229,7 @@ setInterval(() => { if (!document.hidden && !auth.loginNeeded) gains.poll(); }, 
 
 // ---- UI plumbing ------------------------------------------------------------------------------
 
+/** @param {string} name */
 function selectTab(name) {
   for (const t of ["gains", "trajectory", "disturbance"]) {
     $(`tab-${t}`).setAttribute("aria-selected", String(t === name));
@@ -228,15 +238,15 @@ function selectTab(name) {
 }
 for (const t of ["gains", "trajectory", "disturbance"]) $(`tab-${t}`).addEventListener("click", () => selectTab(t));
 
-$("chart-window").addEventListener("change", (e) => charts.setWindow(e.target.value));
-charts.setWindow($("chart-window").value);
+$("chart-window").addEventListener("change", (e) => charts.setWindow(/** @type {HTMLSelectElement} */ (e.target).value));
+charts.setWindow(/** @type {HTMLSelectElement} */ ($("chart-window")).value);
 $("chart-pause").addEventListener("click", () => {
   const p = !charts.paused;
   charts.setPaused(p);
   $("chart-pause").setAttribute("aria-pressed", String(p));
   $("chart-pause").textContent = p ? "Resume" : "Pause";
 });
-$("depth-range").addEventListener("change", (e) => depthGauge.setRangeMode(e.target.value));
+$("depth-range").addEventListener("change", (e) => depthGauge.setRangeMode(/** @type {HTMLSelectElement} */ (e.target).value));
 
 const help = $("help-overlay");
 const toggleHelp = (show = help.hidden) => { help.hidden = !show; };
@@ -244,8 +254,10 @@ $("help-button").addEventListener("click", () => toggleHelp(true));
 $("help-close").addEventListener("click", () => toggleHelp(false));
 help.addEventListener("click", (e) => { if (e.target === help) toggleHelp(false); });
 window.addEventListener("keydown", (e) => {
-  const tag = e.target?.tagName;
-  const typing = tag === "INPUT" && !["checkbox", "radio", "range", "button"].includes(e.target.type) || tag === "TEXTAREA" || tag === "SELECT";
+  // the window, the document or an element (an input has a type)
+  const target = /** @type {Partial<HTMLInputElement> | null} */ (e.target);
+  const tag = target?.tagName;
+  const typing = tag === "INPUT" && !["checkbox", "radio", "range", "button"].includes(/** @type {string} */ (target?.type)) || tag === "TEXTAREA" || tag === "SELECT";
   if (e.key === "Escape" && !help.hidden) { toggleHelp(false); return; }
   if (typing || e.ctrlKey || e.metaKey || e.altKey) return;
   if (e.key === "h" || e.key === "H" || e.key === "?") toggleHelp();

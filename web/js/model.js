@@ -1,3 +1,4 @@
+// @ts-check
 // The Model tab: fly the identification manoeuvre, identify a recorded dive, compare the vehicle
 // file's parameters with the identified ones (95 % intervals, verdicts), and use them for control.
 //
@@ -19,6 +20,24 @@
 import { request } from "./api.js";
 import { $, el } from "./dom.js";
 
+/** @typedef {import("../types/wire").ModelState} ModelState */
+/** @typedef {import("../types/wire").IdentifyReport} IdentifyReport */
+/** @typedef {import("../types/wire").IdentificationAnswer} IdentificationAnswer */
+/** @typedef {import("../types/wire").IdentificationIn} IdentificationIn */
+/** @typedef {import("../types/wire").DiveRow} DiveRow */
+/** @typedef {import("../types/wire").IdentifiedParameter} IdentifiedParameter */
+/** A parameter of the model state as modelRows reads it (an interval may be missing). */
+/** @typedef {Omit<import("../types/wire").ModelParameter, "ci95"> & {ci95?: number[] | null}} ModelParameterIn */
+/**
+ * A row of the model table.
+ * @typedef {{axis: string, name: string, unit: string, symbol: string, file: number | null, used: number | null,
+ *   usedSource: string, identified: number | null, ci95: number[] | null, verdict: string, trusted: boolean | null}} ModelRow
+ */
+
+/** @param {string} id */
+const input = (id) => /** @type {HTMLInputElement} */ ($(id));
+
+/** @type {{[param: string]: string}} */
 export const PARAM_LABELS = {
   inertia: "inertia",
   linear_damping: "linear damping",
@@ -27,7 +46,11 @@ export const PARAM_LABELS = {
   time_constant: "thruster lag",
 };
 
-/** Significant figures, or a dash. */
+/**
+ * Significant figures, or a dash.
+ * @param {unknown} x
+ * @param {number} [n]
+ */
 export function sig(x, n = 4) {
   return typeof x === "number" && Number.isFinite(x) ? String(Number(x.toPrecision(n))) : "—";
 }
@@ -35,8 +58,12 @@ export function sig(x, n = 4) {
 /**
  * The table's rows: every parameter of the station's model state (file value, value in use),
  * with the identified value, interval and verdict of a report when there is one.
+ * @param {{parameters?: {[axis: string]: {[param: string]: ModelParameterIn}}} | null | undefined} state
+ * @param {{axes?: {[axis: string]: {parameters?: {[param: string]: Pick<IdentifiedParameter, "value" | "verdict" | "trusted"> & {ci95: number[]}}}}} | null | undefined} report
+ * @returns {ModelRow[]}
  */
 export function modelRows(state, report) {
+  /** @type {ModelRow[]} */
   const rows = [];
   const params = state?.parameters ?? {};
   for (const [axis, table] of Object.entries(params)) {
@@ -55,7 +82,9 @@ export function modelRows(state, report) {
 
 export class ModelPanel {
   constructor() {
+    /** @type {ModelState | null} */
     this.state = null;
+    /** @type {IdentifyReport | null} */
     this.report = null;
     this.tab = $("tab-model");
     this.panel = $("panel-model");
@@ -72,7 +101,7 @@ export class ModelPanel {
 
   show() {
     for (const t of document.querySelectorAll(".tools .tabs .tab")) t.setAttribute("aria-selected", String(t === this.tab));
-    for (const p of document.querySelectorAll(".tools .tab-panel")) p.hidden = p !== this.panel;
+    for (const p of /** @type {NodeListOf<HTMLElement>} */ (document.querySelectorAll(".tools .tab-panel"))) p.hidden = p !== this.panel;
     this.refresh();
     this.loadDives();
   }
@@ -84,7 +113,7 @@ export class ModelPanel {
 
   async refresh() {
     try {
-      this.state = await request("GET", "/model");
+      this.state = /** @type {ModelState} */ (await request("GET", "/model"));
       this.render();
     } catch (e) {
       $("model-error").textContent = e.message;
@@ -92,9 +121,9 @@ export class ModelPanel {
   }
 
   async loadDives() {
-    const sel = $("model-dive");
+    const sel = /** @type {HTMLSelectElement} */ ($("model-dive"));
     try {
-      const dives = await request("GET", "/recordings");
+      const dives = /** @type {DiveRow[]} */ (await request("GET", "/recordings"));
       const keep = sel.value;
       sel.replaceChildren(...dives.filter((d) => d.complete).map((d) => el("option", {
         value: d.id, text: `${d.id} (${sig(d.duration_s, 3)} s)`, selected: d.id === keep,
@@ -105,20 +134,22 @@ export class ModelPanel {
   }
 
   async start() {
-    const num = (id) => { const v = $(id).value.trim(); return v === "" ? null : Number(v); };
-    const axes = ["heave", "yaw"].filter((a) => $(`model-axis-${a}`).checked);
+    /** @param {string} id */
+    const num = (id) => { const v = input(id).value.trim(); return v === "" ? null : Number(v); };
+    const axes = ["heave", "yaw"].filter((a) => input(`model-axis-${a}`).checked);
+    /** @type {IdentificationIn} */
     const body = { axes };
     const depth = num("model-depth");
     if (depth !== null) body.depth_m = depth;
-    for (const [id, key] of [["model-depth-amp", "depth_amplitude_m"], ["model-yaw-amp", "yaw_amplitude_deg"],
-      ["model-duration", "duration_s"]]) {
+    for (const [id, key] of /** @type {const} */ ([["model-depth-amp", "depth_amplitude_m"], ["model-yaw-amp", "yaw_amplitude_deg"],
+      ["model-duration", "duration_s"]])) {
       const v = num(id);
       if (v !== null) body[key] = v;
     }
     $("model-start-error").textContent = "";
     $("model-start-message").textContent = "";
     try {
-      const r = await request("POST", "/identification", body);
+      const r = /** @type {IdentificationAnswer} */ (await request("POST", "/identification", body));
       $("model-start-message").textContent =
         `manoeuvre flying: ${r.plan.axes.join(" + ")}, ${sig(r.plan.duration_s, 4)} s around ${sig(r.plan.depth_m, 3)} m`;
     } catch (e) {
@@ -127,14 +158,14 @@ export class ModelPanel {
   }
 
   async identify() {
-    const id = $("model-dive").value;
+    const id = /** @type {HTMLSelectElement} */ ($("model-dive")).value;
     const status = $("model-identify-status");
     if (!id) { status.textContent = "no recorded dive to identify"; return; }
     status.textContent = `identifying ${id}…`;
     status.dataset.state = "busy";
     $("model-error").textContent = "";
     try {
-      this.report = await request("POST", `/recordings/${encodeURIComponent(id)}/identify`);
+      this.report = /** @type {IdentifyReport} */ (await request("POST", `/recordings/${encodeURIComponent(id)}/identify`));
       status.textContent = `${id} identified`;
       status.dataset.state = "done";
     } catch (e) {
@@ -154,11 +185,16 @@ export class ModelPanel {
     await this._send("DELETE", undefined, "vehicle file's model in use for control");
   }
 
+  /**
+   * @param {"PUT" | "DELETE"} method
+   * @param {import("../types/wire").ModelIn | undefined} body
+   * @param {string} ok what to say once done
+   */
   async _send(method, body, ok) {
     $("model-error").textContent = "";
     $("model-message").textContent = "";
     try {
-      this.state = await request(method, "/model", body);
+      this.state = /** @type {ModelState} */ (await request(method, "/model", body));
       $("model-message").textContent = ok;
     } catch (e) {
       $("model-error").textContent = e.message;
@@ -186,7 +222,7 @@ export class ModelPanel {
     verdicts.replaceChildren(...Object.entries(this.report?.axes ?? {}).map(([axis, a]) =>
       el("li", { text: `${axis}: ${a.verdict}` })),
     ...Object.entries(this.report?.errors ?? {}).map(([axis, why]) => el("li", { class: "m-poor", text: `${axis}: ${why}` })));
-    $("model-use").disabled = !this.report?.overlay;
+    /** @type {HTMLButtonElement} */ ($("model-use")).disabled = !this.report?.overlay;
   }
 }
 

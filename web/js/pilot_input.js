@@ -1,3 +1,4 @@
+// @ts-check
 // Pilot input from the keyboard and the Gamepad API, sent over the websocket at 20 Hz while
 // held (the station treats input older than 0.5 s as neutral).
 // Nothing is sent while commands are blocked (observer token, or another pilot holds control:
@@ -10,7 +11,13 @@ export const DEADZONE = 0.12;
 const LIVE_MS = 200; // a send within this long counts as live
 const STALE_MS = 500; // the station's own timeout
 
-/** Key code → [axis, direction]. e.code is layout-independent (WASD on AZERTY too). */
+/** @typedef {"surge" | "sway" | "heave" | "yaw"} InputAxis */
+/** @typedef {Record<InputAxis, number>} InputValues */
+
+/**
+ * Key code → [axis, direction]. e.code is layout-independent (WASD on AZERTY too).
+ * @type {{[code: string]: [InputAxis, number]}}
+ */
 export const KEYMAP = {
   KeyW: ["surge", +1], KeyS: ["surge", -1],
   KeyA: ["yaw", -1], KeyD: ["yaw", +1],
@@ -19,43 +26,56 @@ export const KEYMAP = {
   KeyZ: ["sway", -1], KeyC: ["sway", +1],
 };
 
+/** @type {InputAxis[]} */
 const AXES = ["surge", "sway", "heave", "yaw"];
 
+/**
+ * @param {number} v
+ * @param {number} [dz]
+ */
 export function applyDeadzone(v, dz = DEADZONE) {
   if (!Number.isFinite(v) || Math.abs(v) <= dz) return 0;
   return (Math.sign(v) * (Math.abs(v) - dz)) / (1 - dz);
 }
 
+/** @param {number} v */
 const clamp1 = (v) => Math.max(-1, Math.min(1, v));
 
+/** @param {EventTarget | null} target */
 function isTyping(target) {
   if (!target || !(target instanceof Element)) return false;
-  if (target.isContentEditable) return true;
+  if (/** @type {HTMLElement} */ (target).isContentEditable) return true;
   const tag = target.tagName;
   if (tag === "TEXTAREA" || tag === "SELECT") return true;
   if (tag === "INPUT") {
-    const type = target.type;
+    const type = /** @type {HTMLInputElement} */ (target).type;
     return !["checkbox", "radio", "range", "button", "submit"].includes(type);
   }
   return false;
 }
 
 export class PilotInput {
+  /** @param {import("./socket.js").StationSocket} socket */
   constructor(socket) {
     this.socket = socket;
+    /** @type {Set<string>} */
     this.keys = new Set();
     this.scale = 0.5;
+    /** @type {InputValues} */
     this.values = { surge: 0, sway: 0, heave: 0, yaw: 0 };
     this.active = false;
     this.lastSentOk = 0;
     this.neutralToSend = 0;
+    /** @type {string | null} */
     this.gamepadName = null;
     this.state = "none";
+    /** @type {string | null} */
     this.blocked = null; // why input is not sent (tooltip), or null
     this.indicator = $("input-indicator");
     this.source = $("input-source");
-    this.bars = Object.fromEntries(AXES.map((a) => [a, $(`input-bar-${a}`)]));
-    const scaleSel = $("input-scale");
+    /** @type {Record<InputAxis, HTMLElement>} */
+    this.bars = /** @type {Record<InputAxis, HTMLElement>} */ (Object.fromEntries(AXES.map((a) => [a, $(`input-bar-${a}`)])));
+    const scaleSel = /** @type {HTMLSelectElement} */ ($("input-scale"));
     this.scale = Number(scaleSel.value) || 0.5;
     scaleSel.addEventListener("change", () => { this.scale = Number(scaleSel.value) || 0.5; });
 
@@ -79,6 +99,7 @@ export class PilotInput {
     this._timer = setInterval(() => this._tick(), 1000 / SEND_HZ);
   }
 
+  /** @returns {InputValues | null} */
   _readGamepad() {
     const pads = navigator.getGamepads ? navigator.getGamepads() : [];
     for (const gp of pads) {
@@ -95,13 +116,17 @@ export class PilotInput {
     return null;
   }
 
-  /** Stop (reason: tooltip text) or resume sending input. */
+  /**
+   * Stop (reason: tooltip text) or resume sending input.
+   * @param {string | null} reason
+   */
   setBlocked(reason) {
     this.blocked = reason || null;
     if (this.blocked) this.neutralToSend = 0;
   }
 
   _tick() {
+    /** @type {InputValues} */
     const v = { surge: 0, sway: 0, heave: 0, yaw: 0 };
     for (const code of this.keys) {
       const [axis, dir] = KEYMAP[code];
@@ -141,6 +166,12 @@ export class PilotInput {
     this._render(state, kbActive, padActive, now);
   }
 
+  /**
+   * @param {string} state none | live | stale
+   * @param {boolean} kbActive
+   * @param {boolean} padActive
+   * @param {number} now
+   */
   _render(state, kbActive, padActive, now) {
     this.state = state;
     const ind = this.indicator;

@@ -1,3 +1,4 @@
+// @ts-check
 // Replay mode of the dashboard: the REPLAY banner, its transport controls, and commands disabled.
 //
 // While the station replays a recorded dive (POST /api/v1/replay), the websocket carries the
@@ -24,9 +25,18 @@ const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
 const SEEK_THROTTLE_MS = 150;
 const EXIT_GRACE_MS = 1500; // ignore queued replay messages this long after going back to live
 const INERT_SELECTORS = [".col-right .flight", ".col-right .tools", "#depth-gauge", "#compass"];
+/** @typedef {import("../types/wire").ReplayState} ReplayState */
+/** @typedef {import("../types/wire").ReplayAnswer} ReplayAnswer */
+/** @typedef {import("../types/wire").ReplayControlIn} ReplayControlIn */
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").Sample} Sample */
+/** What the banner shows: the session's state as last heard, merged with each sample's. */
+/** @typedef {Partial<ReplayState>} ReplayView */
+
 const PILOT_KEYS = new Set(["KeyW", "KeyS", "KeyA", "KeyD", "KeyR", "KeyF", "KeyQ", "KeyE", "KeyZ", "KeyC"]);
 
 
+/** @param {unknown} s seconds */
 function clock(s) {
   if (typeof s !== "number" || !Number.isFinite(s)) return "—";
   const m = Math.floor(s / 60);
@@ -56,16 +66,22 @@ function buildBanner() {
   return { banner, overlay };
 }
 
-class ReplayUi {
+/** The replay banner and mode (exported for the type of window.gcs.replay). */
+export class ReplayUi {
+  /** @param {import("../types/globals").GcsHandle} gcs */
   constructor(gcs) {
     this.gcs = gcs;
     this.active = false;
     this.replayOnly = false;
+    /** @type {ReplayView | null} */
     this.state = null;
     this.dragging = false;
+    /** @type {number | null} */
     this.lastTime = null;
     this.exitAt = -Infinity;
+    /** @type {ReturnType<typeof setTimeout> | 0} */
     this._seekTimer = 0;
+    /** @type {number | null} */
     this._seekPending = null;
 
     const link = document.createElement("link");
@@ -74,7 +90,7 @@ class ReplayUi {
     document.head.append(link);
     const { banner, overlay } = buildBanner();
     this.banner = banner;
-    document.getElementById("statusbar").after(banner);
+    $("statusbar").after(banner);
     document.querySelector(".col-right .flight")?.prepend(overlay);
 
     this._filterStore(gcs.store);
@@ -88,9 +104,9 @@ class ReplayUi {
     $("replay-play").addEventListener("click", () => this.control(this.state?.playing ? { action: "pause" } : { action: "play" }));
     $("replay-step").addEventListener("click", () => this.control({ action: "step", n: 1 }));
     $("replay-step-back").addEventListener("click", () => this.control({ action: "step", n: -1 }));
-    $("replay-speed").addEventListener("change", (e) => this.control({ action: "speed", speed: Number(e.target.value) }));
+    $("replay-speed").addEventListener("change", (e) => this.control({ action: "speed", speed: Number(/** @type {HTMLSelectElement} */ (e.target).value) }));
     $("replay-exit").addEventListener("click", () => this.exit());
-    const scrub = $("replay-scrub");
+    const scrub = /** @type {HTMLInputElement} */ ($("replay-scrub"));
     scrub.addEventListener("input", () => {
       this.dragging = true;
       this._showTime(Number(scrub.value));
@@ -103,7 +119,10 @@ class ReplayUi {
     this.refresh();
   }
 
-  /** Recorded samples only in replay, live ones only live; a jump in replay time starts afresh. */
+  /**
+   * Recorded samples only in replay, live ones only live; a jump in replay time starts afresh.
+   * @param {import("./telemetry.js").TelemetryStore} store
+   */
   _filterStore(store) {
     const push = store.push.bind(store);
     store.push = (s) => {
@@ -125,7 +144,7 @@ class ReplayUi {
 
   async refresh() {
     try {
-      const r = await request("GET", "/replay");
+      const r = /** @type {ReplayAnswer} */ (await request("GET", "/replay"));
       if (r.mode === "replay") {
         this.enter(r.replay);
         if (r.sample) this.gcs.store.push({ ...r.sample, replay: { ...r.replay } });
@@ -135,6 +154,7 @@ class ReplayUi {
     } catch { /* the status will tell */ }
   }
 
+  /** @param {Status | null | undefined} st */
   onStatus(st) {
     if (!st) return;
     const recent = performance.now() - this.exitAt < EXIT_GRACE_MS;
@@ -149,6 +169,7 @@ class ReplayUi {
     live.dataset.armed = String(!!st.armed);
   }
 
+  /** @param {ReplayView} state */
   enter(state) {
     if (!this.active) {
       this.active = true;
@@ -172,11 +193,16 @@ class ReplayUi {
     this.banner.hidden = true;
   }
 
+  /**
+   * @param {import("../types/wire").ReplayInfo} rp
+   * @param {unknown} t the sample's recorded vehicle time
+   */
   onReplaySample(rp, t) {
     this._render({ ...this.state, ...rp });
     if (typeof t === "number") $("replay-t").textContent = `recorded t ${t.toFixed(2)} s`;
   }
 
+  /** @param {ReplayView | null | undefined} state */
   _render(state) {
     if (!state) return;
     this.state = state;
@@ -186,13 +212,13 @@ class ReplayUi {
     play.textContent = state.playing ? "Pause" : "Play";
     play.setAttribute("aria-pressed", String(!!state.playing));
     this.banner.dataset.playing = String(!!state.playing);
-    const scrub = $("replay-scrub");
+    const scrub = /** @type {HTMLInputElement} */ ($("replay-scrub"));
     if (Number.isFinite(state.duration_s)) scrub.max = String(state.duration_s);
     if (!this.dragging && Number.isFinite(state.time_s)) {
       scrub.value = String(state.time_s);
-      this._showTime(state.time_s);
+      this._showTime(/** @type {number} */ (state.time_s));
     }
-    const sp = $("replay-speed");
+    const sp = /** @type {HTMLSelectElement} */ ($("replay-speed"));
     if (Number.isFinite(state.speed) && Number(sp.value) !== state.speed) {
       if (![...sp.options].some((o) => Number(o.value) === state.speed)) sp.append(el("option", { value: String(state.speed), text: `${state.speed}×` }));
       sp.value = String(state.speed);
@@ -203,10 +229,15 @@ class ReplayUi {
     else if (state.notice) $("replay-error").textContent = state.notice;
   }
 
+  /** @param {number} t */
   _showTime(t) {
     $("replay-time").textContent = `${clock(t)} / ${clock(this.state?.duration_s)}`;
   }
 
+  /**
+   * @param {number} t seconds into the dive
+   * @param {boolean} [now] at once (the scrub bar was let go), not after SEEK_THROTTLE_MS
+   */
   _seekSoon(t, now = false) {
     this._seekPending = t;
     if (now) {
@@ -222,10 +253,11 @@ class ReplayUi {
     }, SEEK_THROTTLE_MS);
   }
 
+  /** @param {ReplayControlIn} body */
   async control(body) {
     const err = $("replay-error");
     try {
-      const r = await request("POST", "/replay/control", body);
+      const r = /** @type {ReplayAnswer | null} */ (await request("POST", "/replay/control", body));
       err.textContent = "";
       if (r?.replay) this._render({ ...r.replay, playing: r.replay.playing });
     } catch (e) {

@@ -1,3 +1,4 @@
+// @ts-check
 // What a pilot must be able to trust, whatever else the dashboard shows:
 //   * DISARM is one action away while the live vehicle is armed: the status bar's button (never
 //     inert, at every width), the Space key, gamepad button 1 (B / circle). No dialog: stopping
@@ -16,14 +17,17 @@ import { AlarmPanel } from "./alarm_panel.js";
 export const DISARM_BUTTON = 1;
 const PAD_POLL_MS = 50;
 
+/** @param {EventTarget | null} target */
 function typingIn(target) {
   if (!(target instanceof Element)) return false;
-  if (target.isContentEditable || target.tagName === "TEXTAREA") return true;
+  if (/** @type {HTMLElement} */ (target).isContentEditable || target.tagName === "TEXTAREA") return true;
   // number fields take no spaces: Space disarms there too
-  return target.tagName === "INPUT" && ["text", "password", "search", "email", "url"].includes(target.type);
+  return target.tagName === "INPUT" && ["text", "password", "search", "email", "url"].includes(/** @type {HTMLInputElement} */ (target).type);
 }
 
-class DisarmAlways {
+/** DISARM one action away (exported for the type of window.gcs.safety). */
+export class DisarmAlways {
+  /** @param {import("../types/globals").GcsHandle} gcs */
   constructor(gcs) {
     this.gcs = gcs;
     this.armed = false;
@@ -52,6 +56,7 @@ class DisarmAlways {
     setInterval(() => this.syncReplay(), 500);
   }
 
+  /** @param {boolean} armed */
   setLive(armed) {
     this.armed = armed;
     this.button.hidden = !armed;
@@ -62,6 +67,7 @@ class DisarmAlways {
     pill.textContent = armed ? "ARMED" : "DISARMED";
   }
 
+  /** @param {boolean} armed */
   setReplay(armed) {
     this.replayPill.dataset.armed = String(armed);
     this.replayPill.textContent = armed ? "REC ARMED" : "REC DISARMED";
@@ -79,6 +85,7 @@ class DisarmAlways {
     this.padPressed = pressed;
   }
 
+  /** @param {string} how */
   async disarm(how) {
     this.disarms += 1;
     this.button.dataset.last = how;

@@ -1,3 +1,4 @@
+// @ts-check
 // The paper's saturation-based control law (its Figure 5) and a canvas plot of it.
 //
 //   u(h) = b · |h|^μ · sign(h)     if |h| > d
@@ -9,7 +10,16 @@
 
 import { fitCanvas } from "./dom.js";
 
-/** u(h; b, d, μ) with d = null (or Infinity) for ∞; the gains' ranges are the station's. */
+/** One term's gains: b, d (null for ∞) and μ. */
+/** @typedef {{b: number, d: number | null, mu: number}} Law */
+
+/**
+ * u(h; b, d, μ) with d = null (or Infinity) for ∞; the gains' ranges are the station's.
+ * @param {number} h
+ * @param {number} b
+ * @param {number | null | undefined} d
+ * @param {number} mu
+ */
 export function satLaw(h, b, d, mu) {
   if (d === null || d === undefined || d === Infinity) return b * h;
   const a = Math.abs(h);
@@ -17,6 +27,12 @@ export function satLaw(h, b, d, mu) {
   return b * d ** (mu - 1) * h;
 }
 
+/**
+ * @param {number} lo
+ * @param {number} hi
+ * @param {number} [n]
+ * @returns {number[]}
+ */
 function niceTicks(lo, hi, n = 4) {
   const span = hi - lo;
   if (!(span > 0)) return [lo];
@@ -28,6 +44,7 @@ function niceTicks(lo, hi, n = 4) {
   return out;
 }
 
+/** @param {number} v */
 function fmtTick(v) {
   const a = Math.abs(v);
   if (a === 0) return "0";
@@ -48,7 +65,9 @@ export class SaturationPlot {
   constructor(canvas, opts) {
     this.canvas = canvas;
     this.opts = opts;
+    /** @type {Law | null} */
     this.edit = null; // {b, d, mu}
+    /** @type {Law | null} */
     this.applied = null;
     this.valid = false;
     this.live = NaN;
@@ -57,7 +76,10 @@ export class SaturationPlot {
   }
 
   /** The law being edited (drawn only when `valid`: its gains are within the station's
-   * ranges) and the one in force. */
+   * ranges) and the one in force.
+   * @param {Law | null} edit
+   * @param {Law | null} applied
+   * @param {boolean} [valid] */
   set(edit, applied, valid = true) {
     this.edit = edit;
     this.applied = applied;
@@ -71,11 +93,16 @@ export class SaturationPlot {
     this.request();
   }
 
+  /**
+   * @param {string} hLabel
+   * @param {string} uLabel
+   */
   setLabels(hLabel, uLabel) {
     this.opts = { ...this.opts, hLabel, uLabel };
     this.request();
   }
 
+  /** @param {number} h */
   setLive(h) {
     this.live = h;
     this.request();
@@ -108,6 +135,7 @@ export class SaturationPlot {
     const valid = !!e && this.valid && Number.isFinite(e.b) && Number.isFinite(e.mu) &&
       (e.d === null || Number.isFinite(e.d));
     const hMax = this._hMax();
+    /** @type {Law[]} */
     const laws = [];
     if (valid) laws.push(e);
     const a = this.applied;
@@ -116,7 +144,9 @@ export class SaturationPlot {
     for (const L of laws) uMax = Math.max(uMax, Math.abs(satLaw(hMax, L.b, L.d, L.mu)));
     if (!(uMax > 0)) uMax = 1;
     uMax *= 1.08;
+    /** @param {number} x */
     const X = (x) => padL + ((x + hMax) / (2 * hMax)) * pw;
+    /** @param {number} u */
     const Y = (u) => padT + ((uMax - u) / (2 * uMax)) * ph;
 
     // Linear region |h| ≤ d.
@@ -167,6 +197,12 @@ export class SaturationPlot {
     ctx.textBaseline = "bottom";
     ctx.fillText(this.opts.hLabel, padL + pw - 2, Y(0) - 2);
 
+    /**
+     * @param {Law} L
+     * @param {string} style
+     * @param {number} width
+     * @param {number[]} dash
+     */
     const curve = (L, style, width, dash) => {
       ctx.strokeStyle = style;
       ctx.lineWidth = width;

@@ -1,3 +1,4 @@
+// @ts-check
 // The station websocket: telemetry, status, hello and control in; rate requests and pilot input
 // out. Reconnects by itself with exponential backoff (0.5 s doubling to 10 s, with jitter).
 //
@@ -14,6 +15,19 @@
 
 import { auth } from "./auth.js";
 
+/** @typedef {import("../types/wire").Sample} Sample */
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").HelloMessage} HelloMessage */
+/** @typedef {import("../types/wire").ServerMessage} ServerMessage */
+/** @typedef {import("../types/wire").OtherMessage} OtherMessage */
+/** @typedef {import("../types/wire").ClientMessage} ClientMessage */
+/** @typedef {"connecting" | "open" | "closed"} SocketState */
+/** @typedef {{state: SocketState, attempt: number, retryAt: number, login: boolean}} StateEvent */
+/**
+ * What each kind of listener is given.
+ * @typedef {{telemetry: Sample, status: Status, state: StateEvent, message: OtherMessage, hello: HelloMessage}} SocketEvents
+ */
+
 const MIN_DELAY_MS = 500;
 const MAX_DELAY_MS = 10000;
 export const MAX_MSGS_PER_S = 24;
@@ -21,17 +35,26 @@ const RATE_SPACING_MS = 250;
 
 /** Sliding one-second window: at most `max` messages in any `windowMs`. Pure (clock passed in). */
 export class SendBudget {
+  /**
+   * @param {number} [max]
+   * @param {number} [windowMs]
+   */
   constructor(max = MAX_MSGS_PER_S, windowMs = 1000) {
     this.max = max;
     this.windowMs = windowMs;
+    /** @type {number[]} */
     this.sent = []; // times of the sends in the window, oldest first
   }
 
+  /** @param {number} now */
   _trim(now) {
     while (this.sent.length && now - this.sent[0] >= this.windowMs) this.sent.shift();
   }
 
-  /** Room for one more message now? Records it if so. */
+  /**
+   * Room for one more message now? Records it if so.
+   * @param {number} now
+   */
   take(now) {
     this._trim(now);
     if (this.sent.length >= this.max) return false;
@@ -39,7 +62,10 @@ export class SendBudget {
     return true;
   }
 
-  /** Milliseconds until take() can succeed. */
+  /**
+   * Milliseconds until take() can succeed.
+   * @param {number} now
+   */
   waitMs(now) {
     this._trim(now);
     return this.sent.length < this.max ? 0 : this.windowMs - (now - this.sent[0]);
@@ -47,35 +73,53 @@ export class SendBudget {
 }
 
 export class StationSocket {
+  /** @param {string} [path] */
   constructor(path = "/api/v1/ws") {
     const proto = location.protocol === "https:" ? "wss:" : "ws:";
     this.path = path;
     /** For display only: the real URL (with the token) is built at each connect. */
     this.url = `${proto}//${location.host}${path}`;
+    /** @type {WebSocket | null} */
     this.ws = null;
+    /** @type {SocketState} */
     this.state = "connecting"; // connecting | open | closed
     this.attempt = 0;
     this.retryAt = 0;
+    /** @type {number | null} */
     this.rateHz = null;
     this.waitingForLogin = false;
     this.budget = new SendBudget();
+    /** @type {{[K in keyof SocketEvents]: ((arg: SocketEvents[K]) => void)[]}} */
     this.handlers = { telemetry: [], status: [], state: [], message: [], hello: [] };
-    this._timer = null;
+    /** @type {ReturnType<typeof setTimeout> | undefined} */
+    this._timer = undefined;
+    /** @type {ReturnType<typeof setTimeout> | 0} */
     this._rateTimer = 0;
     this._lastRateAt = -Infinity;
   }
 
+  /**
+   * @template {keyof SocketEvents} K
+   * @param {K} kind
+   * @param {(arg: SocketEvents[K]) => void} fn
+   */
   on(kind, fn) {
     this.handlers[kind].push(fn);
     return this;
   }
 
+  /**
+   * @template {keyof SocketEvents} K
+   * @param {K} kind
+   * @param {SocketEvents[K]} arg
+   */
   _emit(kind, arg) {
     for (const fn of this.handlers[kind]) {
       try { fn(arg); } catch (e) { console.error(`socket ${kind} handler`, e); }
     }
   }
 
+  /** @param {SocketState} state */
   _setState(state) {
     this.state = state;
     this._emit("state", { state, attempt: this.attempt, retryAt: this.retryAt, login: this.waitingForLogin });
@@ -108,6 +152,7 @@ export class StationSocket {
     };
     ws.onmessage = (ev) => {
       if (this.ws !== ws) return;
+      /** @type {ServerMessage} */
       let msg;
       try { msg = JSON.parse(ev.data); } catch { return; }
       if (msg.type === "telemetry") this._emit("telemetry", msg.data);
@@ -195,19 +240,25 @@ export class StationSocket {
     return this.ws !== null && this.ws.readyState === WebSocket.OPEN;
   }
 
-  /** Send a JSON message; returns false when the socket is not open or the budget is spent. */
+  /**
+   * Send a JSON message; returns false when the socket is not open or the budget is spent.
+   * @param {ClientMessage} obj
+   */
   send(obj) {
     if (!this.isOpen) return false;
     if (!this.budget.take(performance.now())) return false;
     try {
-      this.ws.send(JSON.stringify(obj));
+      /** @type {WebSocket} */ (this.ws).send(JSON.stringify(obj));
       return true;
     } catch {
       return false;
     }
   }
 
-  /** Ask the server for telemetry at most `hz` samples per second (remembered across reconnects). */
+  /**
+   * Ask the server for telemetry at most `hz` samples per second (remembered across reconnects).
+   * @param {number} hz
+   */
   setRate(hz) {
     this.rateHz = hz;
     this._sendRate();

@@ -1,7 +1,12 @@
+// @ts-check
 // The status bar: link, station websocket, armed, loop timing, vehicle time, alarms.
 
 import { $, el, fmt } from "./dom.js";
 
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").Alarm} Alarm */
+
+/** @type {{[severity: string]: number}} */
 const SEVERITY_ORDER = { critical: 0, warning: 1, info: 2 };
 const MAX_CHIPS = 4;
 
@@ -17,13 +22,16 @@ export class StatusBar {
     this.vehicle = $("status-vehicle");
     this.stale = $("telemetry-stale");
     this._alarmKey = "";
+    /** @type {number | undefined} */
+    this._scale = undefined;
   }
 
+  /** @param {Status | null | undefined} st */
   render(st) {
     if (!st) return;
     const link = st.link || {};
     this.link.dataset.ok = String(!!link.ok);
-    this.link.querySelector(".txt").textContent = `${link.kind ?? "?"} · ${link.ok ? "ok" : "down"}`;
+    txt(this.link).textContent = `${link.kind ?? "?"} · ${link.ok ? "ok" : "down"}`;
     this.setArmed(!!st.armed);
     const lp = st.loop || {};
     const over = Number(lp.overruns) || 0;
@@ -34,7 +42,7 @@ export class StatusBar {
       typeof lp.missed_deadlines === "number" ? `missed deadlines ${lp.missed_deadlines}` : "",
     ].filter(Boolean).join("; ");
     this.loop.title = `jitter p50 ${fmt(lp.jitter_p50_ms, 2)} ms, p99 ${fmt(lp.jitter_p99_ms, 2)} ms; ticks ${lp.ticks ?? "—"}; overruns ${over}${extra ? `; ${extra}` : ""}`;
-    this.loop.classList.toggle("warn", over > 0 || lp.jitter_p99_ms > 10);
+    this.loop.classList.toggle("warn", over > 0 || /** @type {number} */ (lp.jitter_p99_ms) > 10);
     this.setTime(st.t, st.time_scale);
     this.sim.hidden = !st.simulated;
     if (st.vehicle) this.vehicle.textContent = String(st.vehicle).toUpperCase();
@@ -44,14 +52,19 @@ export class StatusBar {
   /** The station does not answer at all: what we last knew is no longer current. */
   unreachable() {
     this.link.dataset.ok = "false";
-    this.link.querySelector(".txt").textContent = "station unreachable";
+    txt(this.link).textContent = "station unreachable";
   }
 
+  /** @param {boolean} armed */
   setArmed(armed) {
     this.armed.dataset.armed = String(armed);
     this.armed.textContent = armed ? "ARMED" : "DISARMED";
   }
 
+  /**
+   * @param {unknown} t vehicle time (s)
+   * @param {number} [scale] the station's time scale
+   */
   setTime(t, scale) {
     if (typeof t !== "number") return;
     const m = Math.floor(t / 60);
@@ -62,6 +75,7 @@ export class StatusBar {
     this.time.title = `vehicle time ${t.toFixed(2)} s${sc ? `, time scale ${this._scale}` : ""}`;
   }
 
+  /** @param {Alarm[]} alarms */
   renderAlarms(alarms) {
     const key = JSON.stringify(alarms);
     if (key === this._alarmKey) return;
@@ -84,14 +98,20 @@ export class StatusBar {
     }
   }
 
+  /**
+   * @param {string} state
+   * @param {string} [detail]
+   */
   renderSocket(state, detail = "") {
     this.ws.dataset.state = state;
-    this.ws.querySelector(".txt").textContent = state === "open" ? "connected" : state === "connecting" ? "connecting" : "disconnected";
+    txt(this.ws).textContent = state === "open" ? "connected" : state === "connecting" ? "connecting" : "disconnected";
     this.ws.title = detail;
   }
 
   /** "TELEMETRY STALE" when samples stopped coming; "REPLAY PAUSED" when a paused replay
-   *  is why none come. */
+   *  is why none come.
+   * @param {boolean} stale
+   * @param {boolean} [paused] */
   setStale(stale, paused = false) {
     this.stale.hidden = !stale && !paused;
     const kind = paused ? "paused" : "stale";
@@ -100,4 +120,12 @@ export class StatusBar {
       this.stale.textContent = paused ? "REPLAY PAUSED" : "TELEMETRY STALE";
     }
   }
+}
+
+/**
+ * The `.txt` part of a status bar item (index.html has one in each).
+ * @param {HTMLElement} item
+ */
+function txt(item) {
+  return /** @type {HTMLElement} */ (item.querySelector(".txt"));
 }

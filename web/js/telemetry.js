@@ -1,13 +1,17 @@
+// @ts-check
 // Bounded telemetry history: one fixed-size ring buffer per plotted field.
 
+/** @typedef {import("../types/wire").Sample} Sample */
+
 /** Scalar fields kept for the charts (thrust_n is split into thrust0..thrust5). */
-export const COLUMNS = [
+/** @typedef {typeof COLUMNS[number]} Column */
+export const COLUMNS = /** @type {const} */ ([
   "t",
   "depth_m", "depth_ref_m", "depth_err_m",
   "yaw_deg", "yaw_ref_deg", "yaw_err_deg",
   "tau_heave_n", "tau_yaw_nm",
   "thrust0", "thrust1", "thrust2", "thrust3", "thrust4", "thrust5",
-];
+]);
 
 export class TelemetryStore {
   /**
@@ -16,17 +20,21 @@ export class TelemetryStore {
    */
   constructor(capacity = 32768) {
     this.capacity = capacity;
-    this.cols = Object.fromEntries(COLUMNS.map((c) => [c, new Float64Array(capacity)]));
+    /** @type {Record<Column, Float64Array>} */
+    this.cols = /** @type {Record<Column, Float64Array>} */ (Object.fromEntries(COLUMNS.map((c) => [c, new Float64Array(capacity)])));
     this.head = 0; // next write index
     this.size = 0;
+    /** @type {Sample | null} */
     this.latest = null;
     this.lastArrival = 0; // performance.now() of the latest sample
+    /** @type {((s: Sample) => void)[]} */
     this.listeners = [];
     this._rateCount = 0;
     this._rateT0 = performance.now();
     this.rxHz = 0;
   }
 
+  /** @param {(s: Sample) => void} fn */
   onSample(fn) {
     this.listeners.push(fn);
   }
@@ -36,6 +44,7 @@ export class TelemetryStore {
     this.size = 0;
   }
 
+  /** @param {Sample | null | undefined} s */
   push(s) {
     if (!s || typeof s.t !== "number") return;
     const now = performance.now();
@@ -56,12 +65,16 @@ export class TelemetryStore {
     c.tau_heave_n[i] = num(s.tau_heave_n);
     c.tau_yaw_nm[i] = num(s.tau_yaw_nm);
     const th = Array.isArray(s.thrust_n) ? s.thrust_n : [];
-    for (let k = 0; k < 6; k++) c[`thrust${k}`][i] = num(th[k]);
+    for (let k = 0; k < 6; k++) c[/** @type {Column} */ (`thrust${k}`)][i] = num(th[k]);
     this.head = (i + 1) % this.capacity;
     this.size = Math.min(this.capacity, this.size + 1);
     this._accept(s, now);
   }
 
+  /**
+   * @param {Sample} s
+   * @param {number} now
+   */
   _accept(s, now) {
     this.latest = s;
     this.lastArrival = now;
@@ -93,6 +106,10 @@ export class TelemetryStore {
    * Copy the samples with t ≥ tMin, oldest first, for the named columns.
    * `stride` keeps every n-th sample (the newest always included) to bound points per series.
    * Returns an array of plain arrays [t, col1, col2, ...] (NaN becomes null = gap).
+   * @param {number} tMin
+   * @param {readonly Column[]} names
+   * @param {number} [stride]
+   * @returns {(number | null)[][]}
    */
   window(tMin, names, stride = 1) {
     const n = this.size;
@@ -106,6 +123,7 @@ export class TelemetryStore {
       if (t[(start + mid) % cap] < tMin) lo = mid + 1; else hi = mid;
     }
     const count = n - lo;
+    /** @type {(number | null)[][]} */
     const out = [[], ...names.map(() => [])];
     if (count <= 0) return out;
     const first = lo + ((count - 1) % stride); // align so the newest sample is kept
@@ -122,6 +140,7 @@ export class TelemetryStore {
   }
 }
 
+/** @param {unknown} v */
 function num(v) {
   return typeof v === "number" ? v : NaN;
 }

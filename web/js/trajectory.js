@@ -1,3 +1,4 @@
+// @ts-check
 // Trajectory editor: [t, value] waypoints per axis, sent to the station which moves the
 // reference through them by minimum-jerk segments; shows progress from GET /trajectory.
 
@@ -6,26 +7,46 @@ import { $, el, fitCanvas, parseNum, wrap180 } from "./dom.js";
 import { fmtHeading, fmtQty } from "./format.js";
 import { loadSchema, prettyUnit } from "./schema.js";
 
+/** @typedef {import("../types/wire").Waypoints} Waypoints */
+/** @typedef {import("../types/wire").TrajectoryState} TrajectoryState */
+/** @typedef {import("../types/wire").SchemaDocument} SchemaDocument */
+/** @typedef {import("../types/wire").Sample} Sample */
+/** @typedef {"depth_m" | "yaw_deg"} AxisField */
+/** @typedef {"depth" | "yaw"} AxisKey */
+/** A trajectory as POST /trajectory takes it: the axes with waypoints. */
+/** @typedef {{depth_m?: Waypoints, yaw_deg?: Waypoints}} TrajectoryBody */
+/** @typedef {{field: AxisField, from: number, to: number}} Jump */
+/** A waypoint row as typed (text). */
+/** @typedef {{t: string, v: string}} Row */
+
 /** A preset's waypoints are moved this much later, so the station starts the move from the
  *  present reference (a first waypoint later than now does) instead of stepping to it. */
 export const PRESET_LEAD_S = 5;
 /** A first waypoint at t = 0 further than this from the present state asks for confirmation. */
+/** @type {Record<AxisField, number>} */
 export const JUMP_LIMITS = { depth_m: 0.05, yaw_deg: 5 };
 
 /** The steps a trajectory would make at t = 0: [{field, from, to}] for each axis whose first
- *  waypoint is at 0 s and further than JUMP_LIMITS from the present state ``tel``. */
+ *  waypoint is at 0 s and further than JUMP_LIMITS from the present state ``tel``.
+ * @param {TrajectoryBody} body
+ * @param {Partial<Sample> | null | undefined} tel
+ * @returns {Jump[]} */
 export function firstWaypointJumps(body, tel) {
+  /** @type {Jump[]} */
   const out = [];
-  for (const [field, now] of [["depth_m", tel?.depth_m], ["yaw_deg", tel?.yaw_deg]]) {
+  /** @type {[AxisField, number | null | undefined][]} */
+  const present = [["depth_m", tel?.depth_m], ["yaw_deg", tel?.yaw_deg]];
+  for (const [field, now] of present) {
     const first = body[field]?.[0];
-    if (!first || first[0] !== 0 || !Number.isFinite(now)) continue;
+    if (!first || first[0] !== 0 || typeof now !== "number" || !Number.isFinite(now)) continue;
     const d = field === "yaw_deg" ? Math.abs(wrap180(first[1] - now)) : Math.abs(first[1] - now);
     if (d > JUMP_LIMITS[field]) out.push({ field, from: now, to: first[1] });
   }
   return out;
 }
 
-/** "depth 0.42 m → 0.20 m, heading 045° → 000°" */
+/** "depth 0.42 m → 0.20 m, heading 045° → 000°"
+ * @param {Jump[]} jumps */
 export function describeJumps(jumps) {
   return jumps.map((j) => (j.field === "depth_m"
     ? `depth ${fmtQty(j.from, 2, "m")} → ${fmtQty(j.to, 2, "m")}`
@@ -34,6 +55,7 @@ export function describeJumps(jumps) {
 
 // The axes of POST /trajectory; their units come from the station's schema (trajectory.axes),
 // and so does the paper's reference (trajectory.paper_reference).
+/** @type {{key: AxisKey, field: AxisField, color: string}[]} */
 const AXES = [
   { key: "depth", field: "depth_m", color: "#e8edf3" },
   { key: "yaw", field: "yaw_deg", color: "#a78bfa" },
@@ -43,6 +65,8 @@ const AXES = [
  * Minimum-jerk interpolation through waypoints (held before the first and after the last): the
  * position of gcs/control/reference.py's MinJerkTrajectory, tested against values it wrote
  * (web/tests/golden.json).
+ * @param {Waypoints} pts
+ * @param {number} t
  */
 export function minJerkAt(pts, t) {
   if (!pts.length) return NaN;
@@ -63,16 +87,20 @@ export function minJerkAt(pts, t) {
 
 export class TrajectoryPanel {
   constructor() {
+    /** @type {Record<AxisKey, Row[]>} */
     this.rows = { depth: [], yaw: [] };
+    /** @type {Record<AxisField, string>} */
     this.units = { depth_m: "", yaw_deg: "" }; // from the station's schema
     this.maxDepth = Infinity;
     this.timeScale = 1; // vehicle seconds per wall second (status.time_scale)
+    /** @type {TrajectoryState | null} */
     this.active = null; // last GET /trajectory answer
     this.fetchedAt = 0;
+    this._cursor = NaN; // the running trajectory's elapsed time on the preview
     this.error = $("traj-error");
-    this.progress = $("traj-progress");
+    this.progress = /** @type {HTMLProgressElement} */ ($("traj-progress"));
     this.statusEl = $("traj-status");
-    this.canvas = $("traj-preview");
+    this.canvas = /** @type {HTMLCanvasElement} */ ($("traj-preview"));
     for (const ax of AXES) {
       $(`traj-${ax.key}-add`).addEventListener("click", () => this.addRow(ax.key));
     }
@@ -87,11 +115,15 @@ export class TrajectoryPanel {
     this.render();
   }
 
+  /** @param {number} m */
   setMaxDepth(m) {
     if (Number.isFinite(m) && m > 0) this.maxDepth = m;
   }
 
-  /** Units of the axes from the station's schema. */
+  /**
+   * Units of the axes from the station's schema.
+   * @param {SchemaDocument | null | undefined} schema
+   */
   applySchema(schema) {
     const axes = schema?.trajectory?.axes;
     if (!axes) return;
@@ -110,13 +142,17 @@ export class TrajectoryPanel {
     }
   }
 
-  /** A preset's rows, PRESET_LEAD_S later: the move starts from where the vehicle is. */
+  /**
+   * A preset's rows, PRESET_LEAD_S later: the move starts from where the vehicle is.
+   * @param {TrajectoryBody} p
+   */
   loadPreset(p) {
     for (const ax of AXES) this.rows[ax.key] = (p[ax.field] ?? []).map(([t, v]) => ({ t: String(t + PRESET_LEAD_S), v: String(v) }));
     this.error.textContent = "";
     this.render();
   }
 
+  /** @param {AxisKey} axis */
   addRow(axis) {
     const rows = this.rows[axis];
     const last = rows[rows.length - 1];
@@ -124,9 +160,13 @@ export class TrajectoryPanel {
     rows.push({ t: Number.isFinite(lt) ? String(lt + 5) : "0", v: last ? last.v : "0" });
     this.render();
     const i = rows.length - 1;
-    document.querySelector(`[data-testid="traj-${axis}-t-${i}"]`)?.focus();
+    /** @type {HTMLElement | null} */ (document.querySelector(`[data-testid="traj-${axis}-t-${i}"]`))?.focus();
   }
 
+  /**
+   * @param {AxisKey} axis
+   * @param {number} i
+   */
   removeRow(axis, i) {
     this.rows[axis].splice(i, 1);
     this.render();
@@ -153,11 +193,17 @@ export class TrajectoryPanel {
     this.drawPreview();
   }
 
-  /** Parse and check the rows; marks bad cells; returns {body, errors}. */
+  /**
+   * Parse and check the rows; marks bad cells; returns {body, errors}.
+   * @returns {{body: TrajectoryBody, errors: string[]}}
+   */
   _validate() {
+    /** @type {string[]} */
     const errors = [];
+    /** @type {TrajectoryBody} */
     const body = {};
     for (const ax of AXES) {
+      /** @type {Waypoints} */
       const pts = [];
       const tbody = $(`traj-${ax.key}-rows`);
       let prevT = -Infinity;
@@ -206,9 +252,13 @@ export class TrajectoryPanel {
     }
   }
 
-  /** Ask before a step at t = 0, showing it; resolves true to send anyway. */
+  /**
+   * Ask before a step at t = 0, showing it; resolves true to send anyway.
+   * @param {Jump[]} jumps
+   * @returns {Promise<boolean>}
+   */
   _confirmJump(jumps) {
-    const dlg = $("traj-jump-dialog");
+    const dlg = /** @type {HTMLDialogElement} */ ($("traj-jump-dialog"));
     $("traj-jump-text").textContent = `At t = 0 the reference jumps: ${describeJumps(jumps)}.`;
     dlg.returnValue = "";
     dlg.showModal();
@@ -216,7 +266,10 @@ export class TrajectoryPanel {
     return new Promise((resolve) => dlg.addEventListener("close", () => resolve(dlg.returnValue === "confirm"), { once: true }));
   }
 
-  /** Highlight the cells named by 422 fields such as "depth_m[1][1]" (row 1, value). */
+  /**
+   * Highlight the cells named by 422 fields such as "depth_m[1][1]" (row 1, value).
+   * @param {ApiError} e
+   */
   _markServerErrors(e) {
     for (const field of Object.keys(e.fieldErrors())) {
       const m = /^(depth_m|yaw_deg)(?:\[(\d+)\])?(?:\[(\d)\])?/.exec(field);
@@ -244,6 +297,7 @@ export class TrajectoryPanel {
     } catch { /* keep the last answer */ }
   }
 
+  /** @param {TrajectoryState} tr */
   _setActive(tr) {
     this.active = tr;
     this.fetchedAt = performance.now();
@@ -254,7 +308,7 @@ export class TrajectoryPanel {
     this.progress.value = active ? Math.min(el_, dur) : 0;
     this.statusEl.dataset.active = String(active);
     this.statusEl.textContent = active ? `running ${el_.toFixed(1)} / ${dur.toFixed(1)} s` : "idle — reference held";
-    $("traj-cancel").disabled = !active;
+    /** @type {HTMLButtonElement} */ ($("traj-cancel")).disabled = !active;
     this._cursor = active ? el_ : NaN;
     this.drawPreview();
   }
@@ -278,6 +332,7 @@ export class TrajectoryPanel {
     ctx.clearRect(0, 0, w, h);
     const { body } = this._parseLoose();
     const act = this.active?.active ? this.active : null;
+    /** @type {{ax: typeof AXES[number], mine: Waypoints, running: Waypoints}[]} */
     const sets = [];
     for (const ax of AXES) {
       const mine = body[ax.field] || [];
@@ -288,6 +343,7 @@ export class TrajectoryPanel {
     const tMax = Math.max(10, ...allT) * 1.02;
     const padL = 34, padR = 34, padT = 10, padB = 16;
     const pw = w - padL - padR, ph = h - padT - padB;
+    /** @param {number} t */
     const X = (t) => padL + (t / tMax) * pw;
     ctx.font = "10px system-ui, sans-serif";
     ctx.strokeStyle = "rgba(148,163,184,0.12)";
@@ -308,6 +364,7 @@ export class TrajectoryPanel {
       const pad = (hi - lo) * 0.1;
       lo -= pad; hi += pad;
       const invert = ax.key === "depth";
+      /** @param {number} v */
       const Y = (v) => padT + (invert ? (v - lo) / (hi - lo) : (hi - v) / (hi - lo)) * ph;
       ctx.fillStyle = ax.color;
       ctx.textAlign = k === 0 ? "right" : "left";
@@ -318,6 +375,11 @@ export class TrajectoryPanel {
       ctx.fillText(`${+vMax.toFixed(digits)}`, xLab, Y(vMax));
       if (vMax - vMin > 1e-9) ctx.fillText(`${+vMin.toFixed(digits)}`, xLab, Y(vMin));
       ctx.fillText(this.units[ax.field], xLab, padT + ph / 2);
+      /**
+       * @param {Waypoints} pts
+       * @param {number} alpha
+       * @param {number[]} dash
+       */
       const draw = (pts, alpha, dash) => {
         if (!pts.length) return;
         ctx.globalAlpha = alpha;
@@ -352,11 +414,13 @@ export class TrajectoryPanel {
     }
   }
 
+  /** @returns {{body: TrajectoryBody}} */
   _parseLoose() {
+    /** @type {TrajectoryBody} */
     const body = {};
     for (const ax of AXES) {
       const pts = this.rows[ax.key]
-        .map((r) => [parseNum(r.t), parseNum(r.v)])
+        .map((r) => /** @type {[number, number]} */ ([parseNum(r.t), parseNum(r.v)]))
         .filter(([t, v]) => Number.isFinite(t) && Number.isFinite(v))
         .sort((a, b) => a[0] - b[0]);
       if (pts.length) body[ax.field] = pts;

@@ -1,3 +1,4 @@
+// @ts-check
 // The Tuning tab: start a `gcs tune` / `gcs study` job on the station (POST /api/v1/tuning/jobs),
 // follow it (websocket {"type": "tuning", "job"}), and read its result: the convergence curve,
 // the Pareto front, the best candidates' metrics beside the gains in force, a candidate's
@@ -21,30 +22,77 @@ import { $, el, flash } from "./dom.js";
 import { GuidedPanel } from "./guided.js";
 import { FIELDS, gainDiff, specFromForm, topCandidates } from "./tuning_model.js";
 
+/** @typedef {import("../types/wire").TuningJob} TuningJob */
+/** @typedef {import("../types/wire").TuneResult} TuneResult */
+/** @typedef {import("../types/wire").StudyResult} StudyResult */
+/** @typedef {import("../types/wire").JobSpec} JobSpec */
+/** @typedef {import("../types/wire").GainSet} GainSet */
+/** @typedef {import("../types/wire").SimulateAnswer} SimulateAnswer */
+/** @typedef {import("../types/wire").PresetBodyIn} PresetBodyIn */
+/** @typedef {import("../types/wire").GainsIn} GainsIn */
+/** @typedef {import("./tuning_model.js").Candidate} Candidate */
+/** @typedef {import("./tuning_model.js").GainTable} GainTable */
+/** A job's result as the panel keeps it: with the job's id. */
+/** @typedef {(TuneResult | StudyResult) & {id: TuningJob["id"]}} KeptResult */
+
+/** @param {string} id */
+const input = (id) => /** @type {HTMLInputElement} */ ($(id));
+/** @param {string} id */
+const table = (id) => /** @type {HTMLTableElement} */ ($(id));
+/** @param {string} id */
+const button = (id) => /** @type {HTMLButtonElement} */ ($(id));
+
+/** The columns of a study's table. */
+/** @type {(keyof import("../types/wire").MetricStats)[]} */
+const STATS = ["mean", "p5", "p50", "p95", "worst"];
+
+/** @type {[string, string, number][]} */
 const METRICS = [["istse", "ISTSE", 4], ["rmse", "RMSE", 4], ["int", "INT", 0], ["max_abs_err", "max |e|", 3], ["time_saturated_s", "t sat (s)", 2]];
 
+/** The Tuning tab's REST calls, each with the answer's type (types/wire.d.ts). */
 export const tuningApi = {
-  start: (spec) => request("POST", "/tuning/jobs", spec),
-  job: (id) => request("GET", `/tuning/jobs/${id}`),
-  jobs: () => request("GET", "/tuning/jobs"),
-  cancel: (id) => request("DELETE", `/tuning/jobs/${id}`),
-  simulate: (scenario, gains) => request("POST", "/tuning/simulate", { scenario, gains }),
-  userPresets: () => request("GET", "/gains/user-presets"),
+  /** @type {(spec: JobSpec) => Promise<TuningJob>} */
+  start: (spec) => /** @type {Promise<TuningJob>} */ (request("POST", "/tuning/jobs", spec)),
+  /** @type {(id: TuningJob["id"]) => Promise<TuningJob>} */
+  job: (id) => /** @type {Promise<TuningJob>} */ (request("GET", `/tuning/jobs/${id}`)),
+  /** @returns {Promise<TuningJob[]>} */
+  jobs: () => /** @type {Promise<TuningJob[]>} */ (request("GET", "/tuning/jobs")),
+  /** @type {(id: TuningJob["id"]) => Promise<TuningJob>} */
+  cancel: (id) => /** @type {Promise<TuningJob>} */ (request("DELETE", `/tuning/jobs/${id}`)),
+  /** @type {(scenario: unknown, gains: {[name: string]: GainTable}) => Promise<SimulateAnswer>} */
+  simulate: (scenario, gains) => /** @type {Promise<SimulateAnswer>} */ (request("POST", "/tuning/simulate", { scenario, gains })),
+  /** @returns {Promise<{[name: string]: unknown}>} */
+  userPresets: () => /** @type {Promise<{[name: string]: unknown}>} */ (request("GET", "/gains/user-presets")),
+  /** @type {(name: string, g: PresetBodyIn | GainTable) => Promise<unknown>} */
   savePreset: (name, g) => request("PUT", `/gains/user-presets/${encodeURIComponent(name)}`, g),
+  /** @type {(name: string) => Promise<unknown>} */
   applyPreset: (name) => request("POST", `/gains/user-presets/${encodeURIComponent(name)}/apply`),
-  gains: () => request("GET", "/gains"),
-  setGains: (axis, g) => request("PUT", `/gains/${axis}`, g),
+  /** @returns {Promise<GainSet>} */
+  gains: () => /** @type {Promise<GainSet>} */ (request("GET", "/gains")),
+  /** @type {(axis: string, g: GainsIn | {[field: string]: number | null}) => Promise<GainSet>} */
+  setGains: (axis, g) => /** @type {Promise<GainSet>} */ (request("PUT", `/gains/${axis}`, g)),
 };
 
+/**
+ * @param {number | null | undefined} v
+ * @param {number} [d] significant digits
+ */
 const num = (v, d = 4) => (v === null || v === undefined ? "∞" : Number.isFinite(v) ? (Math.abs(v) >= 1e4 ? v.toFixed(0) : Number(v.toPrecision(d)).toString()) : "—");
 
+/** @param {number | null | undefined} s */
 function fmtEta(s) {
   if (s === null || s === undefined) return "ETA —";
   if (s < 60) return `ETA ${s.toFixed(0)} s`;
   return `ETA ${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
 }
 
+/**
+ * @param {HTMLElement} node
+ * @param {{label: string, stroke: string, dash?: number[]}[]} series
+ * @param {{xLabel?: string, yLabel?: string, points?: boolean, height?: number}} [o]
+ */
 function plot(node, series, { xLabel, yLabel, points = false, height = 150 } = {}) {
+  /** @type {uPlot.Options} */
   const opts = {
     width: Math.max(200, node.clientWidth || 300), height,
     scales: { x: { time: false } },
@@ -56,18 +104,23 @@ function plot(node, series, { xLabel, yLabel, points = false, height = 150 } = {
     cursor: { drag: { x: false, y: false } },
   };
   node.replaceChildren();
-  const u = new uPlot(opts, [[], ...series.map(() => [])], node);
+  const u = new uPlot(opts, /** @type {uPlot.AlignedData} */ ([[], ...series.map(() => [])]), node);
   new ResizeObserver(() => { if (node.clientWidth > 0) u.setSize({ width: node.clientWidth, height }); }).observe(node);
   return u;
 }
 
 export class TuningPanel {
   constructor() {
+    /** @type {TuningJob | null} */
     this.job = null;
+    /** @type {KeptResult | null} */
     this.result = null;
+    /** @type {Candidate[]} */
     this.candidates = [];
+    /** @type {GainSet | null} the gains in force, as last read */
     this.current = null;
     this.picked = 0;
+    /** @type {SimulateAnswer | null} */
     this.responses = null;
     this.convergence = plot($("tuning-convergence"), [{ label: "best", stroke: "#4cc3ff" }], { xLabel: "evaluations", yLabel: "objective" });
     this.front = plot($("tuning-front"), [{ label: "front", stroke: "#ffb347" }], { xLabel: "ISTSE", yLabel: "INT", points: true });
@@ -87,17 +140,19 @@ export class TuningPanel {
     this.guided = new GuidedPanel();
   }
 
+  /** @returns {import("./tuning_model.js").TuningForm} */
   _form() {
-    const v = (id) => $(id).value;
+    /** @param {string} id */
+    const v = (id) => input(id).value;
     return { kind: v("tuning-kind"), axis: v("tuning-axis"), law: v("tuning-law"), scenario: v("tuning-scenario"),
       uncertainty: v("tuning-uncertainty"), objective: v("tuning-objective"), trials: Number(v("tuning-trials")),
       vehicles: Number(v("tuning-vehicles")), seed: Number(v("tuning-seed")), gains: v("tuning-gains") };
   }
 
   _formState() {
-    const study = $("tuning-kind").value === "study";
-    for (const id of ["tuning-law", "tuning-objective", "tuning-trials", "tuning-axis"]) $(id).disabled = study;
-    $("tuning-gains").disabled = !study;
+    const study = input("tuning-kind").value === "study";
+    for (const id of ["tuning-law", "tuning-objective", "tuning-trials", "tuning-axis"]) input(id).disabled = study;
+    input("tuning-gains").disabled = !study;
   }
 
   async load() {
@@ -126,12 +181,15 @@ export class TuningPanel {
     try { this.onJob(await tuningApi.cancel(this.job.id)); } catch (e) { $("tuning-error").textContent = e.message; }
   }
 
-  /** A job's state from the websocket or a GET: progress, ETA, convergence; the result once ended. */
+  /**
+   * A job's state from the websocket or a GET: progress, ETA, convergence; the result once ended.
+   * @param {TuningJob} job
+   */
   onJob(job) {
     const fresh = !this.job || this.job.id !== job.id;
     this.job = job;
     const active = ["queued", "running", "cancelling"].includes(job.state);
-    const bar = $("tuning-progress");
+    const bar = /** @type {HTMLProgressElement} */ ($("tuning-progress"));
     bar.max = Math.max(1, job.total);
     bar.value = job.done;
     const st = $("tuning-status");
@@ -139,10 +197,10 @@ export class TuningPanel {
     st.dataset.job = String(job.id);
     const best = job.best?.objective;
     st.textContent = `${job.kind} #${job.id} ${job.state}: ${job.done}/${job.total || "?"}` +
-      (Number.isFinite(best) ? `, best ${num(best)}` : "") + (active ? `, ${fmtEta(job.eta_s)}` : "") +
+      (best !== undefined && Number.isFinite(best) ? `, best ${num(best)}` : "") + (active ? `, ${fmtEta(job.eta_s)}` : "") +
       (job.error ? ` (${job.error})` : "");
-    $("tuning-start").disabled = active;
-    $("tuning-cancel").disabled = !active;
+    button("tuning-start").disabled = active;
+    button("tuning-cancel").disabled = !active;
     const conv = job.convergence ?? [];
     this.convergence.setData([conv.map((p) => p[0]), conv.map((p) => p[1])]);
     $("tuning-convergence").dataset.points = String(conv.length);
@@ -157,15 +215,16 @@ export class TuningPanel {
   _clearResult() {
     this.result = null;
     this.candidates = [];
-    $("tuning-candidates").tBodies[0].replaceChildren();
-    $("tuning-candidates").tHead.replaceChildren();
+    table("tuning-candidates").tBodies[0].replaceChildren();
+    /** @type {HTMLTableSectionElement} */ (table("tuning-candidates").tHead).replaceChildren();
     this.front.setData([[], []]);
     this.response.setData([[], [], [], []]);
-    $("tuning-apply").disabled = $("tuning-save-preset").disabled = true;
+    button("tuning-apply").disabled = button("tuning-save-preset").disabled = true;
   }
 
+  /** @param {TuningJob} job one that has its result */
   async onResult(job) {
-    const res = job.result;
+    const res = /** @type {TuneResult | StudyResult} */ (job.result);
     this.result = { id: job.id, ...res };
     if (res.kind === "tune") {
       const front = [...(res.front ?? [])].sort((a, b) => a.istse - b.istse);
@@ -184,9 +243,10 @@ export class TuningPanel {
 
   /** The candidates and the gains in force flown on the job's scenario (nominal vehicle). */
   async _evaluate() {
-    const res = this.result;
+    const res = /** @type {TuneResult} */ (this.result);
     try {
       this.current = await tuningApi.gains();
+      /** @type {{[name: string]: GainTable}} */
       const sets = { current: {} };
       this.candidates.forEach((c, i) => { sets[`c${i}`] = c.gains; });
       const sc = res.spec.scenario;
@@ -200,10 +260,11 @@ export class TuningPanel {
   }
 
   _candidateTable() {
-    const axes = this.result.spec.axes;
+    const axes = /** @type {TuneResult} */ (this.result).spec.axes;
     const head = el("tr", {}, el("th", { text: "" }), el("th", { text: "gains" }), el("th", { text: "objective" }),
       ...axes.flatMap((a) => METRICS.map(([, label]) => el("th", { text: `${a} ${label}` }))));
-    $("tuning-candidates").tHead.replaceChildren(head);
+    /** @type {HTMLTableSectionElement} */ (table("tuning-candidates").tHead).replaceChildren(head);
+    /** @param {string} key */
     const metricCells = (key) => axes.flatMap((a) => METRICS.map(([m, , d]) => {
       const v = this.responses?.[key]?.metrics?.[a]?.[m];
       return el("td", { class: "mono", text: v === undefined ? "—" : num(v, d || 4) });
@@ -218,36 +279,42 @@ export class TuningPanel {
         el("td", {}, radio), el("td", { class: "small", text: `#${c.trial} ${desc}` }),
         el("td", { class: "mono", text: num(c.objective) }), ...metricCells(`c${i}`)));
     });
-    $("tuning-candidates").tBodies[0].replaceChildren(...rows);
+    table("tuning-candidates").tBodies[0].replaceChildren(...rows);
   }
 
+  /** @param {StudyResult} res */
   _studyTable(res) {
     const head = el("tr", {}, el("th", { text: "metric" }), ...["mean", "p5", "p50", "p95", "worst"].map((s) => el("th", { text: s })));
-    $("tuning-candidates").tHead.replaceChildren(head);
+    /** @type {HTMLTableSectionElement} */ (table("tuning-candidates").tHead).replaceChildren(head);
     const rows = [];
     for (const [axis, ms] of Object.entries(res.metrics ?? {})) {
       for (const [m, st] of Object.entries(ms)) {
         rows.push(el("tr", { "data-testid": `tuning-study-${axis}-${m}` }, el("td", { text: `${axis} ${m}` }),
-          ...["mean", "p5", "p50", "p95", "worst"].map((s) => el("td", { class: "mono", text: num(st[s]) }))));
+          ...STATS.map((s) => el("td", { class: "mono", text: num(st[s]) }))));
       }
     }
     const frac = res.pass?.fraction;
     if (frac !== null && frac !== undefined) rows.push(el("tr", {}, el("td", { text: "meeting the spec" }), el("td", { text: `${(100 * frac).toFixed(1)} %` })));
-    $("tuning-candidates").tBodies[0].replaceChildren(...rows);
+    table("tuning-candidates").tBodies[0].replaceChildren(...rows);
     flash($("tuning-message"), `study of ${res.runs} runs done`, "ok", 4000);
   }
 
-  /** Show candidate i's simulated response over the gains in force (first tuned axis). */
+  /**
+   * Show candidate i's simulated response over the gains in force (first tuned axis).
+   * @param {number} i
+   */
   pick(i) {
     this.picked = i;
     const c = this.candidates[i];
-    $("tuning-apply").disabled = $("tuning-save-preset").disabled = !c;
+    button("tuning-apply").disabled = button("tuning-save-preset").disabled = !c;
     if (!c || !this.responses) return;
-    const axis = this.result.spec.axes[0];
+    const axis = /** @type {TuneResult} */ (this.result).spec.axes[0];
     const cur = this.responses.current?.envelope;
     const cand = this.responses[`c${i}`]?.envelope;
     if (!cur || !cand) return;
-    this.response.setData([cand.t, cand[axis].ref, cur[axis].p50, cand[axis].p50]);
+    /** @typedef {{ref: number[], p50: number[]}} AxisEnvelope */
+    const [curAxis, candAxis] = [/** @type {AxisEnvelope} */ (cur[axis]), /** @type {AxisEnvelope} */ (cand[axis])];
+    this.response.setData([cand.t, candAxis.ref, curAxis.p50, candAxis.p50]);
     $("tuning-response").dataset.series = "3";
     $("tuning-response").dataset.candidate = String(i);
     $("tuning-response-caption").textContent = `Simulated ${axis} (${axis === "depth" ? "m" : "°"}): candidate #${c.trial} over the gains in force`;
@@ -257,8 +324,8 @@ export class TuningPanel {
     const c = this.candidates[this.picked];
     if (!c) return;
     try { this.current = await tuningApi.gains(); } catch { /* keep the last known */ }
-    const rows = gainDiff(this.current, c.gains, this.result.spec.axes);
-    $("tuning-diff-table").tBodies[0].replaceChildren(...rows.map((r) => el("tr", { class: r.changed ? "changed" : "" },
+    const rows = gainDiff(this.current, c.gains, /** @type {TuneResult} */ (this.result).spec.axes);
+    table("tuning-diff-table").tBodies[0].replaceChildren(...rows.map((r) => el("tr", { class: r.changed ? "changed" : "" },
       el("td", { text: `${r.axis} ${r.field}` }), el("td", { class: "mono", text: num(r.from, 6) }), el("td", { class: "mono", text: num(r.to, 6) }))));
     $("tuning-diff").hidden = false;
   }
@@ -267,12 +334,13 @@ export class TuningPanel {
   async apply() {
     const c = this.candidates[this.picked];
     if (!c) return;
+    const axes = /** @type {TuneResult} */ (this.result).spec.axes;
     try {
-      for (const axis of this.result.spec.axes) {
+      for (const axis of axes) {
         await tuningApi.setGains(axis, { ...(this.current?.[axis] ?? {}), ...c.gains[axis] });
       }
       $("tuning-diff").hidden = true;
-      flash($("tuning-message"), `candidate #${c.trial} applied to ${this.result.spec.axes.join(" and ")}`, "ok", 5000);
+      flash($("tuning-message"), `candidate #${c.trial} applied to ${axes.join(" and ")}`, "ok", 5000);
       window.gcs?.gains?.poll();
     } catch (e) {
       flash($("tuning-message"), `not applied: ${e.message}`, "err", 0);
@@ -281,9 +349,9 @@ export class TuningPanel {
 
   async savePreset() {
     const c = this.candidates[this.picked];
-    const name = $("tuning-preset-name").value.trim();
+    const name = input("tuning-preset-name").value.trim();
     if (!c) return;
-    const body = Object.fromEntries(this.result.spec.axes.map((a) => [a, c.gains[a]]));
+    const body = Object.fromEntries(/** @type {TuneResult} */ (this.result).spec.axes.map((a) => [a, c.gains[a]]));
     try {
       await tuningApi.savePreset(name, body);
       flash($("tuning-message"), `saved as preset ${name}`, "ok", 4000);
@@ -293,17 +361,18 @@ export class TuningPanel {
     }
   }
 
+  /** @param {string} [select] the preset to show selected */
   async refreshPresets(select) {
     try {
       const all = await tuningApi.userPresets();
-      const sel = $("tuning-user-presets");
+      const sel = /** @type {HTMLSelectElement} */ ($("tuning-user-presets"));
       sel.replaceChildren(...Object.keys(all).sort().map((n) => el("option", { value: n, text: n })));
       if (select) sel.value = select;
     } catch { /* not signed in yet */ }
   }
 
   async applyUserPreset() {
-    const name = $("tuning-user-presets").value;
+    const name = /** @type {HTMLSelectElement} */ ($("tuning-user-presets")).value;
     if (!name) return;
     try {
       await tuningApi.applyPreset(name);
@@ -319,6 +388,7 @@ export class TuningPanel {
 
 const TABS = ["gains", "trajectory", "disturbance", "tuning"];
 
+/** @param {boolean} on */
 function showTuning(on) {
   if (on) {
     for (const t of TABS) {

@@ -1,3 +1,4 @@
+// @ts-check
 // A MAVLink (ArduSub) vehicle in the status bar: firmware, frame, the mode and armed state the
 // vehicle itself reports, and the choice of who holds depth. Hidden on every other link.
 //
@@ -14,6 +15,11 @@
 import { request } from "./api.js";
 import { $, toast } from "./dom.js";
 
+/** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").StatusLink} StatusLink */
+/** @typedef {import("../types/wire").AuthorityPlan} AuthorityPlan */
+/** @typedef {import("../types/wire").VehicleModeIn} VehicleModeIn */
+
 export const VEHICLE_MODES = [
   ["MANUAL", "MANUAL: the station flies (NLPD+ topside)"],
   ["ALT_HOLD", "ALT_HOLD: the vehicle's own depth hold"],
@@ -24,7 +30,7 @@ export class MavlinkVehicle {
   constructor() {
     this.box = $("status-mavlink");
     this.facts = $("mavlink-facts");
-    this.select = $("mavlink-mode");
+    this.select = /** @type {HTMLSelectElement} */ ($("mavlink-mode"));
     for (const [value, label] of VEHICLE_MODES) {
       const o = document.createElement("option");
       o.value = value;
@@ -35,7 +41,8 @@ export class MavlinkVehicle {
     this.gain = $("mavlink-gain");
     this.holds = $("mavlink-holds");
     this.authorityButton = $("mavlink-authority");
-    this.authorityDialog = $("authority-dialog");
+    this.authorityDialog = /** @type {HTMLDialogElement} */ ($("authority-dialog"));
+    /** @type {StatusLink} */
     this.link = {};
     this.authorityButton.addEventListener("click", () => this.askAuthority());
     this.authorityDialog.addEventListener("close", () => {
@@ -43,7 +50,10 @@ export class MavlinkVehicle {
     });
   }
 
-  /** What bringing the vehicle to gain 1 writes and presses, in words (exported for the tests). */
+  /**
+   * What bringing the vehicle to gain 1 writes and presses, in words (exported for the tests).
+   * @param {StatusLink | null | undefined} link
+   */
   static authorityPlan(link) {
     const p = (link && link.params) || {};
     const writes = [];
@@ -60,6 +70,7 @@ export class MavlinkVehicle {
       `The gain is now ${Math.round(100 * gain)} %.`;
   }
 
+  /** @param {StatusLink} link */
   static holdsText(link) {
     const h = link.holds || {};
     return `depth ${h.depth ?? "?"} · heading ${h.heading ?? "?"}`;
@@ -74,20 +85,24 @@ export class MavlinkVehicle {
 
   async fullAuthority() {
     try {
-      const plan = await request("POST", "/vehicle/authority");
+      const plan = /** @type {AuthorityPlan} */ (await request("POST", "/vehicle/authority"));
       toast(`Pilot gain: ${plan.presses} press(es) of button ${plan.button}; wrote ${Object.keys(plan.writes).join(", ") || "nothing"}`);
     } catch (e) {
-      toast(e.message, "error");
+      toast(e.message, "err");
     }
   }
 
-  /** Text of the vehicle facts of a status's link block (exported for the tests). */
+  /**
+   * Text of the vehicle facts of a status's link block (exported for the tests).
+   * @param {StatusLink} link
+   */
   static describe(link) {
     const fw = link.firmware ? `ArduSub ${link.firmware}` : "ArduSub ?";
     const armed = link.vehicle_armed ? "armed" : "disarmed";
     return `${fw} · ${link.frame ?? "frame ?"} · ${link.mode ?? "?"} · vehicle ${armed}`;
   }
 
+  /** @param {Status | null | undefined} st */
   render(st) {
     const link = (st && st.link) || {};
     const on = link.kind === "mavlink";
@@ -109,12 +124,13 @@ export class MavlinkVehicle {
     this.holds.textContent = MavlinkVehicle.holdsText(link);
   }
 
+  /** @param {string} mode one of VEHICLE_MODES (the station refuses any other) */
   async choose(mode) {
     try {
       await request("PUT", "/vehicle/mode", { mode });
       toast(mode === "ALT_HOLD" ? "Depth held by the vehicle (ALT_HOLD); station auto-depth off" : `Vehicle mode ${mode}`);
     } catch (e) {
-      toast(e.message, "error");
+      toast(e.message, "err");
     }
   }
 }

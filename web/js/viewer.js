@@ -1,3 +1,4 @@
+// @ts-check
 // The embedded 3D view: viser's page, served by the station itself at /view3d/ and its
 // websocket relayed there to viser (which listens on the station's loopback address only), behind
 // the same token as the rest of the dashboard. An iframe cannot send headers, so its address
@@ -17,6 +18,11 @@ const PROBE_MAX_MS = 60000;
 const MIN_LAYOUT_PX = 800;
 
 /** The scale and the frame's layout size that fill a box of w x h at >= MIN_LAYOUT_PX wide. */
+/**
+ * @param {number} w
+ * @param {number} h
+ * @param {number} [min]
+ */
 export function frameFit(w, h, min = MIN_LAYOUT_PX) {
   const scale = w > 0 && w < min ? w / min : 1;
   return { scale, width: w / scale, height: h / scale };
@@ -24,12 +30,18 @@ export function frameFit(w, h, min = MIN_LAYOUT_PX) {
 
 export class Viewer {
   constructor() {
-    this.frame = $("viewer-frame");
+    this.frame = /** @type {HTMLIFrameElement} */ ($("viewer-frame"));
     this.placeholder = $("viewer-placeholder");
-    new ResizeObserver(() => this._fit()).observe(this.frame.parentElement);
+    // the frame sits in its box in index.html
+    const box = /** @type {HTMLElement} */ (this.frame.parentElement);
+    new ResizeObserver(() => this._fit()).observe(box);
+    /** @type {number | null} */
     this.port = null;
+    /** @type {string | null} */
     this.url = null;
     this.loaded = false;
+    this.delay = PROBE_MIN_MS;
+    /** @type {ReturnType<typeof setTimeout> | 0} */
     this._timer = 0;
     // a new token (signed in again, or as someone else) is the frame's new address
     auth.on((ev) => { if (ev.type === "token" && this.url) this._point(); });
@@ -42,7 +54,7 @@ export class Viewer {
   }
 
   _fit() {
-    const box = this.frame.parentElement.getBoundingClientRect();
+    const box = /** @type {HTMLElement} */ (this.frame.parentElement).getBoundingClientRect();
     const { scale, width, height } = frameFit(box.width, box.height);
     Object.assign(this.frame.style, {
       width: `${width}px`, height: `${height}px`,
@@ -50,9 +62,10 @@ export class Viewer {
     });
   }
 
+  /** @param {number | null} port */
   setPort(port) {
     if (port === this.port) return;
-    if (!Number.isInteger(port) || port <= 0) {
+    if (port === null || !Number.isInteger(port) || port <= 0) {
       this.port = port;
       this.url = null;
       clearTimeout(this._timer);
@@ -67,7 +80,7 @@ export class Viewer {
 
   _point() {
     this.url = auth.link(VIEW_PATH);
-    $("viewer-open").href = this.url;
+    /** @type {HTMLAnchorElement} */ ($("viewer-open")).href = this.url;
     $("viewer-url").textContent = VIEW_PATH;
     this.loaded = false;
     this.delay = PROBE_MIN_MS;
@@ -76,7 +89,8 @@ export class Viewer {
 
   async _probe() {
     clearTimeout(this._timer);
-    const url = this.url;
+    const url = /** @type {string} */ (this.url); // set before every probe
+    /** @type {string | null} */
     let why = null;
     try {
       // same origin: the answer says whether the view is up and takes this token

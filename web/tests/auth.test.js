@@ -1,3 +1,4 @@
+// @ts-check
 // Unit tests of the access logic (js/auth.js) and the websocket send budget (js/socket.js).
 
 import { test } from "node:test";
@@ -11,10 +12,18 @@ import {
 import { MAX_MSGS_PER_S, SendBudget } from "../js/socket.js";
 import { SEND_HZ } from "../js/pilot_input.js";
 
+/** @param {Record<string, string>} [init] */
 function mem(init = {}) {
   const m = new Map(Object.entries(init));
-  return { getItem: (k) => (m.has(k) ? m.get(k) : null), setItem: (k, v) => m.set(k, String(v)), removeItem: (k) => m.delete(k), m };
+  return {
+    getItem: (/** @type {string} */ k) => (m.has(k) ? /** @type {string} */ (m.get(k)) : null),
+    setItem: (/** @type {string} */ k, /** @type {unknown} */ v) => m.set(k, String(v)),
+    removeItem: (/** @type {string} */ k) => m.delete(k),
+    m,
+  };
 }
+/** @typedef {import("../js/auth.js").Block} Block */
+/** @typedef {import("../js/auth.js").AuthEvent} AuthEvent */
 
 const BOB = { client_id: "ws-b0b", name: "bob", via: "websocket", since: 1700000000 };
 
@@ -88,11 +97,11 @@ test("commandBlock: observer always, pilot only when another holds the lease", (
   assert.equal(commandBlock({ role: null, control: { holder: BOB, you_hold: false } }), null);
   assert.equal(commandBlock({ role: "pilot", control: { holder: null, you_hold: false } }), null);
   assert.equal(commandBlock({ role: "pilot", control: { holder: BOB, you_hold: true } }), null);
-  const c = commandBlock({ role: "pilot", control: { holder: BOB, you_hold: false } });
+  const c = /** @type {Block} */ (commandBlock({ role: "pilot", control: { holder: BOB, you_hold: false } }));
   assert.equal(c.kind, "control");
   assert.match(c.reason, /another pilot holds control/);
   assert.match(c.reason, /bob/);
-  const o = commandBlock({ role: "observer", control: { holder: null, you_hold: false } });
+  const o = /** @type {Block} */ (commandBlock({ role: "observer", control: { holder: null, you_hold: false } }));
   assert.equal(o.kind, "observer");
   assert.match(o.reason, /[Oo]bserver/);
 });
@@ -139,6 +148,7 @@ test("AuthState: token from the URL into session storage, name from local storag
 
 test("AuthState: hello, control moves, disconnect, login", () => {
   const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local: mem() });
+  /** @type {AuthEvent[]} */
   const events = [];
   a.on((e) => events.push(e));
   a.onHello({ type: "hello", client_id: "ws-me", client_secret: "s3cret-of-me", role: "pilot", control: { holder: { client_id: "ws-me", name: "me", via: "websocket", since: 1 }, you_hold: true } });
@@ -149,9 +159,9 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "s3cret-of-me", "X-GCS-Name": "dashboard" });
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
-  const moved = events.find((e) => e.type === "control");
+  const moved = /** @type {Extract<AuthEvent, {type: "control"}>} */ (events.find((e) => e.type === "control"));
   assert.equal(moved.transition, "lost");
-  assert.equal(a.block().kind, "control");
+  assert.equal(/** @type {Block} */ (a.block()).kind, "control");
   // the same state again tells nobody
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
@@ -165,7 +175,7 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Name": "dashboard" });
   a.requireLogin("wrong token");
   assert.ok(a.loginNeeded);
-  assert.equal(events.at(-2).type, "login");
+  assert.equal(events.at(-2)?.type, "login");
   a.setToken("t2");
   assert.ok(!a.loginNeeded);
   assert.equal(a.role, null); // a new token: role unknown until the next hello
@@ -177,11 +187,11 @@ test("AuthState.fetch sends nothing while a token is needed", async () => {
   const orig = globalThis.fetch;
   globalThis.fetch = async () => { called += 1; return new Response("{}", { status: 200 }); };
   try {
-    await assert.rejects(a.fetch("/api/v1/status"), (e) => e.status === 401);
+    await assert.rejects(a.fetch("/api/v1/status"), (/** @type {{status?: number}} */ e) => e.status === 401);
     assert.equal(called, 0);
     a.setToken("tok");
     let seen = null;
-    globalThis.fetch = async (url, init) => { seen = init.headers; return new Response(JSON.stringify({ detail: "wrong token" }), { status: 401 }); };
+    globalThis.fetch = async (url, init) => { seen = /** @type {RequestInit} */ (init).headers; return new Response(JSON.stringify({ detail: "wrong token" }), { status: 401 }); };
     const res = await a.fetch("/api/v1/status", { headers: { "Content-Type": "application/json" } });
     assert.equal(res.status, 401);
     assert.deepEqual(seen, { Authorization: "Bearer tok", "X-GCS-Name": "dashboard", "Content-Type": "application/json" });

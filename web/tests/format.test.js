@@ -1,3 +1,4 @@
+// @ts-check
 // The dashboard's number formats (js/format.js).
 import { test } from "node:test";
 import assert from "node:assert/strict";

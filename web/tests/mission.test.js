@@ -1,3 +1,4 @@
+// @ts-check
 // The Mission tab's pure logic (web/js/mission.js): `npm test` inside web/.
 
 import { test } from "node:test";

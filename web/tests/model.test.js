@@ -1,3 +1,4 @@
+// @ts-check
 // The Model tab's pure logic (no browser): the rows it shows for a model state and a report.
 
 import { test } from "node:test";

@@ -1,3 +1,4 @@
+// @ts-check
 // Unit tests of the Tuning tab's pure part (js/tuning_model.js).
 
 import { test } from "node:test";
@@ -30,6 +31,7 @@ test("a candidate's gains are its parameters over the job's base gains", () => {
 });
 
 test("the best distinct feasible candidates, best first", () => {
+  /** @type {(trial: number, objective: number, feasible?: boolean, b?: number) => import("../types/wire").TuneTrial} */
   const h = (trial, objective, feasible = true, b = trial) => ({ trial, objective, feasible, values: [objective], params: { "depth.b_p": b } });
   const result = { spec: { base: BASE }, history: [h(0, 3), h(1, 1), h(2, 0.5, false), h(3, 2), h(4, 1, true, 1), h(5, NaN)] };
   const top = topCandidates(result, 5);

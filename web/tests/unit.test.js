@@ -1,3 +1,4 @@
+// @ts-check
 // Unit tests of the dashboard's pure logic (no browser): `npm test` inside web/.
 
 import { test } from "node:test";
@@ -13,14 +14,33 @@ import { TelemetryStore } from "../js/telemetry.js";
 import { applyDeadzone, KEYMAP } from "../js/pilot_input.js";
 import { wrap180, wrap360 } from "../js/dom.js";
 
-const close = (a, b, tol = 1e-9) => assert.ok(Math.abs(a - b) <= tol, `${a} != ${b}`);
+/** @typedef {import("../js/gains.js").Scale} Scale */
+/** @typedef {import("../types/wire").Sample} Sample */
+
+/** @type {(a: number | null, b: number, tol?: number) => void} */
+const close = (a, b, tol = 1e-9) => assert.ok(a !== null && Math.abs(a - b) <= tol, `${a} != ${b}`);
 
 // Values written by the station's Python (tests/write_golden.py; tests/test_golden.py keeps the
 // file current): its saturation law, its minimum-jerk reference, and its schema document.
+/**
+ * What tests/write_golden.py writes.
+ * @type {{
+ *   saturation: {name: string, b: number, d: number | null, mu: number, h: number[], u: number[]}[],
+ *   min_jerk: {name: string, points: [number, number][], t: number[], pos: number[]}[],
+ *   gain_base: {[field: string]: number | null},
+ *   gain_checks: {field: string, value: unknown, ok: boolean}[],
+ *   schema: import("../types/wire").SchemaDocument,
+ * }}
+ */
 const GOLDEN = JSON.parse(readFileSync(new URL("./golden.json", import.meta.url), "utf8"));
 const SCHEMA = GOLDEN.schema;
 
-/** Agreement to 1e-9 relative (exact for an exact zero). */
+/**
+ * Agreement to 1e-9 relative (exact for an exact zero).
+ * @param {number} actual
+ * @param {number} expected
+ * @param {string} what
+ */
 function agrees(actual, expected, what) {
   const tol = 1e-9 * Math.max(Math.abs(expected), Math.abs(actual));
   assert.ok(Math.abs(actual - expected) <= tol, `${what}: ${actual} != ${expected}`);
@@ -43,9 +63,9 @@ test("minJerkAt agrees with gcs.control.reference.MinJerkTrajectory on every gol
 
 test("the golden paper trajectories are the schema's paper reference", () => {
   const ref = SCHEMA.trajectory.paper_reference;
-  for (const field of ["depth_m", "yaw_deg"]) {
+  for (const field of /** @type {const} */ (["depth_m", "yaw_deg"])) {
     const c = GOLDEN.min_jerk.find((k) => k.name === `paper ${field}`);
-    assert.deepEqual(c.points, ref[field]);
+    assert.deepEqual(c?.points, ref[field]);
   }
 });
 
@@ -57,7 +77,7 @@ test("validateGains refuses exactly what the station refuses, for every field", 
   for (const { field, value, ok } of GOLDEN.gain_checks) {
     const errs = validateGains({ ...GOLDEN.gain_base, [field]: value }, specs, fields);
     assert.equal(!errs[field], ok, `${field} = ${value}: station says ${ok ? "ok" : "refused"}, page ${errs[field] ?? "ok"}`);
-    if (!ok && value !== null) assert.ok(errs[field].includes(specs[field].allowed), errs[field]);
+    if (!ok && value !== null) assert.ok(errs[field].includes(/** @type {string} */ (specs[field].allowed)), errs[field]);
   }
 });
 
@@ -72,24 +92,25 @@ test("validateGains: the station's wording, each bad field named; no spec, no ra
 });
 
 test("the editor's fields are gain fields of the schema, for both axes", () => {
-  for (const axis of ["depth", "yaw"]) {
+  for (const axis of /** @type {const} */ (["depth", "yaw"])) {
     for (const f of FIELDS) assert.ok(SCHEMA.gains.axes[axis].fields[f], `${axis} ${f}`);
   }
 });
 
 test("sliders: linear over a bounded range, logarithmic otherwise, none without a spec", () => {
   const specs = SCHEMA.gains.axes.depth.fields;
-  const mu = sliderScale("mu", specs.mu_p);
+  const mu = /** @type {Scale} */ (sliderScale("mu", specs.mu_p));
   assert.equal(mu.log, false);
-  assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.maximum)), specs.mu_p.maximum);
-  assert.equal(fromSlider(mu, toSlider(mu, specs.mu_p.minimum)), specs.mu_p.minimum);
+  const [lo, hi] = [/** @type {number} */ (specs.mu_p.minimum), /** @type {number} */ (specs.mu_p.maximum)];
+  assert.equal(fromSlider(mu, toSlider(mu, hi)), hi);
+  assert.equal(fromSlider(mu, toSlider(mu, lo)), lo);
   close(fromSlider(mu, toSlider(mu, 0.37)), 0.37);
-  const b = sliderScale("b", specs.b_p); // [0.001, 10000]: seven decades, a log slider over 10^-3..10^3
+  const b = /** @type {Scale} */ (sliderScale("b", specs.b_p)); // [0.001, 10000]: seven decades, a log slider over 10^-3..10^3
   assert.equal(b.log, true);
   assert.equal(b.lo, -3);
   assert.equal(b.hi, 3);
   close(fromSlider(b, toSlider(b, 20)), 20, 0.5);
-  const narrow = sliderScale("b", { type: "number", minimum: 1, maximum: 50 }); // under two decades
+  const narrow = /** @type {Scale} */ (sliderScale("b", { type: "number", minimum: 1, maximum: 50 })); // under two decades
   assert.equal(narrow.log, false);
   assert.equal(sliderScale("b", undefined), null);
   assert.equal(toSlider(null, 3), "0");
@@ -103,9 +124,15 @@ test("units as the station writes them, shown with their symbols", () => {
   assert.equal(prettyUnit(""), "");
 });
 
+/**
+ * A sample with only the fields the store keeps.
+ * @param {number} t
+ * @param {object} [extra]
+ * @returns {Sample}
+ */
 function sample(t, extra = {}) {
-  return { t, depth_m: t, depth_ref_m: 0, depth_err_m: 0, yaw_deg: 0, yaw_ref_deg: 0, yaw_err_deg: 0,
-    tau_heave_n: 0, tau_yaw_nm: 0, thrust_n: [1, 2, 3, 4, 5, 6], ...extra };
+  return /** @type {Sample} */ ({ t, depth_m: t, depth_ref_m: 0, depth_err_m: 0, yaw_deg: 0, yaw_ref_deg: 0, yaw_err_deg: 0,
+    tau_heave_n: 0, tau_yaw_nm: 0, thrust_n: [1, 2, 3, 4, 5, 6], ...extra });
 }
 
 test("TelemetryStore: bounded ring, window in time order", () => {
@@ -116,7 +143,7 @@ test("TelemetryStore: bounded ring, window in time order", () => {
   assert.equal(t.length, 100);
   close(t[0], 150 * 0.05);
   close(t[99], 249 * 0.05);
-  assert.ok(t.every((v, i) => i === 0 || v > t[i - 1]));
+  assert.ok(t.every((v, i) => i === 0 || /** @type {number} */ (v) > /** @type {number} */ (t[i - 1])));
   assert.deepEqual(depth, t);
   assert.ok(th5.every((v) => v === 6));
 });
