@@ -325,11 +325,17 @@ class Station:
         # answered like any command, so the state mirror shows them as soon as they apply
         self.port.submit(cmd.SetGains(depth=g.depth, yaw=g.yaw), source="station", reply=lambda r: None)
 
-    def arm_warnings(self) -> list[str]:
-        """What the pilot who just armed must know that does not stop the flight (the dive not
-        being recorded); each one is also an event."""
+    def recording_risk(self) -> str | None:
+        """Why the dive an arm would start may not be recorded (None: nothing known against it).
+        Read before the arm: the dive's start, in the recorder's thread, then rewrites the
+        recorder's error in its own words, and the pilot must get the same answer however soon
+        that thread runs."""
         r = self.recording.recorder
-        why = r.arm_warning() if r is not None else None
+        return r.arm_warning() if r is not None else None
+
+    def arm_warnings(self, why: str | None) -> list[str]:
+        """What the pilot who just armed must know that does not stop the flight (``why``, from
+        :meth:`recording_risk` before the arm); each one is also an event."""
         if why is None:
             return []
         self.record_event("recording_at_risk", why, "warning")

@@ -125,8 +125,9 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         """``accept_vehicle_failsafes`` (``true`` or ``false``, nothing else): arm a MAVLink
         vehicle whose failsafe parameters are not what the station requires (docs/mavlink.md)."""
         accept_vehicle_failsafes = accept_vehicle_failsafes == "true"
+        at_risk = station.recording_risk()  # before the dive that the arm starts changes it
         await command(request, cmd.Arm(accept_vehicle_failsafes=accept_vehicle_failsafes))
-        return {**station.status(), "warnings": station.arm_warnings()}  # e.g. the dive not recorded
+        return {**station.status(), "warnings": station.arm_warnings(at_risk)}  # e.g. the dive not recorded
 
     @app.post("/api/v1/disarm")
     async def disarm(request: Request):
