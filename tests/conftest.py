@@ -68,3 +68,19 @@ def pytest_collection_modifyitems(session, config, items):
             weight[item.module.__name__] += 1
     order = {id(item): i for i, item in enumerate(items)}
     items.sort(key=lambda item: (-weight[item.module.__name__], order[id(item)]))
+
+
+def pytest_configure(config):
+    """Compile numba's kernels once, in the process that starts the run, before any worker or
+    station exists. On a clean checkout the cache is empty, and every station, tuning worker
+    and test process that started in the run's first minute would compile the same kernels
+    beside the others (seconds of CPU each, on two cores) until one had written the cache."""
+    if hasattr(config, "workerinput"):  # a pytest-xdist worker: its controller has done it
+        return
+    from gcs.flight.core import warm_up as warm_flight
+    from gcs.tuning.jobs import _simulate
+    from sim.dynamics import warm_up as warm_sim
+
+    warm_sim()
+    warm_flight()
+    _simulate("paper2", {"warm": "paper-case2"})  # the batch kernel of studies and tuning

@@ -15,6 +15,7 @@ summary. A constructor that fails part-way stops what it had started before rais
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import signal
@@ -33,6 +34,19 @@ from tests.test_serial_link import wait
 RATE = 50.0
 STATION_ARGS = ("--vehicle", "bluerov2", "--rate", f"{RATE:g}", "--battery-min", "14")
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
+
+
+@functools.cache
+def realtime_prefix() -> tuple[str, ...]:
+    """``chrt -f 3`` where the OS grants it (CI runs as root), else nothing. MAVProxy stands for
+    a router on the vehicle's companion computer or the pilot's own laptop, which the station's
+    load never reaches; on these two shared cores, with tuning jobs and browsers of other tests
+    beside it, it gets the real-time class the virtual vehicle and the control loop already ask
+    for, so that what the test measures is the router's behaviour and not this machine's."""
+    chrt = shutil.which("chrt")
+    if chrt is None or subprocess.run([chrt, "-f", "3", "true"], capture_output=True).returncode != 0:
+        return ()
+    return (chrt, "-f", "3")
 
 
 def free_udp_port() -> int:
@@ -199,7 +213,7 @@ class MavproxyRig(_Rig):
         self.mavproxy_log = self.tmp / "mavproxy.out"
 
         def build():
-            cmd = [sys.executable, str(MAVPROXY), f"--master=udpin:127.0.0.1:{self.master_port}",
+            cmd = [*realtime_prefix(), sys.executable, str(MAVPROXY), f"--master=udpin:127.0.0.1:{self.master_port}",
                    f"--out=udpout:127.0.0.1:{self.out_port}", "--daemon", f"--state-basedir={self.tmp}",
                    *mavproxy_args]
             env = {**os.environ, "HOME": str(self.tmp), "PYTHONUNBUFFERED": "1"}
