@@ -3,8 +3,9 @@
 VENV ?= .venv
 BIN := $(VENV)/bin
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
-# The suite's workers, one test module each at a time: most tests wait on stations flying in
-# real or scaled time, so three keep two cores busy (docs/tests.md, "How long it takes").
+# The suite's workers, one test module each at a time (the browser modules as one, one
+# Chromium at a time): most tests wait on stations flying in real or scaled time, so three
+# keep two cores busy (docs/tests.md, "Running part of it").
 TEST_WORKERS ?= 3
 
 .PHONY: setup run test bench browser lint docs
@@ -38,7 +39,7 @@ test: setup browser
 	$(BIN)/mypy
 	# the documentation site: a broken link or a docstring the reference cannot render fails the run
 	d=$$(mktemp -d); NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d $$d; rc=$$?; rm -rf $$d; exit $$rc
-	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist loadfile; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
+	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist loadgroup; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: setup
 	$(BIN)/gcs bench sim

@@ -57,17 +57,33 @@ def recording_station(folder):
     yield from running("--recordings", str(folder), time_scale=10.0)
 
 
+#: The workers' share of the suite (`--dist loadgroup`): one group runs on one worker, in order.
+BROWSER_GROUP = "browser"
+
+
 def pytest_collection_modifyitems(session, config, items):
-    """The modules with the most slow tests first, each module's tests in their own order. With
-    the suite on several workers (one module per worker at a time, `--dist loadfile`), the long
-    modules then start at once instead of being the last ones left running on one worker."""
-    weight: dict[str, int] = {}
+    """Group the tests for the workers, longest groups first.
+
+    Each module is a group of its own (its module-scoped station is started once, on one
+    worker), except the modules that are all browser tests: they form one group, so that one
+    Chromium draws at a time. Two headless Chromiums rendering dashboards at ten times real
+    time beside each other on two cores made each of them three times slower and both flaky.
+    The browser group, then the modules with the most slow tests, are handed out first, so the
+    long ones start at once instead of being the last ones left running on one worker."""
+    by_module: dict[str, list] = {}
     for item in items:
-        weight.setdefault(item.module.__name__, 0)
-        if item.get_closest_marker("slow") is not None:
-            weight[item.module.__name__] += 1
+        by_module.setdefault(item.module.__name__, []).append(item)
+    group: dict[str, str] = {}
+    weight: dict[str, int] = {}
+    for name, its in by_module.items():
+        browser = all(i.get_closest_marker("browser") is not None for i in its)
+        group[name] = BROWSER_GROUP if browser else name
+        weight[name] = sum(i.get_closest_marker("slow") is not None for i in its)
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group[item.module.__name__]))
     order = {id(item): i for i, item in enumerate(items)}
-    items.sort(key=lambda item: (-weight[item.module.__name__], order[id(item)]))
+    items.sort(key=lambda item: (group[item.module.__name__] != BROWSER_GROUP,
+                                 -weight[item.module.__name__], order[id(item)]))
 
 
 def pytest_configure(config):

@@ -166,8 +166,11 @@ def see_the_3d_view(page, station):
     # connected through the relay: the viewer's own "Follow vehicle" (in viser's panel, folded
     # away in the dashboard) comes only over viser's websocket, once this browser's camera reached it
     view = page.frame_locator("#viewer-frame")
-    view.get_by_text("Vehicle 3D").click()
-    expect(view.get_by_text("Follow vehicle")).to_be_visible(timeout=20000)
+    # clicked where it is, without waiting for it to be "stable": Playwright would first wait for
+    # two animation frames with the title in place, and software WebGL under load can hold the
+    # frames back past any timeout; what is tested is what viser's panel then shows
+    view.get_by_text("Vehicle 3D").click(force=True)
+    expect(view.get_by_text("Follow vehicle")).to_be_visible(timeout=60000)
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dashboard-3d.png"))
 

@@ -89,9 +89,14 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"gcs device: {exc}", file=sys.stderr)
         return 2
+    from gcs.flight.process import realtime
     from sim.dynamics import warm_up
 
     warm_up()
+    # the board is firmware on a processor of its own: below the station's loop, above the rest
+    rt = realtime(priority=5)
+    if not rt["realtime"]:
+        log(f"not real-time: {rt.get('why')}")
     try:
         transport = PtyTransport.open() if args.pty else SerialTransport(args.port, args.baud)
     except Exception as exc:
