@@ -46,10 +46,13 @@ class DeviceProcess:
         return Path(self._err.name).read_text()
 
     def kill(self) -> float:
-        """SIGKILL: the port vanishes as when a USB cable is pulled. Returns the time it died."""
+        """SIGKILL: the port vanishes as when a USB cable is pulled. Returns the time the signal was
+        sent: nothing can see the device gone before it, and the station may well see it before
+        this process has reaped the dead one (on a busy machine, by a tenth of a second)."""
+        sent = time.monotonic()
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
-        return time.monotonic()
+        return sent
 
     def stop(self, timeout: float = 5.0) -> None:
         if self.proc.poll() is None:

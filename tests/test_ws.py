@@ -67,8 +67,15 @@ def test_stream_carries_every_tick_in_order_and_counts_what_it_drops(station):
 def test_client_may_ask_for_a_lower_rate(station):
     with connect(ws_url(station)) as ws:
         ws.send(json.dumps({"type": "rate", "hz": 5}))
-        telemetry(ws, 3)  # let the request land
-        samples = telemetry(ws, 20)
+        # samples sent before the request landed come at the full rate (how many depends on how
+        # busy the machine is): the request has landed once two samples are 0.2 s apart
+        prev = telemetry(ws, 1)[0]
+        for _ in range(400):
+            (nxt,) = telemetry(ws, 1)
+            if round(nxt["t"] - prev["t"], 6) == 0.2:
+                break
+            prev = nxt
+        samples = [nxt, *telemetry(ws, 20)]
     dts = [round(b["t"] - a["t"], 6) for a, b in zip(samples, samples[1:], strict=False)]
     assert set(dts) == {0.2}
 

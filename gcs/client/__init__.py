@@ -160,9 +160,10 @@ class AsyncStation(_Base):
         await self._http.aclose()
 
     async def _call(self, method, path, *, json=None, params=None, parse=None, content=None, headers=None,
-                    text=False):
+                    text=False, timeout=None):
         r = await self._http.request(method, path, json=json, params=params, content=content,
-                                     headers={**self._identity(), **(headers or {})})
+                                     headers={**self._identity(), **(headers or {})},
+                                     timeout=timeout or self.timeout)
         return _decode(r, method, path, parse, text)
 
     async def telemetry(self, *, rate_hz: float | None = None, live_only: bool = True
@@ -244,9 +245,10 @@ class Station(_Base):
     def close(self) -> None:
         self._http.close()
 
-    def _call(self, method, path, *, json=None, params=None, parse=None, content=None, headers=None, text=False):
+    def _call(self, method, path, *, json=None, params=None, parse=None, content=None, headers=None, text=False,
+              timeout=None):
         r = self._http.request(method, path, json=json, params=params, content=content,
-                               headers={**self._identity(), **(headers or {})})
+                               headers={**self._identity(), **(headers or {})}, timeout=timeout or self.timeout)
         return _decode(r, method, path, parse, text)
 
     def telemetry(self, *, rate_hz: float | None = None, live_only: bool = True,

@@ -33,6 +33,8 @@ from gcs.shared.telemetry import TelemetrySample
 
 DEFAULT_URL = "http://127.0.0.1:8000"
 API = "/api/v1"
+#: How long :meth:`identify_recording` waits for its answer (wall seconds).
+IDENTIFY_TIMEOUT_S = 120.0
 
 
 def settings(url: str | None, token: str | None) -> tuple[str, str]:
@@ -188,10 +190,12 @@ class Endpoints:
                                 duration_s=duration_s, seed=seed)
         return self._call("POST", "/identification", json=_body(body))
 
-    def identify_recording(self, rid: str, axes=None):
-        """The identification report of a recorded dive (the model with its intervals)."""
+    def identify_recording(self, rid: str, axes=None, *, timeout: float = IDENTIFY_TIMEOUT_S):
+        """The identification report of a recorded dive (the model with its intervals).
+        ``timeout``: the station fits the whole dive before it answers (seconds of least squares
+        on a long dive, more on a busy machine), so this call waits longer than the others."""
         params = {"axes": ",".join(axes)} if axes else None
-        return self._call("POST", f"/recordings/{rid}/identify", params=params)
+        return self._call("POST", f"/recordings/{rid}/identify", params=params, timeout=timeout)
 
     def model(self):
         """The nominal model in use: per axis and parameter, the file's value and the one used."""
