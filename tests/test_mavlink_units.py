@@ -720,24 +720,34 @@ def test_garbage_costs_only_itself_to_pymavlinks_parser(sub):
 
 
 def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
-    """``serve`` in real time, with an endpoint whose one read returns 80 ms after its deadline
-    (a vehicle process the OS left asleep): that wake-up is logged with its lateness, and the
-    messages that fell due meanwhile still leave, in vehicle-time order."""
+    """``serve`` in real time, with an endpoint whose one read returns 250 ms after its deadline
+    (a vehicle process the OS left asleep; far beyond what a busy machine adds by itself): that
+    wake-up is logged with its lateness, and the messages that fell due meanwhile still leave,
+    in vehicle-time order."""
     import threading
     import time
 
     from gcs.devices.ardusub.endpoint import LATE_WAKEUP_S, serve
     from sim.dynamics import warm_up
 
+    INJECTED_S = 0.25
+
     class Endpoint:
         def __init__(self):
             self.reads = 0
+            self.injected = False
             self.out = []
 
         def read(self, timeout):
             self.reads += 1
-            time.sleep(timeout + (0.08 if self.reads == 30 else 0.0))
-            if self.reads >= 60:
+            # the late wake-up falls on a wait for a message that falls due (only those count as
+            # the vehicle's lateness): the first such wait from the 30th read on, whichever read
+            # that is on a machine as busy as this one may be
+            due = vv.next_due()
+            late = not self.injected and self.reads >= 30 and vv.t < due <= vv.t + 0.01
+            self.injected = self.injected or late
+            time.sleep(timeout + (INJECTED_S if late else 0.0))
+            if self.reads >= 60 and self.injected:
                 stop.set()
             return b""
 
@@ -749,7 +759,7 @@ def test_the_vehicle_logs_a_wake_up_that_sent_its_messages_late(rov):
     vv.advance(0.0)
     ep, stop, lines = Endpoint(), threading.Event(), []
     serve(ep, vv, stop, log=lines.append)
-    injected = [(t, late) for t, late in vv.late if late >= 0.08]
+    injected = [(t, late) for t, late in vv.late if late >= INJECTED_S]
     assert len(injected) == 1, vv.late
     # one line per recorded wake-up, and none recorded below the threshold
     assert len(lines) == len(vv.late) and min(late for _, late in vv.late) > LATE_WAKEUP_S
