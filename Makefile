@@ -4,9 +4,10 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # The suite's workers, one test module each at a time (the browser modules as one, one
-# Chromium at a time): most tests wait on stations flying in real or scaled time, so three
-# keep two cores busy (docs/tests.md, "Running part of it").
-TEST_WORKERS ?= 3
+# Chromium at a time). One by default: with three (TEST_WORKERS=3 make test) it takes 11 to 13
+# minutes instead of 20, but some tests still measure the machine when two cores carry three
+# modules at once (docs/tests.md, "Running part of it").
+TEST_WORKERS ?= 1
 
 .PHONY: setup run test bench browser lint docs
 
