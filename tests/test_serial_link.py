@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 import serial
 
+from gcs.flight.process import FIFO_PRIORITY
 from gcs.link import protocol as proto
+from gcs.link.reconnect import IO_PRIORITY
 from gcs.link.serial_link import LinkSpec, SerialLink, SerialLinkError, check_budget, parse_link_spec
 from gcs.offline.bench.launch import StationProcess
 from sim.errors import RangeError
@@ -371,6 +373,23 @@ def test_station_flies_over_the_serial_link(rig):
     assert "WATCHDOG_TRIPPED" not in s["link"]["vehicle_state"]
     assert [e["code"] for e in rig["station"].client.get("/api/v1/events").json()][:3] == [
         "serial_connected", "vehicle_hello", "link_up"]
+
+
+def test_the_ports_reader_and_writer_run_in_the_real_time_class_as_the_loop(rig):
+    """The control process's threads over serial are the loop, the watchdog, the port's reader
+    and its writer, all in SCHED_FIFO where the OS grants it (as root): the reader and writer at
+    one above the loop. Started in the ordinary class, the reader waited behind the load while
+    the loop judged the vehicle silent, and a dead device was reported as a frame timeout."""
+    wait(lambda: status(rig)["link"]["ok"], what="link up")
+    cp = status(rig)["control_process"]
+    tids = sorted(int(t) for t in os.listdir(f"/proc/{cp['pid']}/task"))
+    assert len(tids) == 4, tids
+    if cp["scheduler"] != "SCHED_FIFO":
+        pytest.skip(f"the OS granted no real-time class here: {cp.get('why')}")
+    policies = {t: os.sched_getscheduler(t) for t in tids}
+    assert set(policies.values()) == {os.SCHED_FIFO}, policies
+    priorities = sorted(os.sched_getparam(t).sched_priority for t in tids)
+    assert priorities == [FIFO_PRIORITY, FIFO_PRIORITY, IO_PRIORITY, IO_PRIORITY] and IO_PRIORITY == FIFO_PRIORITY + 1
 
 
 def test_killing_the_device_is_reported_as_the_port_going_away(rig):

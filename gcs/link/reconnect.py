@@ -4,16 +4,20 @@ A link's reader thread calls :func:`reopen` while it has no connection: it waits
 delay (cut short when the link is closing), tries to open once, and returns the delay for the
 next try, doubled after a failure up to a cap, and back to the first after a success. The serial
 and MAVLink links share it, so a vehicle that comes back is found as soon by either; they stop
-their threads the same way too (:func:`stop_threads`).
+their threads the same way too (:func:`start_threads`, :func:`stop_threads`).
 """
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable
 from typing import Protocol, TypeVar
 
 BACKOFF_S = (0.05, 1.0)  # first retry delay, cap; doubled on each failed attempt
+#: a link's reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
+#: above the loop, so a sample is parsed before the tick that flies on it)
+IO_PRIORITY = 11
 
 C = TypeVar("C")  # the link's connection
 
@@ -37,6 +41,29 @@ class Threaded(Protocol):
     _closing: bool
     _wake: threading.Event
     _threads: list[threading.Thread]
+    io_realtime: bool
+
+
+def start_threads(link: Threaded, targets: tuple[tuple[Callable[[], None], str], ...]) -> None:
+    """Start a link's reader and writer, each asking for SCHED_FIFO at IO_PRIORITY itself
+    (``link.io_realtime`` says whether it was granted). A thread takes its scheduling class from
+    the thread that starts it, and the link is opened before the loop asks for its own: without
+    this, under load the port's reader waits behind everything else while the loop, in the
+    real-time class, decides from its silence that the vehicle went quiet."""
+
+    def run(target: Callable[[], None]) -> None:
+        if os.environ.get("GCS_REALTIME") != "0":
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(IO_PRIORITY))
+                link.io_realtime = True
+            except (OSError, AttributeError):
+                pass
+        target()
+
+    for target, name in targets:
+        t = threading.Thread(target=run, args=(target,), name=name, daemon=True)
+        t.start()
+        link._threads.append(t)
 
 
 def stop_threads(link: Threaded, timeout: float = 1.0) -> None:

@@ -40,7 +40,7 @@ import serial
 from numpy.typing import ArrayLike, NDArray
 
 from gcs.link import protocol as proto
-from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
+from gcs.link.reconnect import BACKOFF_S, reopen, start_threads, stop_threads
 from gcs.link.samples import from_wire
 from sim.errors import RangeError
 from sim.sensors import ATMOSPHERE_PA, SensorSample
@@ -148,6 +148,7 @@ class SerialLink:
         self._closing = False
         self._wake = threading.Event()  # cuts a reconnection wait short when closing
         self._threads: list[threading.Thread] = []
+        self.io_realtime = False  # the reader and writer in SCHED_FIFO (start_threads)
         self._latest: SensorSample | None = None
         self._latest_rx = -math.inf
         self._last_sensor_seq: int | None = None
@@ -201,10 +202,7 @@ class SerialLink:
         except (serial.SerialException, OSError, ValueError) as exc:
             raise SerialLinkError(f"cannot open serial port {self.path}: {exc}") from None
         self._attach(port)
-        for target, name in ((self._reader, "serial-reader"), (self._writer, "serial-writer")):
-            t = threading.Thread(target=target, name=name, daemon=True)
-            t.start()
-            self._threads.append(t)
+        start_threads(self, ((self._reader, "serial-reader"), (self._writer, "serial-writer")))
 
     def close(self) -> None:
         """Write what is queued (the station queues neutral first), then stop and close."""

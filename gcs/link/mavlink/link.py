@@ -49,7 +49,7 @@ from gcs.link.mavlink.session import (
     ArmRequest,
     VehicleSession,
 )
-from gcs.link.mavlink.transport import HEARTBEAT_S, IO_PRIORITY, Manual, MavlinkLinkError, plausible_header
+from gcs.link.mavlink.transport import HEARTBEAT_S, Manual, MavlinkLinkError, plausible_header
 from gcs.link.mavlink.url import MavlinkUrl
 from gcs.shared.errors import Conflict
 from sim.sensors import SensorSample
@@ -61,7 +61,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ARM_TIMEOUT_S", "COMMAND_TIMEOUT_S", "COMMAND_TRIES", "FOREIGN_LIST_S", "HEARTBEAT_LOST_S", "HEARTBEAT_S",
-    "IO_PRIORITY", "LATENCY_EVERY_S", "LATENCY_KEEP", "LIST_SLOWDOWN", "PARAM_QUIET_S", "PARAM_READS_IN_FLIGHT",
+    "LATENCY_EVERY_S", "LATENCY_KEEP", "LIST_SLOWDOWN", "PARAM_QUIET_S", "PARAM_READS_IN_FLIGHT",
     "PREARM_TEXTS_S", "STREAMS_SETTLE_S", "WATCHED_PARAMS", "ArmRequest", "MavlinkLink", "MavlinkLinkError",
     "plausible_header",
 ]

@@ -18,7 +18,6 @@ control loop never touches the socket: what it calls only touches memory.
 
 from __future__ import annotations
 
-import os
 import select
 import threading
 import time
@@ -29,12 +28,9 @@ from typing import Any
 from gcs.link.mavlink import conventions as ardusub
 from gcs.link.mavlink.conventions import MavConnection, MavMessage, mav, mavutil
 from gcs.link.mavlink.url import MavlinkUrl
-from gcs.link.reconnect import BACKOFF_S, reopen, stop_threads
+from gcs.link.reconnect import BACKOFF_S, reopen, start_threads, stop_threads
 
 HEARTBEAT_S = 1.0
-#: the reader and writer are on the flight path: as the loop, they ask for SCHED_FIFO (one
-#: above the loop, so a sample is parsed before the tick that flies on it)
-IO_PRIORITY = 11
 
 #: the pilot's input for the next MANUAL_CONTROL: (x, y, z, r, arrival time of the sample it
 #: was computed from, or None)
@@ -100,10 +96,7 @@ class MavlinkTransport:
         self.connects += 1
         self.problem = "waiting for the vehicle's HEARTBEAT"
         self.notes.append(("mavlink_open", "info", f"MAVLink connection {self.url} open"))
-        for target, name in ((self._reader, "mavlink-reader"), (self._writer, "mavlink-writer")):
-            t = threading.Thread(target=self._realtime_thread, args=(target,), name=name, daemon=True)
-            t.start()
-            self._threads.append(t)
+        start_threads(self, ((self._reader, "mavlink-reader"), (self._writer, "mavlink-writer")))
 
     def close(self) -> None:
         """The threads stopped (the writer drains what is queued first), then the connection."""
@@ -114,15 +107,6 @@ class MavlinkTransport:
                 conn.close()
             except OSError:
                 pass
-
-    def _realtime_thread(self, target: Callable[[], None]) -> None:
-        if os.environ.get("GCS_REALTIME") != "0":
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(IO_PRIORITY))
-                self.io_realtime = True
-            except (OSError, AttributeError):
-                pass
-        target()
 
     def _connect(self) -> MavConnection:
         u = self.url
