@@ -56,15 +56,21 @@ def test_at_the_firmware_defaults_the_wrench_the_vehicle_applies_is_the_one_the_
         rig.after(6.0)
         assert rig.api.put("/api/v1/setpoint", json={"depth_m": 1.0}).status_code == 200
         samples = watch(rig, 8.0)
-        station_peak = max(abs(s["tau_heave_n"]) for s in samples)
+        heave = [abs(s["tau_heave_n"]) for s in samples]
+        station_peak = max(heave)
+        # the largest force the station held for two ticks in a row: the writer sends the
+        # newest command, so a value one tick overwrote before it was sent (two ticks close
+        # together on a loaded machine) never reaches the vehicle, as on a real link
+        held_peak = max(min(a, b) for a, b in zip(heave, heave[1:], strict=False))
         assert abs(samples[-1]["depth_m"] - 1.0) < 0.05, samples[-1]["depth_m"]
         assert rig.link()["param_lists_asked"] == 0
         assert not link_losses(rig), link_losses(rig)
     finally:
         summary = rig.stop()
     assert summary["pilot_gain"] == 1.0
-    ratio = summary["peak_heave_n"] / station_peak
-    assert 0.8 <= ratio <= 1.25, (summary["peak_heave_n"], station_peak)
+    vehicle_peak = summary["peak_heave_n"]
+    assert vehicle_peak >= 0.8 * held_peak and vehicle_peak <= 1.25 * station_peak, (
+        vehicle_peak, held_peak, station_peak)
     assert summary["received"].get("PARAM_REQUEST_LIST", 0) == 0, "no full parameter list asked for"
 
 

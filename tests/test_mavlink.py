@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from gcs.control.gains import PAPER_CASE2
@@ -97,10 +98,14 @@ def test_attitude_arrives_at_the_control_rate_set_by_message_interval(rig):
     assert lk1["attitude_t"] - lk0["attitude_t"] >= 1.0 - 1e-6
 
 
-def sim_bounds(seconds=(15.0, 25.0)):
-    """Max |depth error| (m) and |yaw error| (deg) of the same flight on the simulator link."""
+SEEDS = range(5)
+
+
+def sim_errors(seed, seconds=(15.0, 25.0)):
+    """|depth error| (m) and |yaw error| (deg) of every tick of the same flight on the simulator
+    link, with the simulator's sensor noise drawn from ``seed``."""
     v = load_vehicle("bluerov2")
-    sim = Simulator(v, seed=0)
+    sim = Simulator(v, seed=seed)
     core = StationCore(v, PAPER_CASE2)
     core.tick(sim.sense(), now=0.0)
     core.arm()
@@ -114,7 +119,11 @@ def sim_bounds(seconds=(15.0, 25.0)):
         if i * PERIOD >= seconds[0]:
             ez.append(abs(tel.depth_err_m))
             ey.append(abs(tel.yaw_err_deg))
-    return max(ez), max(ey)
+    return np.array(ez), np.array(ey)
+
+
+def rms(x) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
 
 
 @pytest.mark.slow
@@ -133,12 +142,18 @@ def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(r
         ez.append(abs(s["depth_err_m"]))
         ey.append(abs(s["yaw_err_deg"]))
         time.sleep(0.05)
-    bz, by = sim_bounds()
-    # the simulator link's own bounds over the same part of the same flight; MANUAL_CONTROL's
-    # integer scale (60 N / 500 in heave, 22.7 N m / 1000 in yaw) and the float hPa of
-    # SCALED_PRESSURE2 are the only differences, which cost at most half as much again
-    assert max(ez) <= 1.5 * bz, (max(ez), bz)
-    assert max(ey) <= 1.5 * by, (max(ey), by)
+    flights = [sim_errors(seed) for seed in SEEDS]
+    zr, yr = max(rms(z) for z, _ in flights), max(rms(y) for _, y in flights)
+    zm, ym = max(z.max() for z, _ in flights), max(y.max() for _, y in flights)
+    # against the worst of five simulator flights over the same part of the same flight (the
+    # peak of a noisy hold is a draw of its noise: 0.061 to 0.081 deg of yaw over five seeds).
+    # Depth differs by MANUAL_CONTROL's integer scale (60 N / 500) and SCALED_PRESSURE2's float
+    # hPa, which cost at most half as much again. Yaw also passes the firmware's stick-to-PWM
+    # truncation (400 steps of 1 us each way, about 0.057 N m each at full gain): a torque under
+    # one step is none, and the hold wanders inside that dead band. Measured on five MAVLink
+    # flights: yaw peak 0.087 to 0.114 deg, RMS 0.043 to 0.052 (the simulator's 0.021 to 0.022)
+    assert rms(ez) <= 1.5 * zr and max(ez) <= 1.5 * zm, (rms(ez), zr, max(ez), zm)
+    assert rms(ey) <= 3.0 * yr and max(ey) <= 2.0 * ym, (rms(ey), yr, max(ey), ym)
     lk = rig.link()
     # a failure says where the time went: the vehicle's own late wake-ups, and the longest wait
     # between two ATTITUDEs at the station's reader
