@@ -11,6 +11,29 @@
 export const $ = (id) => /** @type {HTMLElement} */ (document.getElementById(id));
 
 /**
+ * Set a node's text only when it differs. Assigning textContent replaces the text node even
+ * with the same string, and every replacement costs the page a layout and a paint: the
+ * instruments, the status bar and the input indicator are written many times a second, mostly
+ * with what they already show.
+ * @param {Node} node
+ * @param {string} text
+ */
+export function setText(node, text) {
+  if (node.textContent !== text) node.textContent = text;
+}
+
+/**
+ * Set an element's attribute (a `data-` one as `dataset`, or the title) only when it differs,
+ * for the same reason as {@link setText}.
+ * @param {HTMLElement} node
+ * @param {string} name an attribute name, e.g. "title" or "data-state"
+ * @param {string} value
+ */
+export function setAttr(node, name, value) {
+  if (node.getAttribute(name) !== value) node.setAttribute(name, value);
+}
+
+/**
  * Attributes of el(): `class`, `dataset` (an object), `text`, `on<event>` handlers, and any
  * attribute (true = present, false/null/undefined = left out, anything else as a string).
  * @typedef {{[name: string]: unknown}} ElAttrs

@@ -2,7 +2,7 @@
 // Flight controls: arm/disarm with confirmation, auto-depth / auto-heading, typed setpoints.
 
 import { api, ApiError } from "./api.js";
-import { $, flash, parseNum } from "./dom.js";
+import { $, flash, parseNum, setAttr, setText } from "./dom.js";
 import { fmtHeading, fmtQty } from "./format.js";
 
 /** @typedef {import("../types/wire").Status} Status */
@@ -132,9 +132,9 @@ export class FlightControls {
   /** @param {boolean} armed */
   setArmed(armed) {
     this.armed = armed;
-    this.armBtn.dataset.armed = String(armed);
-    this.armBtn.textContent = armed ? "Disarm" : "Arm";
-    this.armBtn.title = armed ? "Thrusters are enabled — click to disarm" : "Thrusters are disabled — click to arm";
+    setAttr(this.armBtn, "data-armed", String(armed));
+    setText(this.armBtn, armed ? "Disarm" : "Arm");
+    setAttr(this.armBtn, "title", armed ? "Thrusters are enabled — click to disarm" : "Thrusters are disabled — click to arm");
   }
 
   /**

@@ -4,7 +4,7 @@
 import { api } from "./api.js";
 import { auth, errorFor } from "./auth.js";
 import { AccessUi } from "./access.js";
-import { $, fmt, toast as showToast } from "./dom.js";
+import { $, fmt, setText, toast as showToast } from "./dom.js";
 import { fmtHeading } from "./format.js";
 import { StationSocket } from "./socket.js";
 import { TelemetryStore } from "./telemetry.js";
@@ -101,9 +101,9 @@ function drawInstruments() {
   depthGauge.update(s.depth_m ?? NaN, s.depth_ref_m ?? NaN);
   compass.update(s.yaw_deg ?? NaN, s.yaw_ref_deg ?? NaN, s.yaw_rate_dps ?? NaN);
   attitude.update(s.roll_deg ?? NaN, s.pitch_deg ?? NaN);
-  $("depth-readout").textContent = `${fmt(s.depth_m, 3)} m`;
-  $("heading-readout").textContent = fmtHeading(s.yaw_deg);
-  $("attitude-readout").textContent = `roll ${fmt(s.roll_deg, 1)}°  pitch ${fmt(s.pitch_deg, 1)}°`;
+  setText($("depth-readout"), `${fmt(s.depth_m, 3)} m`);
+  setText($("heading-readout"), fmtHeading(s.yaw_deg));
+  setText($("attitude-readout"), `roll ${fmt(s.roll_deg, 1)}°  pitch ${fmt(s.pitch_deg, 1)}°`);
   statusBar.setTime(s.t);
   flight.updateTargets(s);
   flight.setModes({ auto_depth: s.auto_depth, auto_heading: s.auto_heading });

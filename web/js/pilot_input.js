@@ -4,7 +4,7 @@
 // Nothing is sent while commands are blocked (observer token, or another pilot holds control:
 // setBlocked); one message per tick at most, so never more than SEND_HZ messages a second.
 
-import { $ } from "./dom.js";
+import { $, setAttr, setText } from "./dom.js";
 
 export const SEND_HZ = 20;
 export const DEADZONE = 0.12;
@@ -176,26 +176,28 @@ export class PilotInput {
     this.state = state;
     const ind = this.indicator;
     const text = this.blocked ? "INPUT OFF" : `INPUT ${state.toUpperCase()}`;
-    if (ind.dataset.state !== state) ind.dataset.state = state;
-    if (ind.textContent !== text) ind.textContent = text;
-    ind.dataset.blocked = String(!!this.blocked);
+    setAttr(ind, "data-state", state);
+    setText(ind, text);
+    setAttr(ind, "data-blocked", String(!!this.blocked));
     const ageMs = now - this.lastSentOk;
-    ind.title = this.blocked ? `Keyboard and gamepad input is not sent. ${this.blocked}` : state === "stale"
+    setAttr(ind, "title", this.blocked ? `Keyboard and gamepad input is not sent. ${this.blocked}` : state === "stale"
       ? `Held but not reaching the station (last sent ${this.lastSentOk ? (ageMs / 1000).toFixed(1) + " s ago" : "never"}; after ${STALE_MS / 1000} s it is neutral)`
-      : state === "live" ? "Pilot input is being sent at 20 Hz" : "No key or stick held";
+      : state === "live" ? "Pilot input is being sent at 20 Hz" : "No key or stick held");
     const src = [];
     if (kbActive) src.push("keyboard");
     if (padActive) src.push("gamepad");
-    this.source.textContent = this.blocked ? (src.length ? `${src.join(" + ")} (not sent)` : "not sent")
-      : src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad";
-    this.source.title = this.gamepadName || "Press a gamepad button to connect one";
+    setText(this.source, this.blocked ? (src.length ? `${src.join(" + ")} (not sent)` : "not sent")
+      : src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad");
+    setAttr(this.source, "title", this.gamepadName || "Press a gamepad button to connect one");
     for (const a of AXES) {
       const x = this.values[a];
       const bar = this.bars[a];
       const left = x < 0 ? 50 + x * 50 : 50;
+      const value = x.toFixed(2);
+      if (bar.dataset.value === value) continue;
       bar.style.left = `${left}%`;
       bar.style.width = `${Math.abs(x) * 50}%`;
-      bar.dataset.value = x.toFixed(2);
+      bar.dataset.value = value;
     }
   }
 }

@@ -1,7 +1,7 @@
 // @ts-check
 // The status bar: link, station websocket, armed, loop timing, vehicle time, alarms.
 
-import { $, el, fmt } from "./dom.js";
+import { $, el, fmt, setAttr, setText } from "./dom.js";
 
 /** @typedef {import("../types/wire").Status} Status */
 /** @typedef {import("../types/wire").Alarm} Alarm */
@@ -57,8 +57,8 @@ export class StatusBar {
 
   /** @param {boolean} armed */
   setArmed(armed) {
-    this.armed.dataset.armed = String(armed);
-    this.armed.textContent = armed ? "ARMED" : "DISARMED";
+    setAttr(this.armed, "data-armed", String(armed));
+    setText(this.armed, armed ? "ARMED" : "DISARMED");
   }
 
   /**
@@ -71,8 +71,8 @@ export class StatusBar {
     const s = t - m * 60;
     this._scale = scale ?? this._scale ?? 1;
     const sc = this._scale !== 1 ? ` ×${this._scale}` : "";
-    this.time.textContent = `${m}:${s.toFixed(1).padStart(4, "0")}${sc}`;
-    this.time.title = `vehicle time ${t.toFixed(2)} s${sc ? `, time scale ${this._scale}` : ""}`;
+    setText(this.time, `${m}:${s.toFixed(1).padStart(4, "0")}${sc}`);
+    setAttr(this.time, "title", `vehicle time ${t.toFixed(1)} s${sc ? `, time scale ${this._scale}` : ""}`);
   }
 
   /** @param {Alarm[]} alarms */
