@@ -15,7 +15,9 @@ ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 @pytest.fixture(scope="module")
 def station():
-    yield from running(time_scale=10.0, timeout=180.0)
+    """Forty times real time: the guided assistant waits on experiments of about 600 s of
+    vehicle time, and nothing here measures the wall clock."""
+    yield from running(time_scale=40.0, timeout=180.0)
 
 
 @pytest.fixture()
@@ -87,6 +89,7 @@ def test_the_guided_assistant_driven_to_its_end(page, station):
     c = station.client
     c.post("/api/v1/gains/preset", json={"name": "paper-case2"})
     station.client.post("/api/v1/control/release")
+    page.evaluate("window.gcs.socket.setRate(5)")  # about the assistant, not the charts
     arm_and_hold_depth(page, 0.5)
     station.wait_for(lambda t: abs(t["depth_m"] - 0.5) < 0.01, timeout=60)
     page.locator("#tab-tuning").click()
