@@ -1,7 +1,6 @@
 """Mission steps that hand the vehicle to one of the station's procedures for a while: the
 identification manoeuvre (``identify``, ``identify_stop``) and the paper's Case 2 guided tuning
-(``guided_tuning``), flown by a real station on the simulator ten times faster than real time
-(forty for the procedure driven to its end).
+(``guided_tuning``), flown by a real station on the simulator ten times faster than real time.
 
 What the steps did is read back from the dive (``/commands``, ``/mission``, ``/telemetry``):
 the commands are compared with the ones the paper's procedure prescribes (docs/tuning-station.md),
@@ -28,28 +27,6 @@ def station(folder):
 
 @pytest.fixture
 def st(station):
-    yield from quiet_client(station)
-
-
-@pytest.fixture(scope="module")
-def fast_folder(tmp_path_factory):
-    return tmp_path_factory.mktemp("fast-recordings")
-
-
-@pytest.fixture(scope="module")
-def fast_station(fast_folder):
-    """Forty times real time, for the guided procedure driven to its end (several hundred
-    seconds of vehicle time) with no step raced against the wall clock."""
-    yield from running("--recordings", str(fast_folder), "--initial-depth", "0.5", time_scale=40.0, timeout=120)
-
-
-@pytest.fixture
-def fast_st(fast_station):
-    yield from quiet_client(fast_station)
-
-
-def quiet_client(station):
-    """A client of ``station`` with nothing flying and the Case 2 gains, left the same way."""
     with client(station) as c:
         quiet(c)
         c.apply_preset("paper-case2")
@@ -133,9 +110,8 @@ def test_an_identify_step_that_cannot_fit_is_refused_before_anything_moves(st, s
 @pytest.mark.parametrize("axis,setpoint,step,key,other", [("depth", 0.5, 0.1, "depth_m", "yaw"),
                                                           ("yaw", 0.0, 10.0, "yaw_deg", "depth")])
 @pytest.mark.slow
-def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(fast_st, fast_folder, axis, setpoint,
-                                                                              step, key, other):
-    st, folder = fast_st, fast_folder
+def test_a_guided_tuning_step_follows_the_papers_case2_procedure_to_its_end(st, folder, axis, setpoint, step,
+                                                                              key, other):
     mission = {"name": f"tune {axis}", "arm": True, "steps": [
         {"type": "goto", "depth_m": 0.5, "yaw_deg": 0.0},
         {"type": "wait_settled", "for_s": 1.0, "timeout_s": 60},

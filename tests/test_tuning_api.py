@@ -30,15 +30,6 @@ def station():
     s.stop()
 
 
-@pytest.fixture()
-def fast_station():
-    """A station of its own at forty times real time, for a procedure driven to its end (about
-    500 s of vehicle time) with no step raced against the wall clock."""
-    s = StationProcess(time_scale=40.0, timeout=180.0)
-    yield s
-    s.stop()
-
-
 #: jobs and guided experiments take minutes of a loaded machine's time, not seconds
 wait_until = functools.partial(waiting.wait_until, timeout=120.0, poll=0.1)
 
@@ -274,10 +265,9 @@ def test_guided_undo_and_abort_restore_the_gains(station):
 
 
 @pytest.mark.slow
-def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(fast_station, tmp_path):
+def test_guided_case2_on_the_depth_axis_reaches_table_4s_istse(station, tmp_path):
     """Driven to its end: every step recorded in the dive, the gains it ends with within
     GUIDED_ISTSE_FACTOR of Table 4's ISTSE on scenario 1."""
-    station = fast_station
     c = station.client
     c.post("/api/v1/disarm")  # a dive of its own
     hold_depth(station)
