@@ -40,7 +40,7 @@ test: setup browser
 	$(BIN)/mypy
 	# the documentation site: a broken link or a docstring the reference cannot render fails the run
 	d=$$(mktemp -d); NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d $$d; rc=$$?; rm -rf $$d; exit $$rc
-	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
+	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist loadgroup; rc=$$?; if [ $$rc -eq 5 ]; then echo "no tests collected"; exit 0; fi; exit $$rc
 
 bench: setup
 	$(BIN)/gcs bench sim

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import os
-from pathlib import Path
 
 import pytest
 
@@ -61,61 +59,26 @@ def recording_station(folder):
 
 #: The workers' share of the suite (`--dist loadgroup`): one group runs on one worker, in order.
 BROWSER_GROUP = "browser"
-#: what each module took on one worker, to hand out the longest first (rewritten by
-#: ``pytest --write-module-seconds``); a module not in it counts 15 s per slow test
-MODULE_SECONDS = Path(__file__).with_name("module_seconds.json")
-
-
-def pytest_addoption(parser):
-    parser.addoption("--write-module-seconds", action="store_true",
-                     help=f"write what each test module took to {MODULE_SECONDS.name} (run on one worker)")
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """Group the tests for the workers, longest groups first.
+    """Group the tests for the workers.
 
     Each module is a group of its own (its module-scoped station is started once, on one
     worker), except the modules that are all browser tests: they form one group, so that one
     Chromium draws at a time. Two headless Chromiums rendering dashboards at ten times real
     time beside each other on two cores made each of them three times slower and both flaky.
-    The groups are handed out longest first (by ``module_seconds.json``), so the long ones
-    start at once instead of being the last ones left running on one worker."""
-    seconds = json.loads(MODULE_SECONDS.read_text())
+    xdist hands the groups out with the most tests first. Handing out the longest first (by
+    measured time) was tried: it started the browser group, the MAVLink modules and the ArduSub
+    router module together, and three workers then failed real-time tests the default order
+    passes."""
     by_module: dict[str, list] = {}
     for item in items:
         by_module.setdefault(item.module.__name__, []).append(item)
-    group: dict[str, str] = {}
-    weight: dict[str, float] = {}
     for name, its in by_module.items():
         browser = all(i.get_closest_marker("browser") is not None for i in its)
-        group[name] = BROWSER_GROUP if browser else name
-        short = name.rpartition(".")[2]
-        w = seconds.get(short, 15.0 * sum(i.get_closest_marker("slow") is not None for i in its))
-        weight[group[name]] = weight.get(group[name], 0.0) + w
-    for item in items:
-        item.add_marker(pytest.mark.xdist_group(group[item.module.__name__]))
-    order = {id(item): i for i, item in enumerate(items)}
-    items.sort(key=lambda item: (-weight[group[item.module.__name__]], group[item.module.__name__],
-                                 order[id(item)]))
-
-
-_module_seconds: dict[str, float] = {}
-
-
-def pytest_runtest_logreport(report):
-    """Each test's setup, call and teardown, summed per module (for --write-module-seconds)."""
-    module = report.nodeid.split("::")[0].rpartition("/")[2].removesuffix(".py")
-    _module_seconds[module] = _module_seconds.get(module, 0.0) + report.duration
-
-
-def pytest_sessionfinish(session, exitstatus):
-    config = session.config
-    if hasattr(config, "workerinput") or not config.getoption("--write-module-seconds"):
-        return
-    table = json.loads(MODULE_SECONDS.read_text())  # the modules not run keep their figures
-    table.update({m: round(s) for m, s in _module_seconds.items() if s >= 1.0})
-    note = table.pop("_")
-    MODULE_SECONDS.write_text(json.dumps({"_": note, **dict(sorted(table.items()))}, indent=1) + "\n")
+        for item in its:
+            item.add_marker(pytest.mark.xdist_group(BROWSER_GROUP if browser else name))
 
 
 def pytest_configure(config):

@@ -15,9 +15,7 @@ ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 
 @pytest.fixture(scope="module")
 def station():
-    """Forty times real time: the guided assistant waits on experiments of about 600 s of
-    vehicle time, and nothing here measures the wall clock."""
-    yield from running(time_scale=40.0, timeout=180.0)
+    yield from running(time_scale=10.0, timeout=180.0)
 
 
 @pytest.fixture()
