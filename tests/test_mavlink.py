@@ -149,9 +149,11 @@ def test_arm_is_what_the_vehicle_answers_and_nlpd_plus_holds_depth_and_heading(r
     # peak of a noisy hold is a draw of its noise: 0.061 to 0.081 deg of yaw over five seeds).
     # Depth differs by MANUAL_CONTROL's integer scale (60 N / 500) and SCALED_PRESSURE2's float
     # hPa, which cost at most half as much again. Yaw also passes the firmware's stick-to-PWM
-    # truncation (400 steps of 1 us each way, about 0.057 N m each at full gain): a torque under
-    # one step is none, and the hold wanders inside that dead band. Measured on five MAVLink
-    # flights: yaw peak 0.087 to 0.114 deg, RMS 0.043 to 0.052 (the simulator's 0.021 to 0.022)
+    # conversion (``transform_manual_control_to_rc_override``: (int16)(r * 0.4 * gain + 1500),
+    # a truncation of a positive number): steps of 1 us, 400 each way, about 0.057 N m each at
+    # full gain, and half a step less on average than asked. The factors below are measured,
+    # not derived: on five MAVLink flights yaw peaked at 0.087 to 0.114 deg, with an RMS of 0.043
+    # to 0.052 (the simulator's 0.021 to 0.022)
     assert rms(ez) <= 1.5 * zr and max(ez) <= 1.5 * zm, (rms(ez), zr, max(ez), zm)
     assert rms(ey) <= 3.0 * yr and max(ey) <= 2.0 * ym, (rms(ey), yr, max(ey), ym)
     lk = rig.link()
