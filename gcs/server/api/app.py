@@ -25,6 +25,8 @@ from gcs.server.api.alarms import install as install_alarm_api
 from gcs.server.api.bodies import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
 from gcs.server.api.control import caller_identity
 from gcs.server.api.control import install as install_control_api
+from gcs.server.api.docs_ui import VENDOR_URL
+from gcs.server.api.docs_ui import install as install_docs_ui
 from gcs.server.api.errors import (
     command_refused_handler,
     problem,
@@ -74,7 +76,10 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
         finally:
             await station.stop()
 
+    # docs_url/redoc_url None: FastAPI's own pages load their viewer from a CDN; /docs is
+    # served from web/node_modules instead (gcs/server/api/docs_ui.py)
     app = FastAPI(title="L2ROV ground-control station", version="1.0.0", lifespan=lifespan,
+                  docs_url=None, redoc_url=None,
                   description="Mission scripts depend on these names; changes are additive. Every "
                               "endpoint but the health check needs `Authorization: Bearer <token>` "
                               "(or `?token=`).",
@@ -215,8 +220,9 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_mission_api(app, station)  # /api/v1/missions (gcs/server/api/missions.py)
     install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/server/api/identification.py)
     install_view3d(app, station)  # /view3d/: the viser 3D view behind the tokens (gcs/server/api/view3d_proxy.py)
+    install_docs_ui(app)  # /docs: Swagger UI from web/node_modules (gcs/server/api/docs_ui.py)
     if (web_dir / "node_modules").is_dir():
-        app.mount("/vendor", StaticFiles(directory=web_dir / "node_modules"), name="vendor")
+        app.mount(VENDOR_URL, StaticFiles(directory=web_dir / "node_modules"), name="vendor")
     if web_dir.is_dir():
         app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")
     # added last, so it runs first: nothing is reached without a valid token
