@@ -175,6 +175,41 @@ def test_user_presets_are_validated_saved_and_applied_through_the_lease(station,
     assert c.post("/api/v1/gains/user-presets/pool-test/apply").status_code == 404
 
 
+def test_a_preset_name_may_hold_spaces_and_a_bad_one_is_refused_with_the_rule(station, tmp_path):
+    c = station.client
+    g = {"b_p": 31.0, "d_p": 0.05, "mu_p": 0.1, "b_d": 20.0, "d_d": 0.25, "mu_d": 0.2}
+    r = c.put("/api/v1/gains/user-presets/my%20first%20tune", json={"depth": g})
+    assert r.status_code == 200, r.text
+    assert c.get("/api/v1/gains/user-presets").json()["my first tune"]["depth"]["b_p"] == 31.0
+    assert c.post("/api/v1/gains/user-presets/my%20first%20tune/apply").json()["depth"]["b_p"] == 31.0
+    c.post("/api/v1/gains/preset", json={"name": "paper-case2"})
+    assert c.delete("/api/v1/gains/user-presets/my%20first%20tune").status_code == 200
+    rule = ("1 to 40 characters: letters A-Z a-z, digits, single spaces, '_', '.', '-', "
+            "starting and ending with a letter or digit")
+    # leading or trailing space, two spaces, a trailing newline (which a "$" would let through),
+    # a dot first (a hidden file), 41 characters
+    for sent, name in [("%20my%20tune", " my tune"), ("my%20tune%20", "my tune "), ("my%20%20tune", "my  tune"),
+                       ("tune%0A", "tune\n"), (".tune", ".tune"), ("t" * 41, "t" * 41)]:
+        r = c.put(f"/api/v1/gains/user-presets/{sent}", json={"depth": g})
+        assert r.status_code == 422, (name, r.text)
+        assert r.json()["detail"] == [{"field": "name", "value": name,
+                                       "msg": f"name = {name!r} is not a preset name: {rule}"}]
+    assert all(k.strip() == k and "\n" not in k for k in c.get("/api/v1/gains/user-presets").json())
+
+
+def test_a_preset_name_cannot_leave_the_presets_file(tmp_path):
+    from gcs.tuning.presets import UserPresets
+
+    store = UserPresets(tmp_path / "presets.json")
+    gains = {"depth": AxisGains.from_json(PAPER_CASE2.depth.to_json())}
+    for bad in ("../presets", "a/b", "a\\b", "..", "a\x00b"):
+        with pytest.raises(ValueError, match="is not a preset name"):
+            store.save(bad, gains)
+    store.save("my first tune", gains)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["presets.json"]
+    assert list(UserPresets(tmp_path / "presets.json").all()) == ["my first tune"]
+
+
 def test_simulate_flies_named_gain_sets_on_the_scenario(station):
     c = station.client
     c.post("/api/v1/gains/preset", json={"name": "paper-case2"})

@@ -17,7 +17,13 @@ from pathlib import Path
 from gcs.control.gains import PRESETS, AxisGains
 from sim.errors import RangeError
 
-NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,39}$")
+#: A preset's name: what a pilot types ("my first tune"), and still safe wherever it goes: a key
+#: of presets.json, a URL path segment, a file name if a preset is ever exported. So no '/',
+#: '\\' or control characters, no leading or trailing space or dot (no "..", no hidden file), and
+#: single spaces only (no two names a pilot cannot tell apart on screen).
+NAME = re.compile(r"(?!.*  )[A-Za-z0-9](?:[A-Za-z0-9 _.-]{0,38}[A-Za-z0-9])?")
+NAME_RULE = ("1 to 40 characters: letters A-Z a-z, digits, single spaces, '_', '.', '-', "
+             "starting and ending with a letter or digit")
 MAX_PRESETS = 200
 
 
@@ -42,8 +48,8 @@ class UserPresets:
         return self.all().get(name)
 
     def save(self, name: str, gains: dict[str, AxisGains]) -> dict[str, dict]:
-        if not isinstance(name, str) or not NAME.match(name):
-            raise RangeError("name", name, "1-40 letters, digits, '_', '.', '-' (starting with a letter or digit)")
+        if not isinstance(name, str) or not NAME.fullmatch(name):
+            raise RangeError("name", name, NAME_RULE, f"name = {name!r} is not a preset name: {NAME_RULE}")
         if name in PRESETS:
             raise RangeError("name", name, f"a name other than the built-in {', '.join(PRESETS)}",
                              f"name = {name!r} is a built-in preset; choose another name")
