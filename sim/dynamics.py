@@ -290,3 +290,9 @@ def warm_up() -> None:
 
     S = np.ones(NS)
     sense(x, np.zeros(7), S, np.zeros(NREAD))
+    from sim.vehicle import commands_from_forces, forces_from_commands
+
+    # the thruster map of the first tick: compiling it there was a 0.5 s loop stall at start-up
+    lo, hi = -np.ones(6), np.ones(6)
+    forces_from_commands(np.zeros(6), lo, hi)
+    commands_from_forces(np.zeros(6), lo, hi)

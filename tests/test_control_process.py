@@ -258,3 +258,35 @@ def test_a_hung_server_is_no_pilot_for_the_flight_until_it_is_heard_again(tmp_pa
             assert c.get("/api/v1/status").json()["armed"] is True
     finally:
         st.stop()
+
+
+def test_the_first_ticks_compile_nothing():
+    """The control process's start-up (its warm-ups, then its flight built) loads every compiled
+    kernel the loop calls: flying the first ticks, armed and holding depth and heading, adds no
+    numba signature. One compiled on the loop's thread was a 0.5 s stall on a fresh cache, a
+    critical alarm on the pilot's first screen."""
+    child = (
+        "import asyncio, sys\n"
+        "import gcs.flight.process as cp\n"
+        "from sim.dynamics import warm_up\n"
+        "from numba.core.registry import CPUDispatcher\n"
+        "from gcs.flight import commands as cmd\n"
+        "from gcs.flight.build import build_flight\n"
+        "from gcs.server.config import StationConfig\n"
+        "from gcs.shared.clock import SteppedClock\n"
+        "warm_up(); cp.warm_imports()\n"
+        "flight = build_flight(StationConfig().flight_part(), SteppedClock(), None)\n"
+        "def kernels():\n"
+        "    return {f'{m}.{k}': len(v.signatures) for m, mod in list(sys.modules.items())\n"
+        "            if m.startswith(('gcs', 'sim')) for k, v in vars(mod).items() if isinstance(v, CPUDispatcher)}\n"
+        "before = kernels()\n"
+        "flight.apply_now(cmd.Arm(), source='test')\n"
+        "flight.apply_now(cmd.SetModes(auto_depth=True, auto_heading=True), source='test')\n"
+        "asyncio.run(flight.loop.run(max_ticks=40))\n"
+        "after = kernels()\n"
+        "print(len(before), sorted(k for k in after if after[k] != before.get(k, 0)))\n")
+    r = subprocess.run([sys.executable, "-c", child], capture_output=True, timeout=120)
+    assert r.returncode == 0, r.stderr.decode()
+    n, new = r.stdout.decode().split(" ", 1)
+    assert int(n) >= 10  # the kernels were found at all
+    assert new.strip() == "[]"

@@ -85,6 +85,7 @@ def warm_up() -> None:
     integrate_axes(z6.copy(), np.array([math.nan]), 0.0, True, True, np.zeros(NG), 0.0, 0.0, z6, z6)
     filter_update(np.zeros(4), 0.5, 1.0 / 6.0, 0.0, 0.0)
     yaw_rate(0.0, 0.0, 0.0, 0.0)
+    wrap_pi(0.0)  # also called from Python (references, telemetry): its own signature
     MinJerkTrajectory([(0.0, 0.0), (1.0, 1.0)]).sample(0.5)
     _warm = True
 
