@@ -37,12 +37,14 @@ API = "/api/v1"
 IDENTIFY_TIMEOUT_S = 120.0
 
 
-def settings(url: str | None, token: str | None) -> tuple[str, str]:
-    """URL and token: the arguments, else ``GCS_URL`` and ``GCS_TOKEN``."""
+def settings(url: str | None, token: str | None, *, token_option: str = "token=...") -> tuple[str, str]:
+    """URL and token: the arguments, else ``GCS_URL`` and ``GCS_TOKEN``. ``token_option``: how
+    the caller's user passes a token, named when there is none (a script's ``token=...``, a
+    command line's ``--token TOKEN``)."""
     url = (url or os.environ.get("GCS_URL") or DEFAULT_URL).rstrip("/")
     token = token or os.environ.get("GCS_TOKEN")
     if not token:
-        raise ValueError("no token: pass token=... or set GCS_TOKEN (gcs run prints the pilot token)")
+        raise ValueError(f"no token: pass {token_option} or set GCS_TOKEN (gcs run prints the pilot token)")
     return url, token
 
 

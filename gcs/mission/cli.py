@@ -73,32 +73,63 @@ def check(args) -> int:
     return 0
 
 
+def step_line(state: dict, index: int) -> str:
+    """``step 3/7  hold 20 s``: a step's line in the log of a run whose output is no terminal."""
+    return f"step {index + 1}/{state['steps_total']}  {state['steps'][index]['label']}"
+
+
+class Follower:
+    """What `gcs mission run` prints while the mission flies (``on_progress`` of wait_mission).
+
+    On a terminal, one progress bar redrawn in place. Anywhere else (a log, a pipe, CI), a
+    redrawn bar would be five lines a second, so there is one line per step, printed once when
+    the step is first seen (a step flown between two polls still gets its line, so a log lists
+    every step), and one when the mission's state changes (``paused at step 3/7``, ``running at
+    step 3/7``). The outcome is printed after, once."""
+
+    def __init__(self, *, tty: bool, quiet: bool):
+        self.tty, self.quiet = tty, quiet
+        self.last_bar = ""
+        self.step = -1  # the last step printed
+        self.state = "running"  # the mission's state last printed (it starts running)
+
+    def __call__(self, state: dict) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            line = progress_line(state)
+            if line != self.last_bar:
+                self.last_bar = line
+                print("\r" + line.ljust(100), end="", flush=True)
+            return
+        index = min(state["step_index"], state["steps_total"] - 1)
+        for i in range(self.step + 1, index + 1):
+            print(step_line(state, i), flush=True)
+        self.step = max(self.step, index)
+        if state["active"] and state["state"] != self.state:  # an ended mission's outcome comes after
+            self.state = state["state"]
+            print(f"{self.state} at step {index + 1}/{state['steps_total']}", flush=True)
+
+    def end(self) -> None:
+        """Leave the terminal's progress bar's line before the outcome is printed."""
+        if self.tty and not self.quiet:
+            print()
+
+
 def run(args) -> int:
     import httpx
 
     from gcs.client import Refused, Station, StationError
+    from gcs.client.endpoints import settings
 
-    tty = sys.stdout.isatty()
-    last = [""]
-
-    def show(state: dict) -> None:
-        if args.quiet:
-            return
-        line = progress_line(state)
-        if line == last[0]:
-            return
-        last[0] = line
-        if tty:
-            print("\r" + line.ljust(100), end="", flush=True)
-        else:
-            print(line, flush=True)
-
+    follower = Follower(tty=sys.stdout.isatty(), quiet=args.quiet)
     try:
-        with Station(args.url, args.token, name="gcs mission") as st:
+        url, token = settings(args.url, args.token, token_option="--token TOKEN")
+        with Station(url, token, name="gcs mission") as st:
             state = st.start_mission(args.file)
             if not args.quiet:
-                print(f"mission {state['name']!r} ({state['id']}): {state['steps_total']} steps")
-            final = st.wait_mission(state["id"], on_progress=show)
+                print(f"mission {state['name']!r} ({state['id']}): {state['steps_total']} steps", flush=True)
+            final = st.wait_mission(state["id"], on_progress=follower)
     except Refused as exc:
         print(f"{args.file}: refused\n{_problems(exc.problems)}", file=sys.stderr)
         return 2
@@ -108,8 +139,7 @@ def run(args) -> int:
     except KeyboardInterrupt:
         print("\nstopped following; the mission goes on in the station", file=sys.stderr)
         return 1
-    if tty and not args.quiet:
-        print()
+    follower.end()
     print(f"mission {final['name']!r}: {final['outcome']}: {final['reason']}")
     return 0 if final["outcome"] == "completed" else 1
 

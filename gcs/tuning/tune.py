@@ -33,6 +33,7 @@ from gcs.tuning.cluster import Executor
 from gcs.tuning.evaluate import Task, run_task
 from gcs.tuning.spec import LAW_PARAMS, LOG_PARAMS, METRICS, TuneSpec
 from gcs.tuning.study import stats
+from gcs.tuning.text_table import table
 
 PENALTY_PER_S = 10.0
 INF = math.inf
@@ -222,14 +223,13 @@ def format_tune(result: dict) -> str:
             "paper-case2 (Table 4)": PRESETS["paper-case2"].to_json()}
     fields = ("b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d")
     for a in s["axes"]:
-        lines.append(f"{a + ' gains':<24}" + "".join(f"{f:>10}" for f in fields))
-        for name, g in sets.items():
-            lines.append(f"  {name:<22}" + "".join(f"{_fmt(g[a][f]):>10}" for f in fields))
+        lines += table([f"{a} gains", *fields],
+                       [[f"  {name}", *(_fmt(g[a][f]) for f in fields)] for name, g in sets.items()])
     cols = ("rmse", "istse", "int", "ss_err", "time_saturated_s")
     for a in s["axes"]:
-        lines.append(f"{a + ' (mean over vehicles)':<24}" + "".join(f"{c.removesuffix('_s'):>12}" for c in cols))
-        for name, tab in result["comparison"].items():
-            lines.append(f"  {name:<22}" + "".join(f"{tab[a][c]['mean']:>12.5g}" for c in cols))
+        lines += table([f"{a} (mean over vehicles)", *cols],
+                       [[f"  {name}", *(f"{tab[a][c]['mean']:.5g}" for c in cols)]
+                        for name, tab in result["comparison"].items()])
     lines.append(f"objective: tuned {result['best']['values'][0]:.5g}; " + ", ".join(
         f"{k} {v:.5g}" for k, v in result["reference_objective"].items()))
     if result["front"]:
