@@ -1,6 +1,7 @@
 """Access control against the real server: tokens, roles, the control lease, Origin, limits."""
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -83,6 +84,25 @@ def test_observers_see_everything_and_command_nothing(station):
         ws.send(json.dumps({"type": "input", "heave": 0.5}))
         err = recv_type(ws, "error")
     assert err["detail"][0]["field"] == "role"
+
+
+def test_a_dashboard_without_a_name_is_named_by_its_role_and_told_apart(station):
+    c = station.client
+    c.post("/api/v1/control/release")
+    deadline = time.monotonic() + 10
+    while c.get("/api/v1/control").json()["holder"] is not None:  # earlier tests' sockets closing
+        assert time.monotonic() < deadline, "the lease never came free"
+        time.sleep(0.05)
+    with connect(station.ws_url("pilot")) as p1, connect(station.ws_url("pilot")) as p2, \
+            connect(station.ws_url("observer")) as o:
+        h1, h2, ho = (json.loads(w.recv(timeout=5)) for w in (p1, p2, o))
+        holder = c.get("/api/v1/control").json()["holder"]
+    assert re.fullmatch(r"pilot-[0-9a-f]{4}@127\.0\.0\.1", h1["name"]), h1["name"]
+    assert re.fullmatch(r"pilot-[0-9a-f]{4}@127\.0\.0\.1", h2["name"]), h2["name"]
+    assert re.fullmatch(r"observer-[0-9a-f]{4}@127\.0\.0\.1", ho["name"]), ho["name"]
+    assert h1["name"] != h2["name"]  # two tabs of one laptop are two names
+    # the first pilot took the free lease: everyone sees its default name as the holder's
+    assert holder["client_id"] == h1["client_id"] and holder["name"] == h1["name"]
 
 
 def test_one_pilot_in_command(station):

@@ -136,7 +136,7 @@ function buildStatusItems() {
 
 function buildLoginOverlay() {
   const token = el("input", { type: "password", id: "login-token", autocomplete: "off", spellcheck: "false", placeholder: "token or login URL", "aria-label": "Access token" });
-  const name = el("input", { type: "text", id: "login-name", maxlength: NAME_MAX, autocomplete: "nickname", placeholder: "dashboard", "aria-label": "Your pilot name" });
+  const name = el("input", { type: "text", id: "login-name", maxlength: NAME_MAX, autocomplete: "nickname", placeholder: "default: role-1a2b@address", "aria-label": "Your pilot name" });
   const overlay = el("div", { class: "overlay login-overlay", id: "login-overlay", role: "dialog", "aria-modal": "true", "aria-labelledby": "login-title", hidden: true },
     el("form", { class: "overlay-box login-box", id: "login-form", autocomplete: "off", novalidate: true },
       el("div", { class: "login-head" }, el("span", { class: "brand-mark" }), el("h2", { id: "login-title", text: "Sign in to the station" })),

@@ -32,7 +32,9 @@
 
 export const TOKEN_KEY = "gcs-token";
 export const NAME_KEY = "gcs-name";
-export const DEFAULT_NAME = "dashboard";
+/** No name chosen: the station names the dashboard by its role, a short id and its address
+ * (`pilot-3f2a@192.168.1.20`, gcs/server/api/ws.py), and its hello tells this page. */
+export const DEFAULT_NAME = "";
 export const NAME_MAX = 32;
 export const WS_PATH = "/api/v1/ws";
 
@@ -111,7 +113,8 @@ export function wsUrlFor(loc, token, name, path = WS_PATH) {
   const proto = loc.protocol === "https:" ? "wss:" : "ws:";
   const q = new URLSearchParams();
   if (token) q.set("token", token);
-  q.set("name", cleanName(name));
+  const n = cleanName(name);
+  if (n) q.set("name", n); // none: the station's default
   return `${proto}//${loc.host}${path}?${q.toString()}`;
 }
 
@@ -358,8 +361,8 @@ export class AuthState {
    */
   setName(name, { quiet = false } = {}) {
     const n = cleanName(name);
+    if (n === this.name) return; // the station's default, left as it was, is not kept as a choice
     this.local.setItem(NAME_KEY, n);
-    if (n === this.name) return;
     this.name = n;
     if (!quiet) this._emit({ type: "name" });
     this._emit({ type: "change" });
@@ -409,7 +412,8 @@ export class AuthState {
 
   /** @param {{protocol: string, host: string}} loc */
   wsUrl(loc) {
-    return wsUrlFor(loc, this.token, this.name);
+    // the chosen name only: with none, each connection gets the station's default for its role
+    return wsUrlFor(loc, this.token, cleanName(this.local.getItem(NAME_KEY)));
   }
 
   /**
@@ -448,6 +452,7 @@ export class AuthState {
     this.clientId = typeof msg?.client_id === "string" ? msg.client_id : null;
     this.clientSecret = typeof msg?.client_secret === "string" ? msg.client_secret : null;
     if (msg?.role === "pilot" || msg?.role === "observer") this.role = msg.role;
+    if (!cleanName(this.local.getItem(NAME_KEY)) && typeof msg?.name === "string") this.name = msg.name;
     this.loginReason = null;
     this.loginKind = null;
     this._setControl(msg?.control ?? { holder: null, you_hold: false }, "hello");

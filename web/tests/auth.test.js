@@ -50,8 +50,10 @@ test("tokenFromInput: a bare token or a pasted login URL", () => {
 test("cleanName: printable, one line, bounded, default", () => {
   assert.equal(cleanName("  alice  "), "alice");
   assert.equal(cleanName("a\nb\tc\u0007"), "a b c");
-  assert.equal(cleanName(""), DEFAULT_NAME);
-  assert.equal(cleanName(null), DEFAULT_NAME);
+  assert.equal(DEFAULT_NAME, ""); // no name of its own: the station's default for its role
+  assert.equal(cleanName(""), "");
+  assert.equal(cleanName(" \t "), "");
+  assert.equal(cleanName(null), "");
   assert.equal(cleanName("x".repeat(100)).length, NAME_MAX);
   const emoji = cleanName("🐙".repeat(40)); // counted in code points, none cut in half
   assert.equal(Array.from(emoji).length, NAME_MAX);
@@ -69,7 +71,9 @@ test("authHeaders: bearer token, client id once known", () => {
 
 test("wsUrlFor: token and name in the query, wss on https", () => {
   assert.equal(wsUrlFor({ protocol: "http:", host: "h:8000" }, "a b", "Alice Pilot"), "ws://h:8000/api/v1/ws?token=a+b&name=Alice+Pilot");
-  assert.equal(wsUrlFor({ protocol: "https:", host: "h" }, "t", ""), "wss://h/api/v1/ws?token=t&name=dashboard");
+  // no name: none sent, and the station names the dashboard by its role
+  assert.equal(wsUrlFor({ protocol: "https:", host: "h" }, "t", ""), "wss://h/api/v1/ws?token=t");
+  assert.equal(wsUrlFor({ protocol: "https:", host: "h" }, "t", "  "), "wss://h/api/v1/ws?token=t");
   const u = new URL(wsUrlFor({ protocol: "http:", host: "h" }, "t&x=1", "n"));
   assert.equal(u.searchParams.get("token"), "t&x=1");
 });
@@ -144,6 +148,26 @@ test("AuthState: token from the URL into session storage, name from local storag
   assert.equal(new AuthState({ session, local }).token, "pilot-token-123");
   a.setName("  Bob  ");
   assert.equal(local.getItem(NAME_KEY), "Bob");
+  assert.equal(a.wsUrl({ protocol: "http:", host: "h" }), "ws://h/api/v1/ws?token=pilot-token-123&name=Bob");
+  // a chosen name is kept over the station's default
+  a.onHello({ type: "hello", client_id: "ws-1", role: "pilot", name: "Bob" });
+  assert.equal(a.name, "Bob");
+});
+
+test("AuthState: the station's default name is shown, never kept as a choice", () => {
+  const local = mem();
+  const a = new AuthState({ session: mem({ [TOKEN_KEY]: "t" }), local });
+  a.onHello({ type: "hello", client_id: "ws-9", role: "observer", name: "observer-0b1c@10.0.0.8" });
+  assert.equal(a.name, "observer-0b1c@10.0.0.8");
+  // the session form applied with the name as shown: still no choice of its own
+  a.setName("observer-0b1c@10.0.0.8");
+  assert.equal(local.getItem(NAME_KEY), null);
+  assert.equal(a.wsUrl({ protocol: "http:", host: "h" }), "ws://h/api/v1/ws?token=t");
+  a.setName("Carol");
+  assert.equal(local.getItem(NAME_KEY), "Carol");
+  a.setName(""); // cleared: back to the station's default at the next connection
+  assert.equal(local.getItem(NAME_KEY), "");
+  assert.equal(a.wsUrl({ protocol: "http:", host: "h" }), "ws://h/api/v1/ws?token=t");
 });
 
 test("AuthState: hello, control moves, disconnect, login", () => {
@@ -151,12 +175,17 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   /** @type {AuthEvent[]} */
   const events = [];
   a.on((e) => events.push(e));
-  a.onHello({ type: "hello", client_id: "ws-me", client_secret: "s3cret-of-me", role: "pilot", control: { holder: { client_id: "ws-me", name: "me", via: "websocket", since: 1 }, you_hold: true } });
+  assert.equal(a.name, ""); // none chosen: no name until the station gives one
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t" });
+  a.onHello({ type: "hello", client_id: "ws-me", client_secret: "s3cret-of-me", role: "pilot", name: "pilot-3f2a@10.0.0.7", control: { holder: { client_id: "ws-me", name: "pilot-3f2a@10.0.0.7", via: "websocket", since: 1 }, you_hold: true } });
   assert.equal(a.clientId, "ws-me");
   assert.equal(a.role, "pilot");
+  assert.equal(a.name, "pilot-3f2a@10.0.0.7"); // the station's default, as the others see it
   assert.ok(a.canCommand());
   // REST acts as this dashboard with the secret only its websocket was told, never the public id
-  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "s3cret-of-me", "X-GCS-Name": "dashboard" });
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Client": "s3cret-of-me", "X-GCS-Name": "pilot-3f2a@10.0.0.7" });
+  // a reconnection asks for a default again (a new token may be an observer's), not this one
+  assert.equal(a.wsUrl({ protocol: "http:", host: "h" }), "ws://h/api/v1/ws?token=t");
   events.length = 0;
   a.onControl({ type: "control", holder: BOB, you_hold: false });
   const moved = /** @type {Extract<AuthEvent, {type: "control"}>} */ (events.find((e) => e.type === "control"));
@@ -172,7 +201,7 @@ test("AuthState: hello, control moves, disconnect, login", () => {
   a.onControl({ holder: BOB, you_hold: false }, "websocket");
   a.onDisconnect();
   assert.equal(a.clientId, null);
-  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Name": "dashboard" });
+  assert.deepEqual(a.headers(), { Authorization: "Bearer t", "X-GCS-Name": "pilot-3f2a@10.0.0.7" });
   a.requireLogin("wrong token");
   assert.ok(a.loginNeeded);
   assert.equal(events.at(-2)?.type, "login");
@@ -194,7 +223,7 @@ test("AuthState.fetch sends nothing while a token is needed", async () => {
     globalThis.fetch = async (url, init) => { seen = /** @type {RequestInit} */ (init).headers; return new Response(JSON.stringify({ detail: "wrong token" }), { status: 401 }); };
     const res = await a.fetch("/api/v1/status", { headers: { "Content-Type": "application/json" } });
     assert.equal(res.status, 401);
-    assert.deepEqual(seen, { Authorization: "Bearer tok", "X-GCS-Name": "dashboard", "Content-Type": "application/json" });
+    assert.deepEqual(seen, { Authorization: "Bearer tok", "Content-Type": "application/json" });
     assert.ok(a.loginNeeded);
     assert.equal(a.loginReason, "wrong token");
   } finally {

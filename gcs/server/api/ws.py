@@ -19,6 +19,7 @@ import logging
 import math
 import secrets
 import time
+from collections.abc import Collection
 from dataclasses import dataclass
 
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
@@ -59,12 +60,23 @@ class WsClient:
         self.sub.offer(json.dumps(obj))
 
 
+def default_name(role: Role, host: str, taken: Collection[str]) -> str:
+    """The label of a dashboard that gave none: its role, a short id and its address
+    (``pilot-3f2a@192.168.1.20``), none of ``taken`` (the connected dashboards' names), so two
+    dashboards, even two tabs of one laptop, and a pilot and an observer, are told apart in the
+    control holder and the event log. At most NAME_MAX, as a take-control request's name."""
+    while (name := f"{role.value}-{secrets.token_hex(2)}@{host}"[:NAME_MAX]) in taken:
+        pass
+    return name
+
+
 def install(app: FastAPI, station) -> None:
     @app.websocket("/api/v1/ws")
     async def ws(websocket: WebSocket):
         role: Role = websocket.state.role
         host = websocket.client.host if websocket.client else "unknown"
-        name = (websocket.query_params.get("name") or "").strip()[:NAME_MAX] or f"dashboard@{host}"
+        name = ((websocket.query_params.get("name") or "").strip()[:NAME_MAX]
+                or default_name(role, host, {c.name for c in station.ws_clients.values()}))
         cid = f"ws-{secrets.token_hex(6)}"
         secret = secrets.token_urlsafe(24)  # this websocket's REST identity: told to it alone
         await websocket.accept()
