@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from gcs.client import Station
@@ -45,3 +46,12 @@ def quiet(st: Station) -> None:
     if cur is not None and cur["active"]:
         st.abort_mission(cur["id"])
     st.disarm()
+
+
+def quiet_client(station) -> Iterator[Station]:
+    """A fixture's body (``yield from quiet_client(station)``): a client of the station, with no
+    mission flying and the vehicle disarmed before the test and after it."""
+    with client(station) as c:
+        quiet(c)
+        yield c
+        quiet(c)

@@ -4,6 +4,7 @@ terminal) and `gcs tune`'s tables parsed column by column."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import pty
 import queue
@@ -15,9 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.mission_station import client, quiet
+from tests.mission_station import quiet_client
 from tests.stations import running
-from tests.waiting import wait_until
 
 pytestmark = pytest.mark.station
 
@@ -42,20 +42,18 @@ def station():
 
 @pytest.fixture
 def st(station):
-    with client(station) as c:
-        quiet(c)
-        yield c
-        quiet(c)
+    yield from quiet_client(station)
 
 
 def env_without_token(**extra: str) -> dict[str, str]:
     return {**{k: v for k, v in os.environ.items() if k not in ("GCS_TOKEN", "GCS_URL")}, **extra}
 
 
-def test_mission_run_without_a_token_names_the_flag_and_the_variable(station, tmp_path):
+def test_mission_run_without_a_token_names_the_flag_and_the_variable(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text(LOG_MISSION)
-    out = subprocess.run([*GCS, "mission", "run", str(path), "--url", station.url], env=env_without_token(),
+    # refused before any connection: the address is never asked
+    out = subprocess.run([*GCS, "mission", "run", str(path), "--url", "http://127.0.0.1:9"], env=env_without_token(),
                          capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert out.returncode == 2
     assert out.stdout == ""
@@ -164,7 +162,7 @@ def test_gcs_tune_tables_put_every_value_under_its_header():
     parsed = {}
     for title, (header, rows) in tables.items():
         head = cells(header)
-        for a, b in zip(head, head[1:]):  # two spaces at least between neighbouring headers
+        for a, b in itertools.pairwise(head):  # two spaces at least between neighbouring headers
             assert header[a[1]:a[1] + 2] == "  " and b[1] - len(b[0]) >= a[1] + 2, (title, header)
         parsed[title] = {}
         for row in rows:

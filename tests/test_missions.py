@@ -22,7 +22,14 @@ from websockets.sync.client import connect
 from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from gcs.mission import spec
 from gcs.offline.bench.launch import StationProcess
-from tests.mission_station import PERIOD_S, client, finish_dive, mission_commands, mission_messages, quiet
+from tests.mission_station import (
+    PERIOD_S,
+    client,
+    finish_dive,
+    mission_commands,
+    mission_messages,
+    quiet_client,
+)
 from tests.recording_files import foxglove_compatible, validator
 from tests.stations import running
 
@@ -39,10 +46,7 @@ def station(folder):
 
 @pytest.fixture
 def st(station):
-    with client(station) as c:
-        quiet(c)
-        yield c
-        quiet(c)
+    yield from quiet_client(station)
 
 
 def wait(st, predicate, timeout=30.0):
