@@ -23,25 +23,30 @@ class Clock:
 
 def test_a_critical_alarm_stays_after_it_clears_until_acknowledged():
     clock = Clock()
-    log = AlarmLog(clock)
+    vehicle = {"t": 61.5}
+    log = AlarmLog(clock, vehicle_time=lambda: vehicle["t"])
     stall = Alarm("loop_stall", "control loop stalled", "critical", 1000.0)
     sat = Alarm("thrusters_saturated", "thrusters at their limit", "warning", 1000.5)
     log.on_alarm(("raised", stall))
     log.on_alarm(("raised", sat))
     assert [r["code"] for r in log.panel()] == ["loop_stall", "thrusters_saturated"]
     clock.t = 1005.0
+    vehicle["t"] = 66.5
     log.on_alarm(("cleared", stall))
     log.on_alarm(("cleared", sat))
     (row,) = log.panel()  # the warning left with its condition; the critical one stays
     assert row == {"code": "loop_stall", "severity": "critical", "message": "control loop stalled",
-                   "since": 1000.0, "active": False, "acknowledged": False, "cleared_at": 1005.0,
-                   "acknowledged_by": None, "needs_ack": True}
+                   "since": 1000.0, "t": 61.5, "active": False, "acknowledged": False,
+                   "cleared_at": 1005.0, "cleared_t": 66.5, "acknowledged_by": None, "needs_ack": True}
     assert log.acknowledge(None, "alice") == ["loop_stall"]
     assert log.panel() == []
     assert [(h["what"], h["code"]) for h in log.since(0)] == [
         ("raised", "loop_stall"), ("raised", "thrusters_saturated"), ("cleared", "loop_stall"),
         ("cleared", "thrusters_saturated"), ("acknowledged", "loop_stall")]
     assert [h["id"] for h in log.since(3)] == [4, 5]
+    # each entry at the vehicle time the station had then, beside the wall clock
+    assert [(h["t"], h["wall_time"]) for h in log.since(0)] == [
+        (61.5, 1000.0), (61.5, 1000.0), (66.5, 1005.0), (66.5, 1005.0), (66.5, 1005.0)]
 
 
 def test_an_acknowledged_active_alarm_stays_until_it_clears_and_a_new_raise_needs_a_new_ack():

@@ -63,9 +63,13 @@ def test_step_lengths_and_labels():
         {"type": "hold", "duration_s": 1, "label": "pause for the camera"}]})
     assert [spec.step_duration(s) for s in m.steps] == [0.0, 4.0, 6.0, 7.0, None, 0.0, 1.0]
     assert [spec.describe_step(s) for s in m.steps] == [
-        "go to 0.5 m", "go to 90° in 4 s", "trajectory, 6 s", "hold 7 s", "wait settled (±0.02 m, ±2°) for 2 s",
+        "go to 0.5 m", "go to 090° in 4 s", "trajectory, 6 s", "hold 7 s", "wait settled (±0.02 m, ±2°) for 2 s",
         "preset paper-case1", "pause for the camera"]
     assert spec.goto_rows(m.steps[1]) == {"yaw_deg": [[4.0, 90.0]]}
+    # headings in the dashboard's one format, whatever way they were written
+    west = spec.validate({"name": "w", "steps": [{"type": "goto", "yaw_deg": -45},
+                                                 {"type": "guided_tuning", "axis": "yaw", "setpoint": -90}]})
+    assert [spec.describe_step(s) for s in west.steps] == ["go to 315°", "guided tuning of yaw around 270°"]
 
 
 def test_procedure_steps_lengths_labels_and_refusals():

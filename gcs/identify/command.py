@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from gcs.identify import manoeuvre as mv
 from gcs.shared.errors import Conflict
+from gcs.shared.units import fmt_heading
 from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
 from sim.simulator import DEFAULT_FLOOR_M
 
@@ -54,8 +55,8 @@ def start_manoeuvre(f, c) -> dict:
     for attr, ref in refs.items():
         setattr(core, attr, ref)
     f.record_event("identification_started",
-                   f"identification manoeuvre: {', '.join(p.axes)} around {p.depth_m:.2f} m and {p.yaw_deg:.0f} deg, "
-                   f"+-{p.depth_amplitude_m:g} m, +-{p.yaw_amplitude_deg:g} deg, {p.duration_s:g} s (seed {p.seed})")
+                   f"identification manoeuvre: {', '.join(p.axes)} around {p.depth_m:.2f} m and {fmt_heading(p.yaw_deg)}, "
+                   f"±{p.depth_amplitude_m:g} m, ±{p.yaw_amplitude_deg:g}°, {p.duration_s:g} s (seed {p.seed})")
     return {"axes": list(p.axes), "depth_m": p.depth_m, "yaw_deg": p.yaw_deg, "duration_s": p.duration_s,
             "t0": core.t}
 

@@ -31,6 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from gcs.server.api.bodies import STRICT, DisturbanceIn, GainsIn, GuidedIn, IdentificationIn, PresetIn, TrajectoryIn
 from gcs.server.api.json_limits import MAX_NUMBER_CHARS, JsonRefused, refuse_unusable
 from gcs.server.api.json_limits import check as check_json
+from gcs.shared.units import fmt_heading
 from sim.errors import RangeError
 
 #: What a step's timeout, or the end of the mission, does to the vehicle.
@@ -419,7 +420,7 @@ def describe_step(step) -> str:
         return step.label
     if isinstance(step, GotoStep):
         what = " ".join(x for x in (f"{step.depth_m:g} m" if step.depth_m is not None else "",
-                                    f"{step.yaw_deg:g}°" if step.yaw_deg is not None else "") if x)
+                                    fmt_heading(step.yaw_deg) if step.yaw_deg is not None else "") if x)
         return f"go to {what}" + (f" in {step.duration_s:g} s" if step.duration_s else "")
     if isinstance(step, TrajectoryStep):
         return f"trajectory, {step_duration(step):g} s"
@@ -441,6 +442,6 @@ def describe_step(step) -> str:
         return "stop the identification"
     if isinstance(step, GuidedTuningStep):
         where = "the present set-point" if step.setpoint is None else \
-            f"{step.setpoint:g} {'m' if step.axis == 'depth' else 'deg'}"
+            (f"{step.setpoint:g} m" if step.axis == "depth" else fmt_heading(step.setpoint))
         return f"guided tuning of {step.axis} around {where}"
     return step.type

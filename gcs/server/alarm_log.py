@@ -9,6 +9,12 @@ subscribes to the alarm topic of the bus and keeps, for the panel:
 - the history of raises, clears and acknowledgements, oldest first, numbered so a dashboard
   asks only for what it has not seen.
 
+Every raise, clear and acknowledgement carries the vehicle time (``t``, ``cleared_t``) beside the
+wall clock (``since``, ``cleared_at``, ``wall_time``): the dashboard shows vehicle time, the one
+time base of its charts and events, with the wall clock on hover. An alarm has no vehicle time of
+its own (the control process raises it on wall time), so the log stamps each with the vehicle
+time of the newest sample the station has when it hears of it: within a tick of the raise.
+
 An acknowledgement is the station's, not one dashboard's, so observers see the same list (they
 cannot acknowledge: the API refuses them as any other command). A critical alarm raised again
 after it was acknowledged needs acknowledging again.
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from gcs.shared.alarms import Alarm
@@ -29,23 +36,29 @@ class PanelEntry:
     severity: str
     message: str
     since: float  # wall clock, s
+    t: float = 0.0  # vehicle time, s
     active: bool = True
     acknowledged: bool = False
     cleared_at: float | None = None
+    cleared_t: float | None = None
     acknowledged_by: str | None = None
 
     def to_json(self) -> dict:
         return {"code": self.code, "severity": self.severity, "message": self.message,
-                "since": self.since, "active": self.active, "acknowledged": self.acknowledged,
-                "cleared_at": self.cleared_at, "acknowledged_by": self.acknowledged_by,
+                "since": self.since, "t": self.t, "active": self.active, "acknowledged": self.acknowledged,
+                "cleared_at": self.cleared_at, "cleared_t": self.cleared_t,
+                "acknowledged_by": self.acknowledged_by,
                 "needs_ack": self.severity == "critical" and not self.acknowledged}
 
 
 class AlarmLog:
     HISTORY = 2000
 
-    def __init__(self, clock=time.time):
+    def __init__(self, clock=time.time, vehicle_time: Callable[[], float] = lambda: 0.0):
+        """``clock``: the wall clock; ``vehicle_time``: the vehicle time now (the station's
+        newest sample)."""
         self.clock = clock
+        self.vehicle_time = vehicle_time
         self.entries: dict[str, PanelEntry] = {}
         self.history: deque[dict] = deque(maxlen=self.HISTORY)
         self._next_id = 1
@@ -61,7 +74,7 @@ class AlarmLog:
     def _raised(self, a: Alarm) -> None:
         e = self.entries.get(a.code)
         if e is None or not e.active:  # new, or back after it cleared: acknowledge it again
-            e = PanelEntry(a.code, a.severity, a.message, a.since)
+            e = PanelEntry(a.code, a.severity, a.message, a.since, self.vehicle_time())
             self.entries[a.code] = e
         else:  # the same alarm with a new message or severity
             if a.severity == "critical" and e.severity != "critical":
@@ -73,7 +86,7 @@ class AlarmLog:
         e = self.entries.get(a.code)
         if e is None:
             return
-        e.active, e.cleared_at = False, self.clock()
+        e.active, e.cleared_at, e.cleared_t = False, self.clock(), self.vehicle_time()
         self._note("cleared", e)
         if e.severity != "critical" or e.acknowledged:
             del self.entries[a.code]
@@ -93,6 +106,7 @@ class AlarmLog:
     def _note(self, what: str, e: PanelEntry) -> None:
         self.history.append({"id": self._next_id, "kind": "alarm", "what": what, "code": e.code,
                              "severity": e.severity, "message": e.message, "wall_time": self.clock(),
+                             "t": self.vehicle_time(),
                              **({"by": e.acknowledged_by} if what == "acknowledged" else {})})
         self._next_id += 1
 

@@ -117,7 +117,8 @@ class Station:
             self.bus.subscribe(bus.SHOWN, lambda shown: view.update(shown.data))
         self.bus.subscribe(bus.EVENT, self._log_event)
         self.bus.subscribe(bus.LINK_STATE, self._control_link)
-        self.alarm_log = AlarmLog()  # the alarm panel: stays until acknowledged (gcs/server/alarm_log.py)
+        # the alarm panel: stays until acknowledged (gcs/server/alarm_log.py)
+        self.alarm_log = AlarmLog(vehicle_time=self.vehicle_time)
         self.bus.subscribe(bus.ALARM, self.alarm_log.on_alarm)
         self.recording.subscribe(self.bus)
         # missions the station flies itself (gcs/mission): telemetry, commands, events in
@@ -186,9 +187,13 @@ class Station:
             return
         self.bus.publish(topic, payload)
 
+    def vehicle_time(self) -> float:
+        """The vehicle time of the newest sample (0 before the first)."""
+        return self.last_telemetry.t if self.last_telemetry is not None else 0.0
+
     def record_event(self, code: str, message: str, severity: str = "info") -> dict:
         """An event of the station itself (control lease, recording...)."""
-        t = self.last_telemetry.t if self.last_telemetry is not None else 0.0
+        t = self.vehicle_time()
         return self._store_event(bus.Event(code, severity, message, t=t, station_time=self.clock.now(),
                                            wall_time=time.time()))
 
@@ -285,7 +290,7 @@ class Station:
                             else "rest")
         elif isinstance(command, cmd.ReleaseControl):
             self.lease.release(command.client_id)
-        t = self.last_telemetry.t if self.last_telemetry is not None else 0.0
+        t = self.vehicle_time()
         self.bus.publish(bus.COMMAND, bus.AcceptedCommand(t, command.name, command.args(), "api"))
 
     def _control_link(self, state: dict) -> None:

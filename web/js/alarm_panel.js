@@ -3,10 +3,13 @@
 // ones staying until a pilot acknowledges them (POST /api/v1/alarms/ack), and the history of
 // alarms and station events, newest first, scrollable. Observers see the same list without the
 // acknowledge buttons (the station refuses them anyway). An optional audible alert (Web Audio)
-// beeps every few seconds while a critical alarm waits for an acknowledgement.
+// beeps every few seconds while a critical alarm waits for an acknowledgement. Times are vehicle
+// time, the dashboard's one time base (as the charts write it), with the wall clock on hover.
 
 import { request } from "./api.js";
 import { $, el } from "./dom.js";
+import { LeaseFolder, foldLine } from "./lease_history.js";
+import { fmtVehicleTime, fmtWallClock } from "./format.js";
 
 const POLL_MS = 1000;
 const HISTORY_MAX = 500;
@@ -17,12 +20,15 @@ const SOUND_KEY = "gcs-alarm-sound";
 /** @typedef {import("../types/wire").AlarmsAnswer} AlarmsAnswer */
 /** @typedef {import("../types/wire").AckAnswer} AckAnswer */
 /** @typedef {import("../types/wire").StationEvent} StationEvent */
-/** @typedef {{wall: number, severity: string, text: string}} HistoryLine */
+/** @typedef {{wall: number, t: number | null | undefined, severity: string, text: string}} HistoryLine */
 
-/** @param {unknown} wall seconds since the epoch */
-function clockTime(wall) {
-  if (!Number.isFinite(wall)) return "—";
-  return new Date(/** @type {number} */ (wall) * 1000).toLocaleTimeString([], { hour12: false });
+/** A moment as the panel writes it: vehicle time, the wall clock in its title.
+ * @param {string} cls
+ * @param {number | null | undefined} t vehicle time (s)
+ * @param {unknown} wall seconds since the epoch
+ * @param {string} [prefix] words before the time ("cleared ") */
+function timeSpan(cls, t, wall, prefix = "") {
+  return el("span", { class: cls, text: `${prefix}${fmtVehicleTime(t)}`, title: `wall clock ${fmtWallClock(wall)}` });
 }
 
 export class AlarmPanel {
@@ -38,6 +44,7 @@ export class AlarmPanel {
     this.rows = [];
     this.afterAlarm = 0;
     this.afterEvent = 0;
+    this.leases = new LeaseFolder(); // one line for a pilot's repeated lease moves
     this.beeps = 0;
     /** @type {AudioContext | null} */
     this.audio = null;
@@ -69,11 +76,11 @@ export class AlarmPanel {
       const lines = [];
       for (const h of alarms.history) {
         this.afterAlarm = Math.max(this.afterAlarm, h.id);
-        lines.push({ wall: h.wall_time, severity: h.severity, text: `${h.code} ${h.what}${h.by ? ` by ${h.by}` : ""}: ${h.message}` });
+        lines.push({ wall: h.wall_time, t: h.t, severity: h.severity, text: `${h.code} ${h.what}${h.by ? ` by ${h.by}` : ""}: ${h.message}` });
       }
       for (const e of events) {
         this.afterEvent = Math.max(this.afterEvent, e.id);
-        lines.push({ wall: e.wall_time, severity: e.severity, text: `${e.code}: ${e.message}` });
+        lines.push({ wall: e.wall_time, t: e.t, severity: e.severity, text: `${e.code}: ${e.message}` });
       }
       lines.sort((a, b) => a.wall - b.wall);
       for (const l of lines) this._historyLine(l);
@@ -81,12 +88,14 @@ export class AlarmPanel {
   }
 
   /** @param {HistoryLine} line */
-  _historyLine({ wall, severity, text }) {
+  _historyLine({ wall, t, severity, text }) {
+    const run = this.leases.add(text, wall);
     const n = Number(this.history.dataset.count || 0) + 1;
     this.history.dataset.count = String(n);
     const item = el("li", { class: `hist hist-${severity || "info"}`, "data-testid": `history-${n}` },
-      el("span", { class: "mono muted", text: clockTime(wall) }), " ", el("span", { text }));
+      timeSpan("hist-time mono muted", t, wall), " ", el("span", { text }));
     this.history.prepend(item);
+    if (run) foldLine(item, run);
     while (this.history.childElementCount > HISTORY_MAX) /** @type {Element} */ (this.history.lastElementChild).remove();
   }
 
@@ -101,15 +110,17 @@ export class AlarmPanel {
     this.card.classList.toggle("alarm-waiting", waiting.length > 0);
     this.ackAll.hidden = this.observer || waiting.length < 2;
     const items = rows.map((r) => {
-      const state = r.active ? "active" : `cleared ${clockTime(r.cleared_at)}`;
+      const ack = r.acknowledged ? ` · ack ${r.acknowledged_by ?? ""}` : "";
+      const state = r.active ? el("span", { class: "alarm-state small muted", text: `active${ack}` })
+        : timeSpan("alarm-state small muted", r.cleared_t, r.cleared_at, "cleared ");
       return el("li", {
         class: `alarm-row alarm-row-${r.severity}`, "data-testid": `alarm-row-${r.code}`,
         dataset: { severity: r.severity, active: String(r.active), needsAck: String(r.needs_ack), code: r.code },
       },
       el("span", { class: `alarm-sev alarm-${r.severity}`, text: r.severity.toUpperCase() }),
-      el("span", { class: "alarm-time mono", text: clockTime(r.since), title: `raised ${new Date(r.since * 1000).toISOString()}` }),
+      timeSpan("alarm-time mono", r.t, r.since),
       el("span", { class: "alarm-msg", text: r.message || r.code, title: r.code }),
-      el("span", { class: "alarm-state small muted", text: r.acknowledged ? `${state} · ack ${r.acknowledged_by ?? ""}` : state }),
+      state,
       r.needs_ack && !this.observer
         ? el("button", { class: "btn btn-sm btn-warn", "data-testid": `alarm-ack-${r.code}`, onclick: () => this.acknowledge(r.code) }, "Acknowledge")
         : null);

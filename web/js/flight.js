@@ -1,9 +1,13 @@
 // @ts-check
 // Flight controls: arm/disarm with confirmation, auto-depth / auto-heading, typed setpoints.
+// A mode switch shows the station's mode and what it does now: "holding" (armed, the loop acts,
+// its target shown), "on arm" (disarmed: the station keeps the mode and engages it on arming,
+// holding where the vehicle is then; no target shown, none acts) or "manual".
 
 import { api, ApiError } from "./api.js";
 import { $, flash, parseNum, setAttr, setText } from "./dom.js";
-import { fmtHeading, fmtQty } from "./format.js";
+import { fmtHeading, fmtQty, headingValue } from "./format.js";
+import { acting, shownSample } from "./acting.js";
 
 /** @typedef {import("../types/wire").Status} Status */
 /** @typedef {import("../types/wire").Modes} Modes */
@@ -12,6 +16,12 @@ import { fmtHeading, fmtQty } from "./format.js";
 /** @typedef {"auto_depth" | "auto_heading"} ModeName */
 /** @type {[ModeName, string][]} */
 const MODE_TOGGLES = [["auto_depth", "auto-depth-toggle"], ["auto_heading", "auto-heading-toggle"]];
+/** What each mode's switch row says, by what the mode does now. */
+const MODE_STATES = {
+  holding: { text: "holding", title: (/** @type {string} */ axis) => `Armed: the ${axis} loop holds the target shown` },
+  "on-arm": { text: "on arm", title: (/** @type {string} */ axis) => `Disarmed: nothing acts. Arming engages it, holding the ${axis} the vehicle is at then` },
+  off: { text: "manual", title: (/** @type {string} */ axis) => `Manual ${axis}: the thrusters respond to pilot input only` },
+};
 
 /**
  * What arming will do, in the pilot's words, from the live modes and the present state.
@@ -69,6 +79,8 @@ export class FlightControls {
       this.setSetpoint({ yaw_deg: v });
     });
     for (const id of ["setpoint-depth", "setpoint-yaw"]) $(id).addEventListener("input", () => { $(id).classList.remove("invalid"); this.err.textContent = ""; });
+
+    this._renderModes();
   }
 
   /**
@@ -132,6 +144,7 @@ export class FlightControls {
   /** @param {boolean} armed */
   setArmed(armed) {
     this.armed = armed;
+    this._renderModes();
     setAttr(this.armBtn, "data-armed", String(armed));
     setText(this.armBtn, armed ? "Disarm" : "Arm");
     setAttr(this.armBtn, "title", armed ? "Thrusters are enabled — click to disarm" : "Thrusters are disabled — click to arm");
@@ -170,14 +183,32 @@ export class FlightControls {
       if (!force && this.pendingMode[mode] > 0) continue;
       this.modes[mode] = on;
       /** @type {HTMLInputElement} */ ($(id)).checked = on;
-      /** @type {Element} */ ($(id).closest(".mode-row")).classList.toggle("on", on);
+    }
+    this._renderModes();
+  }
+
+  /** Each switch row's state (data-state, its words, lit only while holding), from the
+   *  station's armed state and modes as last reported. */
+  _renderModes() {
+    const now = acting({ armed: this.armed, ...this.modes });
+    for (const [mode, id] of MODE_TOGGLES) {
+      const axis = mode === "auto_depth" ? "depth" : "heading";
+      const state = now[axis] ? "holding" : this.modes[mode] ? "on-arm" : "off";
+      const row = /** @type {HTMLElement} */ ($(id).closest(".mode-row"));
+      row.classList.toggle("on", state === "holding");
+      setAttr(row, "data-state", state);
+      const words = $(`auto-${axis}-state`);
+      setText(words, MODE_STATES[state].text);
+      setAttr(row, "title", MODE_STATES[state].title(axis));
     }
   }
 
-  /** @param {Sample} s */
-  updateTargets(s) {
-    $("auto-depth-target").textContent = `→ ${fmtQty(s.depth_ref_m, 2, "m")}`;
-    $("auto-heading-target").textContent = `→ ${fmtHeading(s.yaw_ref_deg)}`;
+  /** The targets the loops hold: "—" on an axis whose loop does not act (js/acting.js).
+   * @param {Sample} sample */
+  updateTargets(sample) {
+    const s = shownSample(sample);
+    setText($("auto-depth-target"), s.depth_ref_m === null ? "—" : `→ ${fmtQty(s.depth_ref_m, 2, "m")}`);
+    setText($("auto-heading-target"), s.yaw_ref_deg === null ? "—" : `→ ${fmtHeading(s.yaw_ref_deg)}`);
   }
 
   /** @param {SetpointIn} sp one axis (the other is left as it is) */
@@ -189,7 +220,8 @@ export class FlightControls {
       const off = isDepth ? !this.modes.auto_depth : !this.modes.auto_heading;
       flash(this.err, `target ${what}${off ? ` (auto ${isDepth ? "depth" : "heading"} is off)` : ""}`, "ok", 3000);
       if ("depth_m" in sp) /** @type {HTMLInputElement} */ ($("setpoint-depth")).value = String(+(/** @type {number} */ (sp.depth_m)).toFixed(3));
-      if ("yaw_deg" in sp) /** @type {HTMLInputElement} */ ($("setpoint-yaw")).value = String(+(/** @type {number} */ (sp.yaw_deg)).toFixed(1));
+      // the heading as the station holds it: -45 typed reads 315 once taken
+      if ("yaw_deg" in sp) /** @type {HTMLInputElement} */ ($("setpoint-yaw")).value = String(headingValue(/** @type {number} */ (sp.yaw_deg), 1));
     } catch (e) {
       if (e instanceof ApiError && e.status === 422) {
         const fe = e.fieldErrors();

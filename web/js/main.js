@@ -6,6 +6,7 @@ import { auth, errorFor } from "./auth.js";
 import { AccessUi } from "./access.js";
 import { $, fmt, setText, toast as showToast } from "./dom.js";
 import { fmtHeading } from "./format.js";
+import { shownSample } from "./acting.js";
 import { StationSocket } from "./socket.js";
 import { TelemetryStore } from "./telemetry.js";
 import { Charts } from "./charts.js";
@@ -95,7 +96,8 @@ function onSample(s) {
 
 function drawInstruments() {
   instrumentsDirty = false;
-  const s = store.latest;
+  // references and errors of an axis whose loop does not act are null (js/acting.js)
+  const s = shownSample(store.latest);
   if (!s) return;
   // a field the vehicle did not measure is null: the instruments take NaN for "unknown"
   depthGauge.update(s.depth_m ?? NaN, s.depth_ref_m ?? NaN);

@@ -3,7 +3,12 @@
 // held (the station treats input older than 0.5 s as neutral).
 // Nothing is sent while commands are blocked (observer token, or another pilot holds control:
 // setBlocked); one message per tick at most, so never more than SEND_HZ messages a second.
+// What is held is sent as it is (manual input pre-empts a mission even on an axis an auto mode
+// holds), but the indicator and the bars show what acts, by the station's own report
+// (js/acting.js): input held while disarmed, or on an axis its auto mode holds, says why
+// ("yaw held by auto heading") and leaves that axis's bar at 0.
 
+import { inputHeld } from "./acting.js";
 import { $, setAttr, setText } from "./dom.js";
 
 export const SEND_HZ = 20;
@@ -71,6 +76,14 @@ export class PilotInput {
     this.state = "none";
     /** @type {string | null} */
     this.blocked = null; // why input is not sent (tooltip), or null
+    /** @type {import("./acting.js").Report} the live station's armed state and modes */
+    this.station = { armed: false, auto_depth: false, auto_heading: false };
+    socket.on("telemetry", (/** @type {import("../types/wire").Sample} */ s) => {
+      if (s && !s.replay) this.station = { armed: s.armed, auto_depth: s.auto_depth, auto_heading: s.auto_heading };
+    });
+    socket.on("status", (/** @type {import("../types/wire").Status} */ st) => {
+      if (st && "armed" in st && st.modes) this.station = { armed: st.armed, ...st.modes };
+    });
     this.indicator = $("input-indicator");
     this.source = $("input-source");
     /** @type {Record<InputAxis, HTMLElement>} */
@@ -166,6 +179,23 @@ export class PilotInput {
     this._render(state, kbActive, padActive, now);
   }
 
+  /** What of the input held acts: the values with the held axes at 0, and why each active
+   *  axis that cannot act does not (the axes held all: state "held"). */
+  _acting() {
+    const why = inputHeld(this.station);
+    /** @type {InputValues} */
+    const acts = { surge: 0, sway: 0, heave: 0, yaw: 0 };
+    /** @type {string[]} */
+    const held = [];
+    let moving = false;
+    for (const a of AXES) {
+      if (this.values[a] === 0) continue;
+      const w = why[a];
+      if (w === null) { acts[a] = this.values[a]; moving = true; } else if (!held.includes(w)) held.push(w);
+    }
+    return { acts, held, allHeld: held.length > 0 && !moving, why };
+  }
+
   /**
    * @param {string} state none | live | stale
    * @param {boolean} kbActive
@@ -173,16 +203,24 @@ export class PilotInput {
    * @param {number} now
    */
   _render(state, kbActive, padActive, now) {
+    const { acts, held, allHeld, why } = this._acting();
+    if (state !== "none" && allHeld) state = "held";
     this.state = state;
     const ind = this.indicator;
-    const text = this.blocked ? "INPUT OFF" : `INPUT ${state.toUpperCase()}`;
+    const heldText = held.includes("disarmed") ? "DISARMED: INPUT NOT APPLIED" : held.join(" · ").toUpperCase();
+    const text = this.blocked ? "INPUT OFF" : state === "held" ? heldText
+      : `INPUT ${state.toUpperCase()}${held.length ? ` · ${held.map((w) => `${w.split(" ")[0].toUpperCase()} HELD`).join(" · ")}` : ""}`;
     setAttr(ind, "data-state", state);
     setText(ind, text);
     setAttr(ind, "data-blocked", String(!!this.blocked));
+    setAttr(ind, "data-why", held.join("; "));
     const ageMs = now - this.lastSentOk;
-    setAttr(ind, "title", this.blocked ? `Keyboard and gamepad input is not sent. ${this.blocked}` : state === "stale"
-      ? `Held but not reaching the station (last sent ${this.lastSentOk ? (ageMs / 1000).toFixed(1) + " s ago" : "never"}; after ${STALE_MS / 1000} s it is neutral)`
-      : state === "live" ? "Pilot input is being sent at 20 Hz" : "No key or stick held");
+    const heldNote = held.length ? ` Not acting: ${held.join("; ")}.` : "";
+    setAttr(ind, "title", this.blocked ? `Keyboard and gamepad input is not sent. ${this.blocked}`
+      : state === "held" ? `Held, but nothing it commands acts: ${held.join("; ")}.`
+      : state === "stale"
+        ? `Held but not reaching the station (last sent ${this.lastSentOk ? (ageMs / 1000).toFixed(1) + " s ago" : "never"}; after ${STALE_MS / 1000} s it is neutral).${heldNote}`
+        : state === "live" ? `Pilot input is being sent at 20 Hz.${heldNote}` : "No key or stick held");
     const src = [];
     if (kbActive) src.push("keyboard");
     if (padActive) src.push("gamepad");
@@ -190,8 +228,9 @@ export class PilotInput {
       : src.length ? src.join(" + ") : this.gamepadName ? "gamepad ready" : "no gamepad");
     setAttr(this.source, "title", this.gamepadName || "Press a gamepad button to connect one");
     for (const a of AXES) {
-      const x = this.values[a];
+      const x = acts[a];
       const bar = this.bars[a];
+      setAttr(bar, "data-held", why[a] ?? "");
       const left = x < 0 ? 50 + x * 50 : 50;
       const value = x.toFixed(2);
       if (bar.dataset.value === value) continue;

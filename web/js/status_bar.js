@@ -2,6 +2,7 @@
 // The status bar: link, station websocket, armed, loop timing, vehicle time, alarms.
 
 import { $, el, fmt, setAttr, setText } from "./dom.js";
+import { fmtVehicleTime, fmtWallClock } from "./format.js";
 
 /** @typedef {import("../types/wire").Status} Status */
 /** @typedef {import("../types/wire").Alarm} Alarm */
@@ -62,17 +63,17 @@ export class StatusBar {
   }
 
   /**
+   * Vehicle time, the dashboard's one time base (as the charts and the alarm panel write it);
+   * the wall clock in the tooltip.
    * @param {unknown} t vehicle time (s)
    * @param {number} [scale] the station's time scale
    */
   setTime(t, scale) {
     if (typeof t !== "number") return;
-    const m = Math.floor(t / 60);
-    const s = t - m * 60;
     this._scale = scale ?? this._scale ?? 1;
     const sc = this._scale !== 1 ? ` ×${this._scale}` : "";
-    setText(this.time, `${m}:${s.toFixed(1).padStart(4, "0")}${sc}`);
-    setAttr(this.time, "title", `vehicle time ${t.toFixed(1)} s${sc ? `, time scale ${this._scale}` : ""}`);
+    setText(this.time, `${fmtVehicleTime(t, 1)}${sc}`);
+    setAttr(this.time, "title", `vehicle time ${t.toFixed(1)} s${sc ? `, time scale ${this._scale}` : ""}; wall clock ${fmtWallClock(Date.now() / 1000)}`);
   }
 
   /** @param {Alarm[]} alarms */

@@ -1,5 +1,8 @@
 // @ts-check
-// Bounded telemetry history: one fixed-size ring buffer per plotted field.
+// Bounded telemetry history: one fixed-size ring buffer per plotted field. A reference or error
+// is kept only while its loop acts (js/acting.js): the charts leave a gap, not a stale line.
+
+import { shownSample } from "./acting.js";
 
 /** @typedef {import("../types/wire").Sample} Sample */
 
@@ -55,13 +58,14 @@ export class TelemetryStore {
     }
     const i = this.head;
     const c = this.cols;
+    const shown = shownSample(s);
     c.t[i] = s.t;
     c.depth_m[i] = num(s.depth_m);
-    c.depth_ref_m[i] = num(s.depth_ref_m);
-    c.depth_err_m[i] = num(s.depth_err_m);
+    c.depth_ref_m[i] = num(shown.depth_ref_m);
+    c.depth_err_m[i] = num(shown.depth_err_m);
     c.yaw_deg[i] = num(s.yaw_deg);
-    c.yaw_ref_deg[i] = num(s.yaw_ref_deg);
-    c.yaw_err_deg[i] = num(s.yaw_err_deg);
+    c.yaw_ref_deg[i] = num(shown.yaw_ref_deg);
+    c.yaw_err_deg[i] = num(shown.yaw_err_deg);
     c.tau_heave_n[i] = num(s.tau_heave_n);
     c.tau_yaw_nm[i] = num(s.tau_yaw_nm);
     const th = Array.isArray(s.thrust_n) ? s.thrust_n : [];

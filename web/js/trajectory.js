@@ -1,9 +1,12 @@
 // @ts-check
 // Trajectory editor: [t, value] waypoints per axis, sent to the station which moves the
 // reference through them by minimum-jerk segments; shows progress from GET /trajectory.
+// Yaw waypoints are angles as typed (the station turns from one to the next the way they say:
+// 0 then -45 turns left, 0 then 315 turns right the long way), so a yaw field keeps its value;
+// beside it, and on the preview, each is written as the heading it points to (-45 → "315°").
 
 import { api, ApiError } from "./api.js";
-import { $, el, fitCanvas, parseNum, wrap180 } from "./dom.js";
+import { $, el, fitCanvas, parseNum, setAttr, setText, wrap180 } from "./dom.js";
 import { fmtHeading, fmtQty } from "./format.js";
 import { loadSchema, prettyUnit } from "./schema.js";
 
@@ -179,11 +182,16 @@ export class TrajectoryPanel {
       this.rows[ax.key].forEach((row, i) => {
         const tIn = el("input", { type: "number", step: "any", min: 0, class: "num", "data-testid": `traj-${ax.key}-t-${i}`, "aria-label": `${ax.key} waypoint ${i} time`, value: row.t });
         const vIn = el("input", { type: "number", step: "any", class: "num", "data-testid": `traj-${ax.key}-v-${i}`, "aria-label": `${ax.key} waypoint ${i} value`, value: row.v });
+        const heading = ax.key === "yaw"
+          ? el("span", { class: "traj-heading mono small muted", "data-testid": `traj-yaw-h-${i}`, title: "the heading it points to" })
+          : null;
+        const showHeading = () => { if (heading) setText(heading, fmtHeading(parseNum(row.v))); };
+        showHeading();
         tIn.addEventListener("input", () => { row.t = tIn.value; this._validate(); this.drawPreview(); });
-        vIn.addEventListener("input", () => { row.v = vIn.value; this._validate(); this.drawPreview(); });
+        vIn.addEventListener("input", () => { row.v = vIn.value; showHeading(); this._validate(); this.drawPreview(); });
         const rm = el("button", { class: "btn btn-icon btn-ghost btn-xs", type: "button", "data-testid": `traj-${ax.key}-remove-${i}`, title: "Remove row", text: "×" });
         rm.addEventListener("click", () => this.removeRow(ax.key, i));
-        body.append(el("tr", {}, el("td", {}, tIn), el("td", {}, vIn), el("td", {}, rm)));
+        body.append(el("tr", {}, el("td", {}, tIn), el("td", {}, vIn, heading), el("td", {}, rm)));
       });
       if (!this.rows[ax.key].length) {
         body.append(el("tr", { class: "empty" }, el("td", { colspan: 3, class: "muted small", text: "no waypoints (axis left out)" })));
@@ -358,7 +366,7 @@ export class TrajectoryPanel {
     }
     sets.forEach(({ ax, mine, running }, k) => {
       const vals = [...mine, ...running].map((p) => p[1]).filter(Number.isFinite);
-      if (!vals.length) return;
+      if (!vals.length) { setAttr(c, `data-labels-${ax.key}`, ""); return; }
       let lo = Math.min(...vals), hi = Math.max(...vals);
       if (hi - lo < 1e-6) { lo -= 1; hi += 1; }
       const pad = (hi - lo) * 0.1;
@@ -371,10 +379,14 @@ export class TrajectoryPanel {
       ctx.textBaseline = "middle";
       const xLab = k === 0 ? padL - 4 : padL + pw + 4;
       const vMin = Math.min(...vals), vMax = Math.max(...vals);
-      const digits = ax.key === "depth" ? 2 : 0;
-      ctx.fillText(`${+vMax.toFixed(digits)}`, xLab, Y(vMax));
-      if (vMax - vMin > 1e-9) ctx.fillText(`${+vMin.toFixed(digits)}`, xLab, Y(vMin));
-      ctx.fillText(this.units[ax.field], xLab, padT + ph / 2);
+      // depths as plain numbers under their unit; yaw values as the headings they point to
+      /** @param {number} v */
+      const label = (v) => (ax.key === "depth" ? `${+v.toFixed(2)}` : fmtHeading(v));
+      const labels = vMax - vMin > 1e-9 ? [label(vMax), label(vMin)] : [label(vMax)];
+      ctx.fillText(labels[0], xLab, Y(vMax));
+      if (labels.length > 1) ctx.fillText(labels[1], xLab, Y(vMin));
+      if (ax.key === "depth") ctx.fillText(this.units[ax.field], xLab, padT + ph / 2);
+      setAttr(c, `data-labels-${ax.key}`, labels.join(" "));
       /**
        * @param {Waypoints} pts
        * @param {number} alpha

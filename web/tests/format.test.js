@@ -3,7 +3,7 @@
 import { test } from "node:test";
 import assert from "node:assert/strict";
 
-import { fmtHeading, fmtQty, fmtTimeTicks } from "../js/format.js";
+import { fmtHeading, fmtQty, fmtTimeTicks, fmtVehicleTime, fmtWallClock, headingValue } from "../js/format.js";
 
 test("one heading format, 000-359", () => {
   assert.equal(fmtHeading(45), "045°");
@@ -15,6 +15,50 @@ test("one heading format, 000-359", () => {
   assert.equal(fmtHeading(179.5), "180°");
   assert.equal(fmtHeading(-179.6), "180°");
   assert.equal(fmtHeading(NaN), "—");
+  // a trajectory's or a set-point's -45 is the heading 315; whole turns fold away
+  assert.equal(fmtHeading(-45), "315°");
+  assert.equal(fmtHeading(359.4), "359°");
+  assert.equal(fmtHeading(-405), "315°");
+  assert.equal(fmtHeading(720.2), "000°");
+  // halves round up, as Math.round and the station's fmt_heading do: -179.5 -> -179 -> 181
+  assert.equal(fmtHeading(-179.5), "181°");
+  assert.equal(fmtHeading(null), "—");
+});
+
+test("a heading field shows the heading the station holds, in [0, 360)", () => {
+  assert.equal(headingValue(-45), 315);
+  assert.equal(headingValue(-45, 1), 315);
+  assert.equal(headingValue(-0.04, 1), 0); // rounds to -0.0: never "-0"
+  assert.ok(Object.is(headingValue(-0.04, 1), 0));
+  assert.equal(headingValue(359.96, 1), 0); // 360.0 is 0.0
+  assert.equal(headingValue(359.94, 1), 359.9);
+  assert.equal(headingValue(-360.5, 1), 359.5);
+  assert.equal(headingValue(90.25, 1), 90.3);
+  assert.ok(Number.isNaN(headingValue(NaN)));
+});
+
+test("vehicle time as the charts write it: s, m:ss, h:mm:ss", () => {
+  assert.equal(fmtVehicleTime(3725), "1:02:05"); // 1 h 2 min 5 s
+  assert.equal(fmtVehicleTime(42), "42 s");
+  assert.equal(fmtVehicleTime(59.6), "1:00"); // rounds up across the minute
+  assert.equal(fmtVehicleTime(60), "1:00");
+  assert.equal(fmtVehicleTime(605), "10:05");
+  assert.equal(fmtVehicleTime(3599.4), "59:59");
+  assert.equal(fmtVehicleTime(62.54, 1), "1:02.5");
+  assert.equal(fmtVehicleTime(7.25, 1), "7.3 s"); // 7.25 is exact in binary: the half rounds up
+  assert.equal(fmtVehicleTime(3725.04, 1), "1:02:05.0");
+  assert.equal(fmtVehicleTime(0), "0 s");
+  assert.equal(fmtVehicleTime(-3), "-3 s");
+  assert.equal(fmtVehicleTime(null), "—");
+  assert.equal(fmtVehicleTime(NaN), "—");
+});
+
+test("the wall clock of a moment is HH:MM:SS in the browser's zone", () => {
+  const wall = new Date(2026, 0, 2, 3, 4, 5, 900).getTime() / 1000; // 03:04:05.9 local
+  assert.equal(fmtWallClock(wall), "03:04:05"); // the clock's second, not rounded up
+  assert.equal(fmtWallClock(new Date(2026, 5, 30, 23, 59, 59).getTime() / 1000), "23:59:59");
+  assert.equal(fmtWallClock(undefined), "—");
+  assert.equal(fmtWallClock(Number.NaN), "—");
 });
 
 test("quantities carry their unit and never show -0", () => {

@@ -288,10 +288,15 @@ export interface PanelAlarm {
   code: string;
   severity: string;
   message: string;
+  /** wall time (s since the epoch) it was raised */
   since: number;
+  /** vehicle time (s) it was raised */
+  t: number;
   active: boolean;
   acknowledged: boolean;
+  /** wall time and vehicle time it cleared */
   cleared_at: number | null;
+  cleared_t: number | null;
   acknowledged_by: string | null;
   needs_ack: boolean;
 }
@@ -304,6 +309,8 @@ export interface AlarmHistoryEntry {
   severity: string;
   message: string;
   wall_time: number;
+  /** vehicle time (s) */
+  t: number;
   by?: string | null;
 }
 /** GET /alarms. */

@@ -28,6 +28,7 @@ from gcs.flight.failsafe.config import (
     FailsafeConfig,
 )
 from gcs.shared.bus import Event
+from gcs.shared.units import fmt_heading
 from sim.sensors import SensorSample
 
 
@@ -256,7 +257,7 @@ class FailsafeMonitor:
 
     @staticmethod
     def _show(axis: str, value: float) -> str:
-        return f"{value:.3f} m" if axis == "depth" else f"{math.degrees(value) % 360:05.1f} deg"
+        return f"{value:.3f} m" if axis == "depth" else fmt_heading(math.degrees(value))
 
     def _leak_failsafe(self, s: SensorSample, v: Vitals, d: Decision) -> None:
         """Leak: surface at once, whatever the pilot was doing."""
