@@ -23,8 +23,11 @@ def station(recording_station):
 
 @pytest.fixture(scope="module")
 def dives(station):
-    """Two dives: a long one to replay, a short one to delete."""
-    return fly_a_dive(station, vehicle_seconds=12.0), fly_a_dive(station, vehicle_seconds=0.5)
+    """Two dives: a long one to replay, a shorter one to delete (3 s, down to 0.4 m: not one of
+    the short dives the log folds away)."""
+    dives = fly_a_dive(station, vehicle_seconds=12.0), fly_a_dive(station, vehicle_seconds=3.0)
+    assert [r["short"] for r in station.client.get("/api/v1/recordings").json()] == [False, False]
+    return dives
 
 
 @pytest.fixture()
@@ -75,11 +78,9 @@ def test_dive_log_lists_dives_with_profiles_and_downloads(page, station, dives):
         page.get_by_test_id(f"dive-csv-{long_id}").click()
     assert dl.value.suggested_filename == f"{long_id}.csv"
     assert Path(dl.value.path()).read_text().startswith("t [s],wall_time [s],seq,depth_m [m]")
-    href = page.get_by_test_id(f"dive-mcap-{long_id}").get_attribute("href")
-    assert href.split("?")[0] == f"/api/v1/recordings/{long_id}/mcap"
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "dive_log.png"))
-    # delete the short one, through the confirmation dialog
+    # delete the shorter one, through the confirmation dialog
     page.get_by_test_id(f"dive-delete-{short_id}").click()
     page.locator("#delete-confirm").click()
     expect(page.get_by_test_id(f"dive-{short_id}")).to_have_count(0)

@@ -51,12 +51,20 @@ def manoeuvre_dive(station):
     assert r.status_code == 200, r.text
     body = r.json()
     assert body["plan"]["axes"] == ["heave", "yaw"] and body["trajectory"]["active"]
+    m = c.get("/api/v1/identification").json()
+    assert m["state"] == "flying" and m["flying"] is True and m["duration_s"] == 60.0
+    assert m["axes"] == ["heave", "yaw"] and m["started_t"] == body["plan"]["t0"] and m["elapsed_s"] < 60.0
     assert c.get("/api/v1/modes").json() == {"auto_depth": True, "auto_heading": True}
     # the model cannot change under a running trajectory
     r = c.put("/api/v1/model", json={"overlay": {"heave": {"inertia": {"value": 70.0}}}})
     assert r.status_code == 409 and "trajectory" in r.json()["detail"]
     wait_until(lambda: not c.get("/api/v1/trajectory").json()["active"], "manoeuvre over", timeout=60.0)
-    c.post("/api/v1/disarm")
+    m = c.get("/api/v1/identification").json()
+    assert (m["state"], m["elapsed_s"], m["ended_t"]) == ("completed", 60.0, body["plan"]["t0"] + 60.0)
+    c.post("/api/v1/disarm")  # after its end: it stays completed
+    assert c.get("/api/v1/identification").json()["state"] == "completed"
+    (ended,) = [e for e in c.get("/api/v1/events").json() if e["code"] == "identification_ended"]
+    assert ended["message"] == "identification manoeuvre completed (heave + yaw, 60 s): its dive can be identified"
     return new_dive(c, before)
 
 

@@ -12,6 +12,10 @@ the footer's summary CRC, the data section's CRC, the chunk index against the ch
 was kept and lost), ``damaged`` (``damage`` names the unreadable regions or the reason), or
 ``recording``. Files with no dive in them at all live in ``quarantine/`` with a note and are
 listed once, as damaged, with the reason.
+
+Each row also says whether the dive is ``short`` (armed at the surface for a moment:
+:func:`gcs.recording.summary.is_short`, from the dive's summary) and carries the researcher's
+``note`` on it, kept in a side file (:mod:`gcs.recording.dive_notes`).
 """
 
 from __future__ import annotations
@@ -23,10 +27,10 @@ import re
 import stat
 from pathlib import Path
 
-from gcs.recording import schemas
+from gcs.recording import dive_notes, schemas
 from gcs.recording.recovery import QUARANTINE, FileInUse, SalvageFailed, Unsalvageable, note_path, salvage
 from gcs.recording.scan import FileCheck, inspect
-from gcs.recording.summary import SUMMARY_VERSION, SummaryBuilder, bucket_profile
+from gcs.recording.summary import SUMMARY_VERSION, SummaryBuilder, bucket_profile, is_short
 from sim.errors import RangeError
 
 log = logging.getLogger(__name__)
@@ -195,7 +199,8 @@ class DiveLibrary:
         size = p.stat().st_size
         row = {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
                "recovered": False, "active": rid == self.active_id(), "complete": True, "vehicle": None,
-               "state": "complete", "damage": [], "readable": False, "missions": []}
+               "state": "complete", "damage": [], "readable": False, "missions": [], "short": False,
+               "note": dive_notes.read(self.folder, rid)}
         if row["active"]:
             live = self.recorder.live_summary() or {}
             meta = self.recorder.live_meta()
@@ -213,7 +218,9 @@ class DiveLibrary:
                    recovered=bool(f["recovery"]), vehicle=d.get("vehicle"), size_bytes=f["size"],
                    state=f["state"], damage=f["damage"], complete=f["state"] in ("complete", "recovered"),
                    readable=f["check"].state in ("complete", "damaged") and bool(f["check"].chunks),
-                   missions=s.get("missions", []))
+                   missions=s.get("missions", []),
+                   # a damaged dive is never folded away: what is wrong with it must be seen
+                   short=f["state"] in ("complete", "recovered") and is_short(s))
         return row
 
     def _quarantine_entry(self, rid: str) -> dict:
@@ -222,7 +229,7 @@ class DiveLibrary:
         size = p.stat().st_size if p.is_file() else note.get("original_bytes")
         return {"id": rid, "start": None, "duration_s": None, "max_depth_m": None, "size_bytes": size,
                 "recovered": False, "active": False, "complete": False, "vehicle": None, "state": "damaged",
-                "readable": False,
+                "readable": False, "short": False, "note": dive_notes.read(self.folder, rid),
                 "damage": [f"{note.get('reason')}: nothing in it can be salvaged (kept as {note.get('file')})"]}
 
     def list(self) -> list[dict]:
@@ -281,4 +288,17 @@ class DiveLibrary:
         p.unlink()
         if p.parent.name == QUARANTINE:
             note_path(self.folder / f"{rid}.mcap").unlink(missing_ok=True)
+        dive_notes.remove(self.folder, rid)
         self._cache.pop(rid, None)
+
+    # --- notes ---------------------------------------------------------------------------------
+    def note(self, rid: str) -> dict | None:
+        """The note on dive ``rid`` (InvalidId, UnknownDive as :meth:`path`), or None."""
+        self.path(rid)
+        return dive_notes.read(self.folder, rid)
+
+    def set_note(self, rid: str, text: str, by: str) -> dict | None:
+        """Write (or with an empty text remove) the note on dive ``rid``, any dive the folder
+        lists, the one being recorded included: the MCAP file is not touched."""
+        self.path(rid)
+        return dive_notes.write(self.folder, rid, text, by)

@@ -25,6 +25,11 @@ from gcs.recording import schemas
 SUMMARY_VERSION = 2
 #: Resolution of the depth profile kept in the summary (the profile endpoint decimates it).
 PROFILE_POINTS = 1000
+#: A dive is *short* (armed at the surface for a moment: a slip of the finger, a check of the
+#: arm button) when it lasted less than this and never went deeper than SHORT_MAX_DEPTH_M. The
+#: dive log folds such dives away and the Model tab does not offer them; their files stay.
+SHORT_MAX_S = 10.0
+SHORT_MAX_DEPTH_M = 0.1
 
 
 def _num(v) -> float:
@@ -45,6 +50,19 @@ def _runs(mask: np.ndarray):
     edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
     for start, stop in zip(edges[::2], edges[1::2], strict=True):
         yield slice(int(start), int(stop))
+
+
+def is_short(summary: dict) -> bool:
+    """Whether a dive's summary is that of a short dive (:data:`SHORT_MAX_S`, :data:`SHORT_MAX_DEPTH_M`).
+    A summary that does not say how long the dive lasted is not short: what is unknown is shown.
+    No depth at all (no sample read) counts as never deeper."""
+    duration = summary.get("duration_s")
+    depth = summary.get("max_depth_m")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not math.isfinite(duration):
+        return False
+    if depth is not None and (isinstance(depth, bool) or not isinstance(depth, (int, float))):
+        return False
+    return duration < SHORT_MAX_S and (depth is None or depth <= SHORT_MAX_DEPTH_M)
 
 
 def bucket_profile(time_s, depth_mean, depth_max, points: int) -> dict:

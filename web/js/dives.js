@@ -1,10 +1,17 @@
 // @ts-check
-// Dive log page: the recorded dives, each with its summary, a depth sparkline, downloads
-// (MCAP, CSV), replay (switches the station's dashboard to that dive) and delete.
+// Dive log page: the recorded dives, each with its summary, a depth sparkline, its note,
+// downloads (MCAP, CSV), replay (switches the station's dashboard to that dive) and delete.
 // The list is polled every few seconds so a dive being recorded shows up and grows.
+//
+// One dive is selected (outlined, its note's editor open): the newest shown, unless the user
+// chose another (dive_choice.js). Short dives (armed at the surface for a moment: the station's
+// `short`, gcs/recording/summary.py) are folded away behind "show N short dives"; their files stay.
+// Downloads go through a one-use ticket (GET .../ticket, then the browser's own download of
+// /api/v1/downloads/...), so the token never appears in a URL (gcs/server/api/tickets.py).
 
 import { request } from "./api.js";
-import { auth } from "./auth.js";
+import { chooseDive, choiceOf } from "./dive_choice.js";
+import { NoteView } from "./dive_note.js";
 import { $, el, toast } from "./dom.js";
 import { fmtQty } from "./format.js";
 
@@ -12,6 +19,9 @@ import { fmtQty } from "./format.js";
 /** @typedef {import("../types/wire").DiveDetails} DiveDetails */
 /** @typedef {import("../types/wire").DiveProfile} DiveProfile */
 /** @typedef {import("../types/wire").Status} Status */
+/** @typedef {import("../types/wire").DownloadTicket} DownloadTicket */
+/** A card of the list: its article (kept), the part redrawn when the row changes, its note. */
+/** @typedef {{node: HTMLElement, content: HTMLElement, note: NoteView, key: string, dive: DiveRow}} Card */
 
 const POLL_MS = 3000;
 const PROFILE_POINTS = 160;
@@ -167,14 +177,39 @@ export class LiveDisarm {
   }
 }
 
+/**
+ * A dive's file through a one-use ticket: the browser downloads it itself (streamed to disk,
+ * with its progress), and no URL carries the token.
+ * @param {string} id
+ * @param {"csv" | "mcap"} format
+ */
+export async function download(id, format) {
+  const t = /** @type {DownloadTicket} */ (await request("GET", `/recordings/${encodeURIComponent(id)}/ticket?format=${format}`));
+  const a = el("a", { href: t.url, download: t.filename, hidden: true });
+  document.body.append(a);
+  a.click();
+  a.remove();
+}
+
 export class DiveLog {
   constructor() {
     this.list = $("dives-list");
-    /** @type {Map<string, {node: HTMLElement, key: string}>} */
-    this.rows = new Map(); // id -> {node, key}
+    /** @type {Map<string, Card>} */
+    this.rows = new Map();
     this.msg = $("dives-message");
     /** @type {string | null} */
     this.pendingDelete = null;
+    /** the dive the user chose (null: the newest shown) and the one selected */
+    /** @type {string | null} */
+    this.chosen = null;
+    /** @type {string | null} */
+    this.selected = null;
+    this.showShort = false;
+    this.shortToggle = $("dives-short-toggle");
+    this.shortToggle.addEventListener("click", () => {
+      this.showShort = !this.showShort;
+      this.arrange();
+    });
     $("dives-refresh").addEventListener("click", () => this.load());
     const dlg = /** @type {HTMLDialogElement} */ ($("delete-dialog"));
     dlg.addEventListener("close", () => {
@@ -218,13 +253,20 @@ export class DiveLog {
       seen.add(d.id);
       const key = JSON.stringify([d.duration_s, d.size_bytes, d.active, d.recovered, d.complete, d.state, d.damage, d.missions]);
       let row = this.rows.get(d.id);
-      if (!row || row.key !== key) {
-        const node = this.render(d);
-        if (row) row.node.replaceWith(node);
-        row = { node, key };
+      if (!row) {
+        row = this.card(d);
         this.rows.set(d.id, row);
-        this.details(d, node);
+        this.details(d, row.node);
+      } else if (row.key !== key) {
+        // the card stays (its note's editor may hold text being written); its content is redrawn
+        const content = this.render(d);
+        row.content.replaceWith(content);
+        row.content = content;
+        this.details(d, row.node);
       }
+      row.key = key;
+      row.dive = d;
+      row.note.show(d.id, d.note?.text ?? "");
       // keep the server's order (newest first)
       if (prev ? prev.nextSibling !== row.node : this.list.firstChild !== row.node) {
         if (prev) prev.after(row.node); else this.list.prepend(row.node);
@@ -234,12 +276,73 @@ export class DiveLog {
     for (const [id, row] of this.rows) {
       if (!seen.has(id)) { row.node.remove(); this.rows.delete(id); }
     }
+    this.arrange();
+  }
+
+  /**
+   * A new card: the article, its content and its note.
+   * @param {DiveRow} d
+   * @returns {Card}
+   */
+  card(d) {
+    const id = d.id;
+    const note = new NoteView(`dive-note-${id}`, { onEdit: () => this.select(id, true) });
+    const content = this.render(d);
+    const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { selected: "false" } }, content, note.root);
+    node.addEventListener("click", (e) => {
+      // a click on the card (not on one of its controls) selects it
+      if (!(e.target instanceof Element) || !e.target.closest("button, a, textarea, input, select")) this.select(id, true);
+    });
+    return { node, content, note, key: "", dive: d };
+  }
+
+  /** Fold short dives away (or show them), and select the dive to select. */
+  arrange() {
+    let short = 0;
+    for (const row of this.rows.values()) {
+      const fold = row.dive.short === true && !this.showShort;
+      if (row.dive.short === true) short++;
+      row.node.hidden = fold;
+    }
+    const t = this.shortToggle;
+    t.hidden = short === 0;
+    t.dataset.count = String(short);
+    t.setAttribute("aria-pressed", String(this.showShort));
+    t.textContent = `${this.showShort ? "hide" : "show"} ${short} short dive${short === 1 ? "" : "s"}`;
+    t.title = "Dives shorter than 10 s that never went deeper than 0.1 m (armed at the surface for a moment). Their files are kept.";
+    this.select(chooseDive(this.shown(), this.chosen), false);
+  }
+
+  /** The dives on show, newest first. */
+  shown() {
+    return [...this.rows.values()].filter((r) => !r.node.hidden).map((r) => r.dive);
+  }
+
+  /**
+   * Select a dive: outlined, its note's editor open. `explicit`: the user chose it.
+   * @param {string | null} id
+   * @param {boolean} explicit
+   */
+  select(id, explicit) {
+    if (explicit && id !== null) this.chosen = choiceOf(this.shown(), id);
+    if (id === this.selected) return;
+    const old = this.selected === null ? undefined : this.rows.get(this.selected);
+    if (old) {
+      old.node.dataset.selected = "false";
+      old.node.removeAttribute("aria-current");
+      if (!old.note.dirty) old.note.close();
+    }
+    this.selected = id;
+    const row = id === null ? undefined : this.rows.get(id);
+    if (!row) return;
+    row.node.dataset.selected = "true";
+    row.node.setAttribute("aria-current", "true");
+    if (!row.note.editing) row.note.open();
   }
 
   /** @param {DiveRow} d */
   render(d) {
     const id = d.id;
-    const enc = encodeURIComponent(id);
     // a damaged dive still replays and exports what reads; one with nothing readable does not
     const usable = (d.complete || d.readable === true) && !d.active;
     const damage = Array.isArray(d.damage) ? d.damage.join("; ") : "";
@@ -254,7 +357,7 @@ export class DiveLog {
       })),
     ];
     const canvas = el("canvas", { class: "dive-profile", "data-testid": `dive-profile-${id}`, "data-points": "0" });
-    const node = el("article", { class: "card dive", "data-testid": `dive-${id}`, dataset: { active: String(!!d.active), recovered: String(!!d.recovered) } },
+    const node = el("div", { class: "dive-content", dataset: { active: String(!!d.active), recovered: String(!!d.recovered), short: String(!!d.short) } },
       el("div", { class: "dive-head" },
         el("h3", { class: "mono", text: id }), ...badges,
         el("span", { class: "spacer" }),
@@ -269,8 +372,8 @@ export class DiveLog {
         el("p", { class: "dive-damage small", "data-testid": `dive-damage-${id}`, hidden: !damage, text: damage ? `Damaged: ${damage}` : "" }),
         el("div", { class: "dive-actions" },
           el("button", { class: "btn btn-sm btn-primary", "data-testid": `dive-replay-${id}`, disabled: !usable, title: "Show this dive in the dashboard and the 3D view", onclick: () => this.replay(id) }, "Replay"),
-          el("a", { class: `btn btn-sm${usable ? "" : " disabled"}`, "data-testid": `dive-mcap-${id}`, href: usable ? auth.link(`/api/v1/recordings/${enc}/mcap`) : null, download: `${id}.mcap`, title: "MCAP file (opens in Foxglove)" }, "MCAP"),
-          el("a", { class: `btn btn-sm${usable ? "" : " disabled"}`, "data-testid": `dive-csv-${id}`, href: usable ? auth.link(`/api/v1/recordings/${enc}/csv`) : null, download: `${id}.csv`, title: "Telemetry as CSV" }, "CSV"),
+          el("button", { class: "btn btn-sm", "data-testid": `dive-mcap-${id}`, disabled: !usable, title: "MCAP file (opens in Foxglove)", onclick: () => this.download(id, "mcap") }, "MCAP"),
+          el("button", { class: "btn btn-sm", "data-testid": `dive-csv-${id}`, disabled: !usable, title: "Telemetry as CSV", onclick: () => this.download(id, "csv") }, "CSV"),
           el("button", { class: "btn btn-sm btn-danger", "data-testid": `dive-delete-${id}`, disabled: !!d.active, title: d.active ? "Disarm first: this dive is being recorded" : "Delete this dive", onclick: () => this.askDelete(id) }, "Delete"))));
     return node;
   }
@@ -305,6 +408,18 @@ export class DiveLog {
       setStat(node, "Vehicle", info.metadata?.vehicle ?? d.vehicle ?? "—");
     } catch (e) {
       setStat(node, "Vehicle", "—", e.message);
+    }
+  }
+
+  /**
+   * @param {string} id
+   * @param {"csv" | "mcap"} format
+   */
+  async download(id, format) {
+    try {
+      await download(id, format);
+    } catch (e) {
+      this.say(`Download of ${id}.${format} refused: ${e.message}`, "err");
     }
   }
 

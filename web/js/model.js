@@ -7,25 +7,36 @@
 // /api/v1/model makes an identified overlay the controller's nominal model (lease and validation
 // like the gains; refused while a trajectory runs), DELETE /api/v1/model goes back to the file.
 //
+// Whether the manoeuvre flies is the station's to say (GET /api/v1/identification: flying, or how
+// the last one ended: completed, aborted, disarmed, lost), polled every second while the tab is
+// shown, so the tab says the truth after a reload, for a manoeuvre a mission started, and once
+// the manoeuvre ends, is aborted or the vehicle disarms. The dive picker offers the complete
+// dives that are not short (a dive under 10 s cannot be identified) and shows the newest, unless
+// the user chose another one (dive_choice.js); it follows the list as dives appear.
+//
 // Loaded by index.html after main.js; it owns its tab button and panel (tab-model, panel-model)
 // and hides them when another tab of the bar is chosen.
 //
 // Test hooks: tab-model, panel-model; manoeuvre form model-axis-heave, model-axis-yaw, model-depth,
-// model-depth-amp, model-yaw-amp, model-duration, model-start, model-start-message, model-start-error;
-// model-dive (select of complete dives), model-dives-refresh, model-identify, model-identify-status;
+// model-depth-amp, model-yaw-amp, model-duration, model-start, model-start-error;
+// model-start-message (the station's account of the manoeuvre; data-state none|flying|completed|
+// aborted|disarmed|lost); model-dive (select of complete dives, newest first; data-chosen = the
+// user's explicit choice, empty while it follows the newest), model-dives-refresh, model-identify,
+// model-identify-status;
 // model-origin (data-origin="vehicle file|overlay"), model-table (tbody; rows [testid]
 // model-row-AXIS-PARAM with cells .m-file .m-used .m-identified .m-ci .m-verdict), model-axis-verdicts,
 // model-use (enabled once a dive is identified), model-revert, model-message, model-error.
 
 import { request } from "./api.js";
+import { chooseDive, choiceOf } from "./dive_choice.js";
 import { $, el } from "./dom.js";
 
 /** @typedef {import("../types/wire").ModelState} ModelState */
 /** @typedef {import("../types/wire").IdentifyReport} IdentifyReport */
-/** @typedef {import("../types/wire").IdentificationAnswer} IdentificationAnswer */
 /** @typedef {import("../types/wire").IdentificationIn} IdentificationIn */
 /** @typedef {import("../types/wire").DiveRow} DiveRow */
 /** @typedef {import("../types/wire").IdentifiedParameter} IdentifiedParameter */
+/** @typedef {import("../types/wire").ManoeuvreState} ManoeuvreState */
 /** A parameter of the model state as modelRows reads it (an interval may be missing). */
 /** @typedef {Omit<import("../types/wire").ModelParameter, "ci95"> & {ci95?: number[] | null}} ModelParameterIn */
 /**
@@ -80,12 +91,35 @@ export function modelRows(state, report) {
   return rows;
 }
 
+/** How often the shown tab asks the station about the manoeuvre, and about the dives (ms). */
+export const MANOEUVRE_POLL_MS = 1000;
+export const DIVES_POLL_MS = 3000;
+
+/**
+ * The dives the picker offers: complete, not short, newest first (as the station lists them).
+ * @param {DiveRow[]} dives
+ */
+export function identifiable(dives) {
+  return dives.filter((d) => d.complete && !d.short);
+}
+
 export class ModelPanel {
   constructor() {
     /** @type {ModelState | null} */
     this.state = null;
     /** @type {IdentifyReport | null} */
     this.report = null;
+    /** the dive the user chose in the picker (null: the newest) */
+    /** @type {string | null} */
+    this.chosen = null;
+    /** @type {DiveRow[]} */
+    this.offered = [];
+    /** the manoeuvre as the station last said */
+    /** @type {ManoeuvreState | null} */
+    this.manoeuvre = null;
+    /** @type {ReturnType<typeof setInterval> | 0} */
+    this._timer = 0;
+    this._polls = 0;
     this.tab = $("tab-model");
     this.panel = $("panel-model");
     this.tab.addEventListener("click", () => this.show());
@@ -95,6 +129,11 @@ export class ModelPanel {
     $("model-start").addEventListener("click", () => this.start());
     $("model-identify").addEventListener("click", () => this.identify());
     $("model-dives-refresh").addEventListener("click", () => this.loadDives());
+    $("model-dive").addEventListener("change", () => {
+      const sel = /** @type {HTMLSelectElement} */ ($("model-dive"));
+      this.chosen = choiceOf(this.offered, sel.value);
+      sel.dataset.chosen = this.chosen ?? "";
+    });
     $("model-use").addEventListener("click", () => this.use());
     $("model-revert").addEventListener("click", () => this.revert());
   }
@@ -104,11 +143,41 @@ export class ModelPanel {
     for (const p of /** @type {NodeListOf<HTMLElement>} */ (document.querySelectorAll(".tools .tab-panel"))) p.hidden = p !== this.panel;
     this.refresh();
     this.loadDives();
+    this.pollManoeuvre();
+    if (!this._timer) this._timer = setInterval(() => this.poll(), MANOEUVRE_POLL_MS);
   }
 
   hide() {
     this.tab.setAttribute("aria-selected", "false");
     this.panel.hidden = true;
+    if (this._timer) clearInterval(this._timer);
+    this._timer = 0;
+  }
+
+  /** While the tab is shown: the manoeuvre every second, the dives every few. */
+  poll() {
+    if (document.hidden) return;
+    this.pollManoeuvre();
+    if (++this._polls % Math.round(DIVES_POLL_MS / MANOEUVRE_POLL_MS) === 0) this.loadDives();
+  }
+
+  async pollManoeuvre() {
+    try {
+      const m = /** @type {ManoeuvreState} */ (await request("GET", "/identification"));
+      const ended = this.manoeuvre?.state === "flying" && m.state !== "flying";
+      this.manoeuvre = m;
+      this.renderManoeuvre();
+      if (ended) this.loadDives(); // the dive it flew is listed once the vehicle is disarmed
+    } catch (e) {
+      $("model-start-error").textContent = e.message;
+    }
+  }
+
+  renderManoeuvre() {
+    const m = this.manoeuvre;
+    const msg = $("model-start-message");
+    msg.dataset.state = m?.state ?? "none";
+    msg.textContent = m && m.state !== "none" ? m.message ?? m.state : "";
   }
 
   async refresh() {
@@ -123,11 +192,16 @@ export class ModelPanel {
   async loadDives() {
     const sel = /** @type {HTMLSelectElement} */ ($("model-dive"));
     try {
-      const dives = /** @type {DiveRow[]} */ (await request("GET", "/recordings"));
-      const keep = sel.value;
-      sel.replaceChildren(...dives.filter((d) => d.complete).map((d) => el("option", {
-        value: d.id, text: `${d.id} (${sig(d.duration_s, 3)} s)`, selected: d.id === keep,
-      })));
+      const offered = identifiable(/** @type {DiveRow[]} */ (await request("GET", "/recordings")));
+      const show = chooseDive(offered, this.chosen);
+      if (show !== this.chosen) this.chosen = null; // the dive chosen is gone: follow the newest
+      this.offered = offered;
+      const same = sel.options.length === offered.length && offered.every((d, i) => sel.options[i].value === d.id);
+      if (!same) {
+        sel.replaceChildren(...offered.map((d) => el("option", { value: d.id, text: `${d.id} (${sig(d.duration_s, 3)} s)` })));
+      }
+      if (show !== null && sel.value !== show) sel.value = show;
+      sel.dataset.chosen = this.chosen ?? "";
     } catch (e) {
       $("model-identify-status").textContent = e.message;
     }
@@ -149,9 +223,8 @@ export class ModelPanel {
     $("model-start-error").textContent = "";
     $("model-start-message").textContent = "";
     try {
-      const r = /** @type {IdentificationAnswer} */ (await request("POST", "/identification", body));
-      $("model-start-message").textContent =
-        `manoeuvre flying: ${r.plan.axes.join(" + ")}, ${sig(r.plan.duration_s, 4)} s around ${sig(r.plan.depth_m, 3)} m`;
+      await request("POST", "/identification", body);
+      await this.pollManoeuvre(); // what the station says it flies
     } catch (e) {
       $("model-start-error").textContent = e.message;
     }

@@ -421,6 +421,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/recordings/{rid}/ticket": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Download Ticket
+         * @description A URL that downloads this dive's file once, within a minute, without the token (a
+         *     browser's download cannot send the header, and a token in a URL leaks).
+         */
+        get: operations["download_ticket_api_v1_recordings__rid__ticket_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/recordings/{rid}/profile": {
         parameters: {
             query?: never;
@@ -430,6 +451,53 @@ export interface paths {
         };
         /** Get Profile */
         get: operations["get_profile_api_v1_recordings__rid__profile_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/recordings/{rid}/note": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Note
+         * @description The researcher's note on the dive (an empty text when it has none); ``editable``: the
+         *     token asking may write it.
+         */
+        get: operations["get_note_api_v1_recordings__rid__note_get"];
+        /**
+         * Put Note
+         * @description Write the note (pilot token; observers read it). Kept in a side file next to the
+         *     dive's MCAP file, which is not touched; an empty text removes the note.
+         */
+        put: operations["put_note_api_v1_recordings__rid__note_put"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/downloads/{ticket}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Download By Ticket
+         * @description The file a ticket names, once (404 for a ticket used, lapsed or never issued). The
+         *     dive is checked again: it may have gone meanwhile.
+         */
+        get: operations["download_by_ticket_api_v1_downloads__ticket__get"];
         put?: never;
         post?: never;
         delete?: never;
@@ -874,7 +942,13 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        get?: never;
+        /**
+         * Get Identification
+         * @description The identification manoeuvre now: ``state`` flying, or how the last one ended
+         *     (completed, aborted, disarmed, lost; none before the first), with its start, duration,
+         *     elapsed time, what ended it and a one-line ``message``.
+         */
+        get: operations["get_identification_api_v1_identification_get"];
         put?: never;
         /**
          * Start Identification
@@ -1129,6 +1203,17 @@ export interface components {
             auto_depth?: boolean | null;
             /** Auto Heading */
             auto_heading?: boolean | null;
+        };
+        /**
+         * NoteIn
+         * @description A researcher's note on a dive (gcs.recording.dive_notes).
+         */
+        NoteIn: {
+            /**
+             * Text
+             * @description the note, at most 2000 characters; empty removes it
+             */
+            text: string;
         };
         /** PresetBodyIn */
         PresetBodyIn: {
@@ -4266,6 +4351,114 @@ export interface operations {
             };
         };
     };
+    download_ticket_api_v1_recordings__rid__ticket_get: {
+        parameters: {
+            query?: {
+                format?: string;
+            };
+            header?: never;
+            path: {
+                rid: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description no recording with this id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
     get_profile_api_v1_recordings__rid__profile_get: {
         parameters: {
             query?: {
@@ -4322,6 +4515,328 @@ export interface operations {
                 };
             };
             /** @description no recording with this id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    get_note_api_v1_recordings__rid__note_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                rid: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description no recording with this id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    put_note_api_v1_recordings__rid__note_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                rid: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["NoteIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description no recording with this id */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    download_by_ticket_api_v1_downloads__ticket__get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                ticket: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description no such ticket, or used, or lapsed */
             404: {
                 headers: {
                     [name: string]: unknown;
@@ -7195,6 +7710,103 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    get_identification_api_v1_identification_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
             };
             /** @description another pilot holds control, replay is on, or the link is not the simulator */
             409: {

@@ -451,6 +451,31 @@ export interface DiveRow {
   damage: string[];
   readable: boolean;
   missions: DiveMission[];
+  /** armed at the surface for a moment: under 10 s, never below 0.1 m (gcs/recording/summary.py) */
+  short?: boolean;
+  /** the researcher's note, or null (gcs/recording/dive_notes.py) */
+  note?: { text: string; updated: string | null; by: string | null } | null;
+}
+/** GET/PUT /recordings/{id}/note. */
+export interface DiveNote {
+  id: string;
+  /** empty: no note */
+  text: string;
+  /** ISO 8601 */
+  updated: string | null;
+  by: string | null;
+  /** the longest note, in code points */
+  max_chars: number;
+  /** this token may write it (pilots) */
+  editable: boolean;
+}
+/** GET /recordings/{id}/ticket: a one-use download without the token (gcs/server/api/tickets.py). */
+export interface DownloadTicket {
+  url: string;
+  recording: string;
+  format: "csv" | "mcap";
+  filename: string;
+  expires_in_s: number;
 }
 /** GET /recordings/{id}: the row and what the file says of the dive. */
 export interface DiveDetails extends DiveRow {
@@ -509,6 +534,19 @@ export interface IdentifyReport {
   errors: { [axis: string]: string };
   /** what PUT /model takes to use it for control */
   overlay?: { [key: string]: unknown };
+}
+/** GET /identification: the manoeuvre as the station follows it (gcs/identify/watch.py). */
+export interface ManoeuvreState {
+  state: "none" | "flying" | "completed" | "aborted" | "disarmed" | "lost";
+  flying: boolean;
+  axes?: string[];
+  source?: string;
+  started_t?: number;
+  duration_s?: number;
+  elapsed_s?: number;
+  ended_t?: number | null;
+  ended_by?: string | null;
+  message?: string;
 }
 /** POST /identification: the manoeuvre flying. */
 export interface IdentificationAnswer {

@@ -1,6 +1,7 @@
 """REST API v1 for system identification: the manoeuvre, identifying a dive, the nominal model.
 
     POST   /api/v1/identification            fly the identification manoeuvre (flight command)
+    GET    /api/v1/identification            the manoeuvre now: flying, or how the last one ended
     POST   /api/v1/recordings/{id}/identify  identify a recorded dive: the report of gcs identify
     GET    /api/v1/model                     the controller's nominal model: file, in use, intervals
     PUT    /api/v1/model                     {"overlay": {...}}: use an identified overlay
@@ -11,6 +12,11 @@ lease, replay veto and validation as for the gains; a model change is refused (4
 trajectory runs. Identifying a dive is heavy work, so it runs as ``gcs identify --json`` in a
 process of its own at the lowest CPU priority (nice 19), never in the server or the control
 loop; the handler only waits for it.
+
+Whether the manoeuvre flies is the station's to say (:class:`gcs.identify.watch.ManoeuvreWatch`,
+fed by the bus: the command that started it, every sample, every command after it): a dashboard
+that asked for it may have been reloaded, and a mission may have started it. Its end is the
+event ``identification_ended``.
 """
 
 from __future__ import annotations
@@ -24,10 +30,12 @@ from fastapi import APIRouter, FastAPI, HTTPException, Request
 
 from gcs.flight import commands as cmd
 from gcs.identify import manoeuvre as mv
+from gcs.identify.watch import ManoeuvreWatch, Run
 from gcs.recording.library import DiveBusy, UnknownDive
 from gcs.server.api.bodies import IdentificationIn, ModelIn
 from gcs.server.api.control import caller_identity
 from gcs.server.api.errors import problem, unprocessable
+from gcs.shared import bus
 
 IDENTIFY_TIMEOUT_S = 300.0
 IDENTIFY_NICE = 19
@@ -50,8 +58,22 @@ async def run_identify(path, axes: list[str] | None) -> tuple[int, str, str]:
     return proc.returncode, out.decode(), err.decode()
 
 
+def watch_manoeuvre(station) -> ManoeuvreWatch:
+    """The station's account of the manoeuvre, fed by its bus; each end an event."""
+
+    def ended(run: Run, message: str) -> None:
+        station.record_event("identification_ended", message, "warning" if run.outcome == "lost" else "info")
+
+    w = ManoeuvreWatch(on_end=ended)
+    station.bus.subscribe(bus.COMMAND, w.on_command)
+    station.bus.subscribe(bus.TELEMETRY, lambda tel: w.on_tick(tel.t, tel.armed))
+    station.bus.subscribe(bus.LINK_STATE, w.on_link)
+    return w
+
+
 def install(app: FastAPI, station) -> None:
     r = APIRouter(prefix="/api/v1", tags=["identification"])
+    watch = watch_manoeuvre(station)
 
     async def command(request: Request, c: cmd.Command):
         return await station.command(c, **caller_identity(request))
@@ -64,6 +86,13 @@ def install(app: FastAPI, station) -> None:
             depth_amplitude_m=body.depth_amplitude_m, yaw_amplitude_deg=body.yaw_amplitude_deg,
             duration_s=body.duration_s, seed=body.seed))
         return {"plan": result, "trajectory": station.trajectory(state["trajectory"])}
+
+    @r.get("/identification")
+    async def get_identification():
+        """The identification manoeuvre now: ``state`` flying, or how the last one ended
+        (completed, aborted, disarmed, lost; none before the first), with its start, duration,
+        elapsed time, what ended it and a one-line ``message``."""
+        return watch.view()
 
     @r.get("/model")
     async def get_model():

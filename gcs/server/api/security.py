@@ -3,8 +3,9 @@
 A pure ASGI middleware, so it sees websocket handshakes as well as HTTP requests and can refuse
 either before any route runs. Everything under ``/api/`` and the 3D view (``/view3d``) needs a
 token, except the health check; the dashboard's static files and the API docs do not (they hold no vehicle data). The
-token comes in ``Authorization: Bearer ...`` or, for browsers' websockets and download links,
-a ``token`` query parameter. Observers may only read: any other method is 403.
+token comes in ``Authorization: Bearer ...`` or, for browsers' websockets and the 3D view's
+frame, a ``token`` query parameter (downloads use one-use tickets instead: ``OPEN_PREFIXES``).
+Observers may only read: any other method is 403.
 
 Throttling counts wrong tokens per address, but a request carrying a valid token is never
 refused because of them: the lockout stops guessing, not the pilot behind the same NAT.
@@ -29,6 +30,9 @@ from gcs.server.api.json_limits import check as check_json
 from gcs.server.auth import LoginThrottle, Role, Tokens
 
 OPEN_PATHS = {"/api/v1/health"}
+#: downloads by one-use ticket, which is their credential (gcs/server/api/tickets.py): a
+#: browser's download cannot send the token in a header, and in the URL it would leak
+OPEN_PREFIXES = ("/api/v1/downloads/",)
 #: what needs a token: the API, and the 3D view relayed from viser (gcs/server/api/view3d_proxy.py)
 GUARDED_PREFIXES = ("/api/", "/view3d")
 READ_METHODS = {"GET", "HEAD", "OPTIONS"}
@@ -120,7 +124,7 @@ class SecurityMiddleware:
         if kind not in ("http", "websocket"):
             return await self.app(scope, receive, send)
         path = scope["path"]
-        if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS:
+        if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS or path.startswith(OPEN_PREFIXES):
             return await self.app(scope, receive, send)
         who = client_address(scope)
         twice = credentials_sent_twice(scope)
