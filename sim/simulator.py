@@ -19,6 +19,10 @@ from sim.sensors import SensorModel, SensorSample
 from sim.vehicle import Vehicle, forces_from_commands
 
 DEFAULT_FLOOR_M = 1.2  # the paper's pool
+#: How far above the floor a depth target may be: the vehicle's origin on the floor is a hull
+#: pushed into it (the floor's spring acts from there), so a target closer than this is a thruster
+#: held against the floor, not a depth held.
+FLOOR_MARGIN_M = 0.1
 
 
 class Simulator:

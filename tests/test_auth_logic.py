@@ -93,3 +93,29 @@ def test_a_silent_rest_holder_loses_the_lease():
     c.t = 19.5
     assert lease.current() is None
     assert lease.connect("ws-1", "pilot A")
+
+
+def test_a_dropped_holder_is_waited_for_the_grace_away_not_present():
+    c = Clock()
+    lease = ControlLease(away_grace_s=10, clock=c)
+    moves = []
+    lease.listeners.append(lambda old, new: moves.append((old and old.client_id, new and new.client_id)))
+    assert lease.connect("ws-1", "pilot A")
+    assert lease.away("ws-1") and not lease.away("ws-2")  # only the holder is waited for
+    assert lease.holds("ws-1") and not lease.present() and lease.current().to_json()["away"] is True
+    assert not lease.connect("ws-2", "pilot B")  # a second pilot is not handed it meanwhile
+    c.t = 9.5
+    lease.back("ws-1")  # in time: the same holder, present again, and the lease never moved
+    assert lease.present() and lease.holds("ws-1") and moves == [(None, "ws-1")]
+    lease.away("ws-1")
+    c.t = 19.5
+    assert lease.holds("ws-1")
+    c.t = 19.6  # 10.1 s away: free
+    assert lease.current() is None and moves[-1] == ("ws-1", None)
+    assert lease.connect("ws-2", "pilot B")
+
+
+def test_a_rest_holder_is_never_kept_away():
+    lease = ControlLease(clock=Clock())
+    lease.check("rest@1.2.3.4", "script", "rest")
+    assert not lease.away("rest@1.2.3.4") and lease.present()

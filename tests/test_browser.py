@@ -57,6 +57,13 @@ def test_page_loads_and_the_numbers_move(page):
     expect(page.locator("#status-time")).not_to_have_text(t0, timeout=5000)
     seq0 = page.evaluate("window.gcs.store.latest.seq")
     page.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # a newer sample is shown
+    # a clean first screen: nothing on the alarm panel, and the status bar says so too (a first
+    # tick that compiled a kernel was a critical loop stall here: tests/test_control_process.py)
+    assert page.locator("#alarm-panel [data-severity=critical]").count() == 0
+    expect(page.locator("#status-alarms")).to_have_text("no alarms")
+    # this station runs with --no-view: its card says so (it waited for a status that had come)
+    expect(page.locator("#viewer-placeholder")).to_have_text(re.compile(r"without a 3D view \(started with --no-view\)"))
+    expect(page.locator("#viewer-start")).to_be_hidden()
 
 
 @pytest.fixture()
@@ -149,9 +156,27 @@ def test_keyboard_input_is_live_then_stale(page):
 
 @pytest.mark.slow
 def test_the_3d_view_renders_a_canvas(browser, station_3d):
+    """This browser draws WebGL in software (SwiftShader, the GPU disabled): the view waits for
+    the pilot's "Show 3D view", runs, is unloaded while its card is out of sight and comes back
+    with it; the choice outlives a reload."""
     with new_page(browser) as page:
         open_dashboard(page, station_3d)
+        body = page.locator(".viewer-body")
+        assert re.search(r"swiftshader|none", body.get_attribute("data-renderer") or "", re.I)
+        expect(page.locator("#viewer-placeholder")).to_have_text(re.compile(r"^3D view paused: this browser draws 3D in software"))
+        expect(body).to_have_attribute("data-paused", "true")
+        assert page.locator("#viewer-frame").get_attribute("src") is None
+        page.locator("#viewer-start").click()
         see_the_3d_view(page, station_3d)
+        expect(body).to_have_attribute("data-paused", "false")
+        # out of sight (its card hidden): unloaded after 2 s, with the reason shown
+        page.evaluate("document.querySelector('.card.viewer').style.display = 'none'")
+        page.wait_for_function("document.getElementById('viewer-frame').getAttribute('src') === null", timeout=10000)
+        page.evaluate("document.querySelector('.card.viewer').style.display = ''")
+        expect(page.locator("#viewer-frame")).to_have_attribute("src", f"/view3d/?token={station_3d.token}", timeout=20000)
+        page.reload()
+        expect(page.locator("#viewer-frame")).to_have_attribute("src", f"/view3d/?token={station_3d.token}", timeout=20000)
+        expect(page.locator("#viewer-start")).to_be_hidden()
 
 
 def see_the_3d_view(page, station):
@@ -223,3 +248,19 @@ def test_a_second_pilot_takes_control_and_the_first_is_told(browser, station):
     finally:
         ctx_a.close()
         ctx_b.close()
+
+
+def test_a_depth_target_below_the_pool_floor_is_refused_naming_the_floor(page, station):
+    """The simulated pool's floor is at 1.2 m: 2.00 m is refused on the page, saying why, and the
+    station's set-point does not move; the station itself refuses it the same way."""
+    before = station.client.get("/api/v1/setpoint").json()["depth_m"]
+    expect(page.locator("#setpoint-depth")).to_have_attribute("max", "1.1", timeout=5000)
+    page.locator("#setpoint-depth").fill("2.00")
+    page.locator("#setpoint-depth-send").click()
+    expect(page.locator("#setpoint-error")).to_have_text(
+        "depth 2 m is outside [0, 1.1] m: below the floor at 1.2 m (targets stay 0.1 m above it)")
+    expect(page.locator("#setpoint-depth")).to_have_class(re.compile(r"\binvalid\b"))
+    assert station.client.get("/api/v1/setpoint").json()["depth_m"] == before
+    station.client.post("/api/v1/control/take")
+    r = station.client.put("/api/v1/setpoint", json={"depth_m": 2.0})
+    assert r.status_code == 422 and "below the floor at 1.2 m" in r.json()["detail"][0]["msg"]

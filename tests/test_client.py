@@ -54,7 +54,9 @@ def test_a_refusal_carries_the_field_value_and_message(st):
         st.set_setpoint(depth_m=500.0)
     e = info.value
     assert (e.field, e.value, e.status) == ("depth_m", 500.0, 422)
-    assert e.message == "depth_m = 500.0 is outside the allowed range [0.0, 100.0] m"
+    # the simulated pool's floor (1.2 m) is the limit here, not the vehicle's 100 m rating
+    assert e.message == ("depth_m = 500.0 is outside the allowed range [0.0, 1.1] m: below the floor at 1.2 m "
+                         "(targets stay 0.1 m above it)")
     with pytest.raises(Refused) as info:
         st.set_gains("yaw", PAPER_CASE1.yaw.to_json() | {"mu_d": 1.5})
     assert (info.value.field, info.value.value) == ("mu_d", 1.5)

@@ -43,13 +43,15 @@ def test_a_new_command_is_recorded_without_touching_the_recorder(tmp_path):
     st.flight.submit(cmd.Arm(), "api", replies.append)
     st.flight.submit(cmd.SetModes(auto_depth=True), "api", replies.append)
     st.flight.submit(Dive(depth_m=0.35), "api", replies.append)
-    st.flight.submit(Dive(depth_m=250.0), "api", replies.append)  # refused: past the vehicle's rating
+    st.flight.submit(Dive(depth_m=250.0), "api", replies.append)  # refused: below the pool's floor
     assert replies == [] and not st.core.armed, "nothing applies before the next tick"
     tick(st, clock)
     assert [r[0] for r in replies] == ["ok", "ok", "ok", "error"]
     assert replies[2][2]["setpoint"]["depth_m"] == 0.35  # the state right after it
     _, kind, field, value, allowed, message = replies[3]
-    assert (kind, field, value, allowed) == ("range", "depth_m", 250.0, "[0.0, 100.0] m")
+    # the simulated pool's floor at 1.2 m less the 0.1 m a target keeps above it
+    assert (kind, field, value, allowed) == ("range", "depth_m", 250.0, "[0.0, 1.1] m")
+    assert "below the floor at 1.2 m" in message
     tel = st.last_telemetry
     assert tel.armed and tel.auto_depth and tel.depth_ref_m == 0.35  # all three, in the same tick
     tick(st, clock, 3)

@@ -176,10 +176,11 @@ def test_mission_run_refuses_a_bad_file_with_exit_2_and_check_works_offline(stat
     bad.write_text("name: bad\nsteps:\n  - {type: goto, depth_m: 0.4}\n  - {type: goto, depth_m: 250}\n")
     r = run(station, "-m", "gcs.cli", "mission", "run", str(bad))
     assert r.returncode == 2
-    assert "steps[1].depth_m: depth_m = 250.0 is outside the allowed range [0.0, 100.0] m" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "mission", "check", str(bad), "--max-depth", "10"],
-                       cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 2 and "[0.0, 10.0] m" in r.stderr
+    assert "steps[1].depth_m: depth_m = 250.0 is outside the allowed range [0.0, 1.1] m: below the floor" in r.stderr
+    # offline, for a real vehicle (no pool floor): the depth limit given is the one named
+    r = subprocess.run([sys.executable, "-m", "gcs.cli", "mission", "check", str(bad), "--max-depth", "10",
+                        "--hardware"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "[0.0, 10.0] m: deeper than the station's depth limit (--max-depth" in r.stderr
     r = subprocess.run([sys.executable, "-m", "gcs.cli", "mission", "check", "examples/paper_scenarios.yaml",
                         "--hardware"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 2 and "steps[1].type" in r.stderr and "only on the simulator" in r.stderr

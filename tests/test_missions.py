@@ -300,7 +300,7 @@ def test_a_bad_file_is_refused_whole_naming_step_and_field(st, station):
     assert [d["field"] for d in detail] == ["steps[1].depth_m", "steps[2].yaw.mu_p", "steps[3].timeout_s"]
     assert [d["value"] for d in detail] == [500.0, 1.5, 5.0]
     assert detail[0]["msg"] == ("step 2 (goto): steps[1].depth_m: depth_m = 500.0 is outside the allowed "
-                                "range [0.0, 100.0] m")
+                                "range [0.0, 1.1] m: below the floor at 1.2 m (targets stay 0.1 m above it)")
     assert "[0, 1]" in detail[1]["msg"]
     # nothing moved: not armed, no mission started
     cur = st.missions()["current"]

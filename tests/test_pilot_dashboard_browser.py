@@ -428,6 +428,11 @@ def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, sh
         expect(row).to_have_attribute("data-needs-ack", "true")
         expect(row).to_contain_text("cleared")
         expect(pg.locator("#alarm-panel")).to_have_attribute("data-unacked", re.compile(r"[1-9]"))
+        # the status bar agrees with the panel: the cleared alarm is listed there too, until acknowledged
+        chip = pg.locator("#status-alarms [data-code=link_lost]")
+        expect(chip).to_have_attribute("data-severity", "critical", timeout=5000)
+        expect(chip).to_contain_text("cleared: acknowledge")
+        expect(pg.locator("#status-alarms .alarm-none")).to_have_count(0)
         wait_until(lambda: int(pg.locator("#alarm-sound").get_attribute("data-beeps")) >= 1, "an audible alert")
         expect(obs.get_by_test_id("alarm-row-link_lost")).to_have_attribute("data-active", "false", timeout=10000)
         assert obs.get_by_test_id("alarm-ack-link_lost").count() == 0, "observers cannot acknowledge"
@@ -441,6 +446,7 @@ def test_a_critical_alarm_stays_on_the_panel_until_acknowledged(browser, rig, sh
             expect(page.get_by_test_id("alarm-row-link_lost")).to_have_count(0, timeout=10000)
         expect(pg.locator("#alarm-history")).to_contain_text("link_lost acknowledged", timeout=5000)
         expect(pg.locator("#alarm-panel")).to_have_attribute("data-unacked", "0")
+        expect(pg.locator("#status-alarms [data-code=link_lost]")).to_have_count(0, timeout=5000)
         beeps = int(pg.locator("#alarm-sound").get_attribute("data-beeps"))
         pg.evaluate("window.gcs.alarms._beepIfWaiting()")  # the alert's next period: silent now
         assert int(pg.locator("#alarm-sound").get_attribute("data-beeps")) == beeps

@@ -186,6 +186,7 @@ class AsyncStation(_Base):
                         yield s
             finally:
                 self._sockets.remove(sock)
+                await ws.close()  # 1000, on purpose: leaving the loop is not a dropped link
 
     async def wait_until(self, predicate: Callable[[TelemetrySample], bool], timeout: float = 30.0
                          ) -> TelemetrySample:
@@ -274,6 +275,9 @@ class Station(_Base):
                         yield s
             finally:
                 self._sockets.remove(sock)
+                # 1000, on purpose: a loop left early would otherwise close with 1011, which the
+                # station takes for a dropped link and keeps the lease for (gcs.server.api.ws)
+                ws.close()
 
     def wait_until(self, predicate: Callable[[TelemetrySample], bool], timeout: float = 30.0) -> TelemetrySample:
         """The first sample for which ``predicate`` holds; WaitTimeout after ``timeout`` wall seconds."""

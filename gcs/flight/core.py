@@ -31,6 +31,7 @@ from gcs.shared.units import deg, to_deg
 from sim.errors import RangeError
 from sim.model import VehicleModel
 from sim.sensors import SensorSample, wrap_pi
+from sim.simulator import FLOOR_MARGIN_M
 from sim.vehicle import Vehicle
 
 Z, YAW = 2, 5
@@ -110,6 +111,8 @@ class StationCore:
         self._G = np.zeros(NG)
         self.gains = gains
         self.max_depth_m = vehicle.max_depth_m if max_depth_m is None else max_depth_m
+        #: the floor's depth where the station knows it (the simulated pool), else None
+        self.floor_depth_m: float | None = None
         if not (math.isfinite(self.max_depth_m) and 0.0 < self.max_depth_m <= vehicle.max_depth_m):
             raise CommandError("max_depth_m", self.max_depth_m, f"(0, {vehicle.max_depth_m:g}] m")
         #: failsafe surfacing (gcs.flight.failsafe): the heave axis pushes up, whatever the pilot or
@@ -203,8 +206,38 @@ class StationCore:
         pack_gains(gains, self._G)  # the compiled law's form of them
         self._gains = gains
 
+    @property
+    def deepest_target_m(self) -> float:
+        """The deepest depth target the station takes: its depth limit (``--max-depth``, the
+        vehicle's rating), and where the floor is known, the floor less ``FLOOR_MARGIN_M``."""
+        if self.floor_depth_m is None:
+            return self.max_depth_m
+        return min(self.max_depth_m, round(self.floor_depth_m - FLOOR_MARGIN_M, 6))  # 1.1, not 1.0999…
+
+    def depth_refusal(self, field: str, v: float) -> CommandError | None:
+        """Why a depth target ``v`` (finite) cannot be taken, naming the limit it passes; or None."""
+        deepest = self.deepest_target_m
+        if 0.0 <= v <= deepest:
+            return None
+        allowed = f"[0.0, {round(deepest, 6)}] m"
+        if v > deepest and self.floor_depth_m is not None and deepest < self.max_depth_m:
+            return CommandError(field, v, allowed, f"{field} = {v} is outside the allowed range {allowed}: "
+                                                   f"below the floor at {self.floor_depth_m:g} m (targets stay "
+                                                   f"{FLOOR_MARGIN_M:g} m above it)")
+        if v > deepest:
+            return CommandError(field, v, allowed, f"{field} = {v} is outside the allowed range {allowed}: "
+                                                   "deeper than the station's depth limit (--max-depth, within "
+                                                   "the vehicle's rating)")
+        return CommandError(field, v, allowed)
+
     def check_depth(self, field: str, v: object) -> float:
-        return _finite(field, v, 0.0, self.max_depth_m, " m")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            _finite(field, v, 0.0, round(self.deepest_target_m, 6), " m")  # raises: not a finite number
+        d = float(v)  # type: ignore[arg-type]
+        refusal = self.depth_refusal(field, d)
+        if refusal is not None:
+            raise refusal
+        return d
 
     def set_setpoint(self, depth_m: float | None = None, yaw_deg: float | None = None) -> None:
         d = None if depth_m is None else self.check_depth("depth_m", depth_m)
@@ -230,10 +263,9 @@ class StationCore:
             t, v = a[:, 0], a[:, 1]
             if name == "depth_m":
                 i = int(np.argmax(v))
-                if v[i] > self.max_depth_m:
-                    allowed = f"[0.0, {self.max_depth_m}] m"
-                    raise CommandError(f"{name}[{i}][1]", float(v[i]), allowed,
-                                       f"{name}[{i}][1] = {v[i]:g} is outside the allowed range {allowed}")
+                refusal = self.depth_refusal(f"{name}[{i}][1]", float(v[i]))
+                if refusal is not None:
+                    raise refusal
             else:
                 v = v * (math.pi / 180.0)
             current = (self.depth_ref if name == "depth_m" else self.yaw_ref).sample(self.t).pos

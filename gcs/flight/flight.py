@@ -83,6 +83,8 @@ class Flight:
         self.link = link
         self.clock = clock
         self.core = StationCore(vehicle, gains, max_depth_m=failsafe.max_depth_for(vehicle.max_depth_m))
+        if link.simulated:  # the pool's floor: depth targets stay above it
+            self.core.floor_depth_m = DEFAULT_FLOOR_M
         self.loop = ControlLoop(self.core, link, clock, rate_hz=rate_hz, time_scale=time_scale)
         self.out = out or (lambda topic, payload: None)
         self.alarms = Alarms(on_change=lambda action, a: self.out(bus.ALARM, (action, a)))
@@ -233,7 +235,8 @@ class Flight:
             "time_scale": loop.time_scale,
             "t": self.core.t,
             "max_depth_m": self.core.max_depth_m,
-            "floor_depth_m": DEFAULT_FLOOR_M if link.simulated else None,
+            "floor_depth_m": self.core.floor_depth_m,
+            "deepest_target_m": self.core.deepest_target_m,
             "simulated": bool(link.simulated),
             "process": {**self.realtime, "pid": os.getpid(), "status_queries": self.status_queries},
             "state": self.state(),

@@ -395,6 +395,7 @@ def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: 
     Raises MissionInvalid listing every problem (all steps are checked, not only the first bad one)."""
     from gcs.flight.core import StationCore
     from sim.overlay import apply_overlay
+    from sim.simulator import DEFAULT_FLOOR_M
     from sim.vehicle import load_vehicle
 
     mission = parse(doc)
@@ -404,6 +405,8 @@ def validate(doc, *, vehicle=None, max_depth_m: float | None = None, simulated: 
     problems = []
     for i, step in enumerate(mission.steps):
         core = StationCore(vehicle, max_depth_m=max_depth_m)  # a scratch core: nothing flies
+        if simulated:  # the pool's floor, as the flight's own core has it
+            core.floor_depth_m = DEFAULT_FLOOR_M
         try:
             _check_step(core, step, simulated=simulated)
         except RangeError as exc:

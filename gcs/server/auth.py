@@ -124,9 +124,12 @@ class Holder:
     via: str  # "websocket" or "rest"
     since: float  # wall time
     last_seen: float  # clock time
+    #: clock time its websocket dropped without closing (the lease is kept for it a while)
+    away_since: float | None = None
 
     def to_json(self) -> dict:
-        return {"client_id": self.client_id, "name": self.name, "via": self.via, "since": self.since}
+        return {"client_id": self.client_id, "name": self.name, "via": self.via, "since": self.since,
+                "away": self.away_since is not None}
 
 
 class LeaseConflict(Exception):
@@ -143,16 +146,26 @@ class LeaseConflict(Exception):
 class ControlLease:
     """One pilot in command. A websocket holder keeps the lease until it disconnects; a
     REST-only holder (a mission script) keeps it while it sends a command at least every
-    ``rest_ttl_s``, so a script that died does not lock the pilots out."""
+    ``rest_ttl_s``, so a script that died does not lock the pilots out.
+
+    A websocket that drops without closing (a weak Wi-Fi, a page too busy to answer the pings)
+    is *away*: the lease waits ``away_grace_s`` for the same dashboard to come back (it presents
+    its client secret) before it is free. Away is not present: the no-pilot failsafe counts the
+    absence from the drop, so a pilot who is really gone is handled as soon as before."""
 
     rest_ttl_s: float = 10.0
+    away_grace_s: float = 10.0
     clock: object = time.monotonic
     holder: Holder | None = None
     listeners: list = field(default_factory=list)  # fn(old_holder, new_holder)
 
     def _expire(self) -> None:
         h = self.holder
-        if h is not None and h.via == "rest" and self.clock() - h.last_seen > self.rest_ttl_s:
+        if h is None:
+            return
+        if h.via == "rest" and self.clock() - h.last_seen > self.rest_ttl_s:
+            self._set(None)
+        elif h.away_since is not None and self.clock() - h.away_since > self.away_grace_s:
             self._set(None)
 
     def _set(self, new: Holder | None) -> None:
@@ -194,6 +207,27 @@ class ControlLease:
             return h
         self._set(Holder(client_id, name, via, time.time(), self.clock()))
         return self.holder
+
+    def present(self) -> bool:
+        """Someone holds the lease and is here (not a dropped websocket waited for)."""
+        h = self.current()
+        return h is not None and h.away_since is None
+
+    def away(self, client_id: str) -> bool:
+        """The holder's websocket dropped without closing: keep the lease for it a while.
+        True if ``client_id`` held it."""
+        h = self.current()
+        if h is None or h.client_id != client_id or h.via != "websocket":
+            return False
+        h.away_since = self.clock()
+        return True
+
+    def back(self, client_id: str) -> None:
+        """The dashboard that dropped is connected again, in time."""
+        h = self.current()
+        if h is not None and h.client_id == client_id:
+            h.away_since = None
+            h.last_seen = self.clock()
 
     def release(self, client_id: str) -> None:
         """The holder lets go, or disconnects."""

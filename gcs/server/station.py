@@ -8,7 +8,7 @@ and is published on the bus (:mod:`gcs.shared.bus`), where each consumer subscri
 ====================  ==========================================================
 topic                 subscribers
 ====================  ==========================================================
-telemetry             recorder, mission runner; while live, becomes ``shown``
+telemetry             recorder, mission runner, chart history; while live, becomes ``shown``
 shown                 websocket hub, 3D view (live samples, or the replayed dive)
 command               recorder (commands, gains, disturbances channels), mission runner
 event                 event log (``events``), recorder, mission runner (pre-emption)
@@ -39,6 +39,7 @@ from gcs.server.alarm_log import AlarmLog
 from gcs.server.auth import ControlLease, Holder, LoginThrottle, Tokens
 from gcs.server.config import StationConfig
 from gcs.server.control_port import InProcessControl
+from gcs.server.history import LiveHistory
 from gcs.server.hub import TelemetryHub
 from gcs.shared import bus
 from gcs.shared.alarms import Alarms
@@ -65,7 +66,8 @@ class Station:
     MAX_EVENTS = 10_000
     #: Events of pilots coming and going: the log keeps at most MAX_CONNECTION_EVENTS of them and
     #: drops them first, so reconnecting dashboards never push failsafe, alarm and link events out.
-    CONNECTION_EVENTS = frozenset({"control_taken", "control_released"})
+    CONNECTION_EVENTS = frozenset({"control_taken", "control_released", "pilot_connection_dropped",
+                                   "pilot_connection_resumed"})
     MAX_CONNECTION_EVENTS = 500
 
     def __init__(self, vehicle: Vehicle | str = "l2rov", *, config: StationConfig | None = None,
@@ -97,6 +99,8 @@ class Station:
         self.on_stop: list = []
         #: each open websocket's REST credential (its hello's client_secret) -> its client id
         self.ws_secrets: dict[str, str] = {}
+        #: pilot dashboards whose websocket dropped while holding control: secret -> WsClient
+        self.ws_away: dict = {}
         if port is None:
             flight = build_flight(config.flight_part(), self.clock, self.flight_output, link=link,
                                   vehicle=self.vehicle)
@@ -112,6 +116,8 @@ class Station:
         self.recording = attach_recording(self, config.recordings)
         self.replayer = self.recording.replayer
         self.bus.subscribe(bus.TELEMETRY, self._show_live)
+        self.history = LiveHistory()  # what a dashboard that opens draws at once (gcs/server/history.py)
+        self.bus.subscribe(bus.TELEMETRY, self.history.on_telemetry)
         self.bus.subscribe(bus.SHOWN, self._to_dashboards)
         if view is not None:
             self.bus.subscribe(bus.SHOWN, lambda shown: view.update(shown.data))
@@ -351,7 +357,7 @@ class Station:
         """The one definition of "a pilot is connected": someone holds the control lease (a
         pilot's dashboard websocket, or a script that keeps commanding), or a mission flies
         (gcs/mission: it is somebody in charge). Observers do not count."""
-        return self.lease.current() is not None or self.missions.flying
+        return self.lease.present() or self.missions.flying
 
     def control_state(self, client_id: str | None = None) -> dict:
         h = self.lease.current()
@@ -359,8 +365,48 @@ class Station:
                 "you_hold": bool(h and client_id is not None and h.client_id == client_id)}
 
     def _presence(self) -> None:
-        connected = self.lease.holder is not None or self.missions.flying
+        h = self.lease.holder  # not current(): this runs inside the lease's own listeners
+        connected = (h is not None and h.away_since is None) or self.missions.flying
         self.port.submit(cmd.PilotPresence(connected=connected), source="station")
+
+    # --- dashboards whose websocket dropped ------------------------------------------------------
+    def ws_dropped(self, client, secret: str) -> bool:
+        """A pilot dashboard's websocket dropped without closing. If it held control, it is kept
+        away (its id, secret and lease) for the lease's grace, for the same page to resume; True
+        then. Otherwise (False) the caller forgets it as for any close."""
+        if not self.lease.away(client.client_id):
+            return False
+        self.ws_away[secret] = client
+        self._presence()
+        self.record_event("pilot_connection_dropped",
+                          f"{client.name}'s connection dropped: control kept for it "
+                          f"{self.lease.away_grace_s:g} s", "warning")
+        for cid, other in list(self.ws_clients.items()):
+            if cid != client.client_id:
+                other.send({"type": "control", **self.control_state(cid)})
+        return True
+
+    def ws_resume(self, secret: str | None, role):
+        """The dropped dashboard whose secret this is, back in time with the same role (its
+        ``WsClient``, taken out of the away list), or None: a new dashboard."""
+        client = self.ws_away.get(secret) if secret else None
+        if client is None or client.role is not role or not self.lease.holds(client.client_id):
+            return None
+        del self.ws_away[secret]
+        self.lease.back(client.client_id)
+        self._presence()
+        self.record_event("pilot_connection_resumed", f"{client.name} is back, holding control")
+        return client
+
+    def _forget_away(self, old: Holder | None) -> None:
+        """The lease moved on from a dropped dashboard: it is gone for good."""
+        if old is None or old.away_since is None:
+            return
+        for secret, client in list(self.ws_away.items()):
+            if client.client_id == old.client_id:
+                del self.ws_away[secret]
+                self.ws_secrets.pop(secret, None)
+                self.ws_clients.pop(client.client_id, None)
 
     def presence_changed(self) -> None:
         """A mission started or ended: tell the no-pilot failsafe."""
@@ -368,6 +414,7 @@ class Station:
 
     def _control_changed(self, old: Holder | None, new: Holder | None) -> None:
         """Tell the flight (the no-pilot failsafe) and every dashboard at once, and log it."""
+        self._forget_away(old)
         self._presence()
         for cid, client in list(self.ws_clients.items()):
             client.send({"type": "control", **self.control_state(cid)})

@@ -490,8 +490,10 @@ export class AuthState {
   }
 
   /** The websocket closed: the client id (and with it the lease) is gone until the next hello. */
-  onDisconnect() {
-    if (this.clientId === null) return;
+  onDisconnect(keep = false) {
+    // a dropped websocket the station keeps for a while (resumable): REST calls made meanwhile
+    // still act as this dashboard, holding its lease
+    if (keep || this.clientId === null) return;
     this.clientId = null;
     this.clientSecret = null;
     this._emit({ type: "change" });

@@ -45,6 +45,8 @@ export class FlightControls {
     this.onStatus = onStatus;
     this.armed = false;
     this.maxDepth = Infinity;
+    /** @type {number | null} the floor's depth where the station knows it */
+    this.floorDepth = null;
     /** @type {Record<ModeName, number>} */
     this.pendingMode = { auto_depth: 0, auto_heading: 0 };
     /** @type {Modes} */
@@ -69,7 +71,12 @@ export class FlightControls {
       e.preventDefault();
       const v = parseNum(/** @type {HTMLInputElement} */ ($("setpoint-depth")).value);
       if (!Number.isFinite(v)) return this._error("depth setpoint must be a number", "setpoint-depth");
-      if (v < 0 || v > this.maxDepth) return this._error(`depth ${v} m is outside [0, ${this.maxDepth}] m`, "setpoint-depth");
+      if (v < 0 || v > this.maxDepth) {
+        const why = v > this.maxDepth && this.floorDepth !== null && this.maxDepth < this.floorDepth
+          ? `: below the floor at ${this.floorDepth} m (targets stay ${+(this.floorDepth - this.maxDepth).toFixed(3)} m above it)`
+          : v > this.maxDepth ? ": deeper than the station's depth limit" : "";
+        return this._error(`depth ${v} m is outside [0, ${this.maxDepth}] m${why}`, "setpoint-depth");
+      }
       this.setSetpoint({ depth_m: v });
     });
     $("setpoint-yaw-form").addEventListener("submit", (e) => {

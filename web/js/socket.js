@@ -9,6 +9,11 @@
 // that never opened, GET /api/v1/status with the token says which it was: 401 → ask for a token
 // and stop reconnecting, anything else → retry as usual.
 //
+// A websocket that drops (not closed by this page) is resumed: the reconnect presents the client
+// secret of the hello it had (?resume=), and the station, which kept that dashboard's id, secret
+// and control lease for a few seconds, gives them back, so a short drop costs the pilot nothing.
+// Meanwhile REST calls still carry that secret. Every panel re-reads its state on the new hello.
+//
 // The station limits incoming messages; SendBudget keeps this page under MAX_MSGS_PER_S
 // (pilot input at 20 Hz plus the odd rate request), dropping input beyond it (the next one
 // follows 50 ms later) and spacing rate requests.
@@ -96,6 +101,8 @@ export class StationSocket {
     /** @type {ReturnType<typeof setTimeout> | 0} */
     this._rateTimer = 0;
     this._lastRateAt = -Infinity;
+    /** @type {string | null} the secret to resume with at the next connect (a dropped socket) */
+    this.resume = null;
   }
 
   /**
@@ -135,7 +142,8 @@ export class StationSocket {
     this._setState("connecting");
     let ws;
     try {
-      ws = new WebSocket(auth.wsUrl(location));
+      const url = auth.wsUrl(location);
+      ws = new WebSocket(this.resume ? `${url}&resume=${encodeURIComponent(this.resume)}` : url);
     } catch (e) {
       console.warn("websocket", e);
       this._scheduleReconnect();
@@ -158,15 +166,17 @@ export class StationSocket {
       if (msg.type === "telemetry") this._emit("telemetry", msg.data);
       else if (msg.type === "status") this._emit("status", msg.data);
       else if (msg.type === "hello") {
+        this.resume = null;
         auth.onHello(msg);
         this._emit("hello", msg);
       } else if (msg.type === "control") auth.onControl(msg, "websocket");
       else this._emit("message", msg);
     };
     ws.onclose = () => {
-      if (this.ws !== ws) return;
+      if (this.ws !== ws) return; // closed by this page: not resumed
       this.ws = null;
-      auth.onDisconnect();
+      if (opened && auth.clientSecret) this.resume = auth.clientSecret;
+      auth.onDisconnect(this.resume !== null);
       if (opened) this._scheduleReconnect();
       else this._probeThenReconnect();
     };
@@ -176,6 +186,7 @@ export class StationSocket {
   /** Stop (and stop reconnecting) until a token is given: restart() resumes. */
   pauseForLogin() {
     clearTimeout(this._timer);
+    this.resume = null;
     this.waitingForLogin = true;
     if (this.ws) {
       const ws = this.ws;
@@ -226,6 +237,7 @@ export class StationSocket {
   /** Drop the connection and connect again at once (new token or pilot label). */
   restart() {
     clearTimeout(this._timer);
+    this.resume = null;
     const ws = this.ws;
     this.ws = null;
     if (ws) {

@@ -11,6 +11,22 @@ import { fmtVehicleTime, fmtWallClock } from "./format.js";
 const SEVERITY_ORDER = { critical: 0, warning: 1, info: 2 };
 const MAX_CHIPS = 4;
 
+/**
+ * What the status bar lists: the active alarms, and those the alarm panel still holds for an
+ * acknowledgement after they cleared (so the bar never says "no alarms" beside a panel asking
+ * for one).
+ * @param {Status} st
+ * @returns {Alarm[]}
+ */
+export function shownAlarms(st) {
+  const active = Array.isArray(st.alarms) ? st.alarms : [];
+  const codes = new Set(active.map((a) => a.code));
+  const waiting = (Array.isArray(st.alarm_panel) ? st.alarm_panel : [])
+    .filter((p) => p.needs_ack && !p.acknowledged && !p.active && !codes.has(p.code))
+    .map((p) => ({ code: p.code, severity: p.severity, message: `${p.message} (cleared: acknowledge)` }));
+  return [...active, ...waiting];
+}
+
 export class StatusBar {
   constructor() {
     this.link = $("status-link");
@@ -43,11 +59,14 @@ export class StatusBar {
       typeof lp.missed_deadlines === "number" ? `missed deadlines ${lp.missed_deadlines}` : "",
     ].filter(Boolean).join("; ");
     this.loop.title = `jitter p50 ${fmt(lp.jitter_p50_ms, 2)} ms, p99 ${fmt(lp.jitter_p99_ms, 2)} ms; ticks ${lp.ticks ?? "—"}; overruns ${over}${extra ? `; ${extra}` : ""}`;
-    this.loop.classList.toggle("warn", over > 0 || /** @type {number} */ (lp.jitter_p99_ms) > 10);
+    // orange while an overrun is recent (the station's loop_overrun alarm, 5 s), not for the
+    // rest of the run: the count stays in the text and the tooltip
+    const recentOverrun = Array.isArray(st.alarms) && st.alarms.some((a) => a.code === "loop_overrun");
+    this.loop.classList.toggle("warn", recentOverrun || /** @type {number} */ (lp.jitter_p99_ms) > 10);
     this.setTime(st.t, st.time_scale);
     this.sim.hidden = !st.simulated;
     if (st.vehicle) this.vehicle.textContent = String(st.vehicle).toUpperCase();
-    this.renderAlarms(Array.isArray(st.alarms) ? st.alarms : []);
+    this.renderAlarms(shownAlarms(st));
   }
 
   /** The station does not answer at all: what we last knew is no longer current. */

@@ -6,6 +6,12 @@
 // station has a 3D view (null: --no-view).
 // The iframe is only pointed at it once the page answers (probed every few seconds), so a
 // missing 3D view shows a clear placeholder instead of the browser's error page.
+//
+// The view never starves the page. Where the browser draws WebGL in software (SwiftShader,
+// llvmpipe: no GPU, or the GPU disabled) it costs the dashboard's own thread about half a core
+// (docs/dashboard.md), so there it starts paused and runs only after "Show 3D view", a choice the
+// browser remembers. Wherever it runs, it is unloaded while its card is out of sight (another
+// tab of the page, scrolled away, a hidden browser tab) and loaded again when it is back.
 
 import { auth } from "./auth.js";
 import { $ } from "./dom.js";
@@ -16,6 +22,31 @@ const PROBE_MAX_MS = 60000;
 // Below about this width viser switches to its phone layout, whose control sheet covers the
 // scene; the frame is laid out at least this wide and scaled down to fit instead.
 const MIN_LAYOUT_PX = 800;
+/** How long the card may be out of sight before the view is unloaded (a scroll past is not). */
+const UNLOAD_AFTER_MS = 2000;
+const OPT_IN_KEY = "gcs.view3d.software";
+const SOFTWARE_RENDERERS = /swiftshader|llvmpipe|softpipe|software|basic render/i;
+
+/**
+ * The WebGL renderer's name, "" where the browser hides it, null where there is no WebGL.
+ * @param {HTMLCanvasElement} canvas
+ */
+export function webglRenderer(canvas) {
+  const gl = /** @type {WebGLRenderingContext | null} */ (canvas.getContext("webgl"));
+  if (!gl) return null;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+  gl.getExtension("WEBGL_lose_context")?.loseContext(); // one context fewer for the view itself
+  return name;
+}
+
+/**
+ * Does this renderer draw in software (or is there no WebGL at all)?
+ * @param {string | null} renderer
+ */
+export function softwareRendering(renderer) {
+  return renderer === null || SOFTWARE_RENDERERS.test(renderer);
+}
 
 /** The scale and the frame's layout size that fill a box of w x h at >= MIN_LAYOUT_PX wide. */
 /**
@@ -35,22 +66,96 @@ export class Viewer {
     // the frame sits in its box in index.html
     const box = /** @type {HTMLElement} */ (this.frame.parentElement);
     new ResizeObserver(() => this._fit()).observe(box);
-    /** @type {number | null} */
-    this.port = null;
+    /** @type {number | null | undefined} undefined until the first status */
+    this.port = undefined;
     /** @type {string | null} */
     this.url = null;
     this.loaded = false;
     this.delay = PROBE_MIN_MS;
     /** @type {ReturnType<typeof setTimeout> | 0} */
     this._timer = 0;
+    this.renderer = webglRenderer(document.createElement("canvas"));
+    this.software = softwareRendering(this.renderer);
+    /** Shown now: not paused for software rendering and its card in sight. */
+    this.optedIn = !this.software || localStorage.getItem(OPT_IN_KEY) === "on";
+    this.inSight = true;
+    /** @type {ReturnType<typeof setTimeout> | 0} */
+    this._unloadTimer = 0;
+    this.body = box;
+    this.body.dataset.renderer = this.renderer ?? "none";
+    this.startButton = /** @type {HTMLButtonElement} */ ($("viewer-start"));
+    this.startButton.addEventListener("click", () => this.optIn(true));
+    $("viewer-pause").addEventListener("click", () => this.optIn(false));
+    new IntersectionObserver((entries) => {
+      for (const e of entries) this._sight(e.isIntersecting && !document.hidden);
+    }).observe(box);
+    document.addEventListener("visibilitychange", () => this._sight(!document.hidden && this._boxShown()));
     // a new token (signed in again, or as someone else) is the frame's new address
     auth.on((ev) => { if (ev.type === "token" && this.url) this._point(); });
     $("viewer-reload").addEventListener("click", () => {
-      if (!this.url) return;
+      if (!this.url || this.pausedBecause() !== null) return;
       this.loaded = false;
       this.delay = PROBE_MIN_MS;
       this._probe();
     });
+  }
+
+  _boxShown() {
+    const r = this.body.getBoundingClientRect();
+    return r.width > 0 && r.height > 0 && r.bottom > 0 && r.top < innerHeight;
+  }
+
+  /**
+   * Run the view (true) or pause it (false); remembered where the browser renders in software.
+   * @param {boolean} on
+   */
+  optIn(on) {
+    this.optedIn = on;
+    if (this.software) localStorage.setItem(OPT_IN_KEY, on ? "on" : "off");
+    this._update();
+  }
+
+  /** @param {boolean} visible */
+  _sight(visible) {
+    clearTimeout(this._unloadTimer);
+    if (visible) {
+      this.inSight = true;
+      this._update();
+    } else if (this.inSight) {
+      this._unloadTimer = setTimeout(() => { this.inSight = false; this._update(); }, UNLOAD_AFTER_MS);
+    }
+  }
+
+  /** Why the view is not running now, or null when it should run. */
+  pausedBecause() {
+    if (!this.optedIn) {
+      return `3D view paused: this browser draws 3D in software (${this.renderer || "no WebGL"}), ` +
+        "which would slow the whole dashboard.";
+    }
+    if (!this.inSight) return "3D view paused while out of sight.";
+    return null;
+  }
+
+  /** Point the frame at the view, or unload it, as the station, the choice and the sight say. */
+  _update() {
+    if (!this.url) return;
+    const why = this.pausedBecause();
+    this.body.dataset.paused = why === null ? "false" : "true";
+    this.startButton.hidden = this.optedIn;
+    $("viewer-pause").hidden = !this.optedIn || !this.software;
+    if (why !== null) {
+      clearTimeout(this._timer);
+      this.loaded = false;
+      this.frame.hidden = true;
+      this.frame.removeAttribute("src");
+      this.placeholder.hidden = false;
+      this.placeholder.textContent = why;
+      return;
+    }
+    if (!this.loaded) {
+      this.delay = PROBE_MIN_MS;
+      this._probe();
+    }
   }
 
   _fit() {
@@ -71,7 +176,9 @@ export class Viewer {
       clearTimeout(this._timer);
       this.frame.hidden = true;
       this.placeholder.hidden = false;
-      this.placeholder.textContent = "The station reports no 3D view.";
+      this.startButton.hidden = true;
+      $("viewer-pause").hidden = true;
+      this.placeholder.textContent = "This station runs without a 3D view (started with --no-view).";
       return;
     }
     this.port = port;
@@ -83,8 +190,7 @@ export class Viewer {
     /** @type {HTMLAnchorElement} */ ($("viewer-open")).href = this.url;
     $("viewer-url").textContent = VIEW_PATH;
     this.loaded = false;
-    this.delay = PROBE_MIN_MS;
-    this._probe();
+    this._update();
   }
 
   async _probe() {
@@ -101,7 +207,7 @@ export class Viewer {
     } catch {
       why = "not reachable";
     }
-    if (url !== this.url) return;
+    if (url !== this.url || this.pausedBecause() !== null) return;
     if (why === null) {
       this.frame.hidden = false;
       this.placeholder.hidden = true;

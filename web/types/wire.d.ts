@@ -102,6 +102,8 @@ export interface Holder {
   via: string | null;
   /** wall time (s since the epoch) */
   since: number | null;
+  /** its websocket dropped: the lease waits for it a few seconds (gcs.server.auth.ControlLease) */
+  away?: boolean;
 }
 /** GET /control, POST /control/take|release, a websocket `control` message. */
 export interface ControlState {
@@ -164,6 +166,8 @@ export interface Status {
   time_scale?: number;
   max_depth_m?: number;
   floor_depth_m?: number | null;
+  /** the deepest depth target the station takes: its limit, and the floor less a margin */
+  deepest_target_m?: number;
   simulated?: boolean;
   loop?: StatusLoop;
   control?: { holder: Holder | null };

@@ -22,6 +22,7 @@ from gcs.flight.failsafe.config import (
     SURFACE,
     FailsafeConfig,
 )
+from gcs.flight.failsafe.floor import FloorContact
 from gcs.flight.failsafe.monitor import FailsafeMonitor, Vitals
 from gcs.flight.failsafe.watchdog import LoopWatchdog
 from gcs.link import WatchedLink
@@ -65,6 +66,7 @@ class FlightFailsafes:
                                      now=flight.clock.now)
         self._stalls_seen = 0
         self._stall_logged_at = -math.inf
+        self.floor = FloorContact()
         flight.core.surface_thrust = config.surface_thrust
 
     def guard(self, now: float, sample: SensorSample | None) -> SensorSample | None:
@@ -102,7 +104,21 @@ class FlightFailsafes:
                                          "the watchdog commanded neutral", "critical")
         f.alarms.set("loop_stall", now - self._stall_logged_at < self.STALL_ALARM_S,
                      "control loop stalled: the watchdog commanded neutral", "critical")
+        self._floor(sample)
         return d.sample
+
+    def _floor(self, sample: SensorSample | None) -> None:
+        """The vehicle pushing on the known floor (gcs.flight.failsafe.floor): a warning."""
+        core = self.flight.core
+        floor = core.floor_depth_m
+        if sample is None or floor is None:
+            return
+        was = self.floor.active
+        push_n = self.push()[0] * core.allocator.axis_max[2]
+        if self.floor.update(sample.t, sample.depth_m, push_n, floor, core.armed) and not was:
+            self.flight.record_event("floor_contact", self.floor.message(floor), "warning")
+        self.flight.alarms.set("floor_contact", self.floor.active,
+                               f"pushing on the floor at {floor:g} m (a thruster held against it)", "warning")
 
     def _link_conditions(self, link: WatchedLink) -> None:
         """The link's own alarms (another driver, streams overridden, depth disagreeing, the

@@ -8,6 +8,12 @@ rate-limited per connection, so a flood costs the sender an error message, not t
 A frame the station cannot take (binary, not JSON, nested too deep, a number too long, a value
 no field can hold) is answered with an error message naming it, logged, and closed with 1003,
 1007 or 1008; an ordinary out-of-range value (``surge: 2``) is only answered.
+
+A pilot's websocket that drops without a close (no close frame, a ping unanswered) while it
+holds control is kept *away* for the lease's grace (gcs.server.auth.ControlLease): the same
+page reconnecting with ``?resume=<its client secret>`` gets its client id, secret and lease back,
+and nobody else is handed the lease meanwhile. A close the page sends (1000, 1001), or one the
+station sends, lets go at once.
 """
 
 from __future__ import annotations
@@ -46,6 +52,10 @@ MIN_TELEMETRY_HZ = 0.1
 #: Close codes (RFC 6455 7.4.1): a binary frame; a text frame that is not JSON; a JSON message
 #: beyond the limits of gcs.server.api.json_limits or holding a value no field can take.
 CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_POLICY = 1003, 1007, 1008
+#: Closes a page sends on purpose (closed, navigated away): no grace, the lease is free at once.
+CLOSED_ON_PURPOSE = frozenset({1000, 1001})
+#: How long the receiver is given to read the close code after the sender failed.
+CLOSE_CODE_WAIT_S = 1.0
 
 
 @dataclass(eq=False)
@@ -54,6 +64,7 @@ class WsClient:
     name: str
     role: Role
     sub: Subscriber
+    secret: str = ""
 
     def send(self, obj: dict) -> None:
         """Queue a message for this client only (drop-oldest, like telemetry)."""
@@ -77,20 +88,29 @@ def install(app: FastAPI, station) -> None:
         host = websocket.client.host if websocket.client else "unknown"
         name = ((websocket.query_params.get("name") or "").strip()[:NAME_MAX]
                 or default_name(role, host, {c.name for c in station.ws_clients.values()}))
-        cid = f"ws-{secrets.token_hex(6)}"
-        secret = secrets.token_urlsafe(24)  # this websocket's REST identity: told to it alone
         await websocket.accept()
         # registered before the hello goes out (and with no await in between): the browser may
         # use its client id at once, to take control, and the station must already know that id
         # is this websocket. The lease is settled first, so the others hear of it and this one
         # learns it from its hello.
-        client = WsClient(cid, name, role, station.hub.subscribe())
-        if role is Role.PILOT:
-            station.lease.connect(cid, name)
+        resumed = station.ws_resume(websocket.query_params.get("resume"), role)
+        if resumed is not None:  # a dropped page back in time: its identity and lease
+            client = resumed
+            cid, secret, name = client.client_id, client.secret, client.name
+            client.sub = station.hub.subscribe()
+        else:
+            cid = f"ws-{secrets.token_hex(6)}"
+            secret = secrets.token_urlsafe(24)  # this websocket's REST identity: told to it alone
+            client = WsClient(cid, name, role, station.hub.subscribe(), secret)
+            if role is Role.PILOT:
+                station.lease.connect(cid, name)
         station.ws_clients[cid] = client
         station.ws_secrets[secret] = cid
         limiter = RateLimiter(MESSAGE_RATE_HZ, MESSAGE_BURST)
         last_rate_warning = -math.inf
+        #: how it ended: the page's close code, or None (dropped, or closed by the station)
+        closed_by_page: int | None = None
+        refused = False
 
         async def sender():
             loop = asyncio.get_running_loop()
@@ -109,6 +129,8 @@ def install(app: FastAPI, station) -> None:
 
         async def refuse_and_close(code: int, field: str, value, msg: str) -> None:
             """A frame the station cannot take: say why, log it, close with ``code``."""
+            nonlocal refused
+            refused = True
             log.warning("websocket %s (%s) closed with %d: %s", cid, name, code, msg)
             with contextlib.suppress(Exception):
                 await websocket.send_text(json.dumps({"type": "error", "detail": [problem(field, value, msg)]}))
@@ -116,11 +138,12 @@ def install(app: FastAPI, station) -> None:
                 await websocket.close(code, msg[:120])
 
         async def receiver():
-            nonlocal last_rate_warning
+            nonlocal last_rate_warning, closed_by_page
             while True:
                 frame = await websocket.receive()
                 if frame["type"] == "websocket.disconnect":
-                    raise WebSocketDisconnect(frame.get("code", 1000))
+                    closed_by_page = frame.get("code", 1000)
+                    raise WebSocketDisconnect(closed_by_page)
                 text = frame.get("text")
                 if text is None:
                     size = len(frame.get("bytes") or b"")
@@ -181,7 +204,12 @@ def install(app: FastAPI, station) -> None:
                                                   "name": name, "control": station.control_state(cid)}))
             tasks = [asyncio.create_task(sender(), name="ws-sender"),
                      asyncio.create_task(receiver(), name="ws-receiver")]
-            done, _ = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            if tasks[1] in pending:
+                # the sender failed first (the page closed while telemetry was going out): the
+                # receiver reads how it closed, on purpose or dropped, before it is cancelled
+                more, _ = await asyncio.wait(pending, timeout=CLOSE_CODE_WAIT_S)
+                done |= more
             for t in done:
                 exc = t.exception()
                 if exc is not None and not isinstance(exc, WebSocketDisconnect):
@@ -193,6 +221,8 @@ def install(app: FastAPI, station) -> None:
                 with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError, Exception):
                     await t
             station.hub.unsubscribe(client.sub)
-            station.ws_clients.pop(cid, None)
-            station.ws_secrets.pop(secret, None)
-            station.lease.release(cid)
+            dropped = not refused and closed_by_page not in CLOSED_ON_PURPOSE
+            if not (dropped and role is Role.PILOT and station.ws_dropped(client, secret)):
+                station.ws_clients.pop(cid, None)
+                station.ws_secrets.pop(secret, None)
+                station.lease.release(cid)
