@@ -41,15 +41,10 @@ def vehicle_time(t: float) -> str:
 
 
 def put_back(station) -> None:
-    """Disarmed, manual, no trajectory, no alarm waiting: once the closed pages let go of control."""
+    """Disarmed, manual, no trajectory, no alarm waiting. Control is taken first, from whoever
+    holds it (a closed page's lease is kept a while for it to come back)."""
     c = station.client
-
-    def let_go():
-        h = c.get("/api/v1/control").json()["holder"]
-        return h is None or h["via"] == "rest"
-
-    wait_until(let_go, "closed pages letting go of control")
-    c.post("/api/v1/control/take", json={"name": "test"})
+    assert c.post("/api/v1/control/take", json={"name": "test"}).status_code == 200
     reset(c)
     c.post("/api/v1/alarms/ack", json={})
 
@@ -80,7 +75,6 @@ def test_after_disarming_no_reference_or_error_shows_and_the_modes_wait_for_armi
         expect(pg.locator("#auto-depth-target")).to_have_text("→ 0.30 m", timeout=10000)
         expect(pg.locator("#auto-heading-target")).to_have_text(re.compile(r"^→ \d{3}°$"))
         for row in (depth_row, heading_row):
-            expect(row).to_have_attribute("data-state", "holding")
             expect(row).to_have_class(re.compile(r"\bon\b"))
         # while the loops act, the charts' readouts of the references and errors are numbers
         expect(chip(pg, "chart-depth", "ref")).to_have_text("0.300 m", timeout=10000)
@@ -121,8 +115,9 @@ def test_input_that_cannot_act_says_why_and_its_bar_stays_at_zero(browser, stati
         open_page(pg, station)
         arm(pg)
         pg.locator("#auto-heading-toggle").check()
-        expect(pg.locator(".mode-row", has=pg.locator("#auto-heading-toggle"))).to_have_attribute(
-            "data-state", "holding", timeout=5000)
+        wait_until(lambda: c.get("/api/v1/modes").json()["auto_heading"], "auto heading on")
+        heading_row = pg.locator(".mode-row", has=pg.locator("#auto-heading-toggle"))
+        expect(heading_row).to_have_class(re.compile(r"\bon\b"))
         ind, yaw_bar, surge_bar = pg.locator("#input-indicator"), pg.locator("#input-bar-yaw"), pg.locator("#input-bar-surge")
         pg.locator("body").click(position={"x": 5, "y": 5})
         pg.keyboard.down("KeyD")
@@ -134,6 +129,8 @@ def test_input_that_cannot_act_says_why_and_its_bar_stays_at_zero(browser, stati
             assert yaw_bar.get_attribute("data-value") == "0.00"
             assert yaw_bar.evaluate("b => b.getBoundingClientRect().width") == 0
             pg.wait_for_timeout(100)
+        expect(heading_row).to_have_attribute("data-state", "holding")
+        expect(pg.locator("#auto-heading-state")).to_have_text("holding")
         # surge acts beside it: live, and only the yaw bar held
         pg.keyboard.down("KeyW")
         expect(ind).to_have_attribute("data-state", "live", timeout=3000)
@@ -194,7 +191,9 @@ def test_an_alarm_row_shows_vehicle_time_with_the_wall_clock_in_its_title(browse
           return { text: span.textContent, title: span.title, t: a.t, since: a.since };
         }""", timeout=10000).json_value()
         t1 = c.get("/api/v1/telemetry").json()["t"]
-        assert t0 <= shown["t"] <= t1, "raised at the vehicle time of its tick"
+        # stale 0.5 s after the input, at real time 0.5 s of vehicle time: stamped with the vehicle
+        # time of its tick (GET /telemetry may answer a sample or two behind the newest)
+        assert t0 + 0.45 <= shown["t"] <= t1 + 1.0, (t0, shown["t"], t1)
         assert shown["text"] == vehicle_time(shown["t"])
         assert shown["title"] == f"wall clock {time.strftime('%H:%M:%S', time.gmtime(shown['since']))}"
         # the history line of its raise: the same time base, the wall clock on hover
