@@ -147,11 +147,19 @@ def test_a_gain_typed_before_the_station_answers_is_kept(browser, station):
 
 @pytest.mark.slow
 def test_keyboard_input_is_live_then_stale(page):
-    page.locator("body").click(position={"x": 5, "y": 5})
-    page.keyboard.down("KeyW")
-    expect(page.locator("#input-indicator")).to_have_attribute("data-state", "live", timeout=3000)
-    page.keyboard.up("KeyW")
-    expect(page.locator("#input-indicator")).not_to_have_attribute("data-state", "live", timeout=5000)
+    # armed: disarmed, held input acts on nothing and says so ("held", tests/test_formats_browser.py)
+    page.locator("#arm-button").click()
+    page.locator("#arm-confirm").click()
+    expect(page.locator("#status-armed")).to_have_attribute("data-armed", "true", timeout=10000)
+    try:
+        page.locator("body").click(position={"x": 5, "y": 5})
+        page.keyboard.down("KeyW")
+        expect(page.locator("#input-indicator")).to_have_attribute("data-state", "live", timeout=3000)
+        page.keyboard.up("KeyW")
+        expect(page.locator("#input-indicator")).not_to_have_attribute("data-state", "live", timeout=5000)
+    finally:
+        page.locator("#arm-button").click()  # "Disarm", at once
+        expect(page.locator("#status-armed")).to_have_attribute("data-armed", "false", timeout=10000)
 
 
 @pytest.mark.slow

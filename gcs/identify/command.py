@@ -55,7 +55,8 @@ def start_manoeuvre(f, c) -> dict:
     for attr, ref in refs.items():
         setattr(core, attr, ref)
     f.record_event("identification_started",
-                   f"identification manoeuvre: {', '.join(p.axes)} around {p.depth_m:.2f} m and {fmt_heading(p.yaw_deg)}, "
+                   f"identification manoeuvre: {', '.join(p.axes)} around {p.depth_m:.2f} m and "
+                   f"{fmt_heading(p.yaw_deg)}, "
                    f"±{p.depth_amplitude_m:g} m, ±{p.yaw_amplitude_deg:g}°, {p.duration_s:g} s (seed {p.seed})")
     return {"axes": list(p.axes), "depth_m": p.depth_m, "yaw_deg": p.yaw_deg, "duration_s": p.duration_s,
             "t0": core.t}
