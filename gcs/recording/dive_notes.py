@@ -24,6 +24,7 @@ import os
 import unicodedata
 from pathlib import Path
 
+from gcs.recording.recovery import _fsync_dir as fsync_dir  # the salvage's own: one way to make a rename last
 from sim.errors import RangeError
 
 SUFFIX = ".note.json"
@@ -78,7 +79,7 @@ def write(folder: Path, rid: str, text: str, by: str) -> dict | None:
     path = note_file(folder, rid)
     if text == "":
         path.unlink(missing_ok=True)
-        _sync_folder(folder)
+        fsync_dir(folder)
         return None
     note = {"text": text, "updated": dt.datetime.now(dt.UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
             "by": by}
@@ -88,18 +89,10 @@ def write(folder: Path, rid: str, text: str, by: str) -> dict | None:
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
-    _sync_folder(folder)
+    fsync_dir(folder)
     return note
 
 
 def remove(folder: Path, rid: str) -> None:
     """The note goes with its dive."""
     note_file(folder, rid).unlink(missing_ok=True)
-
-
-def _sync_folder(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

@@ -23,6 +23,15 @@ import { auth, isLeaseConflict } from "./auth.js";
 
 const BASE = "/api/v1";
 
+/** Whether this page opens a websocket whose hello a command waits for (not the dive log's). */
+let helloExpected = true;
+
+/** For a page without a websocket (dives.html): its commands go out at once, as a script's
+ *  would, instead of waiting out whenIdentified's timeout for a hello that never comes. */
+export function withoutWebsocket() {
+  helloExpected = false;
+}
+
 /** Error carrying the HTTP status and the server's parsed `detail`. */
 export class ApiError extends Error {
   /**
@@ -87,7 +96,7 @@ export async function request(method, path, body, contentType) {
   }
   // A command from a page that is still connecting waits (briefly) for its websocket's hello,
   // so that it goes out as this dashboard's, not as an anonymous script's.
-  if (method !== "GET") await auth.whenIdentified();
+  if (method !== "GET" && helloExpected) await auth.whenIdentified();
   let res;
   try {
     res = await auth.fetch(BASE + path, init);

@@ -9,7 +9,7 @@
 // Downloads go through a one-use ticket (GET .../ticket, then the browser's own download of
 // /api/v1/downloads/...), so the token never appears in a URL (gcs/server/api/tickets.py).
 
-import { request } from "./api.js";
+import { request, withoutWebsocket } from "./api.js";
 import { chooseDive, choiceOf } from "./dive_choice.js";
 import { NoteView } from "./dive_note.js";
 import { $, el, toast } from "./dom.js";
@@ -454,5 +454,6 @@ export class DiveLog {
   }
 }
 
+withoutWebsocket(); // this page has none: DISARM, replay, delete and notes go out at once
 window.diveLog = new DiveLog();
 window.liveDisarm = new LiveDisarm();

@@ -31,7 +31,8 @@ from gcs.server.auth import LoginThrottle, Role, Tokens
 
 OPEN_PATHS = {"/api/v1/health"}
 #: downloads by one-use ticket, which is their credential (gcs/server/api/tickets.py): a
-#: browser's download cannot send the token in a header, and in the URL it would leak
+#: browser's download cannot send the token in a header, and in the URL it would leak. They
+#: need no token; every other check of the gate still applies to them.
 OPEN_PREFIXES = ("/api/v1/downloads/",)
 #: what needs a token: the API, and the 3D view relayed from viser (gcs/server/api/view3d_proxy.py)
 GUARDED_PREFIXES = ("/api/", "/view3d")
@@ -124,8 +125,9 @@ class SecurityMiddleware:
         if kind not in ("http", "websocket"):
             return await self.app(scope, receive, send)
         path = scope["path"]
-        if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS or path.startswith(OPEN_PREFIXES):
+        if not path.startswith(GUARDED_PREFIXES) or path in OPEN_PATHS:
             return await self.app(scope, receive, send)
+        ticketed = path.startswith(OPEN_PREFIXES)  # no token, and every other check of the gate
         who = client_address(scope)
         twice = credentials_sent_twice(scope)
         if twice is not None:  # which one counts would be a guess; none is made
@@ -133,7 +135,7 @@ class SecurityMiddleware:
                 twice[0], f"{twice[1]} times", f"{twice[0]} was sent {twice[1]} times: send one credential, once"))
         token = presented_token(scope)
         role = self.tokens.role_of(token)
-        if role is None:
+        if role is None and not ticketed:
             # a valid token is never refused for failures that were not its own; only requests
             # that would fail anyway wait out their address's lockout
             wait = self.throttle.retry_after(who)
