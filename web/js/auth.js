@@ -1,7 +1,7 @@
 // @ts-check
 // Who this dashboard is to the station: the token, the pilot label, the websocket's client id,
 // the role (pilot | observer) and the control lease. The one place that knows about tokens:
-// api.js, socket.js, replay.js, dives.js and the access UI (access.js) all ask this module.
+// api.js, socket.js, viewer.js and the access UI (access.js) all ask this module.
 //
 // The station prints login URLs `http://HOST:PORT/?token=TOKEN`. On load the token is moved from
 // the address bar into sessionStorage (`gcs-token`, this tab only) and the URL is rewritten
@@ -417,7 +417,8 @@ export class AuthState {
   }
 
   /**
-   * Same link with ?token= (downloads, which cannot send headers).
+   * Same link with ?token= (the 3D view's frame, which cannot send headers; a dive's download
+   * uses a one-use ticket instead, so the token stays out of its URL: dives.js).
    * @param {string} url
    * @returns {string}
    */
