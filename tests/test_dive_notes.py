@@ -204,3 +204,21 @@ def test_a_note_outlives_the_server_and_goes_with_its_dive(station, folder):
         assert (folder / f"{LONG}.note.json").exists()
     finally:
         again.stop()
+
+
+def test_a_link_named_like_a_note_is_neither_read_nor_written_through(tmp_path):
+    from gcs.recording.library import DiveLibrary
+
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    rid = synthetic_dive(folder, 10).stem
+    outside = tmp_path / "outside.json"
+    outside.write_text('{"text": "a secret elsewhere"}')
+    (folder / f"{rid}.note.json").symlink_to(outside)
+    (folder / f"{rid}.note.json.writing").symlink_to(outside)
+    lib = DiveLibrary(folder)
+    assert lib.note(rid) is None and lib.list()[0]["note"] is None
+    assert lib.set_note(rid, "mine", "test")["text"] == "mine"
+    assert outside.read_text() == '{"text": "a secret elsewhere"}'
+    assert not (folder / f"{rid}.note.json").is_symlink() and lib.note(rid)["text"] == "mine"
+    assert sorted(p.name for p in folder.iterdir()) == [f"{rid}.mcap", f"{rid}.note.json"]

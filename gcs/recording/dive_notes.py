@@ -21,6 +21,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import os
+import stat
 import unicodedata
 from pathlib import Path
 
@@ -63,8 +64,11 @@ def read(folder: Path, rid: str) -> dict | None:
     """The note of dive ``rid`` (``{"text", "updated", "by"}``), or None when it has none. A side
     file that does not read as a note (edited by hand, say) counts as none rather than failing
     the dive list."""
+    path = note_file(folder, rid)
     try:
-        data = json.loads(note_file(folder, rid).read_text(encoding="utf-8"))
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None  # a link named like a note is none: the folder never leads out of itself
+        data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     if not isinstance(data, dict) or not isinstance(data.get("text"), str):
@@ -84,11 +88,13 @@ def write(folder: Path, rid: str, text: str, by: str) -> dict | None:
     note = {"text": text, "updated": dt.datetime.now(dt.UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
             "by": by}
     tmp = path.with_name(path.name + ".writing")
-    with open(tmp, "w", encoding="utf-8") as f:
+    tmp.unlink(missing_ok=True)  # a left-over (or a link put there): never written through
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+    with open(fd, "w", encoding="utf-8") as f:
         json.dump(note, f, ensure_ascii=False)
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)
+    os.replace(tmp, path)  # replaces a link named like the note, never what it points at
     fsync_dir(folder)
     return note
 
