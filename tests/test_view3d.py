@@ -415,3 +415,21 @@ def test_close_stops_thread_and_frees_port():
         s.listen()
     v.close()  # idempotent
     v.update(sample())  # ignored after close
+
+
+def test_the_vehicle_is_a_body_and_the_labels_are_readable(view):
+    """The hull is drawn as translucent faces with its outline (a wireframe alone read as an
+    empty box in a small card), the labels at 1.6 times viser's size, and the first camera close
+    enough that the 0.75 m hull spans a good part of the view."""
+    from gcs.server.view3d.scene import HULL_OPACITY, LABEL_SCALE
+
+    s = view.scene
+    assert s.hull.wireframe is True and s.hull_faces.wireframe is False
+    assert s.hull_faces.opacity == HULL_OPACITY == 0.35
+    assert tuple(s.hull_faces.dimensions) == tuple(s.hull.dimensions) == (0.75, 0.55, 0.45)
+    assert all(lbl.font_screen_scale == LABEL_SCALE == 1.6 for lbl in s.depth_labels)
+    cam = np.asarray(view.server.initial_camera.position)
+    target = np.asarray(view.server.initial_camera.look_at)
+    # |(-1.6, 1.3, 0.85)| = 2.23 m from what it looks at (it was |(-2.2, 2.0, 1.7)| = 3.42 m):
+    # the 0.75 m hull subtends 2·atan(0.375/2.23) = 19° of the view, not 12.5°
+    assert np.linalg.norm(cam - target) == pytest.approx(2.23, abs=0.005)

@@ -45,6 +45,11 @@ TRAIL_GAP_S = 2.0
 FOLLOW_DEADBAND_M = 0.02
 #: Depth scale tick spacing (m).
 SCALE_STEP_M = 0.25
+#: Labels (compass, depth scale) at this multiple of viser's screen size: readable in the
+#: dashboard's card, which is a few hundred pixels wide.
+LABEL_SCALE = 1.6
+#: The hull's faces: see-through enough for the thrusters inside, solid enough to read as a body.
+HULL_OPACITY = 0.35
 _TRAIL_RGB = (255, 140, 0)
 _WATER_RGB = (60, 140, 220)
 _THRUSTER_RADIUS_M = 0.035
@@ -130,8 +135,9 @@ class Scene:
         # The conversion in ned_to_viser_pose assumes a z-up world; say so explicitly rather
         # than rely on viser's default.
         scene.set_up_direction("+z")
-        self.server.initial_camera.position = (-2.2, 2.0, 1.2)
-        self.server.initial_camera.look_at = (0.0, 0.0, -0.5)
+        # close enough that the vehicle fills a good part of a small card, from above and behind
+        self.server.initial_camera.position = (-1.6, 1.3, 0.4)
+        self.server.initial_camera.look_at = (0.0, 0.0, -0.45)
 
         north, east = g.pool_size_m
         # Water surface: a translucent double-sided quad at depth 0 (viser z = 0).
@@ -164,16 +170,20 @@ class Scene:
                 position=(0.0, 0.0, -float(g.floor_depth_m)),
             )
         # Compass hints: +x is north, -y is east in this world.
-        scene.add_label("/pool/north", "N", position=(hx, 0.0, 0.02))
-        scene.add_label("/pool/east", "E", position=(0.0, -hy, 0.02))
+        scene.add_label("/pool/north", "N", position=(hx, 0.0, 0.02), font_screen_scale=LABEL_SCALE)
+        scene.add_label("/pool/east", "E", position=(0.0, -hy, 0.02), font_screen_scale=LABEL_SCALE)
 
         # The vehicle: a frame carrying the hull and thrusters as children, so one pose update
         # moves them all.
         self.vehicle = scene.add_frame("/vehicle", axes_length=0.25, axes_radius=0.01)
-        # The frame as its outline, so the thrusters inside it stay visible; the buoyancy
-        # block as a solid slab on top (z up in viser: the body's -z).
+        # The frame as translucent faces and its outline, so it reads as a body and the
+        # thrusters inside it stay visible; the buoyancy block as a solid slab on top (z up in
+        # viser: the body's -z).
         self.hull = scene.add_box(
             "/vehicle/hull", color=_HULL_RGB, dimensions=g.hull_size_m, wireframe=True
+        )
+        self.hull_faces = scene.add_box(
+            "/vehicle/hull_faces", color=_HULL_RGB, dimensions=g.hull_size_m, opacity=HULL_OPACITY
         )
         block_size, block_centre = g.buoyancy_block()
         self.buoyancy = scene.add_box(
@@ -254,7 +264,8 @@ class Scene:
         )
         self.depth_labels = tuple(
             self.server.scene.add_label(f"/pool/depth_scale/{i}", f"{d:.2f} m",
-                                        position=(x, y + 0.02, -d), anchor="center-left")
+                                        position=(x, y + 0.02, -d), anchor="center-left",
+                                        font_screen_scale=LABEL_SCALE)
             for i, d in enumerate(ticks)
         )
 
