@@ -123,6 +123,11 @@ def test_input_that_cannot_act_says_why_and_its_bar_stays_at_zero(pg, station):
     wait_until(lambda: c.get("/api/v1/modes").json()["auto_heading"], "auto heading on")
     heading_row = pg.locator(".mode-row", has=pg.locator("#auto-heading-toggle"))
     expect(heading_row).to_have_class(re.compile(r"\bon\b"))
+    # a heading set-point typed as -45 is the heading 315, and the field says so once taken
+    pg.locator("#setpoint-yaw").fill("-45")
+    pg.locator("#setpoint-yaw-send").click()
+    expect(pg.locator("#setpoint-yaw")).to_have_value("315", timeout=5000)
+    expect(pg.locator("#auto-heading-target")).to_have_text("→ 315°", timeout=5000)
     ind = pg.locator("#input-indicator")
     yaw_bar, surge_bar = pg.locator("#input-bar-yaw"), pg.locator("#input-bar-surge")
     pg.locator("body").click(position={"x": 5, "y": 5})

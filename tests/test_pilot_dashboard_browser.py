@@ -239,7 +239,9 @@ def test_one_heading_format_units_and_time_ticks(browser, station):
         expect(pg.locator("#auto-heading-target")).to_have_text("→ 270°", timeout=5000)
         expect(pg.locator("#heading-readout")).to_have_text(re.compile(r"^\d{3}°$"))
         expect(pg.locator("#depth-readout")).to_have_text(re.compile(r"^-?\d\.\d{3} m$"))
-        expect(pg.locator("#auto-depth-target")).to_have_text(re.compile(r"^→ \d\.\d\d m$"))
+        expect(pg.locator("#auto-depth-target")).to_have_text("—")  # manual depth: no target acts
+        command(pg, "window.gcs.flight.setMode('auto_depth', true)")
+        expect(pg.locator("#auto-depth-target")).to_have_text(re.compile(r"^→ \d\.\d\d m$"), timeout=5000)
         assert re.fullmatch(r"\d{3}°", pg.locator("#compass .cp-readout").text_content())
         # the charts' own tick formatters: time with one decimal where a tick needs it, and
         # headings as headings
