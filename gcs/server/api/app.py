@@ -34,6 +34,7 @@ from gcs.server.api.errors import (
     unprocessable,
     validation_error_handler,
 )
+from gcs.server.api.history import install as install_history_api
 from gcs.server.api.identification import install as install_identification_api
 from gcs.server.api.missions import install as install_mission_api
 from gcs.server.api.recordings import install as install_recording_api
@@ -217,6 +218,7 @@ def create_app(station: Station, web_dir: Path = WEB_DIR) -> FastAPI:
     install_tuning_api(app, station)  # /api/v1/tuning, /api/v1/gains/user-presets (gcs/server/api/tuning.py)
     install_vehicle_api(app, station)  # /api/v1/vehicle/mode: a MAVLink vehicle's own mode (gcs/server/api/vehicle.py)
     install_alarm_api(app, station)  # /api/v1/alarms (gcs/server/api/alarms.py)
+    install_history_api(app, station)  # /api/v1/telemetry/history, /api/v1/replay/overview (gcs/server/api/history.py)
     install_mission_api(app, station)  # /api/v1/missions (gcs/server/api/missions.py)
     install_identification_api(app, station)  # /api/v1/identification, /api/v1/model (gcs/server/api/identification.py)
     install_view3d(app, station)  # /view3d/: the viser 3D view behind the tokens (gcs/server/api/view3d_proxy.py)
