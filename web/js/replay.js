@@ -3,14 +3,17 @@
 //
 // While the station replays a recorded dive (POST /api/v1/replay), the websocket carries the
 // recorded samples, each with a `replay` object in its data ({recording, time_s, duration_s,
-// playing, speed}); status messages say `mode: "replay"`. The dashboard's charts and instruments
-// show those samples exactly as they show live ones. This module:
+// playing, speed}); status messages say `mode: "replay"`. The instruments show those samples
+// as they show live ones; the charts are told of the mode and the position (js/charts.js: dive
+// time, the whole dive with a cursor at the position). This module:
 //   * shows the banner (transport: play/pause, step, scrub bar, speed; back to live),
 //   * makes the command panels inert (the station refuses commands with 409 anyway) and keeps
 //     the pilot's keys from being sent; the alarm panel and the status bar's DISARM stay live
 //     (disarm is the one command allowed during replay; js/safety.js),
-//   * keeps live and recorded samples from mixing in the chart history: on a mode switch or a
-//     seek the history is cleared, and a sample of the other mode is dropped.
+//   * keeps live and recorded samples from mixing in the chart history: a sample of the other
+//     mode is dropped; on a mode switch the history starts again from the station's (the live
+//     history, or the dive before the position), and on a seek the window before the new
+//     position is read from the dive (the whole-dive charts keep their data, their cursor moves).
 //
 // Loaded by index.html after main.js; it only uses main.js's `window.gcs` handle.
 //
@@ -134,9 +137,13 @@ export class ReplayUi {
       }
       if (!rp && this.active) return;
       if (rp) {
-        if (this.lastTime !== null && Math.abs(rp.time_s - this.lastTime) > 1.0) store.clear();
+        const jumped = this.lastTime !== null && Math.abs(rp.time_s - this.lastTime) > 1.0;
+        if (jumped) store.clear(); // a seek: the window before the new position comes from the dive
         this.lastTime = rp.time_s;
         this.onReplaySample(rp, s.t);
+        push(s);
+        if (jumped) this.gcs.charts.fillDiveWindow(rp.time_s);
+        return;
       }
       push(s);
     };
@@ -150,6 +157,8 @@ export class ReplayUi {
         if (r.sample) this.gcs.store.push({ ...r.sample, replay: { ...r.replay } });
       } else if (this.active) {
         this.leave();
+      } else {
+        this.gcs.charts.showLive(); // the station's history first: the charts are full at once
       }
     } catch { /* the status will tell */ }
   }
@@ -178,6 +187,7 @@ export class ReplayUi {
       document.body.classList.add("replay-mode");
       for (const sel of INERT_SELECTORS) document.querySelector(sel)?.setAttribute("inert", "");
       this.banner.hidden = false;
+      this.gcs.charts.showReplay(state);
     }
     this._render(state);
   }
@@ -191,6 +201,7 @@ export class ReplayUi {
     document.body.classList.remove("replay-mode");
     for (const sel of INERT_SELECTORS) document.querySelector(sel)?.removeAttribute("inert");
     this.banner.hidden = true;
+    this.gcs.charts.showLive();
   }
 
   /**
@@ -199,6 +210,7 @@ export class ReplayUi {
    */
   onReplaySample(rp, t) {
     this._render({ ...this.state, ...rp });
+    this.gcs.charts.setPosition(rp.time_s);
     if (typeof t === "number") $("replay-t").textContent = `recorded t ${t.toFixed(2)} s`;
   }
 
@@ -207,6 +219,9 @@ export class ReplayUi {
     if (!state) return;
     this.state = state;
     this.replayOnly = !!state.replay_only || this.replayOnly;
+    // another dive put on show; the position comes from the samples and the controls' answers
+    // (a status may be older than the sample last shown)
+    if (this.active) this.gcs.charts.showReplay({ recording: state.recording });
     $("replay-title").textContent = state.recording ?? "—";
     const play = $("replay-play");
     play.textContent = state.playing ? "Pause" : "Play";
@@ -259,7 +274,10 @@ export class ReplayUi {
     try {
       const r = /** @type {ReplayAnswer | null} */ (await request("POST", "/replay/control", body));
       err.textContent = "";
-      if (r?.replay) this._render({ ...r.replay, playing: r.replay.playing });
+      if (r?.replay) {
+        this._render({ ...r.replay, playing: r.replay.playing });
+        this.gcs.charts.setPosition(r.replay.time_s);
+      }
     } catch (e) {
       err.textContent = e.message;
     }

@@ -6,6 +6,18 @@ import { shownSample } from "./acting.js";
 
 /** @typedef {import("../types/wire").Sample} Sample */
 
+/**
+ * The time a sample is charted at: vehicle time live (`t`, since the station started), dive
+ * time in replay (`replay.time_s`, since the dive's first sample: the replay's position), so
+ * the charts and the replay bar read one clock.
+ * @param {Sample} s
+ * @returns {number}
+ */
+export function chartTime(s) {
+  const rt = s.replay?.time_s;
+  return typeof rt === "number" && Number.isFinite(rt) ? rt : s.t ?? NaN;
+}
+
 /** Scalar fields kept for the charts (thrust_n is split into thrust0..thrust5). */
 /** @typedef {typeof COLUMNS[number]} Column */
 export const COLUMNS = /** @type {const} */ ([
@@ -51,15 +63,22 @@ export class TelemetryStore {
   push(s) {
     if (!s || typeof s.t !== "number") return;
     const now = performance.now();
+    const t = chartTime(s);
     if (this.size > 0) {
       const lastT = this.cols.t[(this.head - 1 + this.capacity) % this.capacity];
-      if (s.t < lastT - 0.5) this.clear(); // the station restarted: start a new history
-      else if (s.t <= lastT) { this._accept(s, now); return; } // duplicate (REST + ws)
+      if (t < lastT - 0.5) {
+        // Older than what is held. A live sample that was on its way longer than the ones after it
+        // (the REST answer of a page still loading, behind the websocket's) is dropped: it is not
+        // news, and it is no reason to throw the history away. Otherwise the station restarted
+        // (its time starts again): a new history.
+        if (!s.replay && !this.latest?.replay && (s.wall_time ?? Infinity) < (this.latest?.wall_time ?? -Infinity)) return;
+        this.clear();
+      } else if (t <= lastT) { this._accept(s, now); return; } // duplicate (REST + ws)
     }
     const i = this.head;
     const c = this.cols;
     const shown = shownSample(s);
-    c.t[i] = s.t;
+    c.t[i] = t;
     c.depth_m[i] = num(s.depth_m);
     c.depth_ref_m[i] = num(shown.depth_ref_m);
     c.depth_err_m[i] = num(shown.depth_err_m);
@@ -73,6 +92,43 @@ export class TelemetryStore {
     this.head = (i + 1) % this.capacity;
     this.size = Math.min(this.capacity, this.size + 1);
     this._accept(s, now);
+  }
+
+  /**
+   * Put older samples (oldest first, `t` in chart time: the station's history) before the ones
+   * held. Those not older than the oldest held are left out, so nothing is doubled, and the
+   * newest stay when the ring is full. No listener hears of them: they are history, not news.
+   * @param {Sample[]} older
+   * @returns {number} how many were added
+   */
+  prepend(older) {
+    const first = this.size ? this.firstT() : Infinity;
+    let n = 0;
+    while (n < older.length && (older[n].t ?? NaN) < first) n++;
+    const room = Math.min(n, this.capacity - this.size);
+    if (room <= 0) return 0;
+    const merged = new TelemetryStore(this.capacity);
+    for (const s of older.slice(n - room, n)) merged.push(s);
+    const added = merged.size;
+    merged._append(this);
+    this.cols = merged.cols;
+    this.head = merged.head;
+    this.size = merged.size;
+    return added;
+  }
+
+  /**
+   * Copy another store's rows after these, as they are (already in chart time).
+   * @param {TelemetryStore} other
+   */
+  _append(other) {
+    const cap = other.capacity;
+    const start = (other.head - other.size + cap) % cap;
+    for (let j = 0; j < other.size; j++) {
+      for (const c of COLUMNS) this.cols[c][this.head] = other.cols[c][(start + j) % cap];
+      this.head = (this.head + 1) % this.capacity;
+    }
+    this.size = Math.min(this.capacity, this.size + other.size);
   }
 
   /**
