@@ -120,7 +120,7 @@ def test_the_manoeuvre_state_ends_with_the_disarm_and_the_picker_follows_its_div
         arm_and_hold_depth(page, 0.5)
         page.click("#tab-model")
         page.fill("#model-depth", "0.6")
-        page.fill("#model-duration", "60")
+        page.fill("#model-duration", "600")  # long enough to be flying when the page disarms, however slow the machine
         page.click("#model-start")
         msg = page.locator("#model-start-message")
         expect(msg).to_have_attribute("data-state", "flying", timeout=10000)
