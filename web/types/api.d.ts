@@ -790,6 +790,48 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/v1/telemetry/history": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Telemetry History
+         * @description The last ``seconds`` of live telemetry, decimated to the charts' rate (1 to 300 s).
+         */
+        get: operations["telemetry_history_api_v1_telemetry_history_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/v1/replay/overview": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Replay Overview
+         * @description The dive on show between ``from_s`` and ``to_s`` (default: all of it) in about
+         *     ``points`` rows: the first sample of each (to_s - from_s) / points seconds, and the last
+         *     sample at or before ``to_s``.
+         */
+        get: operations["replay_overview_api_v1_replay_overview_get"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/v1/missions/schema": {
         parameters: {
             query?: never;
@@ -6895,6 +6937,202 @@ export interface operations {
                         detail?: string | Record<string, never>[];
                     };
                 };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    telemetry_history_api_v1_telemetry_history_get: {
+        parameters: {
+            query?: {
+                seconds?: string;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description another pilot holds control, replay is on, or the link is not the simulator */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description request body too large */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description refused input: field, value and allowed range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+        };
+    };
+    replay_overview_api_v1_replay_overview_get: {
+        parameters: {
+            query?: {
+                points?: string;
+                from_s?: string | null;
+                to_s?: string | null;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": unknown;
+                };
+            };
+            /** @description malformed request body (not JSON) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description missing or wrong token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description an observer token commands nothing */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        detail?: string | Record<string, never>[];
+                    };
+                };
+            };
+            /** @description the station is live */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
             /** @description request body too large */
             413: {
