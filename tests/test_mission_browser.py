@@ -94,7 +94,7 @@ def test_load_check_start_pause_resume_abort(page, station, tmp_path):
     expect(page.locator("#mission-reason")).to_have_text("aborted by a pilot; hold")
     expect(page.locator("#mission-abort")).to_be_disabled()
     assert client(station).mission()["outcome"] == "aborted"
-    page.click("#arm-button")  # disarm at once: an armed vehicle's arm button disarms (the page holds control)
+    page.click("#disarm-button")  # the status bar's DISARM (the Mission tab's workbench folds the flight card away)
     expect(page.locator("#status-armed")).to_have_attribute("data-armed", "false", timeout=10000)
     # the dive log says which mission the dive flew, and how it ended
     page.goto(station.page_url("/dives.html"))

@@ -8,6 +8,7 @@
 
 import { request } from "./api.js";
 import { $, el } from "./dom.js";
+import { LeaseFolder, foldLine } from "./lease_history.js";
 import { fmtVehicleTime, fmtWallClock } from "./format.js";
 
 const POLL_MS = 1000;
@@ -43,6 +44,7 @@ export class AlarmPanel {
     this.rows = [];
     this.afterAlarm = 0;
     this.afterEvent = 0;
+    this.leases = new LeaseFolder(); // one line for a pilot's repeated lease moves
     this.beeps = 0;
     /** @type {AudioContext | null} */
     this.audio = null;
@@ -87,11 +89,13 @@ export class AlarmPanel {
 
   /** @param {HistoryLine} line */
   _historyLine({ wall, t, severity, text }) {
+    const run = this.leases.add(text, wall);
     const n = Number(this.history.dataset.count || 0) + 1;
     this.history.dataset.count = String(n);
     const item = el("li", { class: `hist hist-${severity || "info"}`, "data-testid": `history-${n}` },
       timeSpan("hist-time mono muted", t, wall), " ", el("span", { text }));
     this.history.prepend(item);
+    if (run) foldLine(item, run);
     while (this.history.childElementCount > HISTORY_MAX) /** @type {Element} */ (this.history.lastElementChild).remove();
   }
 

@@ -12,6 +12,8 @@
 
 import { request } from "./api.js";
 import { $, el } from "./dom.js";
+import { fmtSig } from "./format.js";
+import { fieldNumber, showNumber } from "./number_field.js";
 
 /** @typedef {import("../types/wire").GuidedSession} GuidedSession */
 /** @typedef {import("../types/wire").GuidedIn} GuidedIn */
@@ -34,7 +36,7 @@ const api = {
 /** @type {{[phase: string]: string}} */
 const PHASE_NAMES = { raise_b_p: "raise b_p", raise_b_d: "raise b_d", mu_p: "adjust μ_p", done: "done" };
 /** @param {number | null | undefined} v */
-const n3 = (v) => (v === null || v === undefined || !Number.isFinite(v) ? "—" : Number(v.toPrecision(3)).toString());
+const n3 = (v) => fmtSig(v, 3);
 
 /**
  * The detection rule in words, from the session's own parameters.
@@ -85,7 +87,7 @@ export class GuidedPanel {
     /** @type {number | undefined} */
     let value;
     if (action === "accept" && this.session?.proposal?.field) {
-      const typed = Number(input("guided-value").value);
+      const typed = fieldNumber(input("guided-value")); // the whole proposed value unless another was typed
       if (input("guided-value").value.trim() !== "" && typed !== this.session.proposal.value) value = typed;
     }
     try {
@@ -133,7 +135,7 @@ export class GuidedPanel {
       $("guided-why").textContent = `${PHASE_NAMES[p.phase]}: ${p.why}`;
       $("guided-field").textContent = p.field ?? "";
       $("guided-value").hidden = !p.field;
-      if (!valueFocused && JSON.stringify(p) !== prevProposal) input("guided-value").value = String(p.value ?? "");
+      if (!valueFocused && JSON.stringify(p) !== prevProposal) showNumber(input("guided-value"), p.value);
     }
     const live = /** @type {HTMLProgressElement} */ ($("guided-live"));
     live.max = s.live?.duration_s ?? 1;

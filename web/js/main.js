@@ -20,6 +20,7 @@ import { StatusBar } from "./status_bar.js";
 import { FlightControls } from "./flight.js";
 import { Viewer } from "./viewer.js";
 import { MavlinkVehicle } from "./vehicle_mavlink.js";
+import { Workbench } from "./workbench.js";
 
 /** @typedef {import("../types/wire").Status} Status */
 /** @typedef {import("../types/wire").Sample} Sample */
@@ -46,6 +47,8 @@ const compass = new Compass(/** @type {SVGSVGElement} */ (/** @type {unknown} */
 const attitude = new AttitudeIndicator(/** @type {SVGSVGElement} */ (/** @type {unknown} */ ($("attitude"))));
 // Login overlay, role badge, control lease; disables the command controls when they may not be used.
 const access = new AccessUi({ socket, pilot });
+// The research tabs open across the window beside a strip with DISARM (js/workbench.js).
+const workbench = new Workbench(() => { window.gcs.safety?.disarm("strip"); });
 
 // Debug/test handle (read-only use): window.gcs.store, window.gcs.socket, ...
 window.gcs = { store, socket, charts, gains, trajectory, pilot, disturbance, flight, auth, access, get status() { return status; } };
@@ -88,6 +91,7 @@ function onSample(s) {
     flight.setArmed(!!s.armed);
     statusBar.setArmed(!!s.armed);
   }
+  workbench.readouts(s);
   if (!instrumentsDirty) {
     instrumentsDirty = true;
     requestAnimationFrame(drawInstruments);
@@ -233,6 +237,7 @@ setInterval(() => { if (!document.hidden && !auth.loginNeeded) gains.poll(); }, 
 
 /** @param {string} name */
 function selectTab(name) {
+  workbench.show(name);
   for (const t of ["gains", "trajectory", "disturbance"]) {
     $(`tab-${t}`).setAttribute("aria-selected", String(t === name));
     $(`panel-${t}`).hidden = t !== name;
@@ -249,6 +254,14 @@ $("chart-pause").addEventListener("click", () => {
   $("chart-pause").textContent = p ? "Resume" : "Pause";
 });
 $("depth-range").addEventListener("change", (e) => depthGauge.setRangeMode(/** @type {HTMLSelectElement} */ (e.target).value));
+
+// The alarm history opens over what is below the panel (css/layout.css: the panel never grows):
+// a press anywhere else closes it, so it does not stay over the tab bar.
+document.addEventListener("pointerdown", (e) => {
+  const box = /** @type {HTMLDetailsElement | null} */ (document.querySelector(".alarm-history-box[open]"));
+  const over = box && getComputedStyle($("alarm-history")).position === "absolute"; // not in the workbench's strip
+  if (over && !box.contains(/** @type {Node} */ (e.target))) box.open = false;
+});
 
 const help = $("help-overlay");
 const toggleHelp = (show = help.hidden) => { help.hidden = !show; };

@@ -9,6 +9,7 @@
 
 import { request, ApiError } from "./api.js";
 import { $, el, flash } from "./dom.js";
+import { fmtQty } from "./format.js";
 
 /** @typedef {import("../types/wire").MissionRun} MissionRun */
 /** @typedef {import("../types/wire").MissionsAnswer} MissionsAnswer */
@@ -25,11 +26,11 @@ const IDLE_POLL_MS = 3000;
 const YAML = /\.ya?ml$/i;
 
 /**
- * Text for a number of seconds: "12.3 s", "—" when unknown.
+ * Text for a number of seconds: "12.3 s", "—" when unknown (the dashboard's quantity format).
  * @param {unknown} x
  */
 export function secs(x) {
-  return typeof x === "number" && Number.isFinite(x) ? `${x.toFixed(1)} s` : "—";
+  return fmtQty(typeof x === "number" ? x : null, 1, "s");
 }
 
 /**

@@ -19,6 +19,7 @@
 import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
 import { request } from "./api.js";
 import { $, el, flash } from "./dom.js";
+import { fmtSig } from "./format.js";
 import { GuidedPanel } from "./guided.js";
 import { FIELDS, gainDiff, specFromForm, topCandidates } from "./tuning_model.js";
 
@@ -74,10 +75,13 @@ export const tuningApi = {
 };
 
 /**
+ * A gain or a metric at `d` significant digits; a gain d = null is ∞ (the linear law).
  * @param {number | null | undefined} v
  * @param {number} [d] significant digits
  */
-const num = (v, d = 4) => (v === null || v === undefined ? "∞" : Number.isFinite(v) ? (Math.abs(v) >= 1e4 ? v.toFixed(0) : Number(v.toPrecision(d)).toString()) : "—");
+const num = (v, d = 4) => (v === null || v === undefined ? "∞" : Math.abs(v) >= 10 ** d ? v.toFixed(0) : fmtSig(v, d));
+/** The whole value, for a title. @param {number | null | undefined} v */
+const whole = (v) => (v === null || v === undefined ? "∞" : String(v));
 
 /** @param {number | null | undefined} s */
 function fmtEta(s) {
@@ -274,10 +278,11 @@ export class TuningPanel {
     this.candidates.forEach((c, i) => {
       const radio = el("input", { type: "radio", name: "tuning-pick", id: `tuning-pick-${i}`, checked: i === 0 });
       radio.addEventListener("change", () => this.pick(i));
-      const desc = axes.map((a) => `${a}: ${FIELDS.map((f) => `${f}=${num(c.gains[a][f], 3)}`).join(" ")}`).join("; ");
+      /** @param {(v: number | null | undefined, d?: number) => string} f */
+      const gains = (f) => axes.map((a) => `${a}: ${FIELDS.map((g) => `${g}=${f(c.gains[a][g], 3)}`).join(" ")}`).join("; ");
       rows.push(el("tr", { "data-testid": `tuning-candidate-${i}`, "data-objective": String(c.objective) },
-        el("td", {}, radio), el("td", { class: "small", text: `#${c.trial} ${desc}` }),
-        el("td", { class: "mono", text: num(c.objective) }), ...metricCells(`c${i}`)));
+        el("td", {}, radio), el("td", { class: "small tuning-gains", text: `#${c.trial} ${gains(num)}`, title: gains(whole) }),
+        el("td", { class: "mono", text: num(c.objective), title: whole(c.objective) }), ...metricCells(`c${i}`)));
     });
     table("tuning-candidates").tBodies[0].replaceChildren(...rows);
   }
@@ -326,7 +331,8 @@ export class TuningPanel {
     try { this.current = await tuningApi.gains(); } catch { /* keep the last known */ }
     const rows = gainDiff(this.current, c.gains, /** @type {TuneResult} */ (this.result).spec.axes);
     table("tuning-diff-table").tBodies[0].replaceChildren(...rows.map((r) => el("tr", { class: r.changed ? "changed" : "" },
-      el("td", { text: `${r.axis} ${r.field}` }), el("td", { class: "mono", text: num(r.from, 6) }), el("td", { class: "mono", text: num(r.to, 6) }))));
+      el("td", { text: `${r.axis} ${r.field}` }), el("td", { class: "mono", text: num(r.from), title: whole(r.from) }),
+      el("td", { class: "mono", text: num(r.to), title: whole(r.to) }))));
     $("tuning-diff").hidden = false;
   }
 
