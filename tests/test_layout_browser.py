@@ -35,13 +35,16 @@ def rig(tmp_path_factory):
     """A station on a virtual board: killing the board is a critical alarm (link_lost) that
     clears when a new one answers on the same path."""
     path = str(tmp_path_factory.mktemp("pty") / "vehicle")
-    dev = DeviceProcess("--initial-depth", "0.3", symlink=path)
-    station = StationProcess("--link", f"serial:{path}", "--recordings",
-                             str(tmp_path_factory.mktemp("rec")), time_scale=1.0)
-    r = {"path": path, "device": dev, "station": station}
-    yield r
-    station.stop()
-    r["device"].stop()
+    r = {"path": path, "device": DeviceProcess("--initial-depth", "0.3", symlink=path)}
+    try:  # the board is stopped even when the station does not start
+        r["station"] = StationProcess("--link", f"serial:{path}", "--recordings",
+                                      str(tmp_path_factory.mktemp("rec")), time_scale=1.0)
+        try:
+            yield r
+        finally:
+            r["station"].stop()
+    finally:
+        r["device"].stop()  # the one in use: a test may have put a new one in
 
 
 @pytest.fixture(scope="module")
