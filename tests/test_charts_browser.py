@@ -134,17 +134,6 @@ def test_a_reload_draws_the_telemetry_from_before_it_at_once(watching, station):
     assert no_gap_no_duplicate(pg) <= 0.25
 
 
-def test_a_second_observer_has_a_full_window_at_once(browser, station, watching):
-    with new_page(browser) as second:
-        station.wait_for(lambda s: s["t"] >= 32.0, timeout=40.0)  # more than the 30 s window since the start
-        open_observer(second, station)
-        t_ws = given_history(second)
-        pg_t = second.evaluate(DATA, "chart-depth")[0]
-        # the whole 30 s window, most of it from before the page's own first sample
-        assert pg_t[0] < t_ws - 5.0 and pg_t[-1] - pg_t[0] >= 29.0, (pg_t[0], pg_t[-1], t_ws)
-        assert no_gap_no_duplicate(second) <= 0.25
-
-
 #: In the page: the errors chart's right-axis labels with yaw errors up to each of ``maxima``
 #: (the charts paused, the data put straight into uPlot inside its time window).
 RIGHT_AXIS_FOR = f"""async (maxima) => {{
@@ -239,7 +228,11 @@ def test_replay_says_so_and_a_seek_moves_the_whole_dive_cursor_keeping_the_chart
     finally:
         c.delete("/api/v1/replay")
     expect(pg.locator("#charts-title")).to_have_text("Live telemetry", timeout=10000)
-    pg.wait_for_function(f"(dur) => ({CHART})('chart-depth').u.data[0][0] > dur", arg=dur)  # vehicle time again
+    # vehicle time again: the live samples' times, far past the dive's length
+    live_t = vehicle_t(station)
+    pg.wait_for_function(f"(t) => {{ const d = ({CHART})('chart-depth').u.data[0]; return d[d.length - 1] > t - 2; }}",
+                         arg=live_t, timeout=5000)
+    assert live_t > dur + 10
 
 
 def downloaded(pg, button: str):
@@ -321,3 +314,15 @@ def test_png_export_is_the_charts_canvas_under_its_title_and_legend(watching):
         assert got["differ"] == 0  # the plot and axes are the canvas itself
         # each series's colour swatch (10 x 8 px) and the title and values in the band
         assert all(n >= 80 for n in got["swatches"]) and got["ink"] > 300, got
+
+
+def test_a_second_observer_has_a_full_window_at_once(browser, station, watching):
+    with new_page(browser) as second:
+        # last in the module: the station has flown more than the charts' 30 s window by now
+        station.wait_for(lambda s: s["t"] >= 32.0, timeout=40.0)
+        open_observer(second, station)
+        t_ws = given_history(second)
+        pg_t = second.evaluate(DATA, "chart-depth")[0]
+        # the whole 30 s window, most of it from before the page's own first sample
+        assert pg_t[0] < t_ws - 5.0 and pg_t[-1] - pg_t[0] >= 29.0, (pg_t[0], pg_t[-1], t_ws)
+        assert no_gap_no_duplicate(second) <= 0.25

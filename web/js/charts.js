@@ -16,7 +16,7 @@
 
 import uPlot from "/vendor/uplot/dist/uPlot.esm.js";
 import { request } from "./api.js";
-import { el, setAttr, setText, wrap180, wrap360 } from "./dom.js";
+import { addStylesheet, el, setAttr, setText, wrap180, wrap360 } from "./dom.js";
 import { fmtHeading, fmtQty, fmtTimeTicks } from "./format.js";
 import { TelemetryStore } from "./telemetry.js";
 
@@ -257,10 +257,7 @@ export class Charts {
     this._modeGen = 0;
     this._fillGen = 0;
     this._historyBusy = false;
-    const link = document.createElement("link");
-    link.rel = "stylesheet";
-    link.href = "css/charts.css";
-    document.head.append(link);
+    addStylesheet("css/charts.css");
     this._buildHead();
     for (const def of DEFS) this._build(def);
     this._loop = this._loop.bind(this);

@@ -34,6 +34,17 @@ export function setAttr(node, name, value) {
 }
 
 /**
+ * Load a module's own stylesheet (css/...), for the modules that add parts to the page.
+ * @param {string} href
+ */
+export function addStylesheet(href) {
+  const link = document.createElement("link");
+  link.rel = "stylesheet";
+  link.href = href;
+  document.head.append(link);
+}
+
+/**
  * Attributes of el(): `class`, `dataset` (an object), `text`, `on<event>` handlers, and any
  * attribute (true = present, false/null/undefined = left out, anything else as a string).
  * @typedef {{[name: string]: unknown}} ElAttrs

@@ -22,7 +22,7 @@
 // (select), replay-exit, replay-error; body.replay-mode while replaying.
 
 import { request } from "./api.js";
-import { $, el } from "./dom.js";
+import { $, addStylesheet, el } from "./dom.js";
 
 const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
 const SEEK_THROTTLE_MS = 150;
@@ -87,10 +87,7 @@ export class ReplayUi {
     /** @type {number | null} */
     this._seekPending = null;
 
-    const link = document.createElement("link");
-    link.rel = "stylesheet";
-    link.href = "css/replay.css";
-    document.head.append(link);
+    addStylesheet("css/replay.css");
     const { banner, overlay } = buildBanner();
     this.banner = banner;
     $("statusbar").after(banner);
