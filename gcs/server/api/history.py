@@ -21,10 +21,11 @@ for on every entry into a replay) are cached by file, size and modification time
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 from collections import OrderedDict
 
-from fastapi import FastAPI, HTTPException
+from fastapi import FastAPI, HTTPException, Response
 
 from gcs.recording.reader import DiveReader
 from gcs.recording.scan import inspect
@@ -73,8 +74,7 @@ def install(app: FastAPI, station) -> None:
         s = number_in("seconds", seconds, 1, HISTORY_S, "s")
         h = station.history
         rows = h.rows(s)  # a copy, taken on the event loop where the bus appends
-        cols = await asyncio.to_thread(columns, rows)
-        return {"time_base": "vehicle", "seconds": s, "rate_hz": h.rate_hz, "units": units(), "columns": cols}
+        return await _answer({"time_base": "vehicle", "seconds": s, "rate_hz": h.rate_hz}, rows)
 
     @app.get("/api/v1/replay/overview", responses={409: {"description": "the station is live"}})
     async def replay_overview(points: str = "1500", from_s: str | None = None, to_s: str | None = None):
@@ -104,9 +104,17 @@ def install(app: FastAPI, station) -> None:
             rows = await asyncio.to_thread(_read, path, check, a, b, step)
             if whole:
                 overviews.put((file_key, n), rows)
-        cols = await asyncio.to_thread(columns, rows)
-        return {"time_base": "dive", "recording": session.recording, "duration_s": dur, "from_s": a, "to_s": b,
-                "step_s": step, "units": units(), "columns": cols}
+        return await _answer({"time_base": "dive", "recording": session.recording, "duration_s": dur,
+                              "from_s": a, "to_s": b, "step_s": step}, rows)
+
+
+async def _answer(head: dict, rows: list) -> Response:
+    """The answer, its JSON written in a worker thread: 6,000 rows through FastAPI's encoder
+    would hold the event loop for 0.1 s (JSON straight from the columns: 25 ms, elsewhere)."""
+    def text() -> str:
+        return json.dumps({**head, "units": units(), "columns": columns(rows)}, allow_nan=False)
+
+    return Response(await asyncio.to_thread(text), media_type="application/json")
 
 
 def _read(path, check, a: float, b: float, step: float) -> list:
