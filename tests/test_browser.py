@@ -185,6 +185,12 @@ def test_the_3d_view_renders_a_canvas(browser, station_3d):
         page.reload()
         expect(page.locator("#viewer-frame")).to_have_attribute("src", f"/view3d/?token={station_3d.token}", timeout=20000)
         expect(page.locator("#viewer-start")).to_be_hidden()
+        # on the whole screen, the frame refitted to it, and back
+        page.locator("#viewer-fullscreen").click()
+        page.wait_for_function("document.fullscreenElement === document.querySelector('.viewer-body')", timeout=5000)
+        wait_until(lambda: page.locator("#viewer-frame").bounding_box()["width"] >= 1400, "the frame filling the screen")
+        page.evaluate("document.exitFullscreen()")
+        page.wait_for_function("document.fullscreenElement === null", timeout=5000)
 
 
 def see_the_3d_view(page, station):
@@ -272,3 +278,4 @@ def test_a_depth_target_below_the_pool_floor_is_refused_naming_the_floor(page, s
     station.client.post("/api/v1/control/take")
     r = station.client.put("/api/v1/setpoint", json={"depth_m": 2.0})
     assert r.status_code == 422 and "below the floor at 1.2 m" in r.json()["detail"][0]["msg"]
+

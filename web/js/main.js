@@ -67,8 +67,11 @@ function applyStatus(st) {
   if (maxD > 0) {
     depthGauge.setMaxDepth(maxD);
     trajectory.setMaxDepth(maxD);
-    flight.maxDepth = maxD;
-    /** @type {HTMLInputElement} */ ($("setpoint-depth")).max = String(maxD);
+    // the deepest target the station takes: its limit, and above a known floor
+    const deepest = Number(st.deepest_target_m) > 0 ? Number(st.deepest_target_m) : maxD;
+    flight.maxDepth = deepest;
+    flight.floorDepth = Number(st.floor_depth_m) > 0 ? Number(st.floor_depth_m) : null;
+    /** @type {HTMLInputElement} */ ($("setpoint-depth")).max = String(deepest);
   }
   depthGauge.setFloorDepth(Number(st.floor_depth_m));
   if (Number(st.time_scale) > 0) trajectory.timeScale = Number(st.time_scale);
@@ -120,6 +123,9 @@ function drawInstruments() {
 store.onSample(onSample);
 socket.on("telemetry", (s) => store.push(s));
 socket.on("status", applyStatus);
+// After every (re)connect, once the hello has given this page its REST identity: every panel
+// re-reads what it shows, so nothing missed while the socket was down stays on screen.
+socket.on("hello", () => refreshAll());
 const lastErrorToast = new Map();
 socket.on("message", (m) => {
   if (m?.type !== "error") return;
@@ -165,8 +171,7 @@ socket.on("state", ({ state, attempt, retryAt, login }) => {
   if (state === "open") {
     banner.hidden = true;
     statusBar.renderSocket("open", socket.url);
-    refreshAll();
-    return;
+    return; // the panels re-read their state on the hello that follows (the REST identity is in it)
   }
   statusBar.renderSocket(state, `${socket.url} (attempt ${attempt})`);
   if (state === "closed") {

@@ -419,6 +419,6 @@ if (gcs) {
     if (m.job) panel.onJob(m.job);
     if (m.guided) panel.guided.onSession(m.guided);
   });
-  gcs.socket.on("state", ({ state }) => { if (state === "open") panel.load(); });
+  gcs.socket.on("hello", () => panel.load()); // re-read after a reconnect: progress missed meanwhile
 }
 panel.load();

@@ -86,6 +86,11 @@ export class Viewer {
     this.startButton = /** @type {HTMLButtonElement} */ ($("viewer-start"));
     this.startButton.addEventListener("click", () => this.optIn(true));
     $("viewer-pause").addEventListener("click", () => this.optIn(false));
+    // the card is small beside the charts: the view on the whole screen, its frame refitted
+    $("viewer-fullscreen").addEventListener("click", () => {
+      if (document.fullscreenElement === box) document.exitFullscreen();
+      else box.requestFullscreen().catch(() => { /* refused (no user gesture, iframe policy) */ });
+    });
     new IntersectionObserver((entries) => {
       for (const e of entries) this._sight(e.isIntersecting && !document.hidden);
     }).observe(box);
