@@ -43,13 +43,19 @@ def last_event_id(station) -> int:
     return ev[-1]["id"] if ev else 0
 
 
-def test_a_three_second_drop_keeps_the_dashboard_its_lease_and_no_failsafe(browser, station, relay):
+def fly_through(pg, station, relay) -> str:
+    """The pilot's dashboard opened through the relay, holding control, armed and holding
+    0.4 m: its client id."""
     nobody_holds_control(station)
+    pg.goto(f"{relay.url}/?token={station.token}")
+    expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=15000)
+    arm_and_hold_depth(pg, 0.4)
+    return pg.evaluate("window.gcs.auth.clientId")
+
+
+def test_a_three_second_drop_keeps_the_dashboard_its_lease_and_no_failsafe(browser, station, relay):
     with new_page(browser) as pg:
-        pg.goto(f"{relay.url}/?token={station.token}")
-        expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=15000)
-        arm_and_hold_depth(pg, 0.4)
-        cid = pg.evaluate("window.gcs.auth.clientId")
+        cid = fly_through(pg, station, relay)
         assert station.client.get("/api/v1/control").json()["holder"]["client_id"] == cid
         first = last_event_id(station)
 
@@ -83,12 +89,8 @@ def test_a_three_second_drop_keeps_the_dashboard_its_lease_and_no_failsafe(brows
 
 def test_a_drop_longer_than_the_grace_frees_the_lease_and_a_job_that_ended_meanwhile_is_shown(
         browser, station, relay):
-    nobody_holds_control(station)
     with new_page(browser) as pg:
-        pg.goto(f"{relay.url}/?token={station.token}")
-        expect(pg.locator("#control-holder")).to_have_attribute("data-you-hold", "true", timeout=15000)
-        arm_and_hold_depth(pg, 0.4)
-        cid = pg.evaluate("window.gcs.auth.clientId")
+        cid = fly_through(pg, station, relay)
         first = last_event_id(station)
         pg.locator("#tab-tuning").click()
         relay.cut(60.0)
