@@ -123,8 +123,9 @@ def test_trajectory_progress_and_cancel(station, api):
 @pytest.mark.parametrize(
     "method,path,body,field,allowed",
     [
-        ("put", "/api/v1/setpoint", {"depth_m": -0.5}, "depth_m", "[0.0, 100.0] m"),
-        ("put", "/api/v1/setpoint", {"depth_m": 150.0}, "depth_m", "[0.0, 100.0] m"),
+        # the simulated pool's floor (1.2 m) less 0.1 m bounds a target, not the 100 m rating
+        ("put", "/api/v1/setpoint", {"depth_m": -0.5}, "depth_m", "[0.0, 1.1] m"),
+        ("put", "/api/v1/setpoint", {"depth_m": 150.0}, "depth_m", "[0.0, 1.1] m"),
         ("put", "/api/v1/gains/depth", {"b_p": 20, "d_p": 0.05, "mu_p": 1.5, "b_d": 13, "d_d": 0.25,
                                         "mu_d": 0.2}, "mu_p", "[0, 1]"),
         ("put", "/api/v1/gains/yaw", {"b_p": -4, "d_p": 0.1, "mu_p": 0.1, "b_d": 5, "d_d": 0.25,

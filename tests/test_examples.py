@@ -25,6 +25,7 @@ from sim.overlay import nominal_values
 from sim.vehicle import load_vehicle
 from tests.mission_station import client, finish_dive
 from tests.stations import running
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.station
 
@@ -157,8 +158,8 @@ def test_mission_run_exits_non_zero_when_the_mission_is_aborted(station, tmp_pat
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         with client(station) as st:
-            st.wait_until(lambda s: (st.missions()["current"] or {}).get("name") == "long"
-                          and st.missions()["current"]["active"], timeout=60)
+            wait_until(lambda: (st.missions()["current"] or {}).get("name") == "long"
+                       and st.missions()["current"]["active"], "the mission flying", timeout=60)
             st.abort_mission()
             out, _ = proc.communicate(timeout=60)
             st.disarm()
@@ -168,7 +169,8 @@ def test_mission_run_exits_non_zero_when_the_mission_is_aborted(station, tmp_pat
             proc.wait()
     assert proc.returncode == 1
     assert out.strip().splitlines()[-1] == "mission 'long': aborted: aborted by a pilot; hold"
-    assert "[" in out and "hold 600 s" in out  # the progress lines
+    # not a terminal: one line per step (no redrawn bar), then the outcome
+    assert out.strip().splitlines()[-2] == "step 1/1  hold 600 s" and "[" not in out
 
 
 def test_mission_run_refuses_a_bad_file_with_exit_2_and_check_works_offline(station, tmp_path):

@@ -369,6 +369,12 @@ def test_the_dive_log_aligns_its_columns_shows_units_and_can_disarm(browser, sta
         pg.goto(f"{station.url}/dives.html?token={station.token}")
         cards = pg.locator("article.dive")
         wait_until(lambda: cards.count() >= 2, "two dives listed")
+        # dives this short may be folded away as trivial ones: every card shown, for the columns
+        toggle = pg.locator("#dives-short-toggle")
+        if toggle.is_visible():
+            toggle.click()
+        wait_until(lambda: pg.locator("article.dive:visible").count() == cards.count(), "every dive shown")
+
         def value(label):
             return cards.nth(1).locator(f'[data-stat="{label}"] .dive-stat-value')
 
