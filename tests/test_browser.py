@@ -62,7 +62,8 @@ def test_page_loads_and_the_numbers_move(page):
     assert page.locator("#alarm-panel [data-severity=critical]").count() == 0
     expect(page.locator("#status-alarms")).to_have_text("no alarms")
     # this station runs with --no-view: its card says so (it waited for a status that had come)
-    expect(page.locator("#viewer-placeholder")).to_have_text(re.compile(r"without a 3D view \(started with --no-view\)"))
+    no_view = re.compile(r"without a 3D view \(started with --no-view\)")
+    expect(page.locator("#viewer-placeholder")).to_have_text(no_view)
     expect(page.locator("#viewer-start")).to_be_hidden()
 
 
@@ -170,8 +171,10 @@ def test_the_3d_view_renders_a_canvas(browser, station_3d):
     with new_page(browser) as page:
         open_dashboard(page, station_3d)
         body = page.locator(".viewer-body")
+        view_src = f"/view3d/?token={station_3d.token}"
         assert re.search(r"swiftshader|none", body.get_attribute("data-renderer") or "", re.I)
-        expect(page.locator("#viewer-placeholder")).to_have_text(re.compile(r"^3D view paused: this browser draws 3D in software"))
+        paused = re.compile(r"^3D view paused: this browser draws 3D in software")
+        expect(page.locator("#viewer-placeholder")).to_have_text(paused)
         expect(body).to_have_attribute("data-paused", "true")
         assert page.locator("#viewer-frame").get_attribute("src") is None
         page.locator("#viewer-start").click()
@@ -181,14 +184,15 @@ def test_the_3d_view_renders_a_canvas(browser, station_3d):
         page.evaluate("document.querySelector('.card.viewer').style.display = 'none'")
         page.wait_for_function("document.getElementById('viewer-frame').getAttribute('src') === null", timeout=10000)
         page.evaluate("document.querySelector('.card.viewer').style.display = ''")
-        expect(page.locator("#viewer-frame")).to_have_attribute("src", f"/view3d/?token={station_3d.token}", timeout=20000)
+        expect(page.locator("#viewer-frame")).to_have_attribute("src", view_src, timeout=20000)
         page.reload()
-        expect(page.locator("#viewer-frame")).to_have_attribute("src", f"/view3d/?token={station_3d.token}", timeout=20000)
+        expect(page.locator("#viewer-frame")).to_have_attribute("src", view_src, timeout=20000)
         expect(page.locator("#viewer-start")).to_be_hidden()
         # on the whole screen, the frame refitted to it, and back
         page.locator("#viewer-fullscreen").click()
         page.wait_for_function("document.fullscreenElement === document.querySelector('.viewer-body')", timeout=5000)
-        wait_until(lambda: page.locator("#viewer-frame").bounding_box()["width"] >= 1400, "the frame filling the screen")
+        wait_until(lambda: page.locator("#viewer-frame").bounding_box()["width"] >= 1400,
+                   "the frame filling the screen")
         page.evaluate("document.exitFullscreen()")
         page.wait_for_function("document.fullscreenElement === null", timeout=5000)
 

@@ -64,7 +64,8 @@ def test_trajectory_starting_later_moves_from_the_present_reference(l2rov):
 def test_commands_are_validated_before_anything_changes(l2rov):
     core = StationCore(l2rov)
     core.set_setpoint(depth_m=0.4)
-    with pytest.raises(CommandError, match=r"depth_m\[1\]\[1\] = 120.0 is outside the allowed range \[0.0, 100.0\] m: deeper than"):
+    deeper = r"depth_m\[1\]\[1\] = 120.0 is outside the allowed range \[0.0, 100.0\] m: deeper than"
+    with pytest.raises(CommandError, match=deeper):
         core.set_trajectory(depth_m=[[0, 0.5], [5, 120]], yaw_deg=[[0, 10]])
     assert core.depth_ref.sample(0).pos == 0.4 and core.yaw_ref.sample(0).pos == 0.0
     with pytest.raises(CommandError, match="heave = 1.5 is outside the allowed range"):

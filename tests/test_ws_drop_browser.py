@@ -108,7 +108,8 @@ def test_a_drop_longer_than_the_grace_frees_the_lease_and_a_job_that_ended_meanw
         # a pilot really gone is no pilot from the drop: the failsafe's 5 s ran out inside the
         # lease's 10 s grace, before the lease was let go
         codes = [e["code"] for e in events_after(station, first)]
-        assert codes.index("pilot_connection_dropped") < codes.index("pilot_lost") < codes.index("control_released"), codes
+        order = [codes.index(c) for c in ("pilot_connection_dropped", "pilot_lost", "control_released")]
+        assert order == sorted(order), codes
         assert "pilot_connection_resumed" not in codes
         relay.cut_until = 0.0  # the path is back
         expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=20000)
