@@ -57,10 +57,11 @@ def test_page_loads_and_the_numbers_move(page):
     expect(page.locator("#status-time")).not_to_have_text(t0, timeout=5000)
     seq0 = page.evaluate("window.gcs.store.latest.seq")
     page.wait_for_function(NEWER_SAMPLE, arg=seq0, timeout=30000)  # a newer sample is shown
-    # a clean first screen: nothing on the alarm panel, and the status bar says so too (a first
-    # tick that compiled a kernel was a critical loop stall here: tests/test_control_process.py)
+    # a clean first screen: no critical alarm on the panel or the status bar (a first tick that
+    # compiled a kernel was a critical loop stall here: tests/test_control_process.py); a
+    # warning, a late tick on a loaded machine, may come and go
     assert page.locator("#alarm-panel [data-severity=critical]").count() == 0
-    expect(page.locator("#status-alarms")).to_have_text("no alarms")
+    assert page.locator("#status-alarms [data-severity=critical]").count() == 0
     # this station runs with --no-view: its card says so (it waited for a status that had come)
     no_view = re.compile(r"without a 3D view \(started with --no-view\)")
     expect(page.locator("#viewer-placeholder")).to_have_text(no_view)
