@@ -62,15 +62,18 @@ CLIPPED = """(root) => {
   for (const node of nodes) {
     if (node.type === "hidden" || node.type === "file") continue;
     if (!node.getClientRects().length) continue;
-    const name = node.id || node.dataset.testid || `${node.tagName.toLowerCase()} "${node.textContent.trim().slice(0, 24)}"`;
+    const name = node.id || node.dataset.testid
+      || `${node.tagName.toLowerCase()} "${node.textContent.trim().slice(0, 24)}"`;
     const card = node.closest(".card, .statusbar") ?? node.closest("main"); // the dive log's tools are the page's
     if (!card) { out.push(`${name}: in no card`); continue; }
     node.scrollIntoView({ block: "nearest", inline: "nearest" });
     const r = node.getBoundingClientRect(), c = card.getBoundingClientRect();
     if (r.width < 1 || r.height < 1) continue;
     if (r.left < c.left - 0.5 || r.right > c.right + 0.5 || r.top < c.top - 0.5 || r.bottom > c.bottom + 0.5)
-      out.push(`${name}: box ${Math.round(r.left)}..${Math.round(r.right)} x ${Math.round(r.top)}..${Math.round(r.bottom)} `
-               + `outside its card ${Math.round(c.left)}..${Math.round(c.right)} x ${Math.round(c.top)}..${Math.round(c.bottom)}`);
+      out.push(`${name}: box ${Math.round(r.left)}..${Math.round(r.right)} `
+               + `x ${Math.round(r.top)}..${Math.round(r.bottom)} `
+               + `outside its card ${Math.round(c.left)}..${Math.round(c.right)} `
+               + `x ${Math.round(c.top)}..${Math.round(c.bottom)}`);
     if (r.right > window.innerWidth + 0.5) out.push(`${name}: off the screen at ${Math.round(r.right)}`);
     if (node.scrollWidth > node.clientWidth + 1 && node.type !== "checkbox" && node.type !== "radio")
       out.push(`${name}: text ${node.scrollWidth} px in ${node.clientWidth} px`);
@@ -78,19 +81,26 @@ CLIPPED = """(root) => {
       const cs = getComputedStyle(node);
       const ctx = document.createElement("canvas").getContext("2d");
       ctx.font = `${cs.fontStyle} ${cs.fontWeight} ${cs.fontSize} ${cs.fontFamily}`;
-      const need = ctx.measureText(node.placeholder).width, room = node.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight);
-      if (need > room + 1) out.push(`${name}: placeholder "${node.placeholder}" needs ${Math.round(need)} px, has ${Math.round(room)}`);
+      const need = ctx.measureText(node.placeholder).width;
+      const room = node.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight);
+      if (need > room + 1) {
+        out.push(`${name}: placeholder "${node.placeholder}" needs ${Math.round(need)} px, has ${Math.round(room)}`);
+      }
     }
     if (node.tagName === "SELECT" && node.selectedIndex >= 0) {
       const copy = node.cloneNode(false);
       copy.append(node.options[node.selectedIndex].cloneNode(true));
       copy.removeAttribute("id");
-      for (const [p, v] of [["width", "auto"], ["min-width", "0"], ["max-width", "none"], ["flex", "none"], ["position", "absolute"]])
+      for (const [p, v] of [["width", "auto"], ["min-width", "0"], ["max-width", "none"], ["flex", "none"],
+                            ["position", "absolute"]])
         copy.style.setProperty(p, v, "important");
       node.parentElement.append(copy);
       const need = copy.getBoundingClientRect().width;
       copy.remove();
-      if (need > r.width + 0.5) out.push(`${name}: "${node.options[node.selectedIndex].text}" needs ${Math.round(need)} px, has ${Math.round(r.width)}`);
+      if (need > r.width + 0.5) {
+        out.push(`${name}: "${node.options[node.selectedIndex].text}" needs ${Math.round(need)} px, `
+                 + `has ${Math.round(r.width)}`);
+      }
     }
   }
   return out;
@@ -113,7 +123,10 @@ SIX_TABS = """() => {
 
 #: In the page: where each tab is in the document (so a scrolled page compares the same).
 TAB_PLACES = """() => [...document.querySelectorAll('.tools .tabs .tab')].filter((t) => t.getClientRects().length)
-  .map((t) => { const r = t.getBoundingClientRect(); return [t.id, Math.round(r.left + scrollX), Math.round(r.top + scrollY), Math.round(r.width)]; })"""
+  .map((t) => {
+    const r = t.getBoundingClientRect();
+    return [t.id, Math.round(r.left + scrollX), Math.round(r.top + scrollY), Math.round(r.width)];
+  })"""
 
 
 def box(pg, selector):
@@ -240,8 +253,10 @@ def test_the_research_tabs_are_a_workbench_with_nothing_cut(browser, rig, shots)
                     strip_says(pg, width)
             # a flying tab puts the three columns back
             pg.locator("#tab-gains").click()
-            back = [f"layout {pg.locator('body').get_attribute('data-layout')}"] if pg.locator("body").get_attribute("data-layout") != "flight" else []
-            back += [f"{c} not shown" for c in [".charts-card", ".instruments", ".flight"] if not pg.locator(c).is_visible()]
+            layout = pg.locator("body").get_attribute("data-layout")
+            back = [f"layout {layout}"] if layout != "flight" else []
+            back += [f"{c} not shown" for c in [".charts-card", ".instruments", ".flight"]
+                     if not pg.locator(c).is_visible()]
             back += ["the strip still shown"] if pg.locator("#flight-strip").is_visible() else []
             if width >= 1280 and box(pg, ".tools")["width"] >= width / 2:
                 back.append(f"the tools {box(pg, '.tools')['width']:.0f} px wide")
@@ -275,7 +290,8 @@ def test_the_tab_bar_stays_put_while_an_alarm_comes_and_goes(browser, rig):
             pg.goto(f"{station.url}/?token={station.observer_token}")
             expect(pg.locator("#status-ws")).to_have_attribute("data-state", "open", timeout=15000)
             expect(pg.locator("#alarm-none")).to_be_visible(timeout=10000)
-            pg.evaluate("window.scrollTo(0, document.querySelector('.tools').getBoundingClientRect().top + scrollY - 300)")
+            pg.evaluate("window.scrollTo(0, "
+                        "document.querySelector('.tools').getBoundingClientRect().top + scrollY - 300)")
         before = {k: pg.evaluate(TAB_PLACES) for k, pg in pages.items()}
         places = {}
         rig["device"].kill()
@@ -318,5 +334,6 @@ def test_repeated_lease_moves_are_one_history_entry(browser, rig):
         expect(rig_entries).to_contain_text(f"×{moves}")
         # newest first: the other pilot's moves came after
         texts = entries.all_text_contents()
-        assert texts.index(next(t for t in texts if "someone else" in t)) < texts.index(next(t for t in texts if re.search(r"\brig\b", t)))
+        other = texts.index(next(t for t in texts if "someone else" in t))
+        assert other < texts.index(next(t for t in texts if re.search(r"\brig\b", t)))
     c.post("/api/v1/control/release")
