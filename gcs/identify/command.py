@@ -13,10 +13,7 @@ from gcs.identify import manoeuvre as mv
 from gcs.shared.errors import Conflict
 from gcs.shared.units import fmt_heading
 from sim.overlay import PARAMETERS, apply_overlay, nominal_values, values_of
-from sim.simulator import DEFAULT_FLOOR_M
-
-#: the manoeuvre keeps this far above the simulated pool's floor
-FLOOR_MARGIN_M = 0.1
+from sim.simulator import DEFAULT_FLOOR_M, FLOOR_MARGIN_M  # the manoeuvre keeps above the floor as targets do
 
 
 def axis_models(core) -> tuple[mv.AxisModel, mv.AxisModel]:

@@ -104,17 +104,17 @@ class FlightFailsafes:
                                          "the watchdog commanded neutral", "critical")
         f.alarms.set("loop_stall", now - self._stall_logged_at < self.STALL_ALARM_S,
                      "control loop stalled: the watchdog commanded neutral", "critical")
-        self._floor(sample)
+        self._floor(sample, v.push[0])
         return d.sample
 
-    def _floor(self, sample: SensorSample | None) -> None:
+    def _floor(self, sample: SensorSample | None, heave_push: float) -> None:
         """The vehicle pushing on the known floor (gcs.flight.failsafe.floor): a warning."""
         core = self.flight.core
         floor = core.floor_depth_m
         if sample is None or floor is None:
             return
         was = self.floor.active
-        push_n = self.push()[0] * core.allocator.axis_max[2]
+        push_n = heave_push * core.allocator.axis_max[2]  # the tick's push, as the monitor saw it
         if self.floor.update(sample.t, sample.depth_m, push_n, floor, core.armed) and not was:
             self.flight.record_event("floor_contact", self.floor.message(floor), "warning")
         self.flight.alarms.set("floor_contact", self.floor.active,
