@@ -8,6 +8,7 @@ import { api, ApiError } from "./api.js";
 import { $, flash, parseNum, setAttr, setText } from "./dom.js";
 import { fmtHeading, fmtQty, headingValue } from "./format.js";
 import { acting, shownSample } from "./acting.js";
+import { Echo } from "./echo.js";
 
 /** @typedef {import("../types/wire").Status} Status */
 /** @typedef {import("../types/wire").Modes} Modes */
@@ -49,6 +50,8 @@ export class FlightControls {
     this.floorDepth = null;
     /** @type {Record<ModeName, number>} */
     this.pendingMode = { auto_depth: 0, auto_heading: 0 };
+    /** the modes a command's answer confirmed, held against samples sent before it */
+    this.echo = new Echo();
     /** @type {Modes} */
     this.modes = { auto_depth: false, auto_heading: false };
     this.err = $("setpoint-error");
@@ -178,7 +181,8 @@ export class FlightControls {
   }
 
   /**
-   * Update the toggles (skipped for a mode whose change is in flight unless forced).
+   * Update the toggles (skipped for a mode whose change is in flight, or contradicting one a
+   * command just confirmed (js/echo.js), unless forced: forced is a command's own answer).
    * @param {Partial<Modes> | null | undefined} modes
    * @param {boolean} [force]
    */
@@ -187,7 +191,8 @@ export class FlightControls {
     for (const [mode, id] of MODE_TOGGLES) {
       const on = modes[mode];
       if (typeof on !== "boolean") continue;
-      if (!force && this.pendingMode[mode] > 0) continue;
+      if (!force && (this.pendingMode[mode] > 0 || !this.echo.believe(mode, on, performance.now()))) continue;
+      if (force) this.echo.confirmed(mode, on, performance.now());
       this.modes[mode] = on;
       /** @type {HTMLInputElement} */ ($(id)).checked = on;
     }
