@@ -165,6 +165,14 @@ def test_an_observer_watches_the_scene_through_the_station(station):
     assert r.status_code == 200 and "<title>Viser</title>" in r.text
     assert r.url.params["websocket"] == f"ws://127.0.0.1:{station.port}/view3d/?token={station.observer_token}"
     assert r.headers["cache-control"] == "no-store" and r.headers["referrer-policy"] == "no-referrer"
+    # viser's page as viser answers it, with the dashboard's frame script put first in its head
+    # (it must run before viser's own code), and that script served
+    own = httpx.get(f"http://127.0.0.1:{viser_port(station)}/", timeout=5.0).text
+    script = '<script src="/js/view3d_frame.js"></script>'
+    head = own.index("<head>") + len("<head>")
+    assert r.text == own[:head] + "\n    " + script + own[head:]
+    js = httpx.get(f"{station.url}/js/view3d_frame.js", timeout=5.0)
+    assert js.status_code == 200 and "devicePixelRatio" in js.text
 
 
 def test_follow_moves_only_the_camera_of_the_viewer_who_asked(station):

@@ -7,11 +7,13 @@
 // The iframe is only pointed at it once the page answers (probed every few seconds), so a
 // missing 3D view shows a clear placeholder instead of the browser's error page.
 //
-// The view never starves the page. Where the browser draws WebGL in software (SwiftShader,
-// llvmpipe: no GPU, or the GPU disabled) it costs the dashboard's own thread about half a core
-// (docs/dashboard.md), so there it starts paused and runs only after "Show 3D view", a choice the
-// browser remembers. Wherever it runs, it is unloaded while its card is out of sight (another
-// tab of the page, scrolled away, a hidden browser tab) and loaded again when it is back.
+// The view never starves the page. It draws only the pixels its card shows, and where the
+// browser draws WebGL in software (SwiftShader, llvmpipe: no GPU, or the GPU disabled) at most
+// SOFTWARE_FPS frames a second: the frame element's data-scale and data-fps, which
+// web/js/view3d_frame.js applies inside viser's page (docs/dashboard.md has the figures). There it
+// also starts paused and runs only after "Show 3D view", a choice the browser remembers. Wherever
+// it runs, it is unloaded while its card is out of sight (another tab of the page, scrolled away,
+// a hidden browser tab) and loaded again when it is back.
 
 import { auth } from "./auth.js";
 import { $ } from "./dom.js";
@@ -25,6 +27,13 @@ const MIN_LAYOUT_PX = 800;
 /** How long the card may be out of sight before the view is unloaded (a scroll past is not). */
 const UNLOAD_AFTER_MS = 2000;
 const OPT_IN_KEY = "gcs.view3d.software";
+// The frames a second the view may draw where the browser draws 3D in software
+// (web/js/view3d_frame.js keeps to it inside the frame): measured on 2 cores, viser's page at the
+// card's size took 1.75 cores drawing as fast as it could (about 19 a second) and 1.50 at 10.
+export const SOFTWARE_FPS = 10;
+// The frame's pixels follow its scale only from its load: a card that grows or shrinks by more
+// than this (full screen and back) reloads the view at its new size.
+const RELOAD_SCALE_CHANGE = 0.25;
 const SOFTWARE_RENDERERS = /swiftshader|llvmpipe|softpipe|software|basic render/i;
 
 /**
@@ -83,6 +92,9 @@ export class Viewer {
     this._unloadTimer = 0;
     this.body = box;
     this.body.dataset.renderer = this.renderer ?? "none";
+    if (this.software) this.frame.dataset.fps = String(SOFTWARE_FPS);
+    /** The scale the frame was loaded at (its page draws at that many pixels per layout pixel). */
+    this.loadedScale = 1;
     this.startButton = /** @type {HTMLButtonElement} */ ($("viewer-start"));
     this.startButton.addEventListener("click", () => this.optIn(true));
     $("viewer-pause").addEventListener("click", () => this.optIn(false));
@@ -170,6 +182,11 @@ export class Viewer {
       width: `${width}px`, height: `${height}px`,
       transform: scale === 1 ? "" : `scale(${scale})`, transformOrigin: "0 0",
     });
+    this.frame.dataset.scale = String(scale);
+    if (this.loaded && this.frame.src && Math.abs(scale - this.loadedScale) > RELOAD_SCALE_CHANGE * this.loadedScale) {
+      this.loadedScale = scale;
+      this.frame.src = /** @type {string} */ (this.url);
+    }
   }
 
   /** @param {number | null} port */
@@ -217,6 +234,7 @@ export class Viewer {
       this.frame.hidden = false;
       this.placeholder.hidden = true;
       if (!this.loaded) {
+        this.loadedScale = Number(this.frame.dataset.scale) || 1;
         this.frame.src = url;
         this.loaded = true;
       }

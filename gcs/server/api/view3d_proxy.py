@@ -7,7 +7,10 @@ checked the token (pilot or observer, ``?token=`` or ``Authorization: Bearer``),
 wrong-token lockout and, for the websocket, the Origin, exactly as for ``/api/``:
 
 * ``GET /view3d/`` serves viser's web client, the single self-contained file viser itself
-  answers ``GET /`` with (:data:`gcs.server.view3d.view.CLIENT_PAGE`). That page opens its websocket
+  answers ``GET /`` with (:data:`gcs.server.view3d.view.CLIENT_PAGE`), with one script of the
+  dashboard's put first in its head (:data:`FRAME_SCRIPT`: in the dashboard's frame it draws only
+  the pixels the card shows, and at most the frames a second the dashboard asks for where the
+  browser draws 3D in software). That page opens its websocket
   at the URL of its ``websocket`` query parameter, or at its own address without the query; the
   token would be lost on the way, so a page request without the right ``websocket`` parameter
   is redirected to one that names ``/view3d/?token=...`` on the host the browser used.
@@ -26,12 +29,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 from urllib.parse import urlencode
 
 import websockets
 from fastapi import FastAPI, HTTPException, Request, WebSocket
-from fastapi.responses import FileResponse, RedirectResponse
+from fastapi.responses import HTMLResponse, RedirectResponse
 from starlette.websockets import WebSocketDisconnect
 from websockets.asyncio.client import connect
 
@@ -44,6 +48,8 @@ PATH = "/view3d/"
 #: viser's own limit on a websocket message (its server is built with it): the relay must not
 #: be the narrower pipe.
 MAX_FRAME_BYTES = 50 * 1024 * 1024
+#: The dashboard's script run first in viser's page (web/js/view3d_frame.js).
+FRAME_SCRIPT = "/js/view3d_frame.js"
 #: viser on the loopback address answers at once; longer means it is gone.
 OPEN_TIMEOUT_S = 5.0
 #: Close codes a websocket endpoint may send; anything else from viser (1006: its connection
@@ -83,7 +89,7 @@ def install(app: FastAPI, station) -> None:
         if request.query_params.get("websocket") != websocket_url(request):
             return RedirectResponse(page_url(request), status_code=307)
         # The address holds the token: never sent on as a Referer, never kept in a cache.
-        return FileResponse(_client_page(), media_type="text/html; charset=utf-8",
+        return HTMLResponse(_client_page(),
                             headers={"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"})
 
     async def relay(ws: WebSocket) -> None:
@@ -113,12 +119,18 @@ def install(app: FastAPI, station) -> None:
     app.add_api_websocket_route("/view3d", relay)
 
 
-def _client_page():
-    """viser's web client (imported here, not at module level: a station with ``--no-view``
-    need not load viser)."""
+@functools.cache
+def _client_page() -> str:
+    """viser's web client with :data:`FRAME_SCRIPT` first in its head, read once (viser imported
+    here, not at module level: a station with ``--no-view`` need not load viser)."""
     from gcs.server.view3d.view import CLIENT_PAGE
 
-    return CLIENT_PAGE
+    html = CLIENT_PAGE.read_text(encoding="utf-8")
+    head = html.find("<head>")
+    if head < 0:
+        raise RuntimeError(f"viser's page {CLIENT_PAGE} has no <head>: cannot add {FRAME_SCRIPT}")
+    at = head + len("<head>")
+    return f'{html[:at]}\n    <script src="{FRAME_SCRIPT}"></script>{html[at:]}'
 
 
 async def _pump(ws: WebSocket, upstream) -> tuple[int | None, str]:

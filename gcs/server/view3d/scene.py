@@ -52,6 +52,9 @@ LABEL_SCALE = 1.6
 HULL_OPACITY = 0.35
 _TRAIL_RGB = (255, 140, 0)
 _WATER_RGB = (60, 140, 220)
+#: The light of the water: from above, and faint from the floor (a hemisphere light).
+_LIGHT_SKY_RGB = (210, 230, 255)
+_LIGHT_GROUND_RGB = (40, 60, 80)
 _THRUSTER_RADIUS_M = 0.035
 _THRUSTER_LENGTH_M = 0.08
 #: Length of a thrust arrow at effort 1; long enough to poke out of the hull.
@@ -135,6 +138,15 @@ class Scene:
         # The conversion in ned_to_viser_pose assumes a z-up world; say so explicitly rather
         # than rely on viser's default.
         scene.set_up_direction("+z")
+        # viser's default lighting is an HDR environment map and cascaded shadows from its key
+        # light. In a browser that draws WebGL in software they were most of the view's cost:
+        # at the card's size and 10 frames a second, 0.9 core for the whole view with both, 0.5
+        # without shadows, 0.4 without either (docs/dashboard.md). Light from the water's surface
+        # and the default lights without shadows show the same scene for a fraction of it.
+        scene.configure_environment_map(None)
+        scene.configure_default_lights(True, cast_shadow=False)
+        scene.add_light_hemisphere("/lights/water", sky_color=_LIGHT_SKY_RGB,
+                                   ground_color=_LIGHT_GROUND_RGB, intensity=1.5, position=(0.0, 0.0, 1.0))
         # close enough that the vehicle fills a good part of a small card, from above and behind
         self.server.initial_camera.position = (-1.6, 1.3, 0.4)
         self.server.initial_camera.look_at = (0.0, 0.0, -0.45)
