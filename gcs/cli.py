@@ -35,6 +35,16 @@ def failsafe_from_args(args: argparse.Namespace) -> FailsafeConfig:
     return FailsafeConfig(**{k: v for k, v in given.items() if v is not None})
 
 
+def add_foxglove_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                   help="Foxglove's WebSocket protocol on --host:PORT, with the station's tokens (8765)")
+    p.add_argument("--no-foxglove", action="store_true", help="serve no Foxglove port")
+
+
+def foxglove_port(args: argparse.Namespace) -> int | None:
+    return None if args.no_foxglove else args.foxglove_port
+
+
 def _build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="gcs", description="Ground-control station for small ROVs/AUVs")
     sub = p.add_subparsers(dest="command", required=True)
@@ -51,6 +61,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0, help="sensor-noise seed of the simulator")
     run.add_argument("--initial-depth", type=float, default=0.0, help="simulator start depth, m")
     run.add_argument("--no-view", action="store_true", help="do not start the 3D view")
+    add_foxglove_arguments(run)
     run.add_argument("--token", help="the pilot token (default: $GCS_TOKEN, else a generated one)")
     run.add_argument("--observer-token", help="the observer token (default: $GCS_OBSERVER_TOKEN, else generated)")
     run.add_argument("--recordings", metavar="DIR",
@@ -97,6 +108,7 @@ def _build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--viser-port", type=int, default=8080)
     rp.add_argument("--vehicle", default=None, help="vehicle of the 3D view (default: the recorded one)")
     rp.add_argument("--no-view", action="store_true", help="do not start the 3D view")
+    add_foxglove_arguments(rp)
     rp.add_argument("--token", help="the pilot token (default: $GCS_TOKEN, else a generated one)")
     rp.add_argument("--observer-token", help="the observer token (default: $GCS_OBSERVER_TOKEN, else generated)")
 
@@ -165,6 +177,7 @@ def config_from_run_args(args):
         vehicle=args.vehicle, link=args.link, rate_hz=args.rate, time_scale=args.time_scale,
         seed=args.seed, initial_depth_m=args.initial_depth, failsafe=failsafe_from_args(args),
         host=args.host, port=args.port, viser_port=args.viser_port, view=not args.no_view,
+        foxglove_port=foxglove_port(args),
         recordings=Path(args.recordings) if args.recordings else default_folder(),
         single_process=args.single_process,
         control_socket=Path(args.control_socket) if args.control_socket else None,

@@ -194,7 +194,7 @@ def test_gcs_run_prints_login_urls_and_warns_off_loopback(tmp_path):
     env = {"GCS_TOKEN": "env-pilot-token-42", "PATH": "/usr/bin:/bin"}
     with open(log, "w") as out:
         proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "run", "--host", "127.0.0.2", "--port",
-                                 str(port), "--no-view", "--recordings", str(tmp_path / "rec")],
+                                 str(port), "--no-view", "--no-foxglove", "--recordings", str(tmp_path / "rec")],
                                 cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, env={**env, "HOME": str(tmp_path)})
         try:
             deadline = time.monotonic() + 30

@@ -109,7 +109,8 @@ def test_a_second_server_or_another_configuration_does_not_take_over_a_flying_ve
 
     def gcs_run(*extra):
         return subprocess.run([sys.executable, "-m", "gcs.cli", "run", "--control-socket", str(sock),
-                               "--no-view", "--port", "0", "--recordings", str(tmp_path / "rec"), *extra],
+                               "--no-view", "--no-foxglove", "--port", "0", "--recordings", str(tmp_path / "rec"),
+                               *extra],
                               capture_output=True, text=True, timeout=60)
     try:
         out = gcs_run()

@@ -156,7 +156,7 @@ def test_gcs_replay_refuses_a_bad_file_in_one_line(folder, tmp_path, name, words
     _, files, _ = folder
     path = tmp_path / f"{name}.mcap"
     path.write_bytes(files[name])
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "replay", str(path), "--no-view", "--port",
+    r = subprocess.run([sys.executable, "-m", "gcs.cli", "replay", str(path), "--no-view", "--no-foxglove", "--port",
                         str(free_port())], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"gcs replay: {path} {words}"), r.stderr

@@ -199,7 +199,7 @@ def test_gcs_replay_opens_a_file_directly(dive, folder, tmp_path):
     port = free_port()
     log = open(tmp_path / "replay.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "gcs.cli", "replay", str(copy), "--port", str(port),
-                             "--no-view", "--token", "replay-pilot-token"], cwd=ROOT, stdout=log,
+                             "--no-view", "--no-foxglove", "--token", "replay-pilot-token"], cwd=ROOT, stdout=log,
                             stderr=subprocess.STDOUT)
     try:
         c = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +93,9 @@ class GainSet:
     def to_json(self) -> dict[str, Any]:
         return {"depth": self.depth.to_json(), "yaw": self.yaw.to_json()}
 
+
+#: The closed-loop axes, each with its AxisGains in a GainSet (REST: ``PUT /api/v1/gains/{axis}``).
+AXES: tuple[str, ...] = tuple(f.name for f in fields(GainSet))
 
 INF = math.inf
 

@@ -10,6 +10,7 @@ because it was published, whatever its class: nothing here lists commands.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,24 +46,33 @@ class DiveRecording:
             return
         b.subscribe(bus.TELEMETRY, r.on_tick)
         b.subscribe(bus.TELEMETRY_ALONE, r.on_tick)  # flown while no server was attached
-        b.subscribe(bus.COMMAND, lambda c: record_command(r, c))
-        b.subscribe(bus.EVENT, lambda e: r.note(schemas.EVENTS, {
-            "t": e.t, "kind": e.code, "severity": e.severity, "message": e.message,
-            "data": schemas.jsonable(e.to_json())}))
-        b.subscribe(bus.ALARM, lambda m: r.note(schemas.ALARMS, {
-            "t": self.now(), "event": m[0], "code": m[1].code, "severity": m[1].severity,
-            "message": m[1].message}))
-        b.subscribe(bus.MISSION, lambda m: r.note(schemas.MISSION, m))
+        subscribe_channels(b, r.note, lambda: self.now())
 
     now = staticmethod(lambda: 0.0)
 
 
-def record_command(recorder: Recorder, c: bus.AcceptedCommand) -> None:
-    recorder.note(schemas.COMMANDS, {"t": c.t, "command": c.name, "args": schemas.jsonable(c.args),
-                                     "source": c.source})
+def subscribe_channels(b: bus.Bus, note: Callable[[str, dict], None], now: Callable[[], float]) -> None:
+    """Put ``note(channel, message)`` on the bus for every dive channel but the telemetry: each
+    accepted command (and, for those in STATE_CHANNELS, the state it set), event, alarm raised
+    or cleared, and what missions did. The recorder and the live Foxglove bridge both take the
+    dive's channels from here, so a dive and the live bridge carry the same messages. ``now``:
+    the vehicle time of the newest sample (alarms carry none of their own)."""
+    b.subscribe(bus.COMMAND, lambda c: command_messages(note, c))
+    b.subscribe(bus.EVENT, lambda e: note(schemas.EVENTS, {
+        "t": e.t, "kind": e.code, "severity": e.severity, "message": e.message,
+        "data": schemas.jsonable(e.to_json())}))
+    b.subscribe(bus.ALARM, lambda m: note(schemas.ALARMS, {
+        "t": now(), "event": m[0], "code": m[1].code, "severity": m[1].severity,
+        "message": m[1].message}))
+    b.subscribe(bus.MISSION, lambda m: note(schemas.MISSION, m))
+
+
+def command_messages(note: Callable[[str, dict], None], c: bus.AcceptedCommand) -> None:
+    """An accepted command on ``/commands``, and the state it set on its own channel."""
+    note(schemas.COMMANDS, {"t": c.t, "command": c.name, "args": schemas.jsonable(c.args), "source": c.source})
     channel = STATE_CHANNELS.get(c.name)
     if channel is not None and c.state is not None and c.state.get(channel[1]) is not None:
-        recorder.note(channel[0], {"t": c.t, "source": "command", **schemas.jsonable(c.state[channel[1]])})
+        note(channel[0], {"t": c.t, "source": "command", **schemas.jsonable(c.state[channel[1]])})
 
 
 def attach(station, recordings: Path | str | None) -> DiveRecording:

@@ -34,6 +34,9 @@ class StationConfig:
     port: int = 8000
     viser_port: int = 8080
     view: bool = True
+    #: the Foxglove port on ``host`` (gcs/server/foxglove); None: no Foxglove (`gcs run`'s default
+    #: is 8765, Foxglove's own; a station built in code serves none unless asked)
+    foxglove_port: int | None = None
     #: dive recordings folder (None: nothing is recorded, as in ``gcs replay``)
     recordings: Path | None = None
     #: ``gcs replay FILE``: the one dive shown, no live mode

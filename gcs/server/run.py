@@ -78,8 +78,10 @@ def run(config: StationConfig, tokens) -> int:
         print(f"gcs run: {exc}", file=sys.stderr)
         return 2
     if config.host not in ("127.0.0.1", "localhost", "::1"):
-        log.warning("listening on %s without TLS: tokens and telemetry cross the network in clear; "
-                    "put the station behind a TLS proxy or a trusted network", config.host)
+        log.warning("listening on %s without TLS: tokens and telemetry cross the network in clear "
+                    "(the dashboard's port%s); put the station behind a TLS proxy or a trusted network",
+                    config.host, "" if config.foxglove_port is None
+                    else f" and the Foxglove port {config.foxglove_port}")
     app = create_app(station)
     # X-Forwarded-For only from the proxy the operator names (uvicorn would believe any local
     # client); slow clients are cut off and each address holds a bounded number of connections
@@ -101,6 +103,9 @@ def run(config: StationConfig, tokens) -> int:
     if station.view is not None:
         print(f"gcs: 3D view {base}view3d/?token={tokens.observer}  (either token; viser itself on "
               f"127.0.0.1:{station.view.port} only)", flush=True)
+    if config.foxglove_port is not None:
+        print(f"gcs: Foxglove ws://{config.host}:{config.foxglove_port}/?token={tokens.observer}  (either token; "
+              "the pilot's sets parameters; SDK server on 127.0.0.1 only)", flush=True)
     where = "in the server process" if config.single_process else (
         f"in the control process on {station.port.path}" + (" (reattached)" if station.port.reattached else ""))
     print(f"gcs: vehicle {station.vehicle.name} over {config.link}, {config.rate_hz:g} Hz, "
@@ -164,6 +169,7 @@ def replay(args, tokens) -> int:
     except (ValueError, OSError):
         vehicle = "l2rov"
     config = StationConfig(vehicle=str(vehicle), host=args.host, port=args.port, viser_port=args.viser_port,
+                           foxglove_port=None if args.no_foxglove else args.foxglove_port,
                            view=not args.no_view, recordings=None, replay_file=path.resolve(),
                            single_process=True)
     return run(config, tokens)

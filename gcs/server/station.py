@@ -109,6 +109,11 @@ class Station:
         port.out = self.flight_output
         self.hub = TelemetryHub()
         self.view = view
+        self.foxglove = None
+        if config.foxglove_port is not None:
+            from gcs.server.foxglove import Foxglove  # the SDK loads only where Foxglove is served
+
+            self.foxglove = Foxglove(self, config.host, config.foxglove_port)
         self._status_cache: tuple[float, str] | None = None
         self._shown_t = 0.0  # the newest sample shown live (a smaller one: time started again)
 
@@ -160,6 +165,8 @@ class Station:
     async def start(self) -> None:
         self.bus.bind(asyncio.get_running_loop())
         await self.port.start()
+        if self.foxglove is not None:
+            await self.foxglove.start()
         self._presence()
         await self.replayer.started()
 
@@ -170,6 +177,8 @@ class Station:
         for fn in self.on_stop:
             fn()
         log.info("neutral thrust commanded; stopping")
+        if self.foxglove is not None:
+            await self.foxglove.stop()
         await self.replayer.stop()
         await asyncio.to_thread(self.recording.close)
         if self.view is not None:
@@ -454,6 +463,7 @@ class Station:
             "alarm_panel": self.alarm_log.panel(),
             "vehicle": self.vehicle.name,
             "viser_port": self.view.port if self.view is not None else None,
+            "foxglove": None if self.foxglove is None else self.foxglove.describe(),
             "clients": len(self.hub.subscribers),
             "telemetry_dropped": sum(s.dropped for s in self.hub.subscribers),
             "mode": "live" if self.replay is None else "replay",

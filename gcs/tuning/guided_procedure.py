@@ -23,11 +23,10 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from gcs.control.gains import PAPER_CASE2, AxisGains
+from gcs.control.gains import AXES, PAPER_CASE2, AxisGains
 from gcs.tuning.oscillation import Oscillation
 from sim.errors import RangeError
 
-AXES = ("depth", "yaw")
 #: "No derivative action": the smallest b_d used (the API refuses 0; docs/tuning-station.md).
 B_D_OFF = 1e-3
 PHASES = ("raise_b_p", "raise_b_d", "mu_p", "done")

@@ -11,13 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from gcs.control.gains import B_RANGE, D_RANGE, MU_RANGE, PRESETS, GainSet, load_gains
+from gcs.control.gains import AXES, B_RANGE, D_RANGE, MU_RANGE, PRESETS, GainSet, load_gains
 from gcs.tuning.scenario import Scenario, load_scenario
 from gcs.tuning.uncertainty import Uncertainty, load_uncertainty
 from sim.errors import RangeError
 from sim.vehicle import available_vehicles, load_vehicle
 
-AXES = ("depth", "yaw")
 LAWS = ("case1", "case2")  # Case 1: linear PD+ (k_p, k_d); Case 2: NLPD+ (b, d, mu of P and D)
 #: the gains each law tunes; Case 1's k_p, k_d are b_p, b_d with d = inf, mu = 1 (Table 3)
 LAW_PARAMS = {"case1": ("b_p", "b_d"), "case2": ("b_p", "d_p", "mu_p", "b_d", "d_d", "mu_d")}

@@ -175,6 +175,7 @@ export interface Status {
   alarm_panel?: PanelAlarm[];
   vehicle?: string;
   viser_port?: number | null;
+  foxglove?: { port: number | null; problem: string | null } | null;
   mode?: "live" | "replay";
   replay?: ReplayState | null;
   mission?: MissionBrief | null;

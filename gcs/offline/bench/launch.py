@@ -43,12 +43,16 @@ class StationProcess:
     """`gcs run` as a subprocess on free loopback ports, with its own pilot and observer tokens.
 
     Extra ``args`` go to `gcs run` unchanged. ``view`` starts the 3D view on a free port (else
-    ``--no-view``); ``time_scale`` is the simulated world's speed. The station's output goes to
-    ``log_path`` (read it with :meth:`output`). ``client`` is an httpx client carrying the
-    pilot token. The constructor returns once the health check answers.
+    ``--no-view``), ``foxglove`` the Foxglove port on a free port (else ``--no-foxglove``: never
+    Foxglove's default port, which another station may hold); ``time_scale`` is the simulated
+    world's speed. The station's output goes to ``log_path`` (read it with :meth:`output`).
+    ``client`` is an httpx client carrying the pilot token. The constructor returns once the
+    health check answers.
     """
 
-    def __init__(self, *args: str, view: bool = False, time_scale: float = 1.0, timeout: float = 30.0):
+    def __init__(self, *args: str, view: bool = False, time_scale: float = 1.0, timeout: float = 30.0,
+                 foxglove: bool = False):
+        self.foxglove = foxglove
         self.token = f"pilot-{secrets.token_hex(8)}"
         self.observer_token = f"observer-{secrets.token_hex(8)}"
         for attempt in range(1, PORT_ATTEMPTS + 1):
@@ -72,6 +76,12 @@ class StationProcess:
             cmd += ["--viser-port", str(self.viser_port)]
         else:
             cmd += ["--no-view"]
+        self.foxglove_port: int | None = None
+        if self.foxglove:
+            self.foxglove_port = free_port()
+            cmd += ["--foxglove-port", str(self.foxglove_port)]
+        elif "--foxglove-port" not in args:
+            cmd += ["--no-foxglove"]
         self.log_path = Path(os.environ.get("TMPDIR", "/tmp")) / f"gcs-station-{self.port}.log"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=self._log, stderr=subprocess.STDOUT)

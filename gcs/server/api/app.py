@@ -19,7 +19,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from gcs.control.gains import PRESETS, AxisGains, preset
+from gcs.control.gains import AXES, PRESETS, AxisGains, preset
 from gcs.flight import commands as cmd
 from gcs.server.api.alarms import install as install_alarm_api
 from gcs.server.api.bodies import DisturbanceIn, GainsIn, ModesIn, PresetIn, SetpointIn, TrajectoryIn
@@ -51,7 +51,6 @@ from sim.errors import RangeError
 #: The dashboard's files: the repository's web/ folder, or GCS_WEB_DIR (used by the container
 #: image, where the package is installed away from the source tree).
 WEB_DIR = Path(os.environ.get("GCS_WEB_DIR", Path(__file__).resolve().parents[3] / "web"))
-AXES = ("depth", "yaw")
 
 _DETAIL = {"content": {"application/json": {"schema": {"type": "object", "properties": {
     "detail": {"anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "object"}}]}}}}}}

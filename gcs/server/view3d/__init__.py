@@ -9,7 +9,7 @@ display only needs the present) and writes it into viser's scene handles.
 The package is split by job:
 
 * :mod:`gcs.server.view3d.frames`: pure frame maths, NED/FRD into viser's z-up world, quaternions;
-* :mod:`gcs.server.view3d.geometry`: :class:`ViewGeometry`, the vehicle and pool as drawn;
+* :mod:`gcs.scene.geometry`: :class:`ViewGeometry`, the vehicle and pool as drawn (shared with Foxglove);
 * :mod:`gcs.server.view3d.scene`: building the viser scene once and writing a sample into it, and
   the thruster effort colours;
 * :mod:`gcs.server.view3d.thread`: the drawing thread and its one-reference hand-over;
@@ -18,9 +18,9 @@ The package is split by job:
 
 from __future__ import annotations
 
+from gcs.scene.geometry import ViewGeometry
+from gcs.scene.style import EFFORT_NEGATIVE_RGB, EFFORT_POSITIVE_RGB, EFFORT_ZERO_RGB, effort_color
 from gcs.server.view3d.frames import ned_to_viser_pose
-from gcs.server.view3d.geometry import ViewGeometry
-from gcs.server.view3d.scene import EFFORT_NEGATIVE_RGB, EFFORT_POSITIVE_RGB, EFFORT_ZERO_RGB, effort_color
 from gcs.server.view3d.view import VehicleView
 
 __all__ = [

@@ -10,8 +10,9 @@ flip. Pure functions of numbers, so they are tested without a server.
 
 from __future__ import annotations
 
-import math
 from typing import Any
+
+from gcs.scene.attitude import ned_quaternion, shortest_rotation
 
 
 def ned_vec(v: Any) -> tuple[float, float, float]:
@@ -39,24 +40,10 @@ def ned_to_viser_pose(
     east, which is viser -y; positive pitch raises the nose (+z in viser); positive roll dips
     the starboard side.
     """
-    hr, hp, hy = 0.5 * roll, 0.5 * pitch, 0.5 * yaw
-    cr, sr = math.cos(hr), math.sin(hr)
-    cp, sp = math.cos(hp), math.sin(hp)
-    cy, sy = math.cos(hy), math.sin(hy)
-    # q = q_z(yaw) * q_y(pitch) * q_x(roll), Hamilton product, NED frame.
-    w = cr * cp * cy + sr * sp * sy
-    qx = sr * cp * cy - cr * sp * sy
-    qy = cr * sp * cy + sr * cp * sy
-    qz = cr * cp * sy - sr * sp * cy
+    w, qx, qy, qz = ned_quaternion(roll, pitch, yaw)
     return ned_vec((x, y, z)), (w, qx, -qy, -qz)
 
 
 def quat_from_z_to(d: tuple[float, float, float]) -> tuple[float, float, float, float]:
     """Shortest rotation taking +z onto unit vector ``d``; viser cylinders lie along local z."""
-    dx, dy, dz = d
-    # q = (1 + z.d, z x d), normalised; z x d = (-dy, dx, 0).
-    w = 1.0 + dz
-    if w < 1e-9:  # d is -z: any half-turn about a horizontal axis will do.
-        return (0.0, 1.0, 0.0, 0.0)
-    n = math.sqrt(w * w + dx * dx + dy * dy)
-    return (w / n, -dy / n, dx / n, 0.0)
+    return shortest_rotation((0.0, 0.0, 1.0), d)

@@ -20,23 +20,24 @@ from collections.abc import Callable, Iterable
 import numpy as np
 import viser
 
+from gcs.scene.geometry import ViewGeometry
+from gcs.scene.style import (
+    ARROW_RGB,
+    ARROW_SATURATED_RGB,
+    BUOYANCY_RGB,
+    EFFORT_ZERO_RGB,
+    GHOST_RGB,
+    HULL_RGB,
+    SATURATION_TOL,
+    SCALE_RGB,
+    THRUST_VECTOR_M,
+    THRUSTER_LENGTH_M,
+    THRUSTER_RADIUS_M,
+    effort_color,
+    sample_float,
+)
 from gcs.server.view3d.frames import ned_to_viser_pose, ned_vec, quat_from_z_to
-from gcs.server.view3d.geometry import ViewGeometry
 
-#: Thruster colour at zero effort: a neutral grey, so an idle vehicle reads as idle.
-EFFORT_ZERO_RGB: tuple[int, int, int] = (128, 128, 128)
-#: Colour at effort +1 (full thrust along the thruster's direction).
-EFFORT_POSITIVE_RGB: tuple[int, int, int] = (220, 60, 40)
-#: Colour at effort -1 (full thrust against the thruster's direction).
-EFFORT_NEGATIVE_RGB: tuple[int, int, int] = (40, 110, 230)
-
-_HULL_RGB = (250, 200, 40)
-_BUOYANCY_RGB = (235, 120, 30)
-_GHOST_RGB = (120, 230, 140)
-_SCALE_RGB = (150, 170, 190)
-#: Thrust arrow colours: within the thruster's range, and at its limit (saturated).
-ARROW_RGB: tuple[int, int, int] = (34, 211, 238)
-ARROW_SATURATED_RGB: tuple[int, int, int] = (255, 40, 40)
 #: The trail covers this much vehicle time.
 TRAIL_S = 30.0
 #: A jump forward in time longer than this (a replay seek) starts the trail afresh.
@@ -55,41 +56,6 @@ _WATER_RGB = (60, 140, 220)
 #: The light of the water: from above, and faint from the floor (a hemisphere light).
 _LIGHT_SKY_RGB = (210, 230, 255)
 _LIGHT_GROUND_RGB = (40, 60, 80)
-_THRUSTER_RADIUS_M = 0.035
-_THRUSTER_LENGTH_M = 0.08
-#: Length of a thrust arrow at effort 1; long enough to poke out of the hull.
-_THRUST_VECTOR_M = 0.3
-#: A thruster within this fraction of its limit counts as saturated (the allocator clips to it).
-SATURATION_TOL = 1e-6
-
-
-def effort_color(effort: float) -> tuple[int, int, int]:
-    """Colour for a thruster effort in [-1, 1], as 0..255 RGB ints.
-
-    Grey at 0, blending linearly to :data:`EFFORT_POSITIVE_RGB` at +1 and
-    :data:`EFFORT_NEGATIVE_RGB` at -1. Values beyond +-1 are clipped so a saturated thruster
-    shows the end colour rather than an overflowed one; NaN shows as grey because the effort is
-    unknown. Ints, because viser's ``color`` handle attribute sends the value as given.
-    """
-    e = float(effort)
-    if math.isnan(e):
-        return EFFORT_ZERO_RGB
-    e = min(1.0, max(-1.0, e))
-    target = EFFORT_POSITIVE_RGB if e >= 0 else EFFORT_NEGATIVE_RGB
-    a = abs(e)
-    return tuple(  # type: ignore[return-value]
-        int(round(z + a * (t - z))) for z, t in zip(EFFORT_ZERO_RGB, target, strict=True)
-    )
-
-
-def sample_float(sample: dict, key: str, default: float = 0.0) -> float:
-    """A finite float from the sample; missing, None or non-finite values give ``default``."""
-    v = sample.get(key, default)
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return default
-    return f if math.isfinite(f) else default
 
 
 class Scene:
@@ -192,14 +158,14 @@ class Scene:
         # thrusters inside it stay visible; the buoyancy block as a solid slab on top (z up in
         # viser: the body's -z).
         self.hull = scene.add_box(
-            "/vehicle/hull", color=_HULL_RGB, dimensions=g.hull_size_m, wireframe=True
+            "/vehicle/hull", color=HULL_RGB, dimensions=g.hull_size_m, wireframe=True
         )
         self.hull_faces = scene.add_box(
-            "/vehicle/hull_faces", color=_HULL_RGB, dimensions=g.hull_size_m, opacity=HULL_OPACITY
+            "/vehicle/hull_faces", color=HULL_RGB, dimensions=g.hull_size_m, opacity=HULL_OPACITY
         )
         block_size, block_centre = g.buoyancy_block()
         self.buoyancy = scene.add_box(
-            "/vehicle/buoyancy", color=_BUOYANCY_RGB, dimensions=block_size,
+            "/vehicle/buoyancy", color=BUOYANCY_RGB, dimensions=block_size,
             position=ned_vec(block_centre), opacity=0.85,
         )
         thrusters = []
@@ -212,8 +178,8 @@ class Scene:
             thrusters.append(
                 scene.add_cylinder(
                     f"/vehicle/thruster_{i}",
-                    radius=_THRUSTER_RADIUS_M,
-                    height=_THRUSTER_LENGTH_M,
+                    radius=THRUSTER_RADIUS_M,
+                    height=THRUSTER_LENGTH_M,
                     color=EFFORT_ZERO_RGB,
                     position=pv,
                     wxyz=quat_from_z_to(dv),
@@ -240,14 +206,14 @@ class Scene:
         self.ghost = scene.add_frame("/ghost", show_axes=False)
         self.ghost_hull = scene.add_box(
             "/ghost/hull",
-            color=_GHOST_RGB,
+            color=GHOST_RGB,
             dimensions=g.hull_size_m,
             opacity=0.22,
         )
         self.ghost_nose = scene.add_arrows(
             "/ghost/heading",
             points=np.array([[[0.0, 0.0, 0.0], [0.5 * g.hull_size_m[0] + 0.15, 0.0, 0.0]]], np.float32),
-            colors=np.array([_GHOST_RGB], dtype=np.uint8),
+            colors=np.array([GHOST_RGB], dtype=np.uint8),
             shaft_radius=0.006, head_radius=0.02, head_length=0.05,
         )
         self._build_depth_scale(hx, hy)
@@ -271,7 +237,7 @@ class Scene:
         segs = [[[x, y, 0.0], [x, y, -bottom]]]
         segs += [[[x, y, -d], [x, y - 0.06, -d]] for d in ticks]
         self.depth_scale = self.server.scene.add_line_segments(
-            "/pool/depth_scale", points=np.asarray(segs, dtype=np.float32), colors=_SCALE_RGB,
+            "/pool/depth_scale", points=np.asarray(segs, dtype=np.float32), colors=SCALE_RGB,
             thickness=0.006,
         )
         self.depth_labels = tuple(
@@ -324,7 +290,7 @@ class Scene:
             for handle, rgb in zip(self.thrusters, colors, strict=True):
                 handle.color = rgb
             if n:
-                end = self._vec_start + self._vec_dir * (effort[:, None] * _THRUST_VECTOR_M)
+                end = self._vec_start + self._vec_dir * (effort[:, None] * THRUST_VECTOR_M)
                 self.thrust_vectors.points = np.stack([self._vec_start, end], axis=1).astype(np.float32)
                 self.thrust_vectors.colors = arrow_rgb
             if trail_changed:

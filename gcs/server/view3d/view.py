@@ -35,7 +35,7 @@ from pathlib import Path
 
 import viser
 
-from gcs.server.view3d.geometry import ViewGeometry
+from gcs.scene.geometry import ViewGeometry
 from gcs.server.view3d.scene import Scene, follow_camera
 from gcs.server.view3d.thread import Pusher
 

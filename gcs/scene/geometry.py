@@ -1,4 +1,4 @@
-"""The vehicle and the pool as the 3D view draws them: hull size, thrusters, floor, extent.
+"""The vehicle and the pool as the 3D view and Foxglove draw them: hull size, thrusters, floor, extent.
 
 Checked when built, so an inconsistent vehicle file fails when the station starts rather than
 as a broken scene later.
