@@ -18,6 +18,7 @@ from gcs.recording import schemas
 from gcs.recording.library import DiveLibrary
 from gcs.recording.replay import ReplayController
 from gcs.recording.writer import Recorder
+from gcs.scene.geometry import ViewGeometry
 from gcs.shared import bus
 
 #: Commands whose effect also has a channel of its own, and which part of the state it shows.
@@ -78,7 +79,8 @@ def command_messages(note: Callable[[str, dict], None], c: bus.AcceptedCommand) 
 def attach(station, recordings: Path | str | None) -> DiveRecording:
     recorder = library = None
     if recordings is not None:
-        recorder = Recorder(recordings, station.describe, alarms=station.alarms)
+        recorder = Recorder(recordings, station.describe, alarms=station.alarms,
+                            geometry=ViewGeometry.from_vehicle(station.vehicle))
         library = DiveLibrary(recordings, recorder)
         library.recover_all()  # each salvage is logged with what was kept and lost
     rec = DiveRecording(recorder, library, ReplayController(station, library))

@@ -50,11 +50,19 @@ from mcap.writer import CompressionType, Writer
 
 from gcs.recording import schemas
 from gcs.recording.summary import SummaryBuilder
+from gcs.scene import foxglove as scene
+from gcs.scene.geometry import ViewGeometry
 from gcs.shared.telemetry import TelemetrySample
 
 log = logging.getLogger(__name__)
 
 FLUSH_INTERVAL_S = 0.25
+#: The scene in Foxglove's well-known types, beside the dive's own channels (gcs.scene.foxglove):
+#: the frame tree at every tick, the drawn scene at most every SCENE_PERIOD_S of vehicle time
+#: (it changes with the thrust; a few kilobytes each), each event as a log line.
+SCENE_TYPES = {scene.TRANSFORMS_TOPIC: scene.fm.FrameTransforms, scene.SCENE_TOPIC: scene.fm.SceneUpdate,
+               scene.LOG_TOPIC: scene.fm.Log}
+SCENE_PERIOD_S = 0.1
 #: Chunks are closed by every flush long before they reach this size.
 CHUNK_SIZE = 1 << 20
 #: Data items (ticks, commands...) waiting for the thread beyond which new ones are dropped.
@@ -87,7 +95,7 @@ class DiveFile:
     """One MCAP file being written. Never overwrites a file; holds an exclusive ``flock`` on it
     so that a second station on the same folder does not take it for a crashed one."""
 
-    def __init__(self, path: Path, meta: dict):
+    def __init__(self, path: Path, meta: dict, *, scene_channels: bool = False):
         self.path = path
         self._f = open(path, "xb")
         try:
@@ -100,6 +108,11 @@ class DiveFile:
             for topic, schema in schemas.SCHEMAS.items():
                 sid = self._w.register_schema(schema["title"], "jsonschema", schemas.encode(schema))
                 self._channels[topic] = self._w.register_channel(topic, "json", sid)
+            if scene_channels:  # after the dive's own, whose channel ids recovery knows by order
+                for topic, kind in SCENE_TYPES.items():
+                    sc = kind.get_schema()
+                    sid = self._w.register_schema(sc.name, sc.encoding, sc.data)
+                    self._channels[topic] = self._w.register_channel(topic, "protobuf", sid)
             self._w.add_metadata(schemas.META_DIVE, schemas.meta_encode(meta))
             self.flush()  # header and metadata on disk now: even a very short dive is recoverable
         except BaseException:
@@ -138,6 +151,7 @@ class _Dive:
 
     def __init__(self, file: DiveFile | None, t0: float, wall0: float):
         self.file = file
+        self.scene_t = -math.inf  # vehicle time of the last /scene message
         self.t0 = t0
         self.anchor_ns = int(round(wall0 * 1e9))
         self.start_ns = self.anchor_ns
@@ -170,8 +184,10 @@ class Recorder:
 
     def __init__(self, folder: Path | str, describe, *, alarms=None,
                  flush_interval_s: float = FLUSH_INTERVAL_S, queue_limit: int = QUEUE_LIMIT,
-                 thread: bool = True, compact: bool = True):
+                 thread: bool = True, compact: bool = True, geometry: ViewGeometry | None = None):
         self.folder = Path(folder)
+        #: the vehicle as drawn: with it, each dive also carries the scene (SCENE_TYPES)
+        self.geometry = geometry
         #: rewrite each finished dive into large chunks (gcs.recording.recovery.compact)
         self.compact = compact
         self.describe = describe
@@ -367,7 +383,10 @@ class Recorder:
             d.summary.add(schemas.TELEMETRY, msg)
             if d.file is not None:
                 d.seq += 1
-                d.file.write(schemas.TELEMETRY, ns, int(tel.wall_time * 1e9), schemas.encode(msg), d.seq)
+                publish_ns = int(tel.wall_time * 1e9)
+                d.file.write(schemas.TELEMETRY, ns, publish_ns, schemas.encode(msg), d.seq)
+                if self.geometry is not None:
+                    self._write_scene(d, tel.t, msg, ns, publish_ns)
         elif kind == "msg":
             d = self._live
             if d is None:
@@ -382,6 +401,18 @@ class Recorder:
             if self._live is not None:
                 self._end()
 
+    def _write_scene(self, d: _Dive, t: float, msg: dict, ns: int, publish_ns: int) -> None:
+        """The frame tree at this tick, and the drawn scene when SCENE_PERIOD_S has passed,
+        stamped with the tick's log time (so Foxglove's timeline shows them with the telemetry)."""
+        assert d.file is not None and self.geometry is not None
+        stamp_s = ns / 1e9
+        d.seq += 1
+        d.file.write(scene.TRANSFORMS_TOPIC, ns, publish_ns, scene.transforms(msg, stamp_s).encode(), d.seq)
+        if t - d.scene_t >= SCENE_PERIOD_S - 1e-9 or t < d.scene_t:
+            d.scene_t = t
+            d.seq += 1
+            d.file.write(scene.SCENE_TOPIC, ns, publish_ns, scene.scene(msg, self.geometry, stamp_s).encode(), d.seq)
+
     def _write(self, d: _Dive, topic: str, payload: dict, wall: float) -> None:
         t = payload.get("t")
         ns = d.log_ns(t if isinstance(t, (int, float)) else d.last_t, telemetry=False)
@@ -389,6 +420,11 @@ class Recorder:
         if d.file is not None:
             d.seq += 1
             d.file.write(topic, ns, int(wall * 1e9), schemas.encode(payload), d.seq)
+            if topic == schemas.EVENTS and self.geometry is not None:
+                d.seq += 1
+                line = scene.log_entry(str(payload.get("kind")), str(payload.get("severity")),
+                                       str(payload.get("message")), ns / 1e9)
+                d.file.write(scene.LOG_TOPIC, ns, int(wall * 1e9), line.encode(), d.seq)
 
     def _start(self, desc: dict, t0: float, wall0: float) -> None:
         desc = dict(desc)
@@ -410,7 +446,7 @@ class Recorder:
                     continue
                 self.active_id = rid
                 try:
-                    file = DiveFile(path, {"id": rid, **meta})
+                    file = DiveFile(path, {"id": rid, **meta}, scene_channels=self.geometry is not None)
                     break
                 except FileExistsError:
                     continue

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from sim.simulator import DEFAULT_FLOOR_M
+
 
 @dataclass(frozen=True)
 class ViewGeometry:
@@ -34,9 +36,10 @@ class ViewGeometry:
     buoyancy_fraction: float = 0.25
 
     @classmethod
-    def from_vehicle(cls, vehicle, floor_depth_m: float | None) -> ViewGeometry:
+    def from_vehicle(cls, vehicle, floor_depth_m: float | None = DEFAULT_FLOOR_M) -> ViewGeometry:
         """The view of a vehicle file (:class:`sim.vehicle.Vehicle`): its hull box as the frame,
-        each thruster at its position along its axis, drawn to its forward limit."""
+        each thruster at its position along its axis, drawn to its forward limit; the floor
+        where the simulator has it unless told otherwise."""
         return cls(
             hull_size_m=tuple(vehicle.hull_size_m),
             thruster_positions_m=tuple(tuple(t.position_m) for t in vehicle.thrusters),

@@ -26,7 +26,6 @@ from gcs.server.api.connection_guard import protocol as guarded_protocol
 from gcs.server.api.ws import MAX_MESSAGE_BYTES
 from gcs.server.config import StationConfig
 from gcs.server.station import Station
-from sim.simulator import DEFAULT_FLOOR_M
 
 log = logging.getLogger("gcs")
 
@@ -36,7 +35,7 @@ def make_view(vehicle, port: int):
     so browsers reach it only through the station's ``/view3d/`` (gcs/server/api/view3d_proxy.py)."""
     from gcs.server.view3d import VehicleView, ViewGeometry
 
-    return VehicleView(ViewGeometry.from_vehicle(vehicle, DEFAULT_FLOOR_M), host="127.0.0.1", port=port)
+    return VehicleView(ViewGeometry.from_vehicle(vehicle), host="127.0.0.1", port=port)
 
 
 def build_station(config: StationConfig, tokens) -> Station:

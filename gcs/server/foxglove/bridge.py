@@ -37,7 +37,6 @@ from gcs.scene import foxglove as scene
 from gcs.scene.geometry import ViewGeometry
 from gcs.server.foxglove import parameters
 from gcs.shared import bus
-from sim.simulator import DEFAULT_FLOOR_M
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +69,7 @@ class FoxgloveBridge:
         self.station = station
         self.context = foxglove.Context()
         self.server: foxglove.WebSocketServer | None = None
-        self.geometry = ViewGeometry.from_vehicle(station.vehicle, DEFAULT_FLOOR_M)
+        self.geometry = ViewGeometry.from_vehicle(station.vehicle)
         self._json: dict[str, foxglove.Channel] = {
             topic: foxglove.Channel(topic, schema=foxglove.Schema(
                 name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()),

@@ -126,6 +126,9 @@ class FoxgloveFront:
                 for t in pending:
                     with contextlib.suppress(asyncio.CancelledError, ConnectionClosed):
                         await t
+                for t in done:  # a side that closed without a close frame: the relay ends too
+                    with contextlib.suppress(ConnectionClosed):
+                        t.result()
         except (OSError, TimeoutError, ConnectionClosed) as exc:
             log.warning("Foxglove client %s: the bridge did not answer (%s)", who, exc)
         finally:
