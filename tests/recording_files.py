@@ -14,7 +14,9 @@ from gcs.shared.telemetry import TelemetrySample
 
 def read_dive(path: Path) -> dict:
     """Everything in a dive file, read with the mcap library's seeking reader (which needs the
-    summary section, so this also checks that the file is complete and indexed)."""
+    summary section, so this also checks that the file is complete and indexed). JSON channels
+    are decoded; the scene's protobuf channels (/tf, /scene, /log) are kept as bytes, their
+    schema as its name (tests/test_foxglove_live.py decodes them)."""
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -23,8 +25,11 @@ def read_dive(path: Path) -> dict:
         messages: dict[str, list] = {}
         schemas = {}
         for schema, channel, m in reader.iter_messages():
-            messages.setdefault(channel.topic, []).append((m.log_time, m.publish_time, json.loads(m.data)))
-            schemas[channel.topic] = (channel.message_encoding, schema.encoding, json.loads(schema.data))
+            is_json = channel.message_encoding == "json"
+            messages.setdefault(channel.topic, []).append(
+                (m.log_time, m.publish_time, json.loads(m.data) if is_json else m.data))
+            schemas[channel.topic] = (channel.message_encoding, schema.encoding,
+                                      json.loads(schema.data) if is_json else schema.name)
     return {"metadata": metadata, "messages": messages, "schemas": schemas, "summary": summary}
 
 

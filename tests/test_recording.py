@@ -73,7 +73,12 @@ def test_every_armed_tick_is_recorded_once(dive):
 
 def test_schemas_describe_every_message_and_foxglove_can_read_them(dive):
     _, d = dive
-    assert set(d["schemas"]) == set(schemas.TOPICS) - {schemas.MISSION}  # no mission flew in this dive
+    # no mission flew in this dive; the scene's channels beside the dive's own (their own test:
+    # tests/test_foxglove_live.py)
+    scene = {"/tf": "foxglove.FrameTransforms", "/scene": "foxglove.SceneUpdate", "/log": "foxglove.Log"}
+    assert set(d["schemas"]) == set(schemas.TOPICS) - {schemas.MISSION} | set(scene)
+    for topic, name in scene.items():
+        assert d["schemas"].pop(topic) == ("protobuf", "protobuf", name)
     for topic, (msg_enc, schema_enc, schema) in d["schemas"].items():
         assert (msg_enc, schema_enc) == ("json", "jsonschema")
         foxglove_compatible(schema, topic)
