@@ -85,6 +85,7 @@ nav:
       - Dives:
           - Recording, replay, export: dives.md
           - Dive files, checks and salvage: dive-files.md
+      - Foxglove, live and in replay: foxglove.md
       - Missions and the client: missions.md
       - System identification: identification.md
       - Tuning:

@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -16,6 +19,7 @@ from sim.errors import RangeError
 from sim.vehicle import load_vehicle
 from tests.foxglove_decode import decode, schema_problems
 
+ROOT = Path(__file__).resolve().parents[1]
 GEOMETRY = ViewGeometry.from_vehicle(load_vehicle("l2rov"), 1.2)
 LIMIT = GEOMETRY.thruster_limits_n[0]
 
@@ -147,3 +151,22 @@ def test_a_bad_value_is_refused_naming_the_parameter(name, value, says):
     with pytest.raises(RangeError) as e:
         parameters.commands_for({name: value}, STATE)
     assert says in str(e.value)
+
+
+# --- the layout shipped for Foxglove ---------------------------------------------------------
+def test_the_shipped_layout_is_the_one_the_code_builds_and_names_only_what_a_dive_has():
+    from gcs.scene import foxglove_layout
+    from gcs.shared.telemetry import FIELDS
+
+    shipped = (ROOT / "docs" / "foxglove" / "dive-layout.json").read_text()
+    assert shipped == foxglove_layout.layout_json()  # regenerate: python -m gcs.scene.foxglove_layout
+    text = json.dumps(json.loads(shipped))
+    paths = re.findall(r'"value": "([^"]+)"', text)
+    assert len(paths) == 2 + 2 + 2 + 2 + 6 + 3
+    for p in paths:
+        topic, field = p.split(".", 1)
+        assert topic == "/telemetry" and re.sub(r"\[\d+\]$", "", field) in FIELDS, p
+    # the six thruster series are the L2ROV's six thrusters, indices 0..5
+    indices = sorted({int(i) for i in re.findall(r"\"value\": \"\/telemetry.thrust_n\[(\d+)\]", text)})
+    assert indices == list(range(len(GEOMETRY.thruster_limits_n)))
+    assert '"topicToRender": "/log"' in text and '"followTf": "vehicle"' in text
