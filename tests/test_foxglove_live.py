@@ -56,7 +56,7 @@ def foxglove(station, plan: dict, token: str | None = "pilot") -> dict:
 
 
 def test_a_client_is_advertised_every_dive_channel_and_the_scene_and_decodes_them(station):
-    out = foxglove(station, {"subscribe": ["/telemetry", "/tf", "/scene"], "count": 3})
+    out = foxglove(station, {"subscribe": ["/telemetry", "/tf", "/scene"], "count": 12})  # 12 scenes: 1.2 s
     assert out["serverInfo"]["capabilities"] == ["parameters", "parametersSubscribe"]
     channels = {c["topic"]: c for c in out["channels"]}
     assert set(channels) == set(schemas.SCHEMAS) | set(SCENE_TOPICS)
@@ -66,16 +66,18 @@ def test_a_client_is_advertised_every_dive_channel_and_the_scene_and_decodes_the
     for topic, name in SCENE_TOPICS.items():
         assert (channels[topic]["encoding"], channels[topic]["schemaName"]) == ("protobuf", name)
     tel = out["messages"]["/telemetry"]
-    assert [set(m) for m in tel] == [set(FIELDS)] * 3
+    assert [set(m) for m in tel] == [set(FIELDS)] * 12
     assert tel[1]["seq"] > tel[0]["seq"]
     # the scene decoded from its own descriptor passes Foxglove's published schemas
     assert out["problems"] == {"/tf": [], "/scene": []}
     tf = out["messages"]["/tf"][0]["transforms"]
     assert [(t["parent_frame_id"], t["child_frame_id"]) for t in tf] == [
         ("world", "ned"), ("ned", "vehicle"), ("ned", "reference")]
-    entities = {e["id"]: e for e in out["messages"]["/scene"][0]["entities"]}
-    assert set(entities) == {"vehicle", "reference", "pool"}
-    assert len(entities["vehicle"]["cylinders"]) == 6  # the L2ROV's six thrusters
+    scenes = [{e["id"]: e for e in m["entities"]} for m in out["messages"]["/scene"]]
+    # the vehicle and its reference in every scene, the pool (which never moves) once a second
+    assert all({"vehicle", "reference"} <= set(s) for s in scenes)
+    assert 1 <= sum("pool" in s for s in scenes) <= 2
+    assert len(scenes[0]["vehicle"]["cylinders"]) == 6  # the L2ROV's six thrusters
 
 
 def test_the_pilot_sets_a_gain_as_a_parameter_and_rest_reads_it(station):
@@ -92,8 +94,11 @@ def test_the_pilot_sets_a_gain_as_a_parameter_and_rest_reads_it(station):
     assert answers["get"] == {"gains.depth.b_p": 25.0, "gains.depth.d_p": 0.05, "modes.auto_depth": False}
     g = station.client.get("/api/v1/gains").json()["depth"]
     assert (g["b_p"], g["d_p"], g["b_d"]) == (25.0, 0.05, 13.0)  # only b_p changed (Case 2 otherwise)
-    # the set was a command of the dive's log, from Foxglove, and the lease went with the client
-    assert station.client.get("/api/v1/control").json()["holder"] is None
+    # the lease went with the client when it disconnected
+    deadline = time.monotonic() + 10
+    while (holder := station.client.get("/api/v1/control").json()["holder"]) is not None:
+        assert holder["via"] == "foxglove" and time.monotonic() < deadline, holder
+        time.sleep(0.05)
 
 
 def test_modes_and_set_points_follow_what_rest_commands(station):
@@ -132,11 +137,11 @@ def test_no_token_no_foxglove(station, token):
 
 def test_a_dive_carries_the_scene_in_foxglove_s_types(station):
     before = set(station.recordings.glob("*.mcap"))
-    station.client.post("/api/v1/arm")
+    t0 = station.client.post("/api/v1/arm").json()["t"]
     station.client.put("/api/v1/modes", json={"auto_depth": True})
     station.client.put("/api/v1/setpoint", json={"depth_m": 0.3})
     station.client.post("/api/v1/control/take")  # an event of the dive: control_taken
-    station.wait_for(lambda s: s["depth_m"] > 0.1, timeout=20)
+    station.wait_for(lambda s: s["depth_m"] > 0.1 and s["t"] > t0 + 3.0, timeout=20)  # 3 s: three pools
     station.client.post("/api/v1/control/release")
     station.client.post("/api/v1/disarm")
     deadline = time.monotonic() + 30
@@ -162,7 +167,7 @@ def test_a_dive_carries_the_scene_in_foxglove_s_types(station):
             elif channel.topic == "/tf":
                 tf_at[message.log_time] = {t.child_frame_id: t for t in decoded.transforms}
             elif channel.topic == "/scene":
-                scenes.append(message.log_time)
+                scenes.append((message.log_time, {e.id for e in decoded.entities}))
             elif channel.topic == "/log":
                 logs.append(decoded)
             if channel.topic in SCENE_TOPICS and len(raw) < 40:
@@ -172,6 +177,12 @@ def test_a_dive_carries_the_scene_in_foxglove_s_types(station):
     assert all(tf_at[ns]["vehicle"].translation.z == depth_at[ns] for ns in depth_at)
     # the drawn scene every 0.1 s of vehicle time: one tick in two at 20 Hz
     assert len(scenes) == pytest.approx(len(depth_at) / 2, abs=2)
-    assert all(b - a >= 99_000_000 for a, b in zip(scenes, scenes[1:], strict=False))
+    times = [ns for ns, _ in scenes]
+    assert all(b - a >= 99_000_000 for a, b in zip(times, times[1:], strict=False))
+    assert all({"vehicle", "reference"} <= ids for _, ids in scenes)
+    # the pool with the first and then every 1 s of vehicle time (20 ticks)
+    pools = [ns for ns, ids in scenes if "pool" in ids]
+    assert pools[0] == times[0] and len(pools) >= 2
+    assert all(b - a == pytest.approx(1e9, abs=1e6) for a, b in zip(pools, pools[1:], strict=False))
     assert "control_taken" in [line.name for line in logs]
     assert schema_problems(raw) == [[]] * len(raw)

@@ -58,8 +58,8 @@ log = logging.getLogger(__name__)
 
 FLUSH_INTERVAL_S = 0.25
 #: The scene in Foxglove's well-known types, beside the dive's own channels (gcs.scene.foxglove):
-#: the frame tree at every tick, the drawn scene at most every SCENE_PERIOD_S of vehicle time
-#: (it changes with the thrust; a few kilobytes each), each event as a log line.
+#: the frame tree at every tick, the drawn vehicle at most every SCENE_PERIOD_S of vehicle time
+#: (it changes with the thrust), the pool with it every POOL_PERIOD_S, each event as a log line.
 SCENE_TYPES = {scene.TRANSFORMS_TOPIC: scene.fm.FrameTransforms, scene.SCENE_TOPIC: scene.fm.SceneUpdate,
                scene.LOG_TOPIC: scene.fm.Log}
 SCENE_PERIOD_S = 0.1
@@ -152,6 +152,7 @@ class _Dive:
     def __init__(self, file: DiveFile | None, t0: float, wall0: float):
         self.file = file
         self.scene_t = -math.inf  # vehicle time of the last /scene message
+        self.pool_t = -math.inf  # ... and of the last one with the pool
         self.t0 = t0
         self.anchor_ns = int(round(wall0 * 1e9))
         self.start_ns = self.anchor_ns
@@ -410,8 +411,12 @@ class Recorder:
         d.file.write(scene.TRANSFORMS_TOPIC, ns, publish_ns, scene.transforms(msg, stamp_s).encode(), d.seq)
         if t - d.scene_t >= SCENE_PERIOD_S - 1e-9 or t < d.scene_t:
             d.scene_t = t
+            pool = t - d.pool_t >= scene.POOL_PERIOD_S - 1e-9 or t < d.pool_t
+            if pool:
+                d.pool_t = t
             d.seq += 1
-            d.file.write(scene.SCENE_TOPIC, ns, publish_ns, scene.scene(msg, self.geometry, stamp_s).encode(), d.seq)
+            d.file.write(scene.SCENE_TOPIC, ns, publish_ns, scene.scene(msg, self.geometry, stamp_s, pool).encode(),
+                         d.seq)
 
     def _write(self, d: _Dive, topic: str, payload: dict, wall: float) -> None:
         t = payload.get("t")

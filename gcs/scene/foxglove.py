@@ -52,6 +52,8 @@ HULL_ALPHA = 0.35
 GHOST_ALPHA = 0.22
 _WATER_RGBA = (60 / 255, 140 / 255, 220 / 255, 0.2)
 _FLOOR_RGBA = (90 / 255, 110 / 255, 130 / 255, 0.5)
+#: How often the pool is in the scene (it never moves).
+POOL_PERIOD_S = 1.0
 #: A depth-scale tick every this many metres.
 SCALE_STEP_M = 0.25
 _HEAD_M = 0.05
@@ -196,13 +198,16 @@ def _pool(geometry: ViewGeometry, ts: fm.Timestamp) -> fm.SceneEntity:
                           lines=[line], texts=texts)
 
 
-def scene(sample: dict, geometry: ViewGeometry, t_s: float) -> fm.SceneUpdate:
-    """The whole scene at one sample: vehicle, reference ghost and pool (each entity replaces
-    the one of the same id, so a subscriber that joins late sees everything at its first
-    message)."""
+def scene(sample: dict, geometry: ViewGeometry, t_s: float, pool: bool = True) -> fm.SceneUpdate:
+    """The scene at one sample: the vehicle and the reference ghost, and with ``pool`` the pool.
+    Each entity replaces the one of the same id and stays until then, so the pool, which never
+    moves, is sent only now and then (POOL_PERIOD_S: a third of a scene's cost) and a subscriber
+    that joins late has it within that."""
     ts = stamp(t_s)
-    return fm.SceneUpdate(entities=[_vehicle(geometry, thrust_efforts(sample, geometry), ts),
-                                    _reference(geometry, ts), _pool(geometry, ts)])
+    entities = [_vehicle(geometry, thrust_efforts(sample, geometry), ts), _reference(geometry, ts)]
+    if pool:
+        entities.append(_pool(geometry, ts))
+    return fm.SceneUpdate(entities=entities)
 
 
 def log_entry(code: str, severity: str, message: str, t_s: float) -> fm.Log:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 import shutil
 import tempfile
 import threading
@@ -50,6 +51,43 @@ async def _clients(url: str, n: int, warmup: float, seconds: float) -> list[floa
     if n == 0:
         await asyncio.sleep(warmup + seconds)
     return latencies
+
+
+async def _foxglove_clients(url: str, n: int, warmup: float, seconds: float) -> int:
+    """``n`` Foxglove protocol clients subscribed to every channel; the messages they got in the
+    window."""
+    import websockets
+
+    t_start = time.time() + warmup
+    t_end = t_start + seconds
+    counts = [0] * n
+
+    async def one(i: int) -> None:
+        async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"], max_queue=None) as ws:
+            subscribed = False
+            while time.time() < t_end:
+                try:
+                    m = await asyncio.wait_for(ws.recv(), timeout=1.0)
+                except TimeoutError:
+                    continue
+                if isinstance(m, str):
+                    d = json.loads(m)
+                    if d.get("op") == "advertise" and not subscribed:
+                        subscribed = True
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": k, "channelId": c["id"]} for k, c in enumerate(d["channels"])]}))
+                elif time.time() >= t_start:
+                    counts[i] += 1
+
+    await asyncio.gather(*(one(i) for i in range(n)))
+    return sum(counts)
+
+
+def _cpu_s(pid: int) -> float:
+    """Processor time (user + system) of process ``pid`` so far, s."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 #: The tuning job of the "tuning job" row: a Case 2 depth tune far longer than the window
@@ -122,10 +160,12 @@ def _flood(station, request, stop, sent: list) -> None:
 
 
 def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job: dict | None = None,
-            flood: str | None = None) -> dict:
+            flood: str | None = None, foxglove: int = 0) -> dict:
+    """One row. ``foxglove``: that many Foxglove clients subscribed to every channel (the
+    Foxglove port is served in that row only)."""
     recordings = tempfile.mkdtemp(prefix="gcs-bench-")
     try:
-        station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True)
+        station = StationProcess("--rate", str(rate), "--recordings", recordings, view=True, foxglove=foxglove > 0)
     except BaseException:
         shutil.rmtree(recordings, ignore_errors=True)
         raise
@@ -139,7 +179,17 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
             n_points = request[3]
             for _ in range(1 if flood == "traj" else FLOOD_THREADS):
                 threading.Thread(target=_flood, args=(station, request, flooding, sent), daemon=True).start()
-        lat = asyncio.run(_clients(station.ws_url("pilot"), clients, warmup, seconds))
+        async def clients_and_foxglove():
+            fox = _foxglove_clients(f"ws://127.0.0.1:{station.foxglove_port}/?token={station.observer_token}",
+                                    foxglove, warmup, seconds) if foxglove else asyncio.sleep(0, 0)
+            cpu = asyncio.get_running_loop().call_later(warmup, lambda: cpu0.append(_cpu_s(station.proc.pid)))
+            got = await asyncio.gather(_clients(station.ws_url("pilot"), clients, warmup, seconds), fox)
+            cpu.cancel()
+            return got
+
+        cpu0: list[float] = []
+        lat, fox_messages = asyncio.run(clients_and_foxglove())
+        server_cpu = (_cpu_s(station.proc.pid) - cpu0[0]) / seconds if cpu0 else float("nan")
         flooding.set()
         # the loop's own view of the window: jitter percentiles over the last ticks
         window = int(seconds * rate)
@@ -166,7 +216,9 @@ def measure(rate: float, clients: int, seconds: float, warmup: float = 3.0, job:
         "latency_p50_ms": float(np.percentile(lat_ms, 50)) if lat_ms.size else float("nan"),
         "latency_p99_ms": float(np.percentile(lat_ms, 99)) if lat_ms.size else float("nan"),
         "messages": int(lat_ms.size),
-        "job": "tune" if job else flood or "-",
+        "job": "tune" if job else flood or (f"fox{foxglove}" if foxglove else "-"),
+        "server_cpu": server_cpu,
+        "foxglove_messages": fox_messages,
         "job_evaluations": evaluations,
         "flood": (flood, len(sent), sum(1 for c in sent if c == 200), n_points) if flood else None,
     }
@@ -184,14 +236,18 @@ def main(args) -> int:
     # the loop at its highest rate while the largest legal trajectory, mission file or status
     # window is asked for as fast as the server answers
     rows += [measure(RATE_RANGE_HZ[1], 0, seconds, flood=kind) for kind in ("traj", "mission", "status")]
+    # five Foxglove clients subscribed to everything at 50 Hz, beside the same rate without them
+    rows.append(measure(50.0, 0, seconds, foxglove=5))
     if getattr(args, "soak", 0):
         rows.append(measure(20.0, 1, float(args.soak)))
     print(f"{'rate':>6} {'clients':>7} {'jit p50':>8} {'jit p99':>8} {'jit max':>8} {'overrun':>7} "
-          f"{'missed':>6} {'lat p50':>8} {'lat p99':>8} {'ticks':>7} {'job':>5}   (ms; 3D view on)")
+          f"{'missed':>6} {'lat p50':>8} {'lat p99':>8} {'ticks':>7} {'job':>5} {'server':>6}   "
+          "(ms; server: cores; 3D view on)")
     for r in rows:
         print(f"{r['rate_hz']:>6.0f} {r['clients']:>7d} {r['jitter_p50_ms']:>8.3f} {r['jitter_p99_ms']:>8.3f} "
               f"{r['jitter_max_ms']:>8.3f} {r['overruns']:>7d} {r['missed_deadlines']:>6d} "
-              f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d} {r['job']:>5}")
+              f"{r['latency_p50_ms']:>8.3f} {r['latency_p99_ms']:>8.3f} {r['ticks']:>7d} {r['job']:>5} "
+              f"{r['server_cpu']:>6.3f}")
     for r in rows:
         if r["flood"] is not None:
             kind, n, ok, pts = r["flood"]
@@ -199,6 +255,9 @@ def main(args) -> int:
                     "mission": f"mission files of one {pts}-waypoint trajectory (the largest legal body) checked",
                     "status": f"status requests over a {pts}-tick window, {FLOOD_THREADS} clients at once"}[kind]
             print(f"  {kind}: {n} {what} during the window at {r['rate_hz']:g} Hz, {ok} answered 200")
+        if r["foxglove_messages"]:
+            print(f"  {r['job']}: {r['job'][3:]} Foxglove clients subscribed to every channel at {r['rate_hz']:g} Hz "
+                  f"received {r['foxglove_messages']} messages in the window")
         if r["job_evaluations"] is not None:
             print(f"  job: a Case 2 depth tune over 16 Monte-Carlo vehicles in the station's worker (nice "
                   f"+10), {r['job_evaluations']} candidates evaluated by the end of the window")

@@ -9,7 +9,8 @@ What it serves, all taken from the station's bus in the server process (never fr
   :func:`gcs.recording.attach.subscribe_channels`, ``/commands``, ``/gains``, ``/disturbance``,
   ``/model``, ``/events``, ``/alarms``, ``/mission``;
 * the scene in Foxglove's well-known types (:mod:`gcs.scene.foxglove`): ``/tf`` (FrameTransforms at
-  every sample), ``/scene`` (SceneUpdate, at most SCENE_RATE_HZ a second of the station's clock),
+  every sample), ``/scene`` (SceneUpdate, at most SCENE_RATE_HZ a second of the station's clock,
+  the pool in it every POOL_PERIOD_S),
   ``/log`` (each event as a Log line);
 * the gains, modes and set-points as parameters (:mod:`gcs.server.foxglove.parameters`), their
   updates published as they change.
@@ -79,6 +80,7 @@ class FoxgloveBridge:
         self._scene = SceneUpdateChannel(scene.SCENE_TOPIC, context=self.context)
         self._log = LogChannel(scene.LOG_TOPIC, context=self.context)
         self._scene_at = float("-inf")
+        self._pool_at = float("-inf")
         self._polled_at = float("-inf")
         #: the parameters as last published (read by the SDK's threads: replaced, never mutated)
         self._values: dict[str, Any] = {}
@@ -128,7 +130,10 @@ class FoxgloveBridge:
         now = time.monotonic()
         if self._scene.has_sinks() and now - self._scene_at >= 1.0 / SCENE_RATE_HZ:
             self._scene_at = now
-            self._scene.log(scene.scene(data, self.geometry, stamp))
+            pool = now - self._pool_at >= scene.POOL_PERIOD_S
+            if pool:
+                self._pool_at = now
+            self._scene.log(scene.scene(data, self.geometry, stamp, pool))
             self.messages += 1
         if now - self._polled_at >= PARAMETER_POLL_S:
             self._polled_at = now
