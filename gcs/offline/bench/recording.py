@@ -24,12 +24,16 @@ import tempfile
 import time
 from pathlib import Path
 
+from mcap.reader import make_reader
+
 from gcs.recording import csv_export, schemas
 from gcs.recording.reader import DiveReader
 from gcs.recording.recovery import compact, salvage
 from gcs.recording.scan import inspect
 from gcs.recording.writer import FLUSH_INTERVAL_S, Recorder
+from gcs.scene.geometry import ViewGeometry
 from gcs.shared.telemetry import TelemetrySample
+from sim.vehicle import load_vehicle
 
 RATE_HZ = 20.0
 HOUR_TICKS = 72_000
@@ -49,7 +53,7 @@ def synthetic_sample(i: int, rng: random.Random, wall0: float) -> TelemetrySampl
         auto_heading=True)
 
 
-def record_synthetic(folder: Path, ticks: int, seed: int = 1) -> dict:
+def record_synthetic(folder: Path, ticks: int, seed: int = 1, scene: bool = True) -> dict:
     """Record ``ticks`` ticks through the real recorder; returns timings and the file."""
     rng = random.Random(seed)
     wall0 = time.time()
@@ -58,8 +62,11 @@ def record_synthetic(folder: Path, ticks: int, seed: int = 1) -> dict:
                        "k_i": 0.0, "i_limit": 0.0}, "yaw": {"b_p": 4.0, "d_p": None, "mu_p": 1.0,
                                                           "b_d": 1.0, "d_d": None, "mu_d": 1.0, "k_i": 0.0,
                                                           "i_limit": 0.0}}
+    # as the station records (with the scene for Foxglove: gcs.recording.writer.SCENE_TYPES), or
+    # with ``scene=False`` the dive's own channels only
+    geometry = ViewGeometry.from_vehicle(load_vehicle("l2rov")) if scene else None
     rec = Recorder(folder, lambda: {"vehicle": "l2rov", "link": "sim", "rate_hz": RATE_HZ, "gains": gains},
-                   thread=False, compact=False)  # compacted by main(), timed on its own
+                   thread=False, compact=False, geometry=geometry)  # compacted by main(), timed on its own
     off = TelemetrySample(**{**samples[0].to_dict(), "armed": False, "seq": 0, "thrust_n": (0.0,) * 6})
     rec.on_tick(off)
     loop_s = writer_cpu = 0.0
@@ -77,15 +84,15 @@ def record_synthetic(folder: Path, ticks: int, seed: int = 1) -> dict:
     rec.close()
     finish_cpu = time.process_time() - c0
     (path,) = folder.glob("*.mcap")
+    with open(path, "rb") as f:
+        messages = make_reader(f).get_summary().statistics.message_count
     return {"path": path, "ticks": ticks, "loop_s": loop_s, "writer_cpu_s": writer_cpu, "finish_cpu_s": finish_cpu,
-            "bytes": path.stat().st_size, "messages": ticks + ticks // 200 + 1}
+            "bytes": path.stat().st_size, "messages": messages}
 
 
 def open_with_the_library(path: Path) -> float:
     """The baseline: how replay opened a dive before (the mcap library's seeking reader: the
     whole summary with its chunk index, then the first and last telemetry messages)."""
-    from mcap.reader import make_reader
-
     t0 = time.perf_counter()
     with open(path, "rb") as f:
         reader = make_reader(f)
@@ -125,6 +132,8 @@ def main(args) -> int:
     hours = ticks / RATE_HZ / 3600.0
     tmp = Path(tempfile.mkdtemp(prefix="gcs-bench-recording-"))
     try:
+        (tmp / "own").mkdir()
+        own = record_synthetic(tmp / "own", ticks, scene=False)  # the baseline, in this process
         r = record_synthetic(tmp, ticks)
         n = r["messages"]
         print(f"synthetic dive: {ticks:,} ticks at {RATE_HZ:g} Hz ({hours * 60:.0f} min), {n:,} messages, "
@@ -137,6 +146,11 @@ def main(args) -> int:
         print(f"  of which closing the file              {r['finish_cpu_s'] * 1e3:>10.1f} ms")
         print(f"file size                                {r['bytes'] / n:>10.1f} bytes per message")
         print(f"file size per hour of diving             {r['bytes'] / hours / 1e6:>10.1f} MB")
+        own_cpu = own["writer_cpu_s"] + own["finish_cpu_s"]
+        print(f"baseline: the dive's own channels only   {own_cpu / hours:>10.1f} s CPU, "
+              f"{own['bytes'] / hours / 1e6:.1f} MB per hour ({own['messages']:,} messages)")
+        print(f"  the scene's channels cost              x{per_msg * n / own_cpu:>9.2f} writer CPU, "
+              f"x{r['bytes'] / own['bytes']:.2f} bytes")
         base = min(open_with_the_library(r["path"]) for _ in range(3))
         print(f"baseline: mcap library open, as recorded {base * 1e3:>10.1f} ms  (summary, first/last)")
         raw = open_and_seek(r["path"])

@@ -71,7 +71,7 @@ class FoxgloveFront:
         """Listen (OSError when the port is taken); returns the port listened on."""
         self.server = await serve(self._relay, self.host, self.port, process_request=self._admit,
                                   subprotocols=list(SUBPROTOCOLS), max_size=MAX_CLIENT_MESSAGE_BYTES,
-                                  ping_interval=20, ping_timeout=20)
+                                  ping_interval=20, ping_timeout=20, compression=None)
         self.port = self.server.sockets[0].getsockname()[1]
         return self.port
 
@@ -117,7 +117,7 @@ class FoxgloveFront:
         name = f"Foxglove ({who})"
         try:
             async with connect(f"ws://127.0.0.1:{self.bridge.port}/", subprotocols=[UPSTREAM_SUBPROTOCOL],
-                               max_size=None, open_timeout=5, ping_interval=None) as up:
+                               max_size=None, open_timeout=5, ping_interval=None, compression=None) as up:
                 down_task = asyncio.create_task(self._down(up, ws))
                 up_task = asyncio.create_task(self._up(ws, up, role, client_id, name))
                 done, pending = await asyncio.wait({down_task, up_task}, return_when=asyncio.FIRST_COMPLETED)
