@@ -43,7 +43,12 @@ def link_losses(rig):
 
 @pytest.mark.slow
 def test_at_the_firmware_defaults_the_wrench_the_vehicle_applies_is_the_one_the_station_reports():
-    rig = RouterRig("--initial-depth", "0.5")
+    # What is checked is the wrench; no link loss guards that the measurement was not cut. The
+    # default threshold at 50 Hz is 3 periods (60-70 ms), and the vehicle, the router (Python)
+    # and the station on this machine's two cores miss that now and then (one CI run in a few:
+    # "no sensor frame for 70 ms"), a pause of the machine and not the firmware's behaviour.
+    # Six periods here; the link-loss failsafe at its default has tests of its own.
+    rig = RouterRig("--initial-depth", "0.5", station_args=("--link-lost-periods", "6"))
     try:
         lk = rig.up()
         assert lk["authority"]["pilot_gain"] == 0.5 and lk["params"]["JS_GAIN_DEFAULT"] == 0.5
