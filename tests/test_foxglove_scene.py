@@ -14,6 +14,7 @@ from gcs.control.gains import PAPER_CASE1, PAPER_CASE2
 from gcs.flight import commands as cmd
 from gcs.scene import foxglove as fx
 from gcs.scene.geometry import ViewGeometry
+from gcs.scene.style import GHOST_OPACITY
 from gcs.server.foxglove import parameters
 from sim.errors import RangeError
 from sim.vehicle import load_vehicle
@@ -93,7 +94,7 @@ def test_the_pool_has_its_floor_and_a_depth_scale_every_quarter_metre():
     labels = [t.text for t in pool.texts if t.text.endswith(" m")]
     assert labels == ["0.00 m", "0.25 m", "0.50 m", "0.75 m", "1.00 m"]  # to the floor at 1.2 m
     ghost = next(e for e in u.entities if e.id == "reference")
-    assert ghost.frame_id == "reference" and ghost.cubes[0].color.a == pytest.approx(fx.GHOST_ALPHA)
+    assert ghost.frame_id == "reference" and ghost.cubes[0].color.a == pytest.approx(GHOST_OPACITY)
 
 
 def test_events_become_log_lines_at_their_severity():

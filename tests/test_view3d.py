@@ -421,7 +421,8 @@ def test_the_vehicle_is_a_body_and_the_labels_are_readable(view):
     """The hull is drawn as translucent faces with its outline (a wireframe alone read as an
     empty box in a small card), the labels at 1.6 times viser's size, and the first camera close
     enough that the 0.75 m hull spans a good part of the view."""
-    from gcs.server.view3d.scene import HULL_OPACITY, LABEL_SCALE
+    from gcs.scene.style import HULL_OPACITY
+    from gcs.server.view3d.scene import LABEL_SCALE
 
     s = view.scene
     assert s.hull.wireframe is True and s.hull_faces.wireframe is False

@@ -11,9 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from gcs.scene.style import ARROW_RGB, ARROW_SATURATED_RGB
+from gcs.scene.style import ARROW_RGB, ARROW_SATURATED_RGB, SCALE_STEP_M
 from gcs.server.view3d import VehicleView, ViewGeometry, ned_to_viser_pose
-from gcs.server.view3d.scene import SCALE_STEP_M, TRAIL_S
+from gcs.server.view3d.scene import TRAIL_S
 
 
 def free_port() -> int:

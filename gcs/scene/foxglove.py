@@ -31,13 +31,18 @@ from gcs.scene.style import (
     ARROW_RGB,
     ARROW_SATURATED_RGB,
     BUOYANCY_RGB,
+    FLOOR_RGB,
+    GHOST_OPACITY,
     GHOST_RGB,
+    HULL_OPACITY,
     HULL_RGB,
     SATURATION_TOL,
     SCALE_RGB,
+    SCALE_STEP_M,
     THRUST_VECTOR_M,
     THRUSTER_LENGTH_M,
     THRUSTER_RADIUS_M,
+    WATER_RGB,
     effort_color,
     sample_float,
 )
@@ -47,15 +52,8 @@ WORLD, NED, VEHICLE, REFERENCE = "world", "ned", "vehicle", "reference"
 TRANSFORMS_TOPIC = "/tf"
 SCENE_TOPIC = "/scene"
 LOG_TOPIC = "/log"
-#: Opacities of the hull's faces and of the reference ghost (as the viser view draws them).
-HULL_ALPHA = 0.35
-GHOST_ALPHA = 0.22
-_WATER_RGBA = (60 / 255, 140 / 255, 220 / 255, 0.2)
-_FLOOR_RGBA = (90 / 255, 110 / 255, 130 / 255, 0.5)
 #: How often the pool is in the scene (it never moves).
 POOL_PERIOD_S = 1.0
-#: A depth-scale tick every this many metres.
-SCALE_STEP_M = 0.25
 _HEAD_M = 0.05
 #: An entity's lifetime: until the next message replaces it.
 FOREVER = fm.Duration(sec=0, nsec=0)
@@ -78,6 +76,10 @@ def _quat(q: tuple[float, float, float, float]) -> fm.Quaternion:
 def _color(rgb: Sequence[float], a: float = 1.0) -> fm.Color:
     """An 0..255 RGB colour (:mod:`gcs.scene.style`) as Foxglove's 0..1 RGBA."""
     return fm.Color(r=rgb[0] / 255, g=rgb[1] / 255, b=rgb[2] / 255, a=a)
+
+
+def _vec(v: Sequence[float]) -> fm.Vector3:
+    return fm.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 def _pose(p: Sequence[float] = (0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0)) -> fm.Pose:
@@ -130,8 +132,7 @@ def _vehicle(geometry: ViewGeometry, efforts: list[float], ts: fm.Timestamp) -> 
     at its limit."""
     block_size, block_centre = geometry.buoyancy_block()
     cubes = [
-        fm.CubePrimitive(pose=_pose(), size=fm.Vector3(x=geometry.hull_size_m[0], y=geometry.hull_size_m[1],
-                                                       z=geometry.hull_size_m[2]), color=_color(HULL_RGB, HULL_ALPHA)),
+        fm.CubePrimitive(pose=_pose(), size=_vec(geometry.hull_size_m), color=_color(HULL_RGB, HULL_OPACITY)),
         fm.CubePrimitive(pose=_pose(block_centre), size=fm.Vector3(x=block_size[0], y=block_size[1], z=block_size[2]),
                          color=_color(BUOYANCY_RGB, 0.85)),
     ]
@@ -162,9 +163,8 @@ def _reference(geometry: ViewGeometry, ts: fm.Timestamp) -> fm.SceneEntity:
     length = geometry.hull_size_m[0]
     return fm.SceneEntity(
         timestamp=ts, frame_id=REFERENCE, id="reference", frame_locked=True, lifetime=FOREVER,
-        cubes=[fm.CubePrimitive(pose=_pose(), size=fm.Vector3(x=geometry.hull_size_m[0], y=geometry.hull_size_m[1],
-                                                              z=geometry.hull_size_m[2]),
-                                color=_color(GHOST_RGB, GHOST_ALPHA))],
+        cubes=[fm.CubePrimitive(pose=_pose(), size=_vec(geometry.hull_size_m),
+                                color=_color(GHOST_RGB, GHOST_OPACITY))],
         arrows=[fm.ArrowPrimitive(pose=_pose(), shaft_length=0.5 * length + 0.1, shaft_diameter=0.012,
                                   head_length=_HEAD_M, head_diameter=0.04, color=_color(GHOST_RGB))])
 
@@ -174,12 +174,11 @@ def _pool(geometry: ViewGeometry, ts: fm.Timestamp) -> fm.SceneEntity:
     corner, a tick and a label every SCALE_STEP_M, in the NED frame."""
     north, east = geometry.pool_size_m
     cubes = [fm.CubePrimitive(pose=_pose((0.0, 0.0, 0.0)), size=fm.Vector3(x=north, y=east, z=0.002),
-                              color=fm.Color(r=_WATER_RGBA[0], g=_WATER_RGBA[1], b=_WATER_RGBA[2], a=_WATER_RGBA[3]))]
+                              color=_color(WATER_RGB, 0.2))]
     if geometry.floor_depth_m is not None:
         cubes.append(fm.CubePrimitive(pose=_pose((0.0, 0.0, float(geometry.floor_depth_m) + 0.01)),
                                       size=fm.Vector3(x=north, y=east, z=0.02),
-                                      color=fm.Color(r=_FLOOR_RGBA[0], g=_FLOOR_RGBA[1], b=_FLOOR_RGBA[2],
-                                                     a=_FLOOR_RGBA[3])))
+                                      color=_color(FLOOR_RGB, 0.5)))
     bottom = geometry.floor_depth_m or 2.0
     x, y = 0.5 * north, -0.5 * east  # north edge, west side
     ticks = [i * SCALE_STEP_M for i in range(int(math.floor(bottom / SCALE_STEP_M + 1e-9)) + 1)]

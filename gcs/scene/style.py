@@ -17,6 +17,15 @@ HULL_RGB = (250, 200, 40)
 BUOYANCY_RGB = (235, 120, 30)
 GHOST_RGB = (120, 230, 140)
 SCALE_RGB = (150, 170, 190)
+#: The water's surface and the pool's floor.
+WATER_RGB = (60, 140, 220)
+FLOOR_RGB = (90, 110, 130)
+#: The hull's faces: see-through enough for the thrusters inside, solid enough to read as a body.
+HULL_OPACITY = 0.35
+#: The reference ghost: there, but not to be taken for the vehicle.
+GHOST_OPACITY = 0.22
+#: Depth scale tick spacing (m).
+SCALE_STEP_M = 0.25
 #: Thrust arrow colours: within the thruster's range, and at its limit (saturated).
 ARROW_RGB: tuple[int, int, int] = (34, 211, 238)
 ARROW_SATURATED_RGB: tuple[int, int, int] = (255, 40, 40)

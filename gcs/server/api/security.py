@@ -57,12 +57,15 @@ def _headers(scope) -> dict[str, str]:
 
 
 def presented_token(scope) -> str | None:
-    h = _headers(scope)
-    auth = h.get("authorization", "")
-    if auth.lower().startswith("bearer "):
-        return auth[7:].strip()
-    q = parse_qs(scope.get("query_string", b"").decode("latin-1"))
-    vals = q.get("token")
+    return token_in(_headers(scope).get("authorization", ""), scope.get("query_string", b"").decode("latin-1"))
+
+
+def token_in(authorization: str, query: str) -> str | None:
+    """The token a request presents: ``Authorization: Bearer``, else the ``token`` query parameter
+    (the dashboard's requests, REST, and the Foxglove port's handshake alike)."""
+    if authorization.lower().startswith("bearer "):
+        return authorization[7:].strip()
+    vals = parse_qs(query).get("token")
     return vals[0] if vals else None
 
 

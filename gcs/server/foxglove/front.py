@@ -43,7 +43,7 @@ import itertools
 import json
 import logging
 from http import HTTPStatus
-from urllib.parse import parse_qs, urlsplit
+from urllib.parse import urlsplit
 
 from websockets.client import ClientProtocol
 from websockets.frames import Frame, Opcode
@@ -52,6 +52,7 @@ from websockets.protocol import Protocol, State
 from websockets.server import ServerProtocol
 from websockets.uri import parse_uri
 
+from gcs.server.api.security import token_in
 from gcs.server.auth import LeaseConflict, Role
 from gcs.server.foxglove import parameters
 from gcs.shared.errors import Refusal
@@ -192,12 +193,7 @@ class FoxgloveFront:
         if wait > 0:
             return None, reply.reject(HTTPStatus.TOO_MANY_REQUESTS,
                                       f"too many wrong tokens from {who}: try again in {wait:.0f} s\n")
-        auth = request.headers.get("Authorization", "")
-        if auth.lower().startswith("bearer "):
-            token: str | None = auth[7:].strip()
-        else:
-            given = parse_qs(urlsplit(request.path).query).get("token")
-            token = given[0] if given else None
+        token = token_in(request.headers.get("Authorization", ""), urlsplit(request.path).query)
         role = self.station.tokens.role_of(token)
         if role is None:
             if token:

@@ -26,13 +26,18 @@ from gcs.scene.style import (
     ARROW_SATURATED_RGB,
     BUOYANCY_RGB,
     EFFORT_ZERO_RGB,
+    FLOOR_RGB,
+    GHOST_OPACITY,
     GHOST_RGB,
+    HULL_OPACITY,
     HULL_RGB,
     SATURATION_TOL,
     SCALE_RGB,
+    SCALE_STEP_M,
     THRUST_VECTOR_M,
     THRUSTER_LENGTH_M,
     THRUSTER_RADIUS_M,
+    WATER_RGB,
     effort_color,
     sample_float,
 )
@@ -45,14 +50,10 @@ TRAIL_GAP_S = 2.0
 #: The follow camera moves once the vehicle is this far from where it looks (m).
 FOLLOW_DEADBAND_M = 0.02
 #: Depth scale tick spacing (m).
-SCALE_STEP_M = 0.25
 #: Labels (compass, depth scale) at this multiple of viser's screen size: readable in the
 #: dashboard's card, which is a few hundred pixels wide.
 LABEL_SCALE = 1.6
-#: The hull's faces: see-through enough for the thrusters inside, solid enough to read as a body.
-HULL_OPACITY = 0.35
 _TRAIL_RGB = (255, 140, 0)
-_WATER_RGB = (60, 140, 220)
 #: The light of the water: from above, and faint from the floor (a hemisphere light).
 _LIGHT_SKY_RGB = (210, 230, 255)
 _LIGHT_GROUND_RGB = (40, 60, 80)
@@ -128,7 +129,7 @@ class Scene:
             "/pool/water_surface",
             verts,
             faces,
-            color=_WATER_RGB,
+            color=WATER_RGB,
             opacity=0.25,
             side="double",
             cast_shadow=False,
@@ -143,7 +144,7 @@ class Scene:
                 plane="xy",
                 cell_size=0.25,
                 section_size=1.0,
-                plane_color=(90, 110, 130),
+                plane_color=FLOOR_RGB,
                 plane_opacity=0.35,
                 position=(0.0, 0.0, -float(g.floor_depth_m)),
             )
@@ -208,7 +209,7 @@ class Scene:
             "/ghost/hull",
             color=GHOST_RGB,
             dimensions=g.hull_size_m,
-            opacity=0.22,
+            opacity=GHOST_OPACITY,
         )
         self.ghost_nose = scene.add_arrows(
             "/ghost/heading",
